@@ -1,0 +1,153 @@
+"""The `traffic3d` command line.
+
+    traffic3d run CONFIG [-o RUN_DIR] [--set k=v ...] [--force]
+    traffic3d run --resume RUN_DIR
+    traffic3d rerun RUN_DIR --from {tracker,projector,events} -o NEW_RUN_DIR [--set k=v ...]
+    traffic3d plugins
+    traffic3d inspect RUN_DIR
+    traffic3d bench overhead [-o OUT]
+
+User errors print one line on stderr and exit with code 2; a run stopped by a signal exits
+with 128 + the signal's number after closing its logs.
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from traffic3d.core import __version__
+from traffic3d.core.errors import ConfigError, Traffic3dError
+from traffic3d.core.runtime.config import load_config
+from traffic3d.core.runtime.inspect import inspect_run
+from traffic3d.core.runtime.manifest import Manifest
+from traffic3d.core.runtime.plugin_listing import describe_plugins
+from traffic3d.core.runtime.runner import RunInterrupted, rerun, resume, run
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="traffic3d", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"traffic3d {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    p = commands.add_parser("run", help="run a config through the whole chain")
+    p.add_argument("config", nargs="?", type=Path, help="the run config (YAML)")
+    p.add_argument("-o", "--output", type=Path, help="the run directory (default: output.dir)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--force", action="store_true", help="replace a run already in the directory")
+    p.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a killed run")
+
+    p = commands.add_parser("rerun", help="recompute the stages from one on, from a run's logs")
+    p.add_argument("run_dir", type=Path)
+    p.add_argument("--from", dest="from_stage", required=True, choices=["tracker", "projector", "events"])
+    p.add_argument("-o", "--output", type=Path, help="the new run directory (default: RUN_DIR-<stage>)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--force", action="store_true")
+
+    commands.add_parser("plugins", help="list the plugins, their stage and settings")
+
+    p = commands.add_parser("inspect", help="what a run directory holds")
+    p.add_argument("run_dir", type=Path)
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+    p = commands.add_parser("bench", help="benchmarks that print their figures")
+    benches = p.add_subparsers(dest="bench", required=True)
+    b = benches.add_parser("overhead", help="frames/s of the spine with four no-op stages")
+    b.add_argument("-o", "--output", type=Path, help="folder for the run and overhead.json")
+    b.add_argument("--frames", type=int, default=20000)
+    b.add_argument("--records", type=int, default=20, help="records per frame and stage")
+    return parser
+
+
+def _summary(manifest: Manifest, run_dir: Path) -> str:
+    counts = ", ".join(f"{k} {v}" for k, v in manifest.counts.items())
+    fps = manifest.frames / manifest.seconds if manifest.seconds else 0.0
+    return f"{run_dir}: {manifest.status.value}, {manifest.frames} frames in {manifest.seconds:.2f} s ({fps:.0f} fps); {counts}"
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    if args.resume is not None:
+        if args.config is not None or args.overrides:
+            raise ConfigError("--resume takes only the run directory (its config is in the manifest)")
+        manifest = resume(args.resume)
+        print(_summary(manifest, args.resume))
+        return 0
+    if args.config is None:
+        raise ConfigError("run needs a CONFIG (or --resume RUN_DIR)")
+    loaded = load_config(args.config, args.overrides)
+    run_dir = args.output or loaded.config.output.dir
+    if run_dir is None:
+        raise ConfigError(f"{args.config}: no output.dir in the config; give -o RUN_DIR")
+    manifest = run(loaded, run_dir, force=args.force)
+    print(_summary(manifest, run_dir))
+    return 0
+
+
+def _cmd_rerun(args: argparse.Namespace) -> int:
+    out = args.output or args.run_dir.with_name(f"{args.run_dir.name}-{args.from_stage}")
+    manifest = rerun(args.run_dir, args.from_stage, out, args.overrides, force=args.force)
+    print(_summary(manifest, out))
+    return 0
+
+
+def _cmd_plugins(_args: argparse.Namespace) -> int:
+    for entry in describe_plugins():
+        print(f"{entry['name']}  [{', '.join(entry['stages']) or 'no stage'}]  ({entry['origin']})")
+        if entry.get("error"):
+            print(f"    cannot load: {entry['error']}")
+        for field in entry["fields"]:
+            print(f"    {field['name']}: {field['type']} = {field['default']}  {field['description']}")
+    return 0
+
+
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    info = inspect_run(args.run_dir)
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(
+        f"{info['run_dir']}: {info['status']}, {info['frames']} frames, committed through frame {info['committed_frame']}"
+    )
+    for log, entry in info["logs"].items():
+        print(
+            f"  {log}.arrow  stage {entry['stage']}  {entry['records']} records  {entry['bytes']} bytes  config {entry['config_hash']}"
+        )
+        for line in entry["schema"]:
+            print(f"      {line}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    if args.bench == "overhead":
+        from traffic3d.core.bench.overhead import bench_overhead
+
+        bench_overhead(args.output, frames=args.frames, records=args.records)
+    return 0
+
+
+COMMANDS = {
+    "run": _cmd_run,
+    "rerun": _cmd_rerun,
+    "plugins": _cmd_plugins,
+    "inspect": _cmd_inspect,
+    "bench": _cmd_bench,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except RunInterrupted as exc:
+        print(f"traffic3d: {exc}", file=sys.stderr)
+        return 128 + exc.signum
+    except Traffic3dError as exc:
+        print(f"traffic3d: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("traffic3d: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,29 @@
+"""The kinds of user error. The CLI prints each as one line on stderr and exits with code 2.
+
+Each carries the file, key, line or frame it is about in its message. A bug is not one of these
+and still ends in a traceback.
+"""
+
+
+class Traffic3dError(Exception):
+    """Base of every user-facing error."""
+
+
+class ConfigError(Traffic3dError):
+    """A run config, override or plugin setting is missing, malformed or unknown."""
+
+
+class PluginError(Traffic3dError):
+    """A plugin cannot be found, imported, or does not implement its stage."""
+
+
+class SourceError(Traffic3dError):
+    """A video, image folder, camera or stream cannot be opened or decoded."""
+
+
+class FormatError(Traffic3dError):
+    """A file (log, annotation, camera, index) is malformed or of an incompatible version."""
+
+
+class CalibrationError(Traffic3dError):
+    """Camera calibration input cannot give a camera (e.g. non-orthogonal vanishing points)."""

@@ -1,0 +1,70 @@
+"""The loaded plugins of a run, called stage after stage for each frame."""
+
+from collections.abc import Sequence
+
+import pluggy
+
+from traffic3d.core import hooks
+from traffic3d.core.hooks import PROJECT, StreamInfo
+from traffic3d.core.runtime.config import LoadedConfig
+from traffic3d.core.runtime.stages import DETECTOR, Stage
+from traffic3d.schemas import Event, FrameMeta, Record
+
+
+class Chain:
+    """A pluggy manager holding exactly the plugins of `stages`, and the calls between them."""
+
+    def __init__(self, loaded: LoadedConfig, stages: Sequence[Stage]):
+        self.stages = tuple(stages)
+        self.pm = pluggy.PluginManager(PROJECT)
+        self.pm.add_hookspecs(hooks)
+        self.plugins: dict[Stage, list[object]] = {s: [] for s in self.stages}
+        for chosen in loaded.plugins:
+            if chosen.stage in self.plugins:
+                instance = chosen.spec.cls(chosen.settings)
+                self.pm.register(instance, name=f"{chosen.stage.name}:{chosen.spec.name}")
+                self.plugins[chosen.stage].append(instance)
+        self.pm.check_pending()
+        self._calls = [getattr(self.pm.hook, s.hook) for s in self.stages]
+        self._firstresult = [not s.many for s in self.stages]
+
+    def start(self, stream: StreamInfo) -> None:
+        self.pm.hook.traffic3d_stream_start(stream=stream)
+
+    def step(self, frame: FrameMeta, upstream: object, first: int = 0) -> list[list[Record]]:
+        """Run the stages from index `first` on; return each stage's records for this frame."""
+        outputs: list[list[Record]] = []
+        value = upstream
+        for i in range(first, len(self.stages)):
+            stage = self.stages[i]
+            result = self._calls[i](**{"frame": frame, stage.argument: value})
+            if not self._firstresult[i]:
+                result = [record for part in result for record in part]
+            elif not isinstance(result, list):
+                raise TypeError(
+                    f"{stage.name} plugin returned {type(result).__name__} for frame {frame.frame}, "
+                    f"expected a list of {stage.record.__name__}"
+                )
+            outputs.append(result)
+            value = result
+        return outputs
+
+    def detect_only(self, frame: FrameMeta, image: object) -> None:
+        """Feed the detector a frame and drop its output (warm-up after a resume)."""
+        if self.stages and self.stages[0] is DETECTOR:
+            self.step_stage(0, frame, image)
+
+    def step_stage(self, index: int, frame: FrameMeta, upstream: object) -> list[Record]:
+        stage = self.stages[index]
+        return self._calls[index](**{"frame": frame, stage.argument: upstream})
+
+    def end(self, last_frame: FrameMeta | None) -> list[Event]:
+        """Tell every plugin the stream ended; return the events still open."""
+        parts = self.pm.hook.traffic3d_stream_end(last_frame=last_frame)
+        return [event for part in parts if part for event in part]
+
+    def warmup_frames(self) -> int:
+        """How many frames before a resume point the detector wants to see again."""
+        if not self.stages or self.stages[0] is not DETECTOR:
+            return 0
+        return max((int(getattr(p, "resume_warmup_frames", 0)) for p in self.plugins[DETECTOR]), default=0)

@@ -1,0 +1,217 @@
+"""Run configs: YAML to pydantic, `--set stage.key=value` overrides, and plugin settings.
+
+A run config names its source, the plugin of each stage with that plugin's settings under the
+plugin's name, and the output:
+
+    source:   {kind: video, path: clip.mp4}
+    detector: {plugin: bgsub, bgsub: {min_area_px: 150}}
+    tracker:  {plugin: iou}
+    projector: {plugin: ground, ground: {camera: camera.yaml}}
+    events:   {plugins: [kinematic, collision]}
+    output:   {dir: runs/clip}
+
+Unknown keys anywhere are errors that name the key path and the file.
+"""
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.runtime.config_paths import ConfigPath
+from traffic3d.core.runtime.loader import PluginSpec, resolve_for_stage
+from traffic3d.core.runtime.stages import STAGES, Stage
+from traffic3d.core.sources import SourceConfig
+
+
+class StageConfig(BaseModel):
+    """One stage: the plugin it runs, and under each plugin's name that plugin's settings."""
+
+    model_config = ConfigDict(extra="allow")
+    plugin: str | None = None
+    plugins: list[str] | None = None
+
+    def plugin_refs(self) -> list[str]:
+        if self.plugin is not None and self.plugins is not None:
+            raise ValueError("give 'plugin' or 'plugins', not both")
+        if self.plugins is not None:
+            return list(self.plugins)
+        return [self.plugin] if self.plugin is not None else []
+
+    def settings(self) -> dict[str, Any]:
+        return dict(self.model_extra or {})
+
+
+class OutputConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    dir: ConfigPath | None = Field(None, description="the run directory; `-o` overrides it")
+    batch_frames: int = Field(32, ge=1, description="frames per Arrow record batch")
+
+
+class RunConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    source: SourceConfig
+    detector: StageConfig
+    tracker: StageConfig
+    projector: StageConfig
+    events: StageConfig = Field(default_factory=lambda: StageConfig(plugins=[]))
+    output: OutputConfig = Field(default_factory=OutputConfig)
+
+    @model_validator(mode="after")
+    def _one_plugin_per_single_stage(self) -> "RunConfig":
+        for stage in STAGES:
+            refs = getattr(self, stage.name).plugin_refs()
+            if not stage.many and len(refs) != 1:
+                raise ValueError(f"{stage.name}: needs exactly one 'plugin'")
+        return self
+
+
+@dataclass
+class ChosenPlugin:
+    """A plugin as a run uses it: resolved, with its validated settings."""
+
+    stage: Stage
+    spec: PluginSpec
+    settings: BaseModel
+
+    def settings_json(self) -> dict[str, Any]:
+        return self.settings.model_dump(mode="json")
+
+
+def _error_lines(error: ValidationError, prefix: str = "") -> str:
+    parts = []
+    for e in error.errors():
+        loc = ".".join(str(p) for p in (prefix, *e["loc"]) if p != "")
+        message = e["msg"]
+        if e["type"] == "extra_forbidden":
+            message = "unknown key"
+        parts.append(f"{loc}: {message}" if loc else message)
+    return "; ".join(parts)
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """`a.b.c=value` to (["a", "b", "c"], value). A value that looks like a YAML list or map is
+    parsed as one; anything else stays a string for the model to type."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"--set {text!r}: expected key.path=value")
+    parsed: Any = value
+    if value.strip().startswith(("[", "{")) or value.strip() in ("null", "~"):
+        try:
+            parsed = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"--set {key}: value is not valid YAML: {exc}".splitlines()[0]) from exc
+    return [p for p in key.strip().split(".")], parsed
+
+
+def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    for text in overrides:
+        path, value = parse_override(text)
+        node = raw
+        for i, part in enumerate(path[:-1]):
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"--set {'.'.join(path)}: {'.'.join(path[: i + 1])} is not a mapping")
+            node = child
+        node[path[-1]] = value
+    return raw
+
+
+def read_yaml(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise ConfigError(f"config file {path} does not exist")
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"config file {path}{where}: malformed YAML: {problem}") from exc
+    if raw is None:
+        raise ConfigError(f"config file {path} is empty")
+    if not isinstance(raw, dict):
+        raise ConfigError(f"config file {path}: expected a mapping at the top, got {type(raw).__name__}")
+    return raw
+
+
+@dataclass
+class LoadedConfig:
+    """A validated run config with its plugins resolved and their settings validated."""
+
+    config: RunConfig
+    plugins: list[ChosenPlugin]
+    origin: str  # the file it came from, for messages
+    base_dir: Path
+
+    def for_stage(self, stage: Stage) -> list[ChosenPlugin]:
+        return [p for p in self.plugins if p.stage == stage]
+
+    def resolved(self) -> dict[str, Any]:
+        """The config with every default filled in and every path absolute (for the manifest)."""
+        data = self.config.model_dump(mode="json", exclude_none=True)
+        for stage in STAGES:
+            chosen_list = self.for_stage(stage)
+            refs = [c.spec.canonical_ref for c in chosen_list]
+            block: dict[str, Any] = {"plugins": refs} if stage.many else {"plugin": refs[0]}
+            for chosen in chosen_list:
+                block[chosen.spec.name] = chosen.settings_json()
+            data[stage.name] = block
+        return data
+
+    def stage_hashes(self) -> dict[str, str]:
+        """A hash per stage over its plugins, their versions and settings, chained to the
+        upstream stage's hash: equal hashes mean a log may be reused."""
+        source = json.dumps(self.resolved()["source"], sort_keys=True)
+        upstream = hashlib.sha256(source.encode()).hexdigest()
+        hashes = {"source": upstream}
+        for stage in STAGES:
+            body = [(c.spec.canonical_ref, c.spec.version, c.settings_json()) for c in self.for_stage(stage)]
+            text = json.dumps([upstream, body], sort_keys=True)
+            upstream = hashlib.sha256(text.encode()).hexdigest()
+            hashes[stage.name] = upstream
+        return hashes
+
+
+def validate_config(raw: dict[str, Any], origin: str, base_dir: Path) -> LoadedConfig:
+    """Validate a raw config dict; resolve every plugin and validate its settings."""
+    context = {"base_dir": base_dir}
+    try:
+        config = RunConfig.model_validate(raw, context=context)
+    except ValidationError as exc:
+        raise ConfigError(f"{origin}: {_error_lines(exc)}") from None
+    chosen: list[ChosenPlugin] = []
+    for stage in STAGES:
+        block: StageConfig = getattr(config, stage.name)
+        try:
+            refs = block.plugin_refs()
+        except ValueError as exc:
+            raise ConfigError(f"{origin}: {stage.name}: {exc}") from None
+        settings = block.settings()
+        used: set[str] = set()
+        for ref in refs:
+            spec = resolve_for_stage(ref, stage, base_dir)
+            used.add(spec.name)
+            own = settings.get(spec.name, {})
+            if not isinstance(own, dict):
+                raise ConfigError(f"{origin}: {stage.name}.{spec.name}: expected a mapping of settings")
+            try:
+                model = spec.config_model.model_validate(own, context=context)
+            except ValidationError as exc:
+                raise ConfigError(f"{origin}: {_error_lines(exc, f'{stage.name}.{spec.name}')}") from None
+            chosen.append(ChosenPlugin(stage, spec, model))
+        for key in settings:
+            if key not in used:
+                known = ", ".join(["plugin" if not stage.many else "plugins", *sorted(used)])
+                raise ConfigError(f"{origin}: {stage.name}.{key}: unknown key (known: {known})")
+    return LoadedConfig(config, chosen, origin, base_dir)
+
+
+def load_config(path: Path, overrides: list[str] | None = None) -> LoadedConfig:
+    """Read, override and validate a run config file."""
+    raw = apply_overrides(read_yaml(path), overrides or [])
+    return validate_config(raw, str(path), path.resolve().parent)

@@ -1,0 +1,41 @@
+"""What a run directory holds: per log, its record count, schema and the config hash behind it."""
+
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+
+from traffic3d.core.runtime.eventlog import read_table
+from traffic3d.core.runtime.manifest import read_manifest
+from traffic3d.core.runtime.stages import FRAME_RECORD, FRAMES_LOG, STAGES
+
+
+def inspect_run(run_dir: Path) -> dict[str, Any]:
+    manifest = read_manifest(run_dir)
+    logs: dict[str, Any] = {}
+    for stage_name, log, model in [("source", FRAMES_LOG, FRAME_RECORD)] + [
+        (s.name, s.log, s.record) for s in STAGES
+    ]:
+        path = run_dir / f"{log}.arrow"
+        if not path.exists():
+            continue
+        table = read_table(path, model)
+        logs[log] = {
+            "stage": stage_name,
+            "records": table.num_rows,
+            "bytes": path.stat().st_size,
+            "config_hash": manifest.stage_hashes.get(stage_name, "")[:16],
+            "schema": _schema_text(table.schema),
+        }
+    return {
+        "run_dir": str(run_dir),
+        "status": manifest.status.value,
+        "frames": manifest.frames,
+        "committed_frame": manifest.committed_frame,
+        "plugins": {k: [p.name for p in v] for k, v in manifest.plugins.items()},
+        "logs": logs,
+    }
+
+
+def _schema_text(schema: pa.Schema) -> list[str]:
+    return [f"{f.name}: {f.type}{'' if f.nullable else ' not null'}" for f in schema]

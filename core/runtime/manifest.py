@@ -1,0 +1,95 @@
+"""The run directory's `manifest.json`: what ran, with what, how far it got.
+
+Rewritten atomically (write then rename) after every committed chunk, so after a crash it
+always names the last frame whose records are in every log.
+"""
+
+import json
+import os
+from datetime import UTC, datetime
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from traffic3d.core import __version__
+from traffic3d.core.errors import FormatError
+from traffic3d.schemas import SCHEMA_VERSION
+
+MANIFEST = "manifest.json"
+
+
+class RunStatus(StrEnum):
+    RUNNING = "running"
+    COMPLETED = "completed"
+    INTERRUPTED = "interrupted"
+    FAILED = "failed"
+
+
+class PluginEntry(BaseModel):
+    ref: str
+    name: str
+    version: str
+    origin: str
+
+
+class SourceEntry(BaseModel):
+    description: str
+    fps: float
+    width_px: int
+    height_px: int
+    live: bool
+
+
+class Manifest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    traffic3d_version: str = __version__
+    schema_version: int = SCHEMA_VERSION
+    config: dict[str, Any]
+    config_file: str
+    plugins: dict[str, list[PluginEntry]]
+    stage_hashes: dict[str, str]
+    first_stage: str = Field(
+        "detector", description="the stage this run computed from; logs before it were reused"
+    )
+    reused_from: str | None = Field(None, description="the run directory whose upstream logs were reused")
+    source: SourceEntry | None = None
+    started_at: str = Field(default_factory=lambda: datetime.now(UTC).isoformat())
+    ended_at: str | None = None
+    status: RunStatus = RunStatus.RUNNING
+    committed_frame: int | None = Field(None, description="last frame whose records are in every log")
+    frames: int = 0
+    counts: dict[str, int] = Field(default_factory=dict)
+    seconds: float = 0.0
+
+    def finish(self, status: RunStatus) -> None:
+        self.status = status
+        self.ended_at = datetime.now(UTC).isoformat()
+
+
+def write_manifest(run_dir: Path, manifest: Manifest) -> None:
+    path = run_dir / MANIFEST
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(manifest.model_dump(mode="json"), indent=2))
+    os.replace(tmp, path)
+
+
+def read_manifest(run_dir: Path) -> Manifest:
+    path = run_dir / MANIFEST
+    if not path.is_file():
+        raise FormatError(f"{run_dir} is not a run directory (no {MANIFEST})")
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise FormatError(f"{path}: malformed JSON at line {exc.lineno}") from None
+    version = data.get("schema_version") if isinstance(data, dict) else None
+    if version != SCHEMA_VERSION:
+        raise FormatError(
+            f"{path}: written with record schema version {version}, this traffic3d reads {SCHEMA_VERSION}"
+        )
+    try:
+        return Manifest.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        raise FormatError(f"{path}: {'.'.join(map(str, first['loc']))}: {first['msg']}") from None

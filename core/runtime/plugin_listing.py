@@ -1,0 +1,27 @@
+"""Describe every known plugin: its stage(s) and its settings with defaults."""
+
+from typing import Any
+
+from traffic3d.core.errors import PluginError
+from traffic3d.core.runtime.loader import known_names, resolve
+
+
+def describe_plugins() -> list[dict[str, Any]]:
+    entries = []
+    for name in known_names():
+        try:
+            spec = resolve(name)
+        except PluginError as exc:
+            entries.append({"name": name, "stages": [], "origin": "?", "fields": [], "error": str(exc)})
+            continue
+        fields = [
+            {
+                "name": field_name,
+                "type": getattr(info.annotation, "__name__", str(info.annotation)),
+                "default": info.get_default(call_default_factory=True),
+                "description": info.description or "",
+            }
+            for field_name, info in spec.config_model.model_fields.items()
+        ]
+        entries.append({"name": spec.name, "stages": spec.stages, "origin": spec.origin, "fields": fields})
+    return entries

@@ -1,0 +1,38 @@
+"""Frame sources: a video file, a folder of images, a camera, a stream URL, a synthetic pattern.
+
+Each yields `(FrameMeta, image)` in frame order. `SourceConfig` is the `source:` block of a run
+config, told apart by its `kind`.
+"""
+
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import Field
+
+from traffic3d.core.sources.base import Source
+from traffic3d.core.sources.capture import CameraSourceConfig, LiveCaptureSource, UrlSourceConfig
+from traffic3d.core.sources.images import ImageFolderSource, ImagesSourceConfig
+from traffic3d.core.sources.synthetic import SyntheticSource, SyntheticSourceConfig
+from traffic3d.core.sources.video import VideoFileSource, VideoSourceConfig
+
+SourceConfig = Annotated[
+    VideoSourceConfig | ImagesSourceConfig | CameraSourceConfig | UrlSourceConfig | SyntheticSourceConfig,
+    Field(discriminator="kind"),
+]
+
+
+def open_source(config: SourceConfig) -> Source:
+    """Open the source a config describes; raises SourceError naming it when it cannot."""
+    match config:
+        case VideoSourceConfig():
+            return VideoFileSource(config)
+        case ImagesSourceConfig():
+            return ImageFolderSource(config)
+        case CameraSourceConfig() | UrlSourceConfig():
+            return LiveCaptureSource(config)
+        case SyntheticSourceConfig():
+            return SyntheticSource(config)
+    raise TypeError(f"no source for {config!r}")
+
+
+__all__ = ["Path", "Source", "SourceConfig", "open_source"]

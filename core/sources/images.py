@@ -1,0 +1,58 @@
+"""A folder of images, read in name order, at a configured frame rate."""
+
+from collections.abc import Iterator
+from typing import Literal
+
+import cv2
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from traffic3d.core.errors import SourceError
+from traffic3d.core.hooks import StreamInfo
+from traffic3d.core.runtime.config_paths import ConfigPath
+from traffic3d.core.sources.base import Source
+from traffic3d.schemas import FrameMeta
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
+
+
+class ImagesSourceConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    kind: Literal["images"]
+    path: ConfigPath
+    fps: float = Field(30.0, gt=0, description="frame rate the images were taken at")
+    pattern: str = Field("*", description="glob of the files to read inside the folder")
+
+
+class ImageFolderSource(Source):
+    def __init__(self, config: ImagesSourceConfig):
+        self.folder = config.path
+        self.description = f"images:{self.folder}"
+        if not self.folder.is_dir():
+            raise SourceError(f"image folder {self.folder} does not exist")
+        self.files = sorted(p for p in self.folder.glob(config.pattern) if p.suffix.lower() in IMAGE_SUFFIXES)
+        if not self.files:
+            raise SourceError(f"image folder {self.folder} holds no images matching '{config.pattern}'")
+        first = self._read(0)
+        height, width = first.shape[:2]
+        self.info = StreamInfo(self.description, config.fps, width, height)
+
+    def _read(self, index: int) -> np.ndarray:
+        path = self.files[index]
+        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if image is None:
+            raise SourceError(f"image {path} (frame {index}) cannot be decoded")
+        return image
+
+    def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
+        for index in range(len(self.files)):
+            image = self._read(index)
+            height, width = image.shape[:2]
+            meta = FrameMeta(
+                frame=index,
+                source=self.description,
+                timestamp_s=index / self.info.fps,
+                width_px=width,
+                height_px=height,
+            )
+            yield meta, image

@@ -1,0 +1,19 @@
+"""Detection: one object found in one frame by the detector stage."""
+
+from pydantic import Field
+
+from traffic3d.schemas.record import BoxPx, PointPx, Record
+
+
+class Detection(Record):
+    """A detected object: its box, score and class, and optionally its outline and appearance."""
+
+    box_px: BoxPx
+    score: float = Field(ge=0, le=1)
+    class_name: str = Field(min_length=1, description="COCO class name: car, bus, truck, ...")
+    contour_px: list[PointPx] | None = Field(
+        None, description="outline polygon in pixels (feeds the 3D box), None when unknown"
+    )
+    appearance: list[float] | None = Field(
+        None, description="appearance embedding for re-identification, None when the detector has none"
+    )

@@ -1,0 +1,26 @@
+"""Event: a traffic event decided by an event-detector plugin."""
+
+from typing import Self
+
+from pydantic import Field, model_validator
+
+from traffic3d.schemas.record import FrameIndex, Record
+
+
+class Event(Record):
+    """One event. `frame` is the frame at which it was emitted (its end was known then)."""
+
+    event_type: str = Field(min_length=1, description="ActEV name, e.g. vehicle_turns_left")
+    start_frame: FrameIndex
+    end_frame: FrameIndex
+    track_ids: list[int] = Field(min_length=1)
+    score: float = Field(ge=0, le=1)
+    attributes: dict[str, float] = Field(
+        default_factory=dict, description="measured quantities, e.g. turn_angle_deg"
+    )
+
+    @model_validator(mode="after")
+    def _ordered_span(self) -> Self:
+        if self.end_frame < self.start_frame:
+            raise ValueError(f"end_frame {self.end_frame} is before start_frame {self.start_frame}")
+        return self

@@ -1,0 +1,37 @@
+"""GroundState: a tracked vehicle lifted onto the road plane, in metres."""
+
+from typing import Self
+
+from pydantic import Field, model_validator
+
+from traffic3d.schemas.record import PointM, Record
+
+
+class GroundState(Record):
+    """Position, velocity, heading and footprint of one track on the road plane z = 0.
+
+    A state that could not be projected (at or above the horizon, behind the camera) has
+    `valid = False`, a reason, and no position: never a NaN.
+    """
+
+    track_id: int = Field(ge=0)
+    valid: bool
+    invalid_reason: str | None = None
+    x_m: float | None = None
+    y_m: float | None = None
+    vx_mps: float | None = None
+    vy_mps: float | None = None
+    speed_mps: float | None = Field(None, ge=0)
+    heading_rad: float | None = Field(None, description="direction of motion, counter-clockwise from +x")
+    footprint_m: list[PointM] | None = Field(
+        None, description="the four footprint corners on the road, when a 3D box was fitted"
+    )
+
+    @model_validator(mode="after")
+    def _valid_means_positioned(self) -> Self:
+        positioned = self.x_m is not None and self.y_m is not None
+        if self.valid and not positioned:
+            raise ValueError("a valid ground state needs x_m and y_m")
+        if not self.valid and self.invalid_reason is None:
+            raise ValueError("an invalid ground state needs an invalid_reason")
+        return self

@@ -1,0 +1,26 @@
+"""Track: one tracked object in one frame, as the tracker stage reports it."""
+
+from enum import StrEnum
+
+from pydantic import Field
+
+from traffic3d.schemas.record import BoxPx, PointPx, Record
+
+
+class TrackState(StrEnum):
+    TENTATIVE = "tentative"
+    CONFIRMED = "confirmed"
+    LOST = "lost"
+
+
+class Track(Record):
+    """A track's state after this frame: box, lifecycle state, and image velocity."""
+
+    track_id: int = Field(ge=0)
+    box_px: BoxPx
+    state: TrackState
+    class_name: str = Field(min_length=1)
+    velocity_pxps: tuple[float, float] = Field(
+        description="image velocity of the box's bottom centre, pixels per second"
+    )
+    contour_px: list[PointPx] | None = Field(None, description="latest matched outline, if any")
