@@ -2,11 +2,17 @@
 
 Some containers (MEVA's AVI files among them) make the decoder skip frames now and then.
 Counting decoded frames would then shift every later index; the index is instead read off the
-frame's presentation time, `round(t * fps)`, whenever the container gives increasing times.
+frame's presentation time, `round((t - t0) * fps)` with t0 the first frame's time (AVI files
+often start at a decoder delay of a few frames), whenever the container gives increasing times.
 """
 
+import os
 from collections.abc import Iterator
 from typing import Literal
+
+# FFmpeg's own complaints ("moov atom not found") would precede our one-line error; our errors
+# say what failed. Set before the first capture opens; a user's own setting wins.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 
 import cv2
 import numpy as np
@@ -52,6 +58,7 @@ class VideoFileSource(Source):
 
     def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         previous: int | None = None
+        first_time_s: float | None = None
         fps = self.info.fps
         while True:
             ok, image = self._capture.read()
@@ -60,7 +67,9 @@ class VideoFileSource(Source):
                     raise SourceError(f"video file {self.path}: no frame could be decoded")
                 return
             timestamp_s = max(self._capture.get(cv2.CAP_PROP_POS_MSEC) / 1000.0, 0.0)
-            index = frame_index_from_time(timestamp_s, fps, previous)
+            if first_time_s is None:
+                first_time_s = timestamp_s
+            index = frame_index_from_time(timestamp_s - first_time_s, fps, previous)
             previous = index
             height, width = image.shape[:2]
             meta = FrameMeta(

@@ -1,0 +1,47 @@
+"""Shared fixtures: where ../shared is, and run configs over the test plugins."""
+
+import os
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+PLUGINS = Path(__file__).resolve().parent / "plugins"
+
+
+def shared_dir() -> Path:
+    """../shared beside the checkout, or $TRAFFIC3D_SHARED; missing it is an error, not a skip."""
+    path = Path(os.environ.get("TRAFFIC3D_SHARED", REPO.parent / "shared"))
+    if not (path / "README.md").is_file():
+        raise RuntimeError(f"the shared data folder is missing at {path}; set TRAFFIC3D_SHARED")
+    return path
+
+
+@pytest.fixture(scope="session")
+def shared() -> Path:
+    return shared_dir()
+
+
+def chain_config(run_dir: Path, frames: int = 120, **stage_overrides) -> dict:
+    """A config of the test plugins over the synthetic pattern source."""
+    config = {
+        "source": {"kind": "synthetic", "frames": frames, "width_px": 160, "height_px": 120, "objects": 3},
+        "detector": {"plugin": str(PLUGINS / "bright_blobs.py")},
+        "tracker": {"plugin": str(PLUGINS / "nearest_tracker.py")},
+        "projector": {"plugin": str(PLUGINS / "pixel_scale_projector.py")},
+        "events": {"plugins": [str(PLUGINS / "dwell_events.py")], "dwell": {"frames": 15}},
+        "output": {"dir": str(run_dir), "batch_frames": 8},
+    }
+    config.update(stage_overrides)
+    return config
+
+
+def write_yaml(path: Path, data: object) -> Path:
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.fixture
+def config_file(tmp_path: Path) -> Path:
+    return write_yaml(tmp_path / "run.yaml", chain_config(tmp_path / "run"))

@@ -1,0 +1,72 @@
+"""The event log: batches survive a torn tail; other schema versions are refused."""
+
+import pyarrow as pa
+import pytest
+
+from traffic3d.core.errors import FormatError
+from traffic3d.core.runtime.eventlog import LogWriter, read_records, read_table, records_by_frame
+from traffic3d.schemas import Detection, Track
+from traffic3d.schemas.arrow import arrow_schema
+
+
+def _detections(frame: int, n: int = 3) -> list[Detection]:
+    return [Detection(frame=frame, box_px=(i, 0, i + 1, 1), score=0.5, class_name="car") for i in range(n)]
+
+
+def _write(path, frames=5):
+    writer = LogWriter(path, Detection)
+    for f in range(frames):
+        writer.extend(_detections(f))
+        writer.flush()
+    return writer
+
+
+def test_every_flushed_batch_is_readable_before_the_log_is_closed(tmp_path):
+    path = tmp_path / "detections.arrow"
+    writer = _write(path)
+    assert read_table(path, Detection).num_rows == 15  # no close(): as after a SIGKILL
+    writer.close()
+    assert read_records(path, Detection)[-1] == _detections(4)[-1]
+
+
+def test_a_torn_last_batch_is_left_out_and_the_rest_kept(tmp_path):
+    path = tmp_path / "detections.arrow"
+    _write(path).close()
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) - 200])
+    table = read_table(path, Detection)
+    assert 0 < table.num_rows < 15 and table.num_rows % 3 == 0
+
+
+def test_a_log_of_another_schema_version_is_refused(tmp_path):
+    path = tmp_path / "detections.arrow"
+    schema = arrow_schema(Detection).with_metadata(
+        {"traffic3d.record": "Detection", "traffic3d.schema_version": "0"}
+    )
+    with pa.OSFile(str(path), "wb") as sink, pa.ipc.new_stream(sink, schema):
+        pass
+    with pytest.raises(FormatError, match="schema version 0"):
+        read_table(path, Detection)
+
+
+def test_a_log_of_another_record_type_is_refused(tmp_path):
+    path = tmp_path / "detections.arrow"
+    _write(path).close()
+    with pytest.raises(FormatError, match="holds Detection records, expected Track"):
+        read_table(path, Track)
+
+
+def test_a_file_that_is_not_a_log_is_refused(tmp_path):
+    path = tmp_path / "detections.arrow"
+    path.write_text("hello")
+    with pytest.raises(FormatError, match="not an Arrow stream log"):
+        read_table(path, Detection)
+
+
+def test_records_are_grouped_by_frame_with_empty_frames_kept(tmp_path):
+    path = tmp_path / "detections.arrow"
+    writer = LogWriter(path, Detection)
+    writer.extend(_detections(0, 2) + _detections(3, 1))
+    writer.close()
+    groups = list(records_by_frame(read_table(path, Detection), Detection, [0, 1, 2, 3]))
+    assert [len(g) for g in groups] == [2, 0, 0, 1]
