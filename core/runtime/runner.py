@@ -11,6 +11,7 @@ SIGINT and SIGTERM stop the loop after the current frame, flush, close and raise
 `RunInterrupted`.
 """
 
+import gc
 import os
 import shutil
 import signal
@@ -88,6 +89,22 @@ def _stop_on_signals() -> Iterator[list[int]]:
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+@contextmanager
+def _few_collections() -> Iterator[None]:
+    """Collect young objects less often while frames stream through.
+
+    Each frame allocates dozens of records, none of them in reference cycles; Python's default
+    (a collection every 700 allocations) then spends a fifth of a light chain's time in the
+    cycle collector. Memory stays bounded: records are freed by reference counting.
+    """
+    previous = gc.get_threshold()
+    gc.set_threshold(50_000, *previous[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*previous)
 
 
 def _in_main_thread() -> bool:
@@ -212,7 +229,7 @@ def _prepare_run_dir(run_dir: Path, force: bool) -> None:
 def _loop(chain: Chain, logs: _RunLogs, feed: Iterator[tuple[FrameMeta, object]], run_dir: Path) -> None:
     """Drive every frame of `feed` through the chain into the logs; handle stop and failure."""
     last: FrameMeta | None = None
-    with _stop_on_signals() as received:
+    with _stop_on_signals() as received, _few_collections():
         try:
             for frame, upstream in feed:
                 logs.add(frame, chain.step(frame, upstream))
