@@ -20,7 +20,7 @@ class Track(Record):
     box_px: BoxPx
     state: TrackState
     class_name: str = Field(min_length=1)
-    velocity_pxps: tuple[float, float] = Field(
-        description="image velocity of the box's bottom centre, pixels per second"
+    velocity_pxps: tuple[float, float] | None = Field(
+        None, description="image velocity of the box's bottom centre, pixels per second; None when unknown"
     )
     contour_px: list[PointPx] | None = Field(None, description="latest matched outline, if any")

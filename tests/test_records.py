@@ -41,7 +41,7 @@ tracks = st.builds(
     box_px=box,
     state=st.sampled_from(TrackState),
     class_name=st.text(min_size=1),
-    velocity_pxps=point,
+    velocity_pxps=st.none() | point,
     contour_px=st.none() | st.lists(point, max_size=8),
 )
 valid_states = st.builds(

@@ -17,11 +17,19 @@ def describe_plugins() -> list[dict[str, Any]]:
         fields = [
             {
                 "name": field_name,
-                "type": getattr(info.annotation, "__name__", str(info.annotation)),
-                "default": info.get_default(call_default_factory=True),
+                "type": _type_name(info.annotation),
+                "default": "(required)"
+                if info.is_required()
+                else info.get_default(call_default_factory=True),
                 "description": info.description or "",
             }
             for field_name, info in spec.config_model.model_fields.items()
         ]
         entries.append({"name": spec.name, "stages": spec.stages, "origin": spec.origin, "fields": fields})
     return entries
+
+
+def _type_name(annotation: object) -> str:
+    if isinstance(annotation, type):
+        return annotation.__name__
+    return str(annotation).replace("typing.", "").replace("pathlib.", "")

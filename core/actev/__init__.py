@@ -1,0 +1,1 @@
+"""ActEV: activity names, system-output and reference JSON, and the NIST metrics."""

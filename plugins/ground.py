@@ -1,0 +1,202 @@
+"""`ground`: the projector. Lifts each confirmed track onto the road plane with a calibrated camera.
+
+For each confirmed track and frame (DESIGN.md section 2):
+* position: the centre of the 3D box's footprint when the track carries a contour and a heading
+  is known (the box is fitted from contour tangents through the three vanishing points), else the
+  back-projection of the box's bottom centre onto z = 0;
+* velocity: the least-squares slope of the track's footprint centres over the last
+  `velocity_window_s` while 3D boxes are being fitted (the bottom centre of an image box slides
+  along the vehicle as it turns, the footprint centre does not); otherwise the tracker's image
+  velocity of the bottom centre through the image-to-ground Jacobian, or (`velocity: positions`,
+  for tracks with no image velocity such as annotations) the slope of recent ground positions;
+* heading: the direction of the velocity when the vehicle moves faster than
+  `heading_min_speed_mps`, else the last heading it had (a stopped vehicle keeps its heading);
+* validity: a point at or above the horizon, behind the camera, or farther than `max_range_m`
+  from the camera's foot is reported invalid with the reason.
+"""
+
+import math
+from collections import deque
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.formats.camera_yaml import load_camera
+from traffic3d.core.geometry.box3d import fit_box
+from traffic3d.core.geometry.camera import Camera, Invalid, reason_text
+from traffic3d.core.hooks import hookimpl
+from traffic3d.core.runtime.config_paths import ConfigPath
+from traffic3d.schemas import GroundState, Track, TrackState
+
+
+class GroundConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    camera: ConfigPath = Field(description="camera file: our YAML format or a KRTD file (.krtd)")
+    quarter_turns: int = Field(
+        0, ge=0, le=3, description="the video is the camera's image turned clockwise this many quarter turns"
+    )
+    position: Literal["auto", "bottom_centre"] = Field(
+        "auto", description="auto: the footprint centre when a 3D box can be fitted"
+    )
+    velocity: Literal["tracker", "positions"] = Field(
+        "tracker", description="from the tracker's image velocity, or from ground positions"
+    )
+    velocity_window_s: float = Field(
+        0.5, gt=0, description="span of ground positions the velocity is fitted over"
+    )
+    heading_min_speed_mps: float = Field(
+        0.5, ge=0, description="below this speed the heading is kept, not measured"
+    )
+    max_range_m: float = Field(300.0, gt=0, description="farther than this from the camera's foot is invalid")
+
+    @field_validator("camera")
+    @classmethod
+    def _exists(cls, path):
+        if not path.is_file():
+            raise ValueError(f"camera file {path} does not exist")
+        return path
+
+
+class _TrackMemory:
+    __slots__ = ("from_footprint", "heading_rad", "last_seen_s", "positions")
+
+    def __init__(self) -> None:
+        self.positions: deque[tuple[float, float, float]] = deque()  # (t, x, y) of one kind of point
+        self.from_footprint = False  # which kind: footprint centres or bottom centres
+        self.heading_rad: float | None = None
+        self.last_seen_s = 0.0
+
+    def add(self, t: float, xy: np.ndarray, from_footprint: bool, window_s: float) -> None:
+        if from_footprint != self.from_footprint:
+            self.positions.clear()  # two kinds of point do not make one trajectory
+            self.from_footprint = from_footprint
+        self.positions.append((t, float(xy[0]), float(xy[1])))
+        while self.positions[0][0] < t - window_s:
+            self.positions.popleft()
+
+
+def slope_velocity(samples: deque, window_s: float) -> tuple[float, float] | None:
+    """Least-squares velocity of (t, x, y) samples; None until they span a third of the window."""
+    if len(samples) < 2:
+        return None
+    data = np.asarray(samples)
+    t = data[:, 0] - data[-1, 0]
+    if t[0] > -window_s / 3:
+        return None
+    design = np.column_stack([t, np.ones_like(t)])
+    (vx, _), (vy, _) = np.linalg.lstsq(design, data[:, 1:], rcond=None)[0].T
+    return float(vx), float(vy)
+
+
+class GroundProjector:
+    """Confirmed tracks to ground states in metres through a calibrated camera."""
+
+    name = "ground"
+    config_model = GroundConfig
+
+    def __init__(self, config: GroundConfig):
+        self.config = config
+        self.camera: Camera | None = None
+
+    @hookimpl
+    def traffic3d_stream_start(self, stream):
+        turns = self.config.quarter_turns
+        width, height = (
+            (stream.width_px, stream.height_px) if turns % 2 == 0 else (stream.height_px, stream.width_px)
+        )
+        self.camera = load_camera(self.config.camera, turns, width, height)
+        if (self.camera.width_px, self.camera.height_px) != (stream.width_px, stream.height_px):
+            raise ConfigError(
+                f"projector.ground.camera {self.config.camera}: camera image is {self.camera.width_px}x{self.camera.height_px} "
+                f"after {turns} quarter turns, the stream is {stream.width_px}x{stream.height_px}"
+            )
+        self.memory: dict[int, _TrackMemory] = {}
+
+    @hookimpl
+    def traffic3d_project(self, frame, tracks: list[Track]) -> list[GroundState]:
+        confirmed = [t for t in tracks if t.state is TrackState.CONFIRMED]
+        self._forget_stale(frame.timestamp_s)
+        if not confirmed:
+            return []
+        bottoms = np.array([((t.box_px[0] + t.box_px[2]) / 2, t.box_px[3]) for t in confirmed])
+        points, codes = self.camera.back_project(bottoms)
+        jacobians, jac_codes = (
+            self.camera.ground_jacobian(bottoms) if self.config.velocity == "tracker" else (None, None)
+        )
+        foot = self.camera.centre_m[:2]
+        states = []
+        for i, track in enumerate(confirmed):
+            memory = self.memory.setdefault(track.track_id, _TrackMemory())
+            memory.last_seen_s = frame.timestamp_s
+            code = int(codes[i])
+            if code == Invalid.OK and np.hypot(*(points[i, :2] - foot)) > self.config.max_range_m:
+                states.append(
+                    self._invalid(frame.frame, track.track_id, f"farther than {self.config.max_range_m:g} m")
+                )
+                continue
+            if code != Invalid.OK:
+                states.append(self._invalid(frame.frame, track.track_id, reason_text(code)))
+                continue
+            states.append(
+                self._state(
+                    frame,
+                    track,
+                    memory,
+                    points[i, :2],
+                    None if jacobians is None else (jacobians[i], jac_codes[i]),
+                )
+            )
+        return states
+
+    def _state(
+        self, frame, track: Track, memory: _TrackMemory, bottom_xy: np.ndarray, jacobian
+    ) -> GroundState:
+        footprint = None
+        position = bottom_xy
+        if self.config.position == "auto" and track.contour_px and memory.heading_rad is not None:
+            box = fit_box(self.camera, np.array(track.contour_px), memory.heading_rad)
+            if box is not None:
+                footprint = [tuple(map(float, corner)) for corner in box.footprint()]
+                position = box.centre_m
+        window = self.config.velocity_window_s
+        memory.add(frame.timestamp_s, position, footprint is not None, window)
+        velocity = None
+        if footprint is not None or jacobian is None:
+            velocity = slope_velocity(memory.positions, window)
+        if velocity is None and jacobian is not None:
+            jac, code = jacobian
+            if code == Invalid.OK and track.velocity_pxps is not None:
+                velocity = tuple(float(v) for v in jac @ np.asarray(track.velocity_pxps))
+        speed = None if velocity is None else math.hypot(*velocity)
+        if speed is not None and speed >= self.config.heading_min_speed_mps:
+            memory.heading_rad = math.atan2(velocity[1], velocity[0])
+        return GroundState(
+            frame=frame.frame,
+            track_id=track.track_id,
+            valid=True,
+            x_m=float(position[0]),
+            y_m=float(position[1]),
+            vx_mps=None if velocity is None else velocity[0],
+            vy_mps=None if velocity is None else velocity[1],
+            speed_mps=speed,
+            heading_rad=memory.heading_rad,
+            footprint_m=footprint,
+        )
+
+    @staticmethod
+    def _invalid(frame: int, track_id: int, reason: str) -> GroundState:
+        return GroundState(frame=frame, track_id=track_id, valid=False, invalid_reason=reason)
+
+    def _forget_stale(self, now_s: float) -> None:
+        horizon = 4 * self.config.velocity_window_s + 2.0
+        for track_id in [k for k, m in self.memory.items() if now_s - m.last_seen_s > horizon]:
+            del self.memory[track_id]
+
+    @hookimpl
+    def traffic3d_stream_end(self, last_frame):
+        self.memory = {}
+
+
+traffic3d_plugin = GroundProjector

@@ -1,0 +1,129 @@
+"""The `ground` projector on a known camera: positions, velocities, headings, footprints, validity."""
+
+import math
+
+import numpy as np
+import pytest
+
+from traffic3d.core.formats.camera_yaml import write_camera_yaml
+from traffic3d.core.geometry.box3d import Box3D
+from traffic3d.core.geometry.synthetic_camera import look_at_camera
+from traffic3d.core.hooks import StreamInfo
+from traffic3d.plugins.ground import GroundConfig, GroundProjector
+from traffic3d.schemas import FrameMeta, Track, TrackState
+
+FPS = 30.0
+CAMERA = look_at_camera(
+    np.array([0.0, 0.0, 9.0]), 0.0, 0.35, 1000, 1280, 720, distortion=np.array([-0.2, 0.04, 0, 0, 0])
+)
+
+
+@pytest.fixture
+def camera_file(tmp_path):
+    path = tmp_path / "camera.yaml"
+    write_camera_yaml(path, CAMERA, "synthetic")
+    return path
+
+
+def _projector(camera_file, **settings):
+    projector = GroundProjector(GroundConfig(camera=camera_file, **settings))
+    projector.traffic3d_stream_start(StreamInfo("test", FPS, 1280, 720))
+    return projector
+
+
+def _drive(heading, speed, frames, start=(18.0, -4.0)):
+    """Boxes of a car driving straight: (frame meta, box, exact box) per frame."""
+    direction = np.array([math.cos(heading), math.sin(heading)])
+    for f in range(frames):
+        centre = np.array(start) + direction * speed * f / FPS
+        box = Box3D(centre, heading, 4.5, 1.8, 1.5)
+        pixels, _ = CAMERA.project(box.corners())
+        yield FrameMeta(frame=f, source="t", timestamp_s=f / FPS, width_px=1280, height_px=720), pixels, box
+
+
+def _track(frame, pixels, previous, with_contour=True):
+    x1, y1 = pixels.min(axis=0)
+    x2, y2 = pixels.max(axis=0)
+    bottom = np.array([(x1 + x2) / 2, y2])
+    velocity = None if previous is None else tuple((bottom - previous) * FPS)
+    contour = [tuple(map(float, p)) for p in pixels] if with_contour else None
+    track = Track(
+        frame=frame.frame,
+        track_id=7,
+        box_px=(x1, y1, x2, y2),
+        state=TrackState.CONFIRMED,
+        class_name="car",
+        velocity_pxps=velocity,
+        contour_px=contour,
+    )
+    return track, bottom
+
+
+@pytest.mark.parametrize("heading", [0.0, 0.6, math.pi / 2, 2.5, -2.0], ids=lambda h: f"heading {h:.1f} rad")
+def test_a_car_driving_straight_gets_its_speed_heading_and_footprint(camera_file, heading):
+    projector = _projector(camera_file)
+    previous = None
+    for frame, pixels, box in _drive(heading, 10.0, 30):  # noqa: B007 - the last box is checked
+        track, previous = _track(frame, pixels, previous)
+        (state,) = projector.traffic3d_project(frame, [track])
+    assert state.valid
+    assert state.heading_rad == pytest.approx(heading, abs=math.radians(2))
+    assert state.speed_mps == pytest.approx(10.0, rel=0.05)
+    assert state.footprint_m is not None
+    assert np.abs(np.array(state.footprint_m) - box.footprint()).max() < 0.15
+    assert math.hypot(state.x_m - box.centre_m[0], state.y_m - box.centre_m[1]) < 0.1
+
+
+def test_velocity_from_positions_when_the_track_has_none(camera_file):
+    projector = _projector(camera_file, velocity="positions")
+    for frame, pixels, _ in _drive(0.3, 8.0, 30):
+        track, _ = _track(frame, pixels, None, with_contour=False)
+        (state,) = projector.traffic3d_project(frame, [track])
+    assert state.speed_mps == pytest.approx(8.0, rel=0.05)
+    assert state.heading_rad == pytest.approx(0.3, abs=math.radians(3))
+
+
+def test_a_stopped_car_keeps_its_last_heading(camera_file):
+    projector = _projector(camera_file)
+    previous = None
+    states = []
+    frames = list(_drive(1.0, 6.0, 20))
+    for frame, pixels, _ in frames:
+        track, previous = _track(frame, pixels, previous)
+        states += projector.traffic3d_project(frame, [track])
+    last_frame, pixels, _ = frames[-1]
+    for k in range(1, 30):  # longer than the velocity window
+        frame = FrameMeta(
+            frame=last_frame.frame + k,
+            source="t",
+            timestamp_s=(last_frame.frame + k) / FPS,
+            width_px=1280,
+            height_px=720,
+        )
+        track, _ = _track(frame, pixels, previous)  # same pixels: zero image velocity
+        states += projector.traffic3d_project(frame, [track])
+    assert states[-1].speed_mps == pytest.approx(0.0, abs=1e-9)
+    assert states[-1].heading_rad == pytest.approx(1.0, abs=math.radians(2))
+
+
+def test_points_above_the_horizon_or_too_far_are_invalid_with_a_reason(tmp_path):
+    camera = look_at_camera(np.array([0.0, 0.0, 9.0]), 0.0, 0.15, 1000, 1280, 720)
+    a, b, c = camera.horizon()
+    assert 0 < -(a * 640 + c) / b < 300  # the horizon crosses the image near the top
+    write_camera_yaml(tmp_path / "low.yaml", camera, "synthetic")
+    projector = _projector(tmp_path / "low.yaml", max_range_m=60)
+    frame = FrameMeta(frame=0, source="t", timestamp_s=0, width_px=1280, height_px=720)
+    far, _ = camera.project(np.array([[100.0, 0.0, 0.0]]))
+    u, v = far[0]
+    tracks = [
+        Track(frame=0, track_id=1, box_px=(600, 0, 680, 5), state=TrackState.CONFIRMED, class_name="car"),
+        Track(
+            frame=0, track_id=2, box_px=(u - 5, v - 5, u + 5, v), state=TrackState.CONFIRMED, class_name="car"
+        ),
+        Track(frame=0, track_id=3, box_px=(600, 600, 680, 700), state=TrackState.TENTATIVE, class_name="car"),
+    ]
+    states = projector.traffic3d_project(frame, tracks)
+    assert [s.track_id for s in states] == [1, 2]  # the tentative track is not projected
+    assert states[0].invalid_reason == "at or above the horizon"
+    assert states[1].invalid_reason == "farther than 60 m"
+    assert all(s.x_m is None for s in states)
