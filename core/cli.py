@@ -5,6 +5,7 @@
     traffic3d rerun RUN_DIR --from {tracker,projector,events} -o NEW_RUN_DIR [--set k=v ...]
     traffic3d plugins
     traffic3d inspect RUN_DIR
+    traffic3d score --ref R --sys S --file-index F --activity-index A [--protocol P] -o OUT
     traffic3d bench overhead [-o OUT]
 
 User errors print one line on stderr and exit with code 2; a run stopped by a signal exits
@@ -45,6 +46,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true")
 
     commands.add_parser("plugins", help="list the plugins, their stage and settings")
+
+    p = commands.add_parser("score", help="ActEV metrics of a system output against a reference")
+    p.add_argument("--ref", type=Path, required=True)
+    p.add_argument("--sys", type=Path, required=True)
+    p.add_argument("--file-index", type=Path, required=True)
+    p.add_argument("--activity-index", type=Path, required=True)
+    p.add_argument("--protocol", default="ActEV19_AD_V2", choices=["ActEV19_AD_V2", "ActEV_SDL_V2"])
+    p.add_argument("-o", "--output", type=Path, required=True)
 
     p = commands.add_parser("inspect", help="what a run directory holds")
     p.add_argument("run_dir", type=Path)
@@ -100,6 +109,43 @@ def _cmd_plugins(_args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_score(args: argparse.Namespace) -> int:
+    from traffic3d.core.actev.files import read_activity_index, read_file_index, read_instances
+    from traffic3d.core.actev.report import summary, write_report
+    from traffic3d.core.actev.scoring import score
+
+    refs, _ = read_instances(args.ref, system=False)
+    systems, files = read_instances(args.sys, system=True)
+    result = score(
+        refs,
+        systems,
+        read_file_index(args.file_index),
+        read_activity_index(args.activity_index),
+        args.protocol,
+        files,
+    )
+    write_report(result, args.output)
+    print(format_summary(summary(result)))
+    return 0
+
+
+def format_summary(data: dict) -> str:
+    lines = [
+        f"{'activity':<24} {'n_ref':>6} {'n_sys':>6} {'p_miss':>7} {'rfa':>7} {'tfa':>7} {'p_miss@0.1rfa':>14} {'nAUDC@0.2tfa':>13}"
+    ]
+    rows = [*data["activities"].items(), ("mean", data["mean"])]
+    for name, a in rows:
+
+        def f(key, a=a):
+            value = a.get(key)
+            return "-" if value is None else f"{value:.3f}"
+
+        lines.append(
+            f"{name:<24} {a.get('n_ref', ''):>6} {a.get('n_sys', ''):>6} {f('p_miss'):>7} {f('rfa'):>7} {f('tfa'):>7} {f('p_miss@0.1rfa'):>14} {f('nAUDC@0.2tfa'):>13}"
+        )
+    return "\n".join(lines)
+
+
 def _cmd_inspect(args: argparse.Namespace) -> int:
     info = inspect_run(args.run_dir)
     if args.json:
@@ -131,6 +177,7 @@ COMMANDS = {
     "plugins": _cmd_plugins,
     "inspect": _cmd_inspect,
     "bench": _cmd_bench,
+    "score": _cmd_score,
 }
 
 

@@ -1,0 +1,129 @@
+"""ActEV JSON files: system output, reference, file index and activity index.
+
+System output and reference share one shape; the system's activities also carry
+`presenceConf`. Each activity names exactly one file in its `localization`.
+"""
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from traffic3d.core.actev.signals import Segments, format_signal, parse_signal
+from traffic3d.core.errors import FormatError
+
+
+@dataclass
+class Instance:
+    activity: str
+    activity_id: int
+    file: str
+    segments: Segments
+    conf: float | None = None  # None in a reference
+
+
+@dataclass
+class FileEntry:
+    framerate: float
+    selected: Segments
+
+
+def _load(path: Path) -> Any:
+    if not path.is_file():
+        raise FormatError(f"ActEV file {path} does not exist")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise FormatError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
+
+
+def read_instances(path: Path, system: bool) -> tuple[list[Instance], list[str]]:
+    """Activities and the processed file list of a system output (`system`) or a reference."""
+    data = _load(path)
+    if not isinstance(data, dict) or not isinstance(data.get("activities"), list):
+        raise FormatError(f"{path}: expected an object with an 'activities' list")
+    report = data.get("processingReport") or {}
+    files = list(report.get("fileStatuses", {}) or data.get("filesProcessed") or [])
+    out = []
+    for i, item in enumerate(data["activities"]):
+        where = f"{path} activities[{i}]"
+        try:
+            name, activity_id, localization = item["activity"], item["activityID"], item["localization"]
+        except (KeyError, TypeError):
+            raise FormatError(f"{where}: needs activity, activityID and localization") from None
+        if not isinstance(activity_id, int) or isinstance(activity_id, bool):
+            raise FormatError(f"{where}: activityID must be an integer")
+        if not isinstance(localization, dict) or len(localization) != 1:
+            raise FormatError(f"{where}: localization must name exactly one file")
+        ((file, signal),) = localization.items()
+        conf = None
+        if system:
+            conf = item.get("presenceConf")
+            if not isinstance(conf, int | float) or isinstance(conf, bool):
+                raise FormatError(f"{where}: presenceConf must be a number")
+            conf = float(conf)
+        out.append(Instance(name, activity_id, file, parse_signal(signal, where), conf))
+    return out, files
+
+
+def read_file_index(path: Path) -> dict[str, FileEntry]:
+    data = _load(path)
+    if not isinstance(data, dict):
+        raise FormatError(f"{path}: expected an object of file names")
+    out = {}
+    for name, entry in data.items():
+        try:
+            out[name] = FileEntry(
+                float(entry["framerate"]), parse_signal(entry["selected"], f"{path} {name}.selected")
+            )
+        except (KeyError, TypeError, ValueError):
+            raise FormatError(f"{path} {name}: needs framerate and selected") from None
+    return out
+
+
+def read_activity_index(path: Path) -> list[str]:
+    data = _load(path)
+    if not isinstance(data, dict):
+        raise FormatError(f"{path}: expected an object of activity names")
+    return list(data)
+
+
+def system_output(instances: list[Instance], files: list[str]) -> dict[str, Any]:
+    """The system-output JSON for these instances (every file reported as processed)."""
+    return {
+        "filesProcessed": files,
+        "processingReport": {
+            "fileStatuses": {f: {"status": "success", "message": ""} for f in files},
+            "siteSpecific": {},
+        },
+        "activities": [_activity(i) for i in instances],
+    }
+
+
+def reference(instances: list[Instance], files: list[str]) -> dict[str, Any]:
+    return {"filesProcessed": files, "activities": [_activity(i) for i in instances]}
+
+
+def _activity(instance: Instance) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "activity": instance.activity,
+        "activityID": instance.activity_id,
+        "localization": {instance.file: format_signal(instance.segments)},
+    }
+    if instance.conf is not None:
+        out["presenceConf"] = instance.conf
+    return out
+
+
+def file_index(entries: dict[str, FileEntry]) -> dict[str, Any]:
+    return {
+        name: {"framerate": e.framerate, "selected": format_signal(e.selected)} for name, e in entries.items()
+    }
+
+
+def activity_index(names: list[str]) -> dict[str, Any]:
+    return {name: {} for name in names}
+
+
+def write_json(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(data, indent=1))
