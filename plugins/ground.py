@@ -50,6 +50,9 @@ class GroundConfig(BaseModel):
         0.5, ge=0, description="below this speed the heading is kept, not measured"
     )
     max_range_m: float = Field(300.0, gt=0, description="farther than this from the camera's foot is invalid")
+    pixel_sigma_px: float = Field(
+        0.5, gt=0, description="image noise of a box edge; scaled by the Jacobian into position_sigma_m"
+    )
 
     @field_validator("camera")
     @classmethod
@@ -122,9 +125,10 @@ class GroundProjector:
             return []
         bottoms = np.array([((t.box_px[0] + t.box_px[2]) / 2, t.box_px[3]) for t in confirmed])
         points, codes = self.camera.back_project(bottoms)
-        jacobians, jac_codes = (
-            self.camera.ground_jacobian(bottoms) if self.config.velocity == "tracker" else (None, None)
-        )
+        jacobians, jac_codes = self.camera.ground_jacobian(bottoms)
+        # a pixel of image noise moves the ground point by up to the Jacobian's largest stretch
+        sigmas = self.config.pixel_sigma_px * np.linalg.norm(jacobians, ord=2, axis=(1, 2))
+        use_jacobian = self.config.velocity == "tracker"
         foot = self.camera.centre_m[:2]
         states = []
         for i, track in enumerate(confirmed):
@@ -145,13 +149,14 @@ class GroundProjector:
                     track,
                     memory,
                     points[i, :2],
-                    None if jacobians is None else (jacobians[i], jac_codes[i]),
+                    (jacobians[i], jac_codes[i]) if use_jacobian else None,
+                    float(sigmas[i]) if jac_codes[i] == Invalid.OK else None,
                 )
             )
         return states
 
     def _state(
-        self, frame, track: Track, memory: _TrackMemory, bottom_xy: np.ndarray, jacobian
+        self, frame, track: Track, memory: _TrackMemory, bottom_xy: np.ndarray, jacobian, sigma_m
     ) -> GroundState:
         footprint = None
         position = bottom_xy
@@ -182,6 +187,7 @@ class GroundProjector:
             vy_mps=None if velocity is None else velocity[1],
             speed_mps=speed,
             heading_rad=memory.heading_rad,
+            position_sigma_m=sigma_m,
             footprint_m=footprint,
         )
 

@@ -23,6 +23,11 @@ class GroundState(Record):
     vy_mps: float | None = None
     speed_mps: float | None = Field(None, ge=0)
     heading_rad: float | None = Field(None, description="direction of motion, counter-clockwise from +x")
+    position_sigma_m: float | None = Field(
+        None,
+        ge=0,
+        description="standard error of the position on the road, from the image noise through the camera",
+    )
     footprint_m: list[PointM] | None = Field(
         None, description="the four footprint corners on the road, when a 3D box was fitted"
     )

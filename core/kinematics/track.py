@@ -1,0 +1,165 @@
+"""One track's kinematics, computed incrementally from its ground positions.
+
+1. Velocity at each sample: the least-squares slope of x and y over a centred window. Its width
+   follows the point's ground uncertainty sigma (metres, from the camera Jacobian): the slope of
+   N points over a span T has a standard error of about sqrt(12 sigma^2 dt / T^3), so the span
+   that keeps the speed error at `speed_sigma_mps` is T = (12 sigma^2 dt / speed_sigma^2)^(1/3),
+   clamped to [min, max]. A fixed span is the special case min = max.
+2. Speed v_r = |v| and heading v_theta = atan2(vy, vx), unwrapped along the track. Below
+   `heading_min_speed_mps` the heading is undefined: it is held, and left out of the turn-rate
+   fit, so that noise at rest cannot invent a turn.
+3. Acceleration a_r and angular rate a_theta: least-squares slopes of v_r and v_theta over
+   the window t0 - w .. t0 + w.
+
+Windows are clipped to the track. With `full_windows` a sample whose window would run past either
+end of the track gets no slopes (the paper's literal rule); otherwise its window is truncated,
+so a track's first and last moments still count. Samples come out with a lag of the largest
+half-windows; `finish()` releases the rest when the track ends.
+"""
+
+import math
+from dataclasses import dataclass
+
+from traffic3d.core.kinematics.running_fit import RunningFit
+
+
+@dataclass(frozen=True)
+class KinematicsParams:
+    fps: float
+    accel_window_s: float = 0.5  # w: half-width of the slope window
+    velocity_min_span_s: float = 0.5
+    velocity_max_span_s: float = 0.5
+    speed_sigma_mps: float = 0.25
+    heading_min_speed_mps: float = 1.0
+    full_windows: bool = False
+    default_sigma_m: float = 0.1
+
+    def velocity_half_samples(self, sigma_m: float) -> int:
+        dt = 1.0 / self.fps
+        span = (12.0 * sigma_m * sigma_m * dt / (self.speed_sigma_mps**2)) ** (1.0 / 3.0)
+        span = min(max(span, self.velocity_min_span_s), self.velocity_max_span_s)
+        return max(1, round(span * self.fps / 2))
+
+    @property
+    def max_velocity_half(self) -> int:
+        return max(1, round(self.velocity_max_span_s * self.fps / 2))
+
+    @property
+    def accel_half(self) -> int:
+        return max(1, round(self.accel_window_s * self.fps))
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One sample with all its kinematics; slopes are None where no window fits."""
+
+    frame: int
+    t: float
+    speed_mps: float | None  # None where no velocity window fits
+    heading_rad: float | None  # unwrapped; None until the vehicle first moves
+    accel_mps2: float | None
+    turn_rate_radps: float | None
+
+
+class TrackKinematics:
+    """The kinematics pipeline of one track (see the module docstring)."""
+
+    def __init__(self, params: KinematicsParams):
+        self.p = params
+        self._positions = RunningFit(2)
+        self._speeds = RunningFit(1)  # weight 0 where no velocity could be fitted
+        self._headings = RunningFit(1)  # weight 0 where the heading is undefined
+        self._base = 0  # absolute index of the first entry of the lists below
+        self._frames: list[int] = []
+        self._half: list[int] = []
+        self._speed: list[float | None] = []
+        self._heading: list[float | None] = []
+        self._last_heading: float | None = None
+        self._next_velocity = 0
+        self._next_slope = 0
+
+    def add(self, frame: int, t: float, x: float, y: float, sigma_m: float | None = None) -> list[Sample]:
+        """Add a ground position; return the samples whose kinematics became final."""
+        self._positions.append(t, (x, y))
+        self._frames.append(frame)
+        self._half.append(self.p.velocity_half_samples(sigma_m or self.p.default_sigma_m))
+        return self._advance(final=False)
+
+    def finish(self) -> list[Sample]:
+        """The track ended: release every remaining sample, with truncated windows."""
+        return self._advance(final=True)
+
+    def _window(self, centre: int, half: int, count: int, fit: RunningFit):
+        lo, hi = centre - half, centre + half
+        if self.p.full_windows and (lo < 0 or hi >= count):
+            return None
+        return fit.slopes(max(lo, 0, fit.first), min(hi, count - 1))
+
+    def _advance(self, final: bool) -> list[Sample]:
+        n = len(self._positions)
+        while self._next_velocity < n:
+            j = self._next_velocity
+            half = self._half[j - self._base]
+            if j + half >= n and not final:
+                break
+            velocity = self._window(j, half, n, self._positions)
+            self._push_polar(self._positions.time(j), velocity)
+            self._next_velocity += 1
+        out = []
+        ready = self._next_velocity
+        w = self.p.accel_half
+        while self._next_slope < ready:
+            m = self._next_slope
+            if m + w >= ready and not final:
+                break
+            # in literal mode the window must lie inside the whole track, known only at the end
+            count = ready if final else m + w + 1
+            accel = self._window(m, w, count, self._speeds)
+            turn = self._window(m, w, count, self._headings)
+            i = m - self._base
+            speed = self._speed[i]
+            if accel is None:
+                turn_rate = None
+            else:
+                turn_rate = turn[0] if turn is not None else 0.0
+            out.append(
+                Sample(
+                    self._frames[i],
+                    self._speeds.time(m),
+                    speed,
+                    self._heading[i],
+                    None if accel is None else accel[0],
+                    turn_rate,
+                )
+            )
+            self._next_slope += 1
+        self._trim()
+        return out
+
+    def _push_polar(self, t: float, velocity: tuple[float, float] | None) -> None:
+        speed = None
+        heading_weight = 0.0
+        if velocity is not None:
+            vx, vy = velocity
+            speed = math.hypot(vx, vy)
+            if speed >= self.p.heading_min_speed_mps:
+                measured = math.atan2(vy, vx)
+                if self._last_heading is None:
+                    self._last_heading = measured
+                else:
+                    self._last_heading += math.remainder(measured - self._last_heading, math.tau)
+                heading_weight = 1.0
+        self._speed.append(speed)
+        self._heading.append(self._last_heading)
+        self._speeds.append(t, (speed or 0.0,), 0.0 if speed is None else 1.0)
+        self._headings.append(t, (self._last_heading or 0.0,), heading_weight)
+
+    def _trim(self) -> None:
+        keep = min(self._next_velocity - self.p.max_velocity_half, self._next_slope - self.p.accel_half) - 1
+        if keep - self._base < 256:
+            return
+        for fit in (self._positions, self._speeds, self._headings):
+            fit.trim(keep)
+        drop = keep - self._base
+        del self._frames[:drop], self._half[:drop], self._speed[:drop], self._heading[:drop]
+        self._base = keep

@@ -1,0 +1,153 @@
+"""`collision`: predicted collisions between vehicles on the road plane (Yu et al., DESIGN.md §3).
+
+Every frame, each vehicle's footprint quadrangle is moved along its ground velocity at constant
+speed, shape kept, over `horizon_s`; for each pair that is closing in, the first predicted time
+at which the two quadrangles come within `contact_margin_m` is its time to contact. A pair whose
+contact is predicted on `confirm_frames` consecutive frames, within `ttc_max_s`, becomes one
+`vehicle_collision` event naming both tracks, from the first warning to the predicted contact,
+with the time to contact and a score that rises as contact nears. A vehicle without a fitted
+footprint gets a default-sized rectangle along its heading.
+"""
+
+import math
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from traffic3d.core.actev.names import COLLISION
+from traffic3d.core.geometry.polygons import box_footprint, polygon_distance
+from traffic3d.core.hooks import hookimpl
+from traffic3d.schemas import Event, FrameMeta, GroundState
+
+
+class CollisionConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    horizon_s: float = Field(2.0, gt=0, description="how far ahead motion is predicted")
+    step_s: float = Field(0.05, gt=0, description="time step of the prediction")
+    ttc_max_s: float = Field(1.5, gt=0, description="warn when contact is predicted sooner than this")
+    contact_margin_m: float = Field(0.1, ge=0, description="footprints closer than this are in contact")
+    confirm_frames: int = Field(3, ge=1, description="consecutive frames a prediction must hold")
+    min_closing_speed_mps: float = Field(
+        0.5, ge=0, description="pairs closing slower than this are not warned"
+    )
+    default_length_m: float = Field(4.5, gt=0, description="footprint length when none was fitted")
+    default_width_m: float = Field(1.8, gt=0, description="footprint width when none was fitted")
+
+
+def time_to_contact(
+    a: np.ndarray, va: np.ndarray, b: np.ndarray, vb: np.ndarray, config: CollisionConfig
+) -> float | None:
+    """First predicted time two moving footprints come within the contact margin, or None."""
+    reach = np.linalg.norm(a.mean(0) - b.mean(0)) - (_radius(a) + _radius(b))
+    relative = np.linalg.norm(va - vb)
+    if reach > relative * config.horizon_s + config.contact_margin_m:
+        return None  # cannot meet within the horizon
+    for tau in np.arange(0.0, config.horizon_s + 1e-9, config.step_s):
+        if polygon_distance(a + va * tau, b + vb * tau) <= config.contact_margin_m:
+            return float(tau)
+    return None
+
+
+def _radius(footprint: np.ndarray) -> float:
+    return float(np.linalg.norm(footprint - footprint.mean(0), axis=1).max())
+
+
+class _Pair:
+    __slots__ = ("closing_mps", "first_frame", "last_frame", "reported", "streak", "ttc_s")
+
+    def __init__(self, frame: int):
+        self.first_frame = frame
+        self.last_frame = frame
+        self.streak = 0
+        self.ttc_s = math.inf
+        self.closing_mps = 0.0
+        self.reported = False
+
+
+class CollisionEvents:
+    """Pairs of vehicles predicted to collide, warned before contact."""
+
+    name = "collision"
+    config_model = CollisionConfig
+
+    def __init__(self, config: CollisionConfig):
+        self.config = config
+        self.pairs: dict[tuple[int, int], _Pair] = {}
+        self.fps = 30.0
+
+    @hookimpl
+    def traffic3d_stream_start(self, stream):
+        self.pairs = {}
+        self.fps = stream.fps
+
+    def _shape(self, s: GroundState) -> tuple[np.ndarray, np.ndarray] | None:
+        velocity = np.array([s.vx_mps or 0.0, s.vy_mps or 0.0])
+        if s.footprint_m is not None:
+            return np.array(s.footprint_m), velocity
+        if s.heading_rad is None:
+            return None
+        centre = np.array([s.x_m, s.y_m])
+        return box_footprint(
+            centre, s.heading_rad, self.config.default_length_m, self.config.default_width_m
+        ), velocity
+
+    @hookimpl
+    def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
+        shapes = {}
+        for s in states:
+            if s.valid:
+                shape = self._shape(s)
+                if shape is not None:
+                    shapes[s.track_id] = shape
+        ids = sorted(shapes)
+        seen = set()
+        events = []
+        for i, a_id in enumerate(ids):
+            for b_id in ids[i + 1 :]:
+                (a, va), (b, vb) = shapes[a_id], shapes[b_id]
+                direction = b.mean(0) - a.mean(0)
+                gap = np.linalg.norm(direction)
+                closing = (
+                    float(-(vb - va) @ direction / gap) if gap > 1e-9 else float(np.linalg.norm(vb - va))
+                )
+                ttc = time_to_contact(a, va, b, vb, self.config)
+                key = (a_id, b_id)
+                if (
+                    ttc is None
+                    or ttc > self.config.ttc_max_s
+                    or (closing < self.config.min_closing_speed_mps and ttc > 0)
+                ):
+                    continue
+                seen.add(key)
+                pair = self.pairs.get(key) or self.pairs.setdefault(key, _Pair(frame.frame))
+                pair.streak += 1
+                pair.last_frame = frame.frame
+                pair.ttc_s = min(pair.ttc_s, ttc)
+                pair.closing_mps = max(pair.closing_mps, closing)
+                if pair.streak >= self.config.confirm_frames and not pair.reported:
+                    pair.reported = True
+                    events.append(self._event(frame.frame, key, pair, ttc))
+        for key in [k for k, p in self.pairs.items() if k not in seen and not p.reported]:
+            del self.pairs[key]  # a warning that did not hold
+        return events
+
+    def _event(self, frame: int, key: tuple[int, int], pair: _Pair, ttc: float) -> Event:
+        contact = frame + math.ceil(ttc * self.fps)
+        score = max(0.0, min(1.0, 1.0 - ttc / self.config.horizon_s))
+        return Event(
+            frame=frame,
+            event_type=COLLISION,
+            start_frame=pair.first_frame,
+            end_frame=contact,
+            track_ids=list(key),
+            score=score,
+            attributes={"time_to_contact_s": ttc, "closing_speed_mps": pair.closing_mps},
+        )
+
+    @hookimpl
+    def traffic3d_stream_end(self, last_frame):
+        self.pairs = {}
+        return []
+
+
+traffic3d_plugin = CollisionEvents

@@ -1,0 +1,199 @@
+"""`kinematic`: training-free vehicle events from ground-plane kinematics (Yu et al., DESIGN.md §3).
+
+Per track: velocity from the ground positions (a least-squares window whose span follows the
+position's uncertainty), speed and unwrapped heading, and sliding-window least-squares slopes
+of both (acceleration and angular rate); then the turning model (left, right, U-turn) and the
+linear model (starts, stops) with their trigger, border and valid conditions.
+
+The eleven physical parameters are the paper's; the method switches below them choose between
+the paper's literal measures and the extensions documented in `core/kinematics/`. An event is
+emitted at the first frame at which its end (and, for settled measures, the context after it)
+is known; a track unseen for `track_gap_s` is closed and its open runs are decided.
+"""
+
+import math
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from traffic3d.core.hooks import hookimpl
+from traffic3d.core.kinematics.rules import LinearDetector, LinearParams, TurnDetector, TurnParams
+from traffic3d.core.kinematics.track import KinematicsParams, TrackKinematics
+from traffic3d.schemas import Event, FrameMeta, GroundState
+
+
+class KinematicConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    # -- the turning model ---------------------------------------------------------------
+    turn_rate_trigger_degps: float = Field(15.0, gt=0, description="angular rate that starts a turn")
+    turn_rate_border_degps: float = Field(5.0, gt=0, description="angular rate that still counts as turning")
+    turn_speed_min_mps: float = Field(
+        1.0, ge=0, description="slower than this, heading changes are not turns"
+    )
+    turn_duration_min_s: float = Field(1.0, ge=0, description="shortest turn")
+    turn_angle_min_deg: float = Field(30.0, gt=0, description="smallest heading change that is a turn")
+    turn_angle_max_deg: float = Field(135.0, gt=0, description="larger heading changes are U-turns")
+    # -- the linear model ----------------------------------------------------------------
+    accel_trigger_mps2: float = Field(0.8, gt=0, description="acceleration that starts a start or stop")
+    accel_border_mps2: float = Field(0.3, gt=0, description="acceleration that still counts")
+    linear_duration_min_s: float = Field(1.0, ge=0, description="shortest start or stop")
+    stop_speed_max_mps: float = Field(0.5, gt=0, description="at or below this a vehicle is at rest")
+    move_speed_min_mps: float = Field(2.0, gt=0, description="at or above this a vehicle is moving")
+    # -- method ---------------------------------------------------------------------------
+    window_s: float = Field(0.5, gt=0, description="w: half-width of the slope windows")
+    velocity_span_min_s: float = Field(0.7, gt=0, description="shortest span the velocity is fitted over")
+    velocity_span_max_s: float = Field(
+        0.7, gt=0, description="longest span (reached where a point is far and uncertain)"
+    )
+    speed_sigma_mps: float = Field(0.25, gt=0, description="speed error the velocity span is chosen to reach")
+    default_position_sigma_m: float = Field(
+        0.1, gt=0, description="position error when the projector gives none"
+    )
+    heading_min_speed_mps: float = Field(
+        1.0, ge=0, description="below this the heading is held, not measured"
+    )
+    full_windows: bool = Field(
+        True, description="slopes only where the whole window lies inside the track (the paper)"
+    )
+    turn_angle: Literal["border", "settled"] = Field(
+        "border", description="turn angle over the border run, or between settled headings"
+    )
+    end_speeds: Literal["ends", "settled"] = Field(
+        "ends", description="speeds at the run's ends, or over settled spans around it"
+    )
+    settle_s: float = Field(1.0, gt=0, description="span before and after a run for the settled measures")
+    border_gap_s: float = Field(0.0, ge=0, description="a border run survives dips shorter than this")
+    track_gap_s: float = Field(1.0, gt=0, description="a track unseen this long has ended")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "KinematicConfig":
+        if self.turn_rate_border_degps > self.turn_rate_trigger_degps:
+            raise ValueError("turn_rate_border_degps must not exceed turn_rate_trigger_degps")
+        if self.accel_border_mps2 > self.accel_trigger_mps2:
+            raise ValueError("accel_border_mps2 must not exceed accel_trigger_mps2")
+        if self.turn_angle_min_deg >= self.turn_angle_max_deg:
+            raise ValueError("turn_angle_min_deg must be below turn_angle_max_deg")
+        if self.stop_speed_max_mps >= self.move_speed_min_mps:
+            raise ValueError("stop_speed_max_mps must be below move_speed_min_mps")
+        if self.velocity_span_min_s > self.velocity_span_max_s:
+            raise ValueError("velocity_span_min_s must not exceed velocity_span_max_s")
+        return self
+
+    def turn_params(self) -> TurnParams:
+        return TurnParams(
+            math.radians(self.turn_rate_trigger_degps),
+            math.radians(self.turn_rate_border_degps),
+            self.turn_speed_min_mps,
+            self.turn_duration_min_s,
+            self.turn_angle_min_deg,
+            self.turn_angle_max_deg,
+            self.turn_angle,
+            self.settle_s,
+            self.border_gap_s,
+        )
+
+    def linear_params(self) -> LinearParams:
+        return LinearParams(
+            self.accel_trigger_mps2,
+            self.accel_border_mps2,
+            self.linear_duration_min_s,
+            self.stop_speed_max_mps,
+            self.move_speed_min_mps,
+            self.end_speeds,
+            self.settle_s,
+            self.border_gap_s,
+        )
+
+    def kinematics_params(self, fps: float) -> KinematicsParams:
+        return KinematicsParams(
+            fps=fps,
+            accel_window_s=self.window_s,
+            velocity_min_span_s=self.velocity_span_min_s,
+            velocity_max_span_s=self.velocity_span_max_s,
+            speed_sigma_mps=self.speed_sigma_mps,
+            heading_min_speed_mps=self.heading_min_speed_mps,
+            full_windows=self.full_windows,
+            default_sigma_m=self.default_position_sigma_m,
+        )
+
+
+class _Track:
+    __slots__ = ("kinematics", "last_seen_s", "linear", "turn")
+
+    def __init__(self, config: KinematicConfig, fps: float):
+        self.kinematics = TrackKinematics(config.kinematics_params(fps))
+        self.turn = TurnDetector(config.turn_params())
+        self.linear = LinearDetector(config.linear_params())
+        self.last_seen_s = 0.0
+
+    def feed(self, samples) -> list:
+        out = []
+        for sample in samples:
+            out += self.turn.push(sample)
+            out += self.linear.push(sample)
+        return out
+
+    def close(self) -> list:
+        out = self.feed(self.kinematics.finish())
+        return out + self.turn.finish() + self.linear.finish()
+
+
+class KinematicEvents:
+    """Turns, U-turns, starts and stops of every track, decided by the paper's kinematic rules."""
+
+    name = "kinematic"
+    config_model = KinematicConfig
+
+    def __init__(self, config: KinematicConfig):
+        self.config = config
+        self.fps = 30.0
+        self.tracks: dict[int, _Track] = {}
+
+    @hookimpl
+    def traffic3d_stream_start(self, stream):
+        self.fps = stream.fps
+        self.tracks = {}
+
+    @hookimpl
+    def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
+        found = []
+        for state in states:
+            if not state.valid:
+                continue
+            track = self.tracks.get(state.track_id)
+            if track is None:
+                track = self.tracks[state.track_id] = _Track(self.config, self.fps)
+            track.last_seen_s = frame.timestamp_s
+            samples = track.kinematics.add(
+                state.frame, frame.timestamp_s, state.x_m, state.y_m, state.position_sigma_m
+            )
+            found += [(state.track_id, c) for c in track.feed(samples)]
+        gone = [
+            k for k, t in self.tracks.items() if frame.timestamp_s - t.last_seen_s > self.config.track_gap_s
+        ]
+        for track_id in gone:
+            found += [(track_id, c) for c in self.tracks.pop(track_id).close()]
+        return [self._event(frame.frame, track_id, c) for track_id, c in found]
+
+    @hookimpl
+    def traffic3d_stream_end(self, last_frame: FrameMeta | None) -> list[Event]:
+        found = [(k, c) for k, t in sorted(self.tracks.items()) for c in t.close()]
+        self.tracks = {}
+        if last_frame is None:
+            return []
+        return [self._event(last_frame.frame, track_id, c) for track_id, c in found]
+
+    @staticmethod
+    def _event(frame: int, track_id: int, candidate) -> Event:
+        return Event(
+            frame=frame,
+            event_type=candidate.event_type,
+            start_frame=candidate.start_frame,
+            end_frame=candidate.end_frame,
+            track_ids=[track_id],
+            score=candidate.score,
+            attributes=candidate.attributes,
+        )
+
+
+traffic3d_plugin = KinematicEvents
