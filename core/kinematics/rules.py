@@ -142,7 +142,7 @@ class TurnDetector:
             if run.start.heading_rad is None or run.last.heading_rad is None:
                 return None
             return math.degrees(-math.remainder(-(run.last.heading_rad - run.start.heading_rad), math.tau))
-        before = _mean_heading(run.before + [run.start])
+        before = _mean_heading([*run.before, run.start])
         after = _mean_heading([run.last, *run.after])
         if before is None or after is None:
             return None

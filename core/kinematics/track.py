@@ -118,10 +118,7 @@ class TrackKinematics:
             turn = self._window(m, w, count, self._headings)
             i = m - self._base
             speed = self._speed[i]
-            if accel is None:
-                turn_rate = None
-            else:
-                turn_rate = turn[0] if turn is not None else 0.0
+            turn_rate = None if accel is None else turn[0] if turn is not None else 0.0
             out.append(
                 Sample(
                     self._frames[i],
