@@ -65,6 +65,12 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", type=Path, help="folder for the run and overhead.json")
     b.add_argument("--frames", type=int, default=20000)
     b.add_argument("--records", type=int, default=20, help="records per frame and stage")
+    b = benches.add_parser("meva", help="annotated MEVA tracks through the projector and event rules, scored")
+    b.add_argument("--data", type=Path, required=True, help="a folder laid out like shared/data/meva")
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--config", type=Path, default=Path("configs/meva.yaml"), help="the run template")
+    b.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    b.add_argument("--workers", type=int, default=2, help="clips run in this many processes")
     return parser
 
 
@@ -168,6 +174,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from traffic3d.core.bench.overhead import bench_overhead
 
         bench_overhead(args.output, frames=args.frames, records=args.records)
+    elif args.bench == "meva":
+        from traffic3d.core.bench.meva import bench_meva
+
+        result = bench_meva(args.data, args.output, args.config, args.overrides, args.workers)
+        print(format_summary(result))
+        print(
+            f"meva: {result['clips']} clips, {result['minutes']:.1f} min of video, {result['vehicle_frames']} vehicle-frames in {result['seconds']:.1f} s"
+        )
     return 0
 
 

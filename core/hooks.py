@@ -49,8 +49,9 @@ def traffic3d_stream_start(stream: StreamInfo) -> None:
 
 
 @hookspec(firstresult=True)
-def traffic3d_detect(frame: FrameMeta, image: np.ndarray) -> list[Detection]:
-    """Called once per frame, in frame order, with the decoded BGR image (H x W x 3, uint8).
+def traffic3d_detect(frame: FrameMeta, image: np.ndarray | None) -> list[Detection]:
+    """Called once per frame, in frame order, with the decoded BGR image (H x W x 3, uint8),
+    or None when the source has no pixels (a `timeline` for annotation-driven runs).
 
     Return every object found in this frame (an empty list for none), each with
     `frame == frame.frame`. Must not keep references to `image` past the call.

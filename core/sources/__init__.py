@@ -1,4 +1,5 @@
-"""Frame sources: a video file, a folder of images, a camera, a stream URL, a synthetic pattern.
+"""Frame sources: a video file, a folder of images, a camera, a stream URL, a synthetic pattern,
+and a timeline without pixels (for annotation-driven runs).
 
 Each yields `(FrameMeta, image)` in frame order. `SourceConfig` is the `source:` block of a run
 config, told apart by its `kind`.
@@ -13,10 +14,16 @@ from traffic3d.core.sources.base import Source
 from traffic3d.core.sources.capture import CameraSourceConfig, LiveCaptureSource, UrlSourceConfig
 from traffic3d.core.sources.images import ImageFolderSource, ImagesSourceConfig
 from traffic3d.core.sources.synthetic import SyntheticSource, SyntheticSourceConfig
+from traffic3d.core.sources.timeline import TimelineSource, TimelineSourceConfig
 from traffic3d.core.sources.video import VideoFileSource, VideoSourceConfig
 
 SourceConfig = Annotated[
-    VideoSourceConfig | ImagesSourceConfig | CameraSourceConfig | UrlSourceConfig | SyntheticSourceConfig,
+    VideoSourceConfig
+    | ImagesSourceConfig
+    | CameraSourceConfig
+    | UrlSourceConfig
+    | SyntheticSourceConfig
+    | TimelineSourceConfig,
     Field(discriminator="kind"),
 ]
 
@@ -32,6 +39,8 @@ def open_source(config: SourceConfig) -> Source:
             return LiveCaptureSource(config)
         case SyntheticSourceConfig():
             return SyntheticSource(config)
+        case TimelineSourceConfig():
+            return TimelineSource(config)
     raise TypeError(f"no source for {config!r}")
 
 

@@ -1,0 +1,200 @@
+"""`traffic3d bench meva`: the annotated vehicle tracks of every clip through the projector and
+the event rules, scored with the ActEV metrics against the clips' annotated activities.
+
+Each clip is an ordinary run (a timeline source, the `none` detector, the `kpf_tracks` tracker,
+the `ground` projector, the config's event plugins) in `OUT/runs/<clip>`, so
+`traffic3d rerun OUT/runs/<clip> --from events --set ...` works on it. Any folder laid out like
+the shared MEVA set works: one folder per clip with `geom.yml`, `types.yml`, `activities.yml`
+and `camera.krtd`, and a `clips.csv` with each clip's frame size.
+"""
+
+import csv
+import json
+import re
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from traffic3d.core.actev.files import (
+    FileEntry,
+    activity_index,
+    file_index,
+    reference,
+    system_output,
+    write_json,
+)
+from traffic3d.core.actev.instances import activity_instances, event_instances
+from traffic3d.core.actev.names import TARGET_ACTIVITIES
+from traffic3d.core.actev.nist_frames import selected_all
+from traffic3d.core.actev.report import summary, write_report
+from traffic3d.core.actev.scoring import score
+from traffic3d.core.errors import ConfigError, FormatError
+from traffic3d.core.formats.kpf import read_activities
+from traffic3d.core.runtime.config import apply_overrides, read_yaml, validate_config
+from traffic3d.core.runtime.eventlog import read_records
+from traffic3d.core.runtime.runner import run
+from traffic3d.schemas import Event
+
+FPS = 30.0
+PAPER = {  # DESIGN.md §4: the paper's training-free system on MEVA
+    "vehicle_turns_left": (0.36, 0.68, 0.24),
+    "vehicle_turns_right": (0.47, 0.85, 0.25),
+    "vehicle_makes_u_turn": (0.53, 0.98, 0.40),
+    "vehicle_starts": (0.52, 0.43, 0.26),
+    "vehicle_stops": (0.68, 0.12, 0.12),
+}
+PAPER_MEAN_PMISS = 0.60
+_CLIP_TIME = re.compile(r"\.(\d\d)-(\d\d)-(\d\d)\.(\d\d)-(\d\d)-(\d\d)\.")
+
+
+@dataclass
+class Clip:
+    name: str
+    folder: Path
+    camera: str
+    width_px: int
+    height_px: int
+    frames: int
+
+
+def clip_seconds(name: str) -> float:
+    match = _CLIP_TIME.search(name)
+    if not match:
+        raise FormatError(
+            f"clip name {name!r} has no start and end time (date.HH-MM-SS.HH-MM-SS.site.camera)"
+        )
+    h0, m0, s0, h1, m1, s1 = map(int, match.groups())
+    return (h1 * 3600 + m1 * 60 + s1) - (h0 * 3600 + m0 * 60 + s0)
+
+
+def discover(data: Path) -> list[Clip]:
+    table = data / "clips.csv"
+    if not table.is_file():
+        raise FormatError(f"{data} has no clips.csv (one row per clip with its frame_size)")
+    sizes = {}
+    with table.open() as f:
+        for row in csv.DictReader(f):
+            match = re.match(r"\s*(\d+)x(\d+)", row.get("frame_size", ""))
+            if not match:
+                raise FormatError(f"{table}: clip {row.get('clip')} has no frame_size WxH")
+            sizes[row["clip"]] = (int(match.group(1)), int(match.group(2)))
+    clips = []
+    for folder in sorted(p for p in data.iterdir() if (p / "geom.yml").is_file()):
+        if folder.name not in sizes:
+            raise FormatError(f"{table} has no row for clip {folder.name}")
+        width, height = sizes[folder.name]
+        frames = round(clip_seconds(folder.name) * FPS)
+        clips.append(Clip(folder.name, folder, folder.name.rsplit(".", 1)[-1], width, height, frames))
+    if not clips:
+        raise FormatError(f"{data} holds no clip folders (with geom.yml)")
+    return clips
+
+
+def clip_config(clip: Clip, template: dict[str, Any], out: Path, overrides: list[str]) -> dict[str, Any]:
+    run_template = json.loads(json.dumps(template.get("run", {})))
+    camera_settings = dict((template.get("cameras") or {}).get(clip.camera, {}))
+    config = {
+        "source": {
+            "kind": "timeline",
+            "name": clip.name,
+            "frames": clip.frames,
+            "fps": FPS,
+            "width_px": clip.width_px,
+            "height_px": clip.height_px,
+        },
+        "detector": {"plugin": "none"},
+        "tracker": {
+            "plugin": "kpf_tracks",
+            "kpf_tracks": {"geom": str(clip.folder / "geom.yml"), "types": str(clip.folder / "types.yml")},
+        },
+        **run_template,
+        "output": {"dir": str(out / "runs" / clip.name), "batch_frames": 900},
+    }
+    ground = config.setdefault("projector", {"plugin": "ground"}).setdefault("ground", {})
+    ground["camera"] = str(clip.folder / "camera.krtd")
+    ground.update(camera_settings)
+    return apply_overrides(config, overrides)
+
+
+def _run_clip(config: dict[str, Any]) -> tuple[list[dict], float, int]:
+    loaded = validate_config(config, f"bench meva ({config['source']['name']})", Path.cwd())
+    start = time.perf_counter()
+    manifest = run(loaded, Path(config["output"]["dir"]), force=True)
+    seconds = time.perf_counter() - start
+    events = read_records(Path(config["output"]["dir"]) / "events.arrow", Event)
+    return [e.model_dump() for e in events], seconds, manifest.counts.get("ground", 0)
+
+
+def bench_meva(
+    data: Path,
+    out: Path,
+    config_path: Path,
+    overrides: list[str],
+    workers: int = 2,
+    protocol: str = "ActEV19_AD_V2",
+) -> dict:
+    start = time.perf_counter()
+    data, out = data.resolve(), out.resolve()
+    template = read_yaml(config_path)
+    unknown = set(template) - {"cameras", "run"}
+    if unknown:
+        raise ConfigError(f"{config_path}: {sorted(unknown)[0]}: unknown key (known: cameras, run)")
+    clips = discover(data)
+    out.mkdir(parents=True, exist_ok=True)
+    configs = [clip_config(c, template, out, overrides) for c in clips]
+    validate_config(configs[0], str(config_path), config_path.parent)  # fail fast on a bad template
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        results = list(pool.map(_run_clip, configs))
+    names = set(TARGET_ACTIVITIES)
+    refs, systems, index = [], [], {}
+    run_seconds = vehicle_frames = 0.0
+    for clip, (events, seconds, ground_count) in zip(clips, results, strict=True):
+        refs += activity_instances(
+            read_activities(clip.folder / "activities.yml"), clip.name, names, len(refs) + 1
+        )
+        systems += event_instances(
+            [Event.model_validate(e) for e in events], clip.name, len(systems) + 1, names
+        )
+        index[clip.name] = FileEntry(FPS, selected_all(clip.frames))
+        run_seconds += seconds
+        vehicle_frames += ground_count
+    files = list(index)
+    write_json(out / "ref.json", reference(refs, files))
+    write_json(out / "sys.json", system_output(systems, files))
+    write_json(out / "file-index.json", file_index(index))
+    write_json(out / "activity-index.json", activity_index(list(TARGET_ACTIVITIES)))
+    result = score(refs, systems, index, list(TARGET_ACTIVITIES), protocol, files)
+    write_report(result, out / "scoring")
+    data_summary = summary(result)
+    data_summary["seconds"] = round(time.perf_counter() - start, 2)
+    data_summary["clips"] = len(clips)
+    data_summary["vehicle_frames"] = int(vehicle_frames)
+    data_summary["run_seconds_summed_over_workers"] = round(run_seconds, 2)
+    data_summary["config"] = str(config_path)
+    data_summary["overrides"] = overrides
+    (out / "scores.json").write_text(json.dumps(data_summary, indent=2))
+    (out / "table.md").write_text(table_markdown(data_summary))
+    return data_summary
+
+
+def table_markdown(data: dict) -> str:
+    lines = [
+        f"MEVA: {data['clips']} clips, {data['minutes']:.1f} min, protocol {data['protocol']}, scored at the lowest threshold (every detection).",
+        "",
+        "| event | n_ref | n_sys | Pmiss | Rfa (/min) | Tfa | paper Pmiss | paper Rfa | paper Tfa |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, a in data["activities"].items():
+        paper = PAPER.get(name, (None, None, None))
+        lines.append(
+            f"| {name} | {a['n_ref']} | {a['n_sys']} | {a['p_miss']:.2f} | {a['rfa']:.2f} | {a['tfa']:.2f} | "
+            + " | ".join("-" if v is None else f"{v:.2f}" for v in paper)
+            + " |"
+        )
+    m = data["mean"]
+    lines.append(
+        f"| mean | | | {m['p_miss']:.2f} | {m['rfa']:.2f} | {m['tfa']:.2f} | {PAPER_MEAN_PMISS:.2f} | | |"
+    )
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,42 @@
+"""A timeline: frames with times and a size but no pixels, for runs whose tracks come from
+annotations (the MEVA benchmark) rather than from a detector. Each frame's image is None."""
+
+from collections.abc import Iterator
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from traffic3d.core.hooks import StreamInfo
+from traffic3d.core.sources.base import Source
+from traffic3d.schemas import FrameMeta
+
+
+class TimelineSourceConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    kind: Literal["timeline"]
+    name: str = Field(min_length=1, description="what the frames belong to, e.g. a clip name")
+    frames: int = Field(ge=0)
+    fps: float = Field(gt=0)
+    width_px: int = Field(gt=0)
+    height_px: int = Field(gt=0)
+
+
+class TimelineSource(Source):
+    def __init__(self, config: TimelineSourceConfig):
+        self.config = config
+        self.description = f"timeline:{config.name}"
+        self.info = StreamInfo(self.description, config.fps, config.width_px, config.height_px)
+
+    def frames(self) -> Iterator[tuple[FrameMeta, None]]:
+        c = self.config
+        for index in range(c.frames):
+            yield (
+                FrameMeta(
+                    frame=index,
+                    source=self.description,
+                    timestamp_s=index / c.fps,
+                    width_px=c.width_px,
+                    height_px=c.height_px,
+                ),
+                None,
+            )
