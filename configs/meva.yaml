@@ -40,4 +40,6 @@ run:
       end_speeds: settled           # rest and motion read over a second around the run
       settle_s: 1.0
       border_gap_s: 0.5             # a turn or a braking does not pause for less than half a second
+      track_ends: evidence          # vehicles do not appear or vanish at speed (see core/kinematics/rules.py)
+      track_end_reach_s: 5.0        # MEVA: a stop begins "up to 5 s" before rest; no final approach is slower
       track_gap_s: 1.0

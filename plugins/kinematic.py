@@ -63,6 +63,13 @@ class KinematicConfig(BaseModel):
     )
     settle_s: float = Field(1.0, gt=0, description="span before and after a run for the settled measures")
     border_gap_s: float = Field(0.0, ge=0, description="a border run survives dips shorter than this")
+    track_ends: Literal["missing", "evidence"] = Field(
+        "missing",
+        description="whether a track's first and last moments say the vehicle was at rest beyond them",
+    )
+    track_end_reach_s: float = Field(
+        5.0, gt=0, description="longest slow approach to rest before a track ends (evidence)"
+    )
     track_gap_s: float = Field(1.0, gt=0, description="a track unseen this long has ended")
 
     @model_validator(mode="after")
@@ -81,27 +88,29 @@ class KinematicConfig(BaseModel):
 
     def turn_params(self) -> TurnParams:
         return TurnParams(
-            math.radians(self.turn_rate_trigger_degps),
-            math.radians(self.turn_rate_border_degps),
-            self.turn_speed_min_mps,
-            self.turn_duration_min_s,
-            self.turn_angle_min_deg,
-            self.turn_angle_max_deg,
-            self.turn_angle,
-            self.settle_s,
-            self.border_gap_s,
+            trigger_radps=math.radians(self.turn_rate_trigger_degps),
+            border_radps=math.radians(self.turn_rate_border_degps),
+            speed_min_mps=self.turn_speed_min_mps,
+            duration_min_s=self.turn_duration_min_s,
+            angle_min_deg=self.turn_angle_min_deg,
+            angle_max_deg=self.turn_angle_max_deg,
+            angle=self.turn_angle,
+            settle_s=self.settle_s,
+            gap_s=self.border_gap_s,
         )
 
     def linear_params(self) -> LinearParams:
         return LinearParams(
-            self.accel_trigger_mps2,
-            self.accel_border_mps2,
-            self.linear_duration_min_s,
-            self.stop_speed_max_mps,
-            self.move_speed_min_mps,
-            self.end_speeds,
-            self.settle_s,
-            self.border_gap_s,
+            trigger_mps2=self.accel_trigger_mps2,
+            border_mps2=self.accel_border_mps2,
+            duration_min_s=self.linear_duration_min_s,
+            stop_speed_max_mps=self.stop_speed_max_mps,
+            move_speed_min_mps=self.move_speed_min_mps,
+            speeds=self.end_speeds,
+            settle_s=self.settle_s,
+            gap_s=self.border_gap_s,
+            track_ends=self.track_ends,
+            track_end_reach_s=self.track_end_reach_s,
         )
 
     def kinematics_params(self, fps: float) -> KinematicsParams:

@@ -14,6 +14,15 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
 * speeds at the ends, `ends`: v_r(t_s) and v_r(t_e) (the paper); `settled`: the lowest and
   highest speed over `settle_s` before t_s and after t_e, so a vehicle that creeps the last
   metre after the braking phase still counts as stopped.
+* track ends, `missing` (the paper): a run is judged on the speeds it reached; `evidence`: a
+  vehicle does not appear or vanish at speed. A braking run after which the vehicle stays slower
+  than `move_speed_min` until its track ends, within `track_end_reach_s`, ends at rest at the
+  track's end; an acceleration run before which the vehicle was slower than that since its
+  track began, within `track_end_reach_s`, began at rest at the track's start. (Annotated tracks
+  begin "when motion is evident" and end "when motion has stopped"; a background-subtraction
+  detector sees a vehicle only while it moves; and boxes interpolated between key frames make
+  the last metres of a stop look like a creep.) Such inferred events score at most 0.5, below
+  observed ones.
 """
 
 import math
@@ -48,6 +57,8 @@ class LinearParams:
     speeds: Literal["ends", "settled"] = "ends"
     settle_s: float = 1.0
     gap_s: float = 0.0
+    track_ends: Literal["missing", "evidence"] = "missing"
+    track_end_reach_s: float = 5.0
 
 
 @dataclass(frozen=True)
@@ -66,7 +77,8 @@ class _Run:
     triggered: bool
     before: list[Sample]
     after: list[Sample]
-    closed_at: float | None = None  # time of the first sample past the run
+    at_track_end: bool = False  # the run was still open when the track ended
+    slow_before: bool = False  # the vehicle was slower than move_speed_min from the track's start to here
 
 
 class _RunDetector:
@@ -112,6 +124,7 @@ class _RunDetector:
     def finish(self) -> list[_Run]:
         done = list(self.pending)
         if self.run is not None and self.run.triggered:
+            self.run.at_track_end = True
             done.append(self.run)
         self.pending, self.run = [], None
         return done
@@ -177,13 +190,32 @@ class LinearDetector:
     def __init__(self, params: LinearParams):
         self.p = params
         self.runs = _RunDetector(params.settle_s, params.gap_s, params.speeds == "settled")
+        self.first: Sample | None = None
+        self.last: Sample | None = None
+        self.slow_so_far = True  # every speed since the track began was below move_speed_min
+        self.held: list[tuple[_Run, tuple[float, float, float, float]]] = []  # stops awaiting the track's end
 
     def push(self, s: Sample) -> list[Candidate]:
+        if self.first is None:
+            self.first = s
+        self.last = s
+        slow = s.speed_mps is None or s.speed_mps < self.p.move_speed_min_mps
         accel = abs(s.accel_mps2) if s.accel_mps2 is not None else -1.0
-        return self._classify(self.runs.push(s, accel >= self.p.border_mps2, accel >= self.p.trigger_mps2))
+        opened = self.runs.run is None
+        closed = self.runs.push(s, accel >= self.p.border_mps2, accel >= self.p.trigger_mps2)
+        if opened and self.runs.run is not None:
+            self.runs.run.slow_before = self.slow_so_far and slow
+        self.slow_so_far &= slow
+        # a held stop is dropped when the vehicle speeds up again or the wait runs out
+        self.held = [(r, sp) for r, sp in self.held if slow and s.t - r.last.t <= self.p.track_end_reach_s]
+        return self._classify(closed)
 
     def finish(self) -> list[Candidate]:
-        return self._classify(self.runs.finish())
+        out = self._classify(self.runs.finish(), at_end=True)
+        for run, speeds in self.held:  # the track ended without the vehicle moving off again
+            out.append(self._stop(run, speeds[1], 0.0, self.last.frame, inferred=True))
+        self.held = []
+        return out
 
     def _speeds(self, run: _Run) -> tuple[float, float, float, float] | None:
         """(lowest, highest) speed at the start, then at the end."""
@@ -196,42 +228,70 @@ class LinearDetector:
             return None
         return min(before), max(before), min(after), max(after)
 
-    def _classify(self, runs: list[_Run]) -> list[Candidate]:
+    def _classify(self, runs: list[_Run], at_end: bool = False) -> list[Candidate]:
         out = []
         p = self.p
+        evidence = p.track_ends == "evidence"
         for run in runs:
             duration = run.last.t - run.start.t
             speeds = self._speeds(run)
             if speeds is None or duration < p.duration_min_s:
                 continue
             start_low, start_high, end_low, end_high = speeds
-            starts = start_low <= p.stop_speed_max_mps and end_high >= p.move_speed_min_mps
-            stops = start_high >= p.move_speed_min_mps and end_low <= p.stop_speed_max_mps
-            if starts and stops:  # both readings fit: go by which end is slower
-                starts, stops = start_low < end_low, start_low >= end_low
-            attributes = {
-                "duration_s": duration,
-                "speed_start_mps": start_low if starts else start_high,
-                "speed_end_mps": end_high if starts else end_low,
-            }
-            if starts:
-                out.append(
-                    Candidate(
-                        STARTS,
-                        run.start.frame,
-                        run.last.frame,
-                        max(0.0, 1.0 - start_low / p.stop_speed_max_mps),
-                        attributes,
-                    )
-                )
-            elif stops:
-                out.append(
-                    Candidate(
-                        STOPS,
-                        run.start.frame,
-                        run.last.frame,
-                        max(0.0, 1.0 - end_low / p.stop_speed_max_mps),
-                        attributes,
-                    )
-                )
+            began_at_rest = (
+                evidence
+                and start_low > p.stop_speed_max_mps
+                and run.slow_before
+                and run.start.t - self.first.t <= p.track_end_reach_s
+            )
+            if start_low <= p.stop_speed_max_mps or began_at_rest:
+                if end_high >= p.move_speed_min_mps and (start_low <= end_low or began_at_rest):
+                    out.append(self._start(run, start_low, end_high, inferred=began_at_rest))
+                    continue
+            if start_high >= p.move_speed_min_mps:
+                if end_low <= p.stop_speed_max_mps:
+                    out.append(self._stop(run, start_high, end_low, run.last.frame, inferred=False))
+                elif evidence and end_low < p.move_speed_min_mps:
+                    if at_end:  # the track ends right here, slow: it came to rest
+                        out.append(
+                            self._stop(run, start_high, 0.0, self.last.frame, inferred=True, seen_low=end_low)
+                        )
+                    else:
+                        self.held.append((run, speeds))
         return out
+
+    def _start(self, run: _Run, low: float, high: float, inferred: bool) -> Candidate:
+        first = self.first.frame if inferred else run.start.frame
+        if inferred:  # ranked below observed starts: how slow the first seen speed was
+            score = 0.5 * max(0.0, 1.0 - low / self.p.move_speed_min_mps)
+        else:
+            score = max(0.0, 1.0 - low / self.p.stop_speed_max_mps)
+        attributes = {
+            "duration_s": run.last.t - run.start.t,
+            "speed_start_mps": low,
+            "speed_end_mps": high,
+            "inferred_from_track_end": float(inferred),
+        }
+        return Candidate(STARTS, first, run.last.frame, score, attributes)
+
+    def _stop(
+        self,
+        run: _Run,
+        high: float,
+        low: float,
+        end_frame: int,
+        inferred: bool,
+        seen_low: float | None = None,
+    ) -> Candidate:
+        if inferred:
+            seen = seen_low if seen_low is not None else (self.last.speed_mps or 0.0)
+            score = 0.5 * max(0.0, 1.0 - seen / self.p.move_speed_min_mps)
+        else:
+            score = max(0.0, 1.0 - low / self.p.stop_speed_max_mps)
+        attributes = {
+            "duration_s": run.last.t - run.start.t,
+            "speed_start_mps": high,
+            "speed_end_mps": low,
+            "inferred_from_track_end": float(inferred),
+        }
+        return Candidate(STOPS, run.start.frame, end_frame, score, attributes)
