@@ -50,6 +50,9 @@ class GroundConfig(BaseModel):
         0.5, ge=0, description="below this speed the heading is kept, not measured"
     )
     max_range_m: float = Field(300.0, gt=0, description="farther than this from the camera's foot is invalid")
+    box_as_outline: bool = Field(
+        False, description="fit 3D boxes to the image box itself when a track has no contour"
+    )
     pixel_sigma_px: float = Field(
         0.5, gt=0, description="image noise of a box edge; scaled by the Jacobian into position_sigma_m"
     )
@@ -160,8 +163,12 @@ class GroundProjector:
     ) -> GroundState:
         footprint = None
         position = bottom_xy
-        if self.config.position == "auto" and track.contour_px and memory.heading_rad is not None:
-            box = fit_box(self.camera, np.array(track.contour_px), memory.heading_rad)
+        outline = track.contour_px
+        if outline is None and self.config.box_as_outline:
+            x1, y1, x2, y2 = track.box_px
+            outline = [(x1, y1), (x2, y1), (x2, y2), (x1, y2)]
+        if self.config.position == "auto" and outline and memory.heading_rad is not None:
+            box = fit_box(self.camera, np.array(outline), memory.heading_rad)
             if box is not None:
                 footprint = [tuple(map(float, corner)) for corner in box.footprint()]
                 position = box.centre_m
