@@ -244,10 +244,10 @@ class LinearDetector:
                 and run.slow_before
                 and run.start.t - self.first.t <= p.track_end_reach_s
             )
-            if start_low <= p.stop_speed_max_mps or began_at_rest:
-                if end_high >= p.move_speed_min_mps and (start_low <= end_low or began_at_rest):
-                    out.append(self._start(run, start_low, end_high, inferred=began_at_rest))
-                    continue
+            rises = end_high >= p.move_speed_min_mps and (start_low <= end_low or began_at_rest)
+            if (start_low <= p.stop_speed_max_mps or began_at_rest) and rises:
+                out.append(self._start(run, start_low, end_high, inferred=began_at_rest))
+                continue
             if start_high >= p.move_speed_min_mps:
                 if end_low <= p.stop_speed_max_mps:
                     out.append(self._stop(run, start_high, end_low, run.last.frame, inferred=False))
