@@ -1,4 +1,4 @@
-# The paper's literal rules on MEVA (compare configs/meva.yaml). The MEVA benchmark (`traffic3d bench meva`): how each clip's annotated vehicle tracks are run.
+# The paper's literal rules on MEVA, for comparison with configs/meva.yaml (the extensions off).
 # The bench fills in per clip: the timeline source, the `none` detector, the `kpf_tracks`
 # tracker and the camera file; everything else comes from `run` below. Nothing here is fitted
 # to the DEV clips: every value is a physical quantity chosen by reasoning.

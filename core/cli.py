@@ -47,6 +47,15 @@ def _parser() -> argparse.ArgumentParser:
 
     commands.add_parser("plugins", help="list the plugins, their stage and settings")
 
+    p = commands.add_parser("synth", help="render a synthetic scene with its camera and exact truth")
+    p.add_argument("output", type=Path)
+    p.add_argument(
+        "--scenario",
+        default="intersection",
+        help="straight, left_turn, right_turn, u_turn, stop, start, rear_end, t_bone, near_miss, intersection",
+    )
+    p.add_argument("--size", default="1280x720", help="WIDTHxHEIGHT")
+
     p = commands.add_parser("score", help="ActEV metrics of a system output against a reference")
     p.add_argument("--ref", type=Path, required=True)
     p.add_argument("--sys", type=Path, required=True)
@@ -112,6 +121,14 @@ def _cmd_plugins(_args: argparse.Namespace) -> int:
             print(f"    cannot load: {entry['error']}")
         for field in entry["fields"]:
             print(f"    {field['name']}: {field['type']} = {field['default']}  {field['description']}")
+    return 0
+
+
+def _cmd_synth(args: argparse.Namespace) -> int:
+    from traffic3d.core.synth.world import parse_size, synthesize
+
+    result = synthesize(args.scenario, args.output, parse_size(args.size))
+    print(f"{result.out_dir}: {args.scenario}, {result.frames} frames, {result.events} true events")
     return 0
 
 
@@ -192,6 +209,7 @@ COMMANDS = {
     "inspect": _cmd_inspect,
     "bench": _cmd_bench,
     "score": _cmd_score,
+    "synth": _cmd_synth,
 }
 
 

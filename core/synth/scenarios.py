@@ -1,0 +1,269 @@
+"""The scripted scenes of the synthetic world, and their true events.
+
+The world is a four-way intersection at the origin: a road along x and a road along y, two
+3.5 m lanes each (driving on the right). A scenario is a set of vehicles with trajectories and
+the events they perform, with times. `intersection` holds every other scenario, one after
+another.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from traffic3d.core.actev.names import COLLISION, STARTS, STOPS, TURNS_LEFT, TURNS_RIGHT, U_TURN
+from traffic3d.core.geometry.polygons import box_footprint, polygon_distance
+from traffic3d.core.synth.trajectory import Script, Trajectory
+
+LANE_M = 3.5
+FPS = 30.0
+CAR = (4.5, 1.8, 1.5)
+VAN = (5.5, 2.1, 2.3)
+COLOURS = [
+    (40, 40, 200),
+    (200, 80, 30),
+    (40, 160, 40),
+    (30, 180, 220),
+    (160, 40, 160),
+    (200, 200, 200),
+    (60, 60, 60),
+]
+
+
+@dataclass
+class Vehicle:
+    track_id: int
+    trajectory: Trajectory
+    size_m: tuple[float, float, float] = CAR  # length, width, height
+    colour: tuple[int, int, int] = (40, 40, 200)
+
+    def footprint(self, i: int) -> np.ndarray:
+        tr = self.trajectory
+        return box_footprint(np.array([tr.x[i], tr.y[i]]), tr.heading[i], self.size_m[0], self.size_m[1])
+
+
+@dataclass
+class TrueEvent:
+    event_type: str
+    track_ids: list[int]
+    start_s: float
+    end_s: float
+
+
+@dataclass
+class Scene:
+    name: str
+    vehicles: list[Vehicle] = field(default_factory=list)
+    events: list[TrueEvent] = field(default_factory=list)
+
+    @property
+    def duration_s(self) -> float:
+        return max(v.trajectory.t[-1] for v in self.vehicles) + 1.0
+
+
+def _vehicle(scene: Scene, script: Script, size=CAR) -> Vehicle:
+    v = Vehicle(
+        len(scene.vehicles) + 1, script.trajectory(), size, COLOURS[len(scene.vehicles) % len(COLOURS)]
+    )
+    scene.vehicles.append(v)
+    return v
+
+
+def straight(t0: float = 0.0) -> Scene:
+    """Two cars side by side in adjacent lanes and one the other way: no event."""
+    scene = Scene("straight")
+    _vehicle(scene, Script(-45, -LANE_M * 1.5, 0, 10, start_s=t0).straight(9))
+    _vehicle(scene, Script(-45, -LANE_M * 0.5, 0, 10, start_s=t0).straight(9))
+    _vehicle(scene, Script(45, LANE_M * 0.5, 180, 9, start_s=t0).straight(9), VAN)
+    return scene
+
+
+def left_turn(t0: float = 0.0) -> Scene:
+    scene = Scene("left_turn")
+    s = (
+        Script(-40, -LANE_M / 2, 0, 6, start_s=t0)
+        .straight(5.5)
+        .mark("in")
+        .arc(LANE_M / 2 + 6, 90)
+        .mark("out")
+        .straight(4)
+    )
+    v = _vehicle(scene, s)
+    scene.events.append(TrueEvent(TURNS_LEFT, [v.track_id], s.time_of("in"), s.time_of("out")))
+    return scene
+
+
+def right_turn(t0: float = 0.0) -> Scene:
+    scene = Scene("right_turn")
+    s = (
+        Script(-40, -LANE_M / 2, 0, 5, start_s=t0)
+        .straight(6.8)
+        .mark("in")
+        .arc(5.0, -90)
+        .mark("out")
+        .straight(4)
+    )
+    v = _vehicle(scene, s)
+    scene.events.append(TrueEvent(TURNS_RIGHT, [v.track_id], s.time_of("in"), s.time_of("out")))
+    return scene
+
+
+def u_turn(t0: float = 0.0) -> Scene:
+    scene = Scene("u_turn")
+    # from the outer lane of the far side round to the near lane back: a 3.5 m radius
+    s = (
+        Script(-30, -LANE_M * 1.5, 0, 3.5, start_s=t0)
+        .straight(6)
+        .mark("in")
+        .arc(LANE_M, 180)
+        .mark("out")
+        .straight(5)
+    )
+    v = _vehicle(scene, s)
+    scene.events.append(TrueEvent(U_TURN, [v.track_id], s.time_of("in"), s.time_of("out")))
+    return scene
+
+
+def stop(t0: float = 0.0) -> Scene:
+    scene = Scene("stop")
+    s = (
+        Script(-40, -LANE_M / 2, 0, 10, start_s=t0)
+        .straight(2.0)
+        .mark("in")
+        .change_speed(0, 3.0)
+        .mark("out")
+        .wait(3)
+    )
+    v = _vehicle(scene, s)
+    scene.events.append(TrueEvent(STOPS, [v.track_id], s.time_of("in"), s.time_of("out")))
+    return scene
+
+
+def start(t0: float = 0.0) -> Scene:
+    scene = Scene("start")
+    s = (
+        Script(-12, -LANE_M / 2, 0, 0, start_s=t0)
+        .wait(3)
+        .mark("in")
+        .change_speed(10, 2.5)
+        .mark("out")
+        .straight(3)
+    )
+    v = _vehicle(scene, s)
+    scene.events.append(TrueEvent(STARTS, [v.track_id], s.time_of("in"), s.time_of("out")))
+    return scene
+
+
+def _contact_frame(a: Vehicle, b: Vehicle) -> int | None:
+    n = min(len(a.trajectory.t), len(b.trajectory.t))
+    for i in range(n):
+        if polygon_distance(a.footprint(i), b.footprint(i)) == 0.0:
+            return i
+    return None
+
+
+def _halt_after(v: Vehicle, frame: int, decel: float = 5.0, rest_s: float = 2.0) -> None:
+    """Cut a trajectory at a frame and bring the vehicle to rest there (after an impact)."""
+    tr = v.trajectory
+    s = Script(
+        float(tr.x[frame]),
+        float(tr.y[frame]),
+        math.degrees(tr.heading[frame]),
+        float(tr.speed[frame]),
+        start_s=float(tr.t[frame]),
+    )
+    rest = s.change_speed(0, decel).wait(rest_s).trajectory()
+    v.trajectory = Trajectory(
+        *(
+            np.concatenate([getattr(tr, k)[:frame], getattr(rest, k)])
+            for k in ("t", "x", "y", "heading", "speed")
+        )
+    )
+
+
+def _collide(scene: Scene, a: Vehicle, b: Vehicle) -> None:
+    """Find the first frame the footprints touch; both vehicles then brake to rest, which is a
+    stop of its own for each that lasts a second or more (shorter is part of the impact)."""
+    frame = _contact_frame(a, b)
+    if frame is None:
+        raise AssertionError(f"scenario {scene.name}: the vehicles never touch")
+    contact_s = float(a.trajectory.t[frame])
+    for v in (a, b):
+        _halt_after(v, frame)
+        rest = int(np.argmax(v.trajectory.speed[frame:] == 0)) + frame
+        if v.trajectory.t[rest] - contact_s >= 1.0:
+            scene.events.append(TrueEvent(STOPS, [v.track_id], contact_s, float(v.trajectory.t[rest])))
+    scene.events.append(
+        TrueEvent(COLLISION, [a.track_id, b.track_id], max(contact_s - 1.0, a.trajectory.t[0]), contact_s)
+    )
+
+
+def rear_end(t0: float = 0.0) -> Scene:
+    scene = Scene("rear_end")
+    leader = _vehicle(scene, Script(10, -LANE_M / 2, 0, 3, start_s=t0).straight(10))
+    follower = _vehicle(scene, Script(-12, -LANE_M / 2, 0, 11, start_s=t0).straight(10))
+    _collide(scene, leader, follower)
+    return scene
+
+
+def _crossing(name: str, delay_s: float) -> Scene:
+    scene = Scene(name)
+    a = _vehicle(scene, Script(-40, -LANE_M / 2, 0, 10, start_s=0).straight(8))
+    # B drives north on the y road; it reaches the crossing point as A does, or delay_s later
+    arrive = 40 / 10 + delay_s
+    b_start_y = -10 * arrive - 1.2
+    b = _vehicle(scene, Script(LANE_M / 2, b_start_y, 90, 10, start_s=0).straight(8))
+    if delay_s == 0:
+        _collide(scene, a, b)
+    return scene
+
+
+def t_bone(t0: float = 0.0) -> Scene:
+    return _shift(_crossing("t_bone", 0.0), t0)
+
+
+def near_miss(t0: float = 0.0) -> Scene:
+    """B crosses 1.2 s after A: the paths cross, the vehicles never come within 8 m."""
+    return _shift(_crossing("near_miss", 1.2), t0)
+
+
+def _shift(scene: Scene, t0: float) -> Scene:
+    for v in scene.vehicles:
+        v.trajectory.t = v.trajectory.t + t0
+    for e in scene.events:
+        e.start_s += t0
+        e.end_s += t0
+    return scene
+
+
+SINGLE = {
+    "straight": straight,
+    "left_turn": left_turn,
+    "right_turn": right_turn,
+    "u_turn": u_turn,
+    "stop": stop,
+    "start": start,
+    "rear_end": rear_end,
+    "t_bone": t_bone,
+    "near_miss": near_miss,
+}
+
+
+def intersection() -> Scene:
+    """Every scenario, one after another, 1.5 s apart."""
+    scene = Scene("intersection")
+    t0 = 0.0
+    for build in SINGLE.values():
+        part = _shift(build(), t0)
+        offset = len(scene.vehicles)
+        for v in part.vehicles:
+            v.track_id += offset
+            scene.vehicles.append(v)
+        for e in part.events:
+            e.track_ids = [i + offset for i in e.track_ids]
+            scene.events.append(e)
+        t0 = max(v.trajectory.t[-1] for v in part.vehicles) - 1.0
+    return scene
+
+
+SCENARIOS = {**SINGLE, "intersection": intersection}

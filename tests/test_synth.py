@@ -1,0 +1,66 @@
+"""The synthetic world: a rendered scene, its camera and its truth agree with each other."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from traffic3d.core.actev.files import read_instances
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.formats.camera_yaml import read_camera_yaml
+from traffic3d.core.runtime.eventlog import read_records
+from traffic3d.core.synth.world import synthesize
+from traffic3d.schemas import Detection, GroundState
+
+
+@pytest.fixture(scope="module")
+def left_turn(tmp_path_factory):
+    out = tmp_path_factory.mktemp("synth")
+    synthesize("left_turn", out, (480, 270))
+    return out
+
+
+def test_the_video_has_every_frame_at_the_chosen_size(left_turn):
+    capture = cv2.VideoCapture(str(left_turn / "video.mp4"))
+    assert (capture.get(cv2.CAP_PROP_FRAME_WIDTH), capture.get(cv2.CAP_PROP_FRAME_HEIGHT)) == (480, 270)
+    frames = 0
+    while capture.read()[0]:
+        frames += 1
+    assert frames == json.loads((left_turn / "scene.json").read_text())["frames"]
+
+
+def test_the_true_ground_state_projects_into_its_detection(left_turn):
+    camera, _ = read_camera_yaml(left_turn / "camera.yaml")
+    detections = {d.frame: d for d in read_records(left_turn / "truth" / "detections.arrow", Detection)}
+    states = read_records(left_turn / "truth" / "ground.arrow", GroundState)
+    assert len(states) == len(detections) > 100
+    inside = [s for s in states if detections[s.frame].box_px[0] > 1 and detections[s.frame].box_px[2] < 478]
+    assert len(inside) > 50
+    for state in inside[::10]:
+        pixels, _ = camera.project(np.column_stack([np.array(state.footprint_m), np.zeros(4)]))
+        x1, y1, x2, y2 = detections[state.frame].box_px
+        assert (pixels[:, 0] >= x1 - 1).all() and (pixels[:, 0] <= x2 + 1).all()
+        assert (pixels[:, 1] >= y1 - 1).all() and (pixels[:, 1] <= y2 + 1).all()
+
+
+def test_the_vehicle_is_drawn_where_the_truth_says(left_turn):
+    capture = cv2.VideoCapture(str(left_turn / "video.mp4"))
+    detections = {d.frame: d for d in read_records(left_turn / "truth" / "detections.arrow", Detection)}
+    frame = sorted(detections)[len(detections) // 2]
+    capture.set(cv2.CAP_PROP_POS_FRAMES, frame)
+    _, image = capture.read()
+    x1, y1, x2, y2 = (int(v) for v in detections[frame].box_px)
+    inside = image[y1:y2, x1:x2].reshape(-1, 3).astype(int)
+    red = (inside[:, 2] > 120) & (inside[:, 0] < 90)  # the first vehicle is red
+    assert red.mean() > 0.3
+
+
+def test_the_reference_holds_the_scripted_event(left_turn):
+    refs, files = read_instances(left_turn / "truth" / "ref.json", system=False)
+    assert files == ["left_turn.mp4"] and [r.activity for r in refs] == ["vehicle_turns_left"]
+
+
+def test_an_unknown_scenario_lists_the_known_ones(tmp_path):
+    with pytest.raises(ConfigError, match="known: straight, left_turn"):
+        synthesize("crash", tmp_path)

@@ -1,0 +1,96 @@
+"""The event plugins on the synthetic world's true ground states: every scripted event found
+with the right type, collisions warned before contact, no event where there is none."""
+
+import pytest
+
+from traffic3d.core.actev.names import COLLISION, STOPS
+from traffic3d.core.hooks import StreamInfo
+from traffic3d.core.runtime.config import read_yaml
+from traffic3d.core.synth.scenarios import SCENARIOS
+from traffic3d.core.synth.world import ground_truth, true_events
+from traffic3d.plugins.collision import CollisionConfig, CollisionEvents
+from traffic3d.plugins.kinematic import KinematicConfig, KinematicEvents
+
+from .conftest import REPO
+
+FPS = 30
+
+
+def shipped_kinematic() -> KinematicConfig:
+    return KinematicConfig(**read_yaml(REPO / "configs" / "meva.yaml")["run"]["events"]["kinematic"])
+
+
+def detect(scenario: str, kinematic: KinematicConfig | None = None):
+    scene = SCENARIOS[scenario]()
+    plugins = [KinematicEvents(kinematic or shipped_kinematic()), CollisionEvents(CollisionConfig())]
+    for p in plugins:
+        p.traffic3d_stream_start(StreamInfo("synthetic", FPS, 1280, 720))
+    found = []
+    frames = ground_truth(scene)
+    for meta, states in frames:
+        for p in plugins:
+            found += p.traffic3d_detect_events(meta, states)
+    for p in plugins:
+        found += p.traffic3d_stream_end(frames[-1][0]) or []
+    return found, true_events(scene)
+
+
+def _overlaps(a, b) -> bool:
+    return a.start_frame <= b.end_frame and b.start_frame <= a.end_frame
+
+
+def _matched(truth, found) -> bool:
+    return any(
+        f.event_type == truth.event_type and set(f.track_ids) == set(truth.track_ids) and _overlaps(f, truth)
+        for f in found
+    )
+
+
+@pytest.mark.parametrize(
+    "scenario", ["left_turn", "right_turn", "u_turn", "stop", "start", "rear_end", "t_bone", "intersection"]
+)
+def test_every_scripted_event_is_found_with_its_type(scenario):
+    found, truth = detect(scenario)
+    missing = [t for t in truth if not _matched(t, found)]
+    assert not missing
+
+
+@pytest.mark.parametrize(
+    "scenario",
+    ["left_turn", "right_turn", "u_turn", "stop", "start", "straight", "near_miss", "intersection"],
+)
+def test_no_event_is_reported_that_did_not_happen(scenario):
+    found, truth = detect(scenario)
+    extra = [f for f in found if not any(_overlaps(f, t) and f.event_type == t.event_type for t in truth)]
+    assert not extra
+
+
+@pytest.mark.parametrize("scenario", ["rear_end", "t_bone"])
+def test_a_collision_is_flagged_at_least_half_a_second_before_contact(scenario):
+    found, truth = detect(scenario)
+    (contact,) = [t for t in truth if t.event_type == COLLISION]
+    (warning,) = [f for f in found if f.event_type == COLLISION]
+    assert set(warning.track_ids) == set(contact.track_ids)
+    assert contact.end_frame - warning.frame >= 0.5 * FPS
+
+
+@pytest.mark.parametrize(
+    "scenario", ["straight", "near_miss"], ids=["side by side in adjacent lanes", "a near miss"]
+)
+def test_no_collision_where_vehicles_do_not_touch(scenario):
+    found, _ = detect(scenario)
+    assert not [f for f in found if f.event_type == COLLISION]
+
+
+def test_the_papers_literal_rules_still_find_clean_turns():
+    literal = KinematicConfig(
+        **read_yaml(REPO / "configs" / "meva-literal.yaml")["run"]["events"]["kinematic"]
+    )
+    found, truth = detect("left_turn", literal)
+    assert [f.event_type for f in found] == [t.event_type for t in truth]
+
+
+def test_a_stop_after_an_impact_counts_as_a_stop():
+    found, truth = detect("t_bone")
+    assert [t for t in truth if t.event_type == STOPS]
+    assert all(_matched(t, found) for t in truth if t.event_type == STOPS)
