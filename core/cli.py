@@ -74,6 +74,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", type=Path, help="folder for the run and overhead.json")
     b.add_argument("--frames", type=int, default=20000)
     b.add_argument("--records", type=int, default=20, help="records per frame and stage")
+    b = benches.add_parser("geometry", help="MEVA cameras, cross-camera agreement, synthetic geometry")
+    b.add_argument("--meva", type=Path, required=True, help="a folder laid out like shared/data/meva")
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--config", type=Path, default=Path("configs/meva.yaml"), help="per-camera settings")
     b = benches.add_parser("meva", help="annotated MEVA tracks through the projector and event rules, scored")
     b.add_argument("--data", type=Path, required=True, help="a folder laid out like shared/data/meva")
     b.add_argument("-o", "--output", type=Path, required=True)
@@ -191,6 +195,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from traffic3d.core.bench.overhead import bench_overhead
 
         bench_overhead(args.output, frames=args.frames, records=args.records)
+    elif args.bench == "geometry":
+        from traffic3d.core.bench.geometry import bench_geometry
+
+        print(json.dumps(bench_geometry(args.meva, args.output, args.config), indent=2))
     elif args.bench == "meva":
         from traffic3d.core.bench.meva import bench_meva
 
