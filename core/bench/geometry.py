@@ -140,7 +140,7 @@ def cross_camera(data: Path, config: Path, pair=("G300", "G639"), rotate: bool =
                 fa, xa, va = ta[ia]
                 for j, ib in enumerate(ids_b):
                     fb, xb, vb = tb[ib]
-                    common, pa, pb = np.intersect1d(fa, fb + offset, return_indices=True)
+                    _, pa, pb = np.intersect1d(fa, fb + offset, return_indices=True)
                     keep = va[pa] & vb[pb]
                     if keep.sum() >= FPS:
                         cost[i, j] = float(np.mean(np.linalg.norm(xa[pa][keep] - xb[pb][keep], axis=1)))
