@@ -47,6 +47,13 @@ def _parser() -> argparse.ArgumentParser:
 
     commands.add_parser("plugins", help="list the plugins, their stage and settings")
 
+    p = commands.add_parser("calibrate", help="a camera from hand-labelled lines along and across the road")
+    p.add_argument("lines", type=Path, help="the labelled lines (YAML)")
+    p.add_argument("-o", "--output", type=Path, required=True, help="the camera file to write (YAML)")
+    p.add_argument("--frame", type=Path, help="an image, or a video (with --frame-index), to draw over")
+    p.add_argument("--frame-index", type=int, default=0)
+    p.add_argument("--show", type=Path, help="write the grid and the segments over the frame to this PNG")
+
     p = commands.add_parser("synth", help="render a synthetic scene with its camera and exact truth")
     p.add_argument("output", type=Path)
     p.add_argument(
@@ -125,6 +132,14 @@ def _cmd_plugins(_args: argparse.Namespace) -> int:
             print(f"    cannot load: {entry['error']}")
         for field in entry["fields"]:
             print(f"    {field['name']}: {field['type']} = {field['default']}  {field['description']}")
+    return 0
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from traffic3d.core.tools.calibrate import run_calibrate
+
+    report = run_calibrate(args.lines, args.output, args.frame, args.frame_index, args.show)
+    print(json.dumps(report, indent=1))
     return 0
 
 
@@ -218,6 +233,7 @@ COMMANDS = {
     "bench": _cmd_bench,
     "score": _cmd_score,
     "synth": _cmd_synth,
+    "calibrate": _cmd_calibrate,
 }
 
 
