@@ -74,5 +74,5 @@ def test_a_lines_file_without_a_scale_is_refused(tmp_path):
     path.write_text(
         "image: {width_px: 10, height_px: 10}\nalong: [[0,0,1,1],[0,1,1,2]]\nacross: [[0,0,1,0],[0,1,1,1]]\nscale: {note: x}\n"
     )
-    with pytest.raises(ConfigError, match="lines file .*scale"):
+    with pytest.raises(ConfigError, match=r"lines file .*scale"):
         read_lines(path)
