@@ -222,6 +222,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         print(
             f"meva: {result['clips']} clips, {result['minutes']:.1f} min of video, {result['vehicle_frames']} vehicle-frames in {result['seconds']:.1f} s"
         )
+        stage = result["event_stage"]
+        print(
+            f"meva: the event stage alone: {stage['vehicle_frames']} vehicle-frames in {stage['seconds']:.2f} s = {stage['vehicle_frames_per_s']:.0f} vehicle-frames/s"
+        )
     return 0
 
 

@@ -172,11 +172,52 @@ def bench_meva(
     data_summary["clips"] = len(clips)
     data_summary["vehicle_frames"] = int(vehicle_frames)
     data_summary["run_seconds_summed_over_workers"] = round(run_seconds, 2)
+    data_summary["event_stage"] = event_stage_speed(out, clips, configs)
     data_summary["config"] = str(config_path)
     data_summary["overrides"] = overrides
     (out / "scores.json").write_text(json.dumps(data_summary, indent=2))
     (out / "table.md").write_text(table_markdown(data_summary))
     return data_summary
+
+
+def event_stage_speed(out: Path, clips: list[Clip], configs: list[dict]) -> dict:
+    """The event plugins alone: every clip's logged ground states fed to them in memory."""
+    from traffic3d.core.hooks import StreamInfo
+    from traffic3d.core.runtime.chain import Chain
+    from traffic3d.core.runtime.eventlog import read_table, records_by_frame
+    from traffic3d.core.runtime.stages import EVENTS
+    from traffic3d.schemas import FrameMeta, GroundState
+
+    seconds = 0.0
+    vehicle_frames = 0
+    for clip, config in zip(clips, configs, strict=True):
+        run_dir = out / "runs" / clip.name
+        ground = read_table(run_dir / "ground.arrow", GroundState)
+        frames = sorted(set(ground.column("frame").to_pylist()))
+        groups = list(records_by_frame(ground, GroundState, frames))
+        metas = [
+            FrameMeta(
+                frame=f,
+                source=clip.name,
+                timestamp_s=f / FPS,
+                width_px=clip.width_px,
+                height_px=clip.height_px,
+            )
+            for f in frames
+        ]
+        chain = Chain(validate_config(config, clip.name, Path.cwd()), [EVENTS])
+        start = time.perf_counter()
+        chain.start(StreamInfo(clip.name, FPS, clip.width_px, clip.height_px))
+        for meta, states in zip(metas, groups, strict=True):
+            chain.step(meta, states)
+        chain.end(metas[-1] if metas else None)
+        seconds += time.perf_counter() - start
+        vehicle_frames += ground.num_rows
+    return {
+        "vehicle_frames": vehicle_frames,
+        "seconds": round(seconds, 3),
+        "vehicle_frames_per_s": round(vehicle_frames / seconds, 1) if seconds else None,
+    }
 
 
 def table_markdown(data: dict) -> str:

@@ -18,7 +18,7 @@ half-windows; `finish()` releases the rest when the track ends.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from traffic3d.core.kinematics.running_fit import RunningFit
 
@@ -33,8 +33,17 @@ class KinematicsParams:
     heading_min_speed_mps: float = 1.0
     full_windows: bool = False
     default_sigma_m: float = 0.1
+    cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     def velocity_half_samples(self, sigma_m: float) -> int:
+        """Half-window in samples for a position error (cached, sigma rounded to a millimetre)."""
+        key = round(sigma_m, 3)
+        half = self.cache.get(key)
+        if half is None:
+            half = self.cache[key] = self._velocity_half_samples(key)
+        return half
+
+    def _velocity_half_samples(self, sigma_m: float) -> int:
         dt = 1.0 / self.fps
         span = (12.0 * sigma_m * sigma_m * dt / (self.speed_sigma_mps**2)) ** (1.0 / 3.0)
         span = min(max(span, self.velocity_min_span_s), self.velocity_max_span_s)
@@ -49,7 +58,7 @@ class KinematicsParams:
         return max(1, round(self.accel_window_s * self.fps))
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Sample:
     """One sample with all its kinematics; slopes are None where no window fits."""
 
@@ -67,8 +76,7 @@ class TrackKinematics:
     def __init__(self, params: KinematicsParams):
         self.p = params
         self._positions = RunningFit(2)
-        self._speeds = RunningFit(1)  # weight 0 where no velocity could be fitted
-        self._headings = RunningFit(1)  # weight 0 where the heading is undefined
+        self._polar = RunningFit(2)  # speed (weight 0 without a velocity), heading (weight 0 when undefined)
         self._base = 0  # absolute index of the first entry of the lists below
         self._frames: list[int] = []
         self._half: list[int] = []
@@ -77,6 +85,7 @@ class TrackKinematics:
         self._last_heading: float | None = None
         self._next_velocity = 0
         self._next_slope = 0
+        self._accel_half = params.accel_half
 
     def add(self, frame: int, t: float, x: float, y: float, sigma_m: float | None = None) -> list[Sample]:
         """Add a ground position; return the samples whose kinematics became final."""
@@ -102,38 +111,40 @@ class TrackKinematics:
             half = self._half[j - self._base]
             if j + half >= n and not final:
                 break
-            velocity = self._window(j, half, n, self._positions)
-            self._push_polar(self._positions.time(j), velocity)
+            lo, hi = j - half, j + half
+            if self.p.full_windows and (lo < 0 or hi >= n):
+                velocity = None
+            else:
+                velocity = self._positions.slopes(max(lo, self._positions.first), min(hi, n - 1))
+            self._push_polar(
+                self._positions.time(j), None if velocity is None or velocity[0] is None else velocity
+            )
             self._next_velocity += 1
         out = []
         ready = self._next_velocity
-        w = self.p.accel_half
+        w = self._accel_half
         while self._next_slope < ready:
             m = self._next_slope
             if m + w >= ready and not final:
                 break
             # in literal mode the window must lie inside the whole track, known only at the end
-            count = ready if final else m + w + 1
-            accel = self._window(m, w, count, self._speeds)
-            turn = self._window(m, w, count, self._headings)
+            slopes = self._window(m, w, ready if final else m + w + 1, self._polar)
             i = m - self._base
-            speed = self._speed[i]
-            turn_rate = None if accel is None else turn[0] if turn is not None else 0.0
+            if slopes is None or slopes[0] is None:
+                accel = turn_rate = None
+            else:
+                accel = slopes[0]
+                turn_rate = slopes[1] if slopes[1] is not None else 0.0
             out.append(
                 Sample(
-                    self._frames[i],
-                    self._speeds.time(m),
-                    speed,
-                    self._heading[i],
-                    None if accel is None else accel[0],
-                    turn_rate,
+                    self._frames[i], self._polar.time(m), self._speed[i], self._heading[i], accel, turn_rate
                 )
             )
             self._next_slope += 1
         self._trim()
         return out
 
-    def _push_polar(self, t: float, velocity: tuple[float, float] | None) -> None:
+    def _push_polar(self, t: float, velocity) -> None:
         speed = None
         heading_weight = 0.0
         if velocity is not None:
@@ -148,15 +159,16 @@ class TrackKinematics:
                 heading_weight = 1.0
         self._speed.append(speed)
         self._heading.append(self._last_heading)
-        self._speeds.append(t, (speed or 0.0,), 0.0 if speed is None else 1.0)
-        self._headings.append(t, (self._last_heading or 0.0,), heading_weight)
+        self._polar.append(
+            t, (speed or 0.0, self._last_heading or 0.0), (0.0 if speed is None else 1.0, heading_weight)
+        )
 
     def _trim(self) -> None:
-        keep = min(self._next_velocity - self.p.max_velocity_half, self._next_slope - self.p.accel_half) - 1
+        keep = min(self._next_velocity - self.p.max_velocity_half, self._next_slope - self._accel_half) - 1
         if keep - self._base < 256:
             return
-        for fit in (self._positions, self._speeds, self._headings):
-            fit.trim(keep)
+        self._positions.trim(keep)
+        self._polar.trim(keep)
         drop = keep - self._base
         del self._frames[:drop], self._half[:drop], self._speed[:drop], self._heading[:drop]
         self._base = keep
