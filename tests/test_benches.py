@@ -1,0 +1,83 @@
+"""The MEVA and geometry benchmarks on a two-clip slice of the shared MEVA set (the same-time
+G300 and G639 clips), the overhead benchmark on a few frames."""
+
+import csv
+import json
+
+import pytest
+
+from traffic3d.core.bench.geometry import cross_camera, meva_cameras
+from traffic3d.core.bench.meva import bench_meva
+from traffic3d.core.bench.overhead import bench_overhead
+from traffic3d.core.runtime.eventlog import read_records
+from traffic3d.core.runtime.runner import rerun
+from traffic3d.schemas import Event
+
+from .conftest import REPO
+
+PAIR = ["2018-03-15.15-35-03.15-40-03.school.G300", "2018-03-15.15-35-00.15-40-01.school.G639"]
+
+
+@pytest.fixture(scope="module")
+def meva_slice(tmp_path_factory, shared):
+    root = tmp_path_factory.mktemp("meva")
+    source = shared / "data" / "meva"
+    with (source / "clips.csv").open() as f:
+        rows = [r for r in csv.DictReader(f) if r["clip"] in PAIR]
+    with (root / "clips.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    for name in PAIR:
+        (root / name).symlink_to(source / name)
+    return root
+
+
+@pytest.fixture(scope="module")
+def meva_run(meva_slice, tmp_path_factory):
+    out = tmp_path_factory.mktemp("meva-out")
+    return bench_meva(meva_slice, out, REPO / "configs" / "meva.yaml", [], workers=1), out
+
+
+def test_the_meva_bench_writes_scores_in_the_promised_shape(meva_run):
+    result, out = meva_run
+    data = json.loads((out / "scores.json").read_text())
+    assert data["protocol"] == "ActEV19_AD_V2" and data["minutes"] == pytest.approx(10.0, abs=0.1)
+    keys = {"n_ref", "n_sys", "p_miss", "rfa", "tfa", "p_miss@0.1rfa", "p_miss@1rfa", "nAUDC@0.2tfa"}
+    assert data["activities"] and all(set(a) == keys for a in data["activities"].values())
+    assert set(data["mean"]) == keys - {"n_ref", "n_sys"}
+    assert "| mean |" in (out / "table.md").read_text()
+    assert (out / "scoring" / "DET_RFA.png").exists() and (out / "sys.json").exists()
+    assert data["event_stage"]["vehicle_frames"] > 1000
+
+
+def test_a_clip_run_can_be_rerun_from_events_with_new_parameters(meva_run, tmp_path):
+    _, out = meva_run
+    run_dir = out / "runs" / PAIR[0]
+    rerun(run_dir, "events", tmp_path / "same", [])
+    assert read_records(tmp_path / "same" / "events.arrow", Event) == read_records(
+        run_dir / "events.arrow", Event
+    )
+    rerun(run_dir, "events", tmp_path / "strict", ["events.kinematic.turn_angle_min_deg=100"])
+    strict = read_records(tmp_path / "strict" / "events.arrow", Event)
+    assert not [e for e in strict if e.event_type in ("vehicle_turns_left", "vehicle_turns_right")]
+
+
+def test_meva_speeds_are_plausible(meva_slice):
+    cameras, _ = meva_cameras(meva_slice, REPO / "configs" / "meva.yaml")
+    for stats in cameras.values():
+        assert stats["speed_p99_mps"] < 15
+        assert stats["parked_median_mps"] is None or stats["parked_median_mps"] < 0.5
+
+
+def test_the_two_cameras_put_the_same_vehicles_in_the_same_place_only_with_the_rotation(meva_slice):
+    rotated = cross_camera(meva_slice, REPO / "configs" / "meva.yaml")
+    plain = cross_camera(meva_slice, REPO / "configs" / "meva.yaml", rotate=False)
+    assert rotated["matched_tracks"] >= 1 and rotated["median_distance_m"] < 8
+    assert plain["median_distance_m"] is None or plain["median_distance_m"] > 2 * rotated["median_distance_m"]
+
+
+def test_the_overhead_bench_reports_its_figures(tmp_path):
+    result = bench_overhead(tmp_path, frames=200, records=5)
+    assert {r["frames"] for r in result["runs"]} == {200}
+    assert json.loads((tmp_path / "overhead.json").read_text())["runs"][0]["fps"] > 0
