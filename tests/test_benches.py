@@ -40,7 +40,7 @@ def meva_run(meva_slice, tmp_path_factory):
 
 
 def test_the_meva_bench_writes_scores_in_the_promised_shape(meva_run):
-    result, out = meva_run
+    _, out = meva_run
     data = json.loads((out / "scores.json").read_text())
     assert data["protocol"] == "ActEV19_AD_V2" and data["minutes"] == pytest.approx(10.0, abs=0.1)
     keys = {"n_ref", "n_sys", "p_miss", "rfa", "tfa", "p_miss@0.1rfa", "p_miss@1rfa", "nAUDC@0.2tfa"}
