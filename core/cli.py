@@ -54,6 +54,19 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--frame-index", type=int, default=0)
     p.add_argument("--show", type=Path, help="write the grid and the segments over the frame to this PNG")
 
+    p = commands.add_parser(
+        "demo", help="the whole chain on the synthetic intersection, scored (no network, weights or data)"
+    )
+    p.add_argument("-o", "--output", type=Path, default=Path("runs/demo"))
+    p.add_argument("--scenario", default="intersection")
+    p.add_argument("--size", default="1280x720")
+    p.add_argument("--no-render", action="store_true", help="skip the rendered video")
+
+    p = commands.add_parser("render", help="draw a run over its video, with a bird's-eye view")
+    p.add_argument("run_dir", type=Path)
+    p.add_argument("-o", "--output", type=Path, required=True, help="the video to write (.mp4)")
+    p.add_argument("--frames", help="A:B, the span to draw (B exclusive)")
+
     p = commands.add_parser("synth", help="render a synthetic scene with its camera and exact truth")
     p.add_argument("output", type=Path)
     p.add_argument(
@@ -140,6 +153,27 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 
     report = run_calibrate(args.lines, args.output, args.frame, args.frame_index, args.show)
     print(json.dumps(report, indent=1))
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from traffic3d.core.synth.world import parse_size
+    from traffic3d.core.tools.demo import run_demo
+
+    data = run_demo(args.output, args.scenario, parse_size(args.size), render=not args.no_render)
+    print(format_summary(data))
+    print(
+        f"demo: {data['scenario']}, {data['frames']} frames, chain at {data['chain_fps']} fps, {data['seconds']} s in all"
+    )
+    print(f"demo: run, scores and demo.mp4 (video with bird's-eye view) in {data['out']}")
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from traffic3d.core.tools.render import render_run
+
+    frames = render_run(args.run_dir, args.output, args.frames)
+    print(f"{args.output}: {frames} frames")
     return 0
 
 
@@ -237,6 +271,8 @@ COMMANDS = {
     "bench": _cmd_bench,
     "score": _cmd_score,
     "synth": _cmd_synth,
+    "render": _cmd_render,
+    "demo": _cmd_demo,
     "calibrate": _cmd_calibrate,
 }
 

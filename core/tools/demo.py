@@ -1,0 +1,96 @@
+"""`traffic3d demo`: the whole chain on the synthetic world, scored against its truth.
+
+Synthesises a scene (the intersection by default), runs background subtraction, Deep SORT, the
+ground projector and the kinematic and collision event plugins on its video, scores the events
+against the scene's true events with the ActEV metrics, prints the table, and leaves the run,
+the score and the rendered video with its bird's-eye view in the output directory. Needs no
+network, no weights and no data.
+"""
+
+import time
+from pathlib import Path
+
+from traffic3d.core.actev.files import (
+    read_activity_index,
+    read_file_index,
+    read_instances,
+    system_output,
+    write_json,
+)
+from traffic3d.core.actev.instances import event_instances
+from traffic3d.core.actev.names import COLLISION, TARGET_ACTIVITIES
+from traffic3d.core.actev.report import summary, write_report
+from traffic3d.core.actev.scoring import score
+from traffic3d.core.runtime.config import validate_config
+from traffic3d.core.runtime.eventlog import read_records
+from traffic3d.core.runtime.runner import run
+from traffic3d.core.synth.world import synthesize
+from traffic3d.core.tools.render import render_run
+from traffic3d.schemas import Event
+
+# The demo's chain. Every event setting is the MEVA config's (configs/meva.yaml): the same
+# physical parameters and extensions, nothing tuned to the synthetic world.
+DEMO_KINEMATIC = {
+    "full_windows": False,
+    "turn_angle": "settled",
+    "end_speeds": "settled",
+    "border_gap_s": 0.5,
+    "track_ends": "evidence",
+    "velocity_span_min_s": 0.5,
+    "velocity_span_max_s": 3.0,
+}
+
+
+def demo_config(world: Path, run_dir: Path) -> dict:
+    return {
+        "source": {"kind": "video", "path": str(world / "video.mp4")},
+        "detector": {
+            "plugin": "bgsub",
+            "bgsub": {"scale": 0.5, "min_area_px": 400, "warmup_frames": 30, "history": 300},
+        },
+        "tracker": {"plugin": "deepsort", "deepsort": {"n_init": 3, "max_age": 15}},
+        "projector": {
+            "plugin": "ground",
+            "ground": {"camera": str(world / "camera.yaml"), "velocity": "tracker"},
+        },
+        "events": {"plugins": ["kinematic", "collision"], "kinematic": DEMO_KINEMATIC},
+        "output": {"dir": str(run_dir), "batch_frames": 30},
+    }
+
+
+def run_demo(
+    out: Path, scenario: str = "intersection", size: tuple[int, int] = (1280, 720), render: bool = True
+) -> dict:
+    start = time.perf_counter()
+    out = out.resolve()
+    world = out / "world"
+    synthesize(scenario, world, size)
+    run_dir = out / "run"
+    loaded = validate_config(demo_config(world, run_dir), "traffic3d demo", out)
+    manifest = run(loaded, run_dir, force=True)
+    events = read_records(run_dir / "events.arrow", Event)
+    truth = world / "truth"
+    refs, files = read_instances(truth / "ref.json", system=False)
+    names = [*TARGET_ACTIVITIES, COLLISION]
+    systems = event_instances(events, files[0], activities=set(names))
+    write_json(out / "sys.json", system_output(systems, files))
+    result = score(
+        refs,
+        systems,
+        read_file_index(truth / "file-index.json"),
+        read_activity_index(truth / "activity-index.json"),
+        "ActEV19_AD_V2",
+        files,
+    )
+    write_report(result, out / "scoring")
+    rendered = render_run(run_dir, out / "demo.mp4") if render else 0
+    data = summary(result)
+    data.update(
+        scenario=scenario,
+        frames=manifest.frames,
+        chain_fps=round(manifest.frames / manifest.seconds, 1),
+        rendered_frames=rendered,
+        seconds=round(time.perf_counter() - start, 1),
+        out=str(out),
+    )
+    return data

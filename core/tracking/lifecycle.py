@@ -1,0 +1,79 @@
+"""A tracked box: its Kalman filter, its lifecycle (tentative, confirmed, lost, deleted) and what
+it reports, shared by the `iou` and `deepsort` trackers. The filter runs in frame steps; image
+velocities are reported in pixels per second."""
+
+from collections import deque
+
+import numpy as np
+
+from traffic3d.core.tracking.boxes import xyah_to_xyxy, xyxy_to_xyah
+from traffic3d.core.tracking.kalman import new_box_filter, predict, update
+from traffic3d.schemas import Detection, Track, TrackState
+
+
+class TrackedBox:
+    def __init__(self, track_id: int, detection: Detection, gallery_size: int):
+        self.track_id = track_id
+        self.kf = new_box_filter(xyxy_to_xyah(np.array(detection.box_px))[0], 1.0)
+        self.hits = 1
+        self.time_since_update = 0
+        self.confirmed = False
+        self.class_name = detection.class_name
+        self.contour = detection.contour_px
+        self.gallery: deque[np.ndarray] = deque(maxlen=gallery_size)
+        self._remember(detection)
+
+    def _remember(self, detection: Detection) -> None:
+        if detection.appearance is not None:
+            v = np.asarray(detection.appearance, np.float64)
+            norm = np.linalg.norm(v)
+            if norm > 0:
+                self.gallery.append(v / norm)
+
+    def predict(self) -> None:
+        predict(self.kf)
+        self.time_since_update += 1
+
+    def update(self, detection: Detection, n_init: int) -> None:
+        update(self.kf, xyxy_to_xyah(np.array(detection.box_px))[0])
+        self.hits += 1
+        self.time_since_update = 0
+        self.class_name = detection.class_name
+        self.contour = detection.contour_px
+        self.confirmed |= self.hits >= n_init
+        self._remember(detection)
+
+    @property
+    def box(self) -> np.ndarray:
+        return xyah_to_xyxy(self.kf.x[:4, 0])[0]
+
+    def bottom_velocity_pxps(self, fps: float) -> tuple[float, float]:
+        vcx, vcy, _, vh = self.kf.x[4:, 0]
+        return float(vcx * fps), float((vcy + vh / 2) * fps)
+
+    def record(self, frame: int, fps: float) -> Track:
+        if not self.confirmed:
+            state = TrackState.TENTATIVE
+        elif self.time_since_update > 0:
+            state = TrackState.LOST
+        else:
+            state = TrackState.CONFIRMED
+        x1, y1, x2, y2 = (float(v) for v in self.box)
+        return Track(
+            frame=frame,
+            track_id=self.track_id,
+            box_px=(x1, y1, max(x2, x1 + 1e-3), max(y2, y1 + 1e-3)),
+            state=state,
+            class_name=self.class_name,
+            velocity_pxps=self.bottom_velocity_pxps(fps),
+            contour_px=self.contour if self.time_since_update == 0 else None,
+        )
+
+
+def prune(tracks: list[TrackedBox], max_age: int) -> list[TrackedBox]:
+    """Drop tentative tracks that missed a frame and confirmed ones unseen for max_age frames."""
+    return [
+        t
+        for t in tracks
+        if (t.confirmed and t.time_since_update <= max_age) or (not t.confirmed and t.time_since_update == 0)
+    ]

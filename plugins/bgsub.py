@@ -1,0 +1,152 @@
+"""`bgsub`: moving vehicles by background subtraction, for fixed cameras, with no weights at all.
+
+OpenCV's MOG2 (Zivkovic 2004) or KNN model of the background, run at `scale` of the frame; its
+shadow pixels (marked 127) are dropped; an opening removes speckle and a closing fills the
+vehicle; connected components larger than `min_area_px` (in full-frame pixels) become car
+detections with their outline polygon (which feeds the 3D box) and, for Deep SORT, a colour
+histogram of the masked region as appearance vector. The first `warmup_frames` frames only
+teach the background. An optional region-of-interest mask (white = keep) restricts detection.
+"""
+
+from typing import Literal
+
+import cv2
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.hooks import hookimpl
+from traffic3d.core.runtime.config_paths import ConfigPath
+from traffic3d.schemas import Detection
+
+
+class BgSubConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    method: Literal["mog2", "knn"] = Field("mog2", description="OpenCV background model")
+    scale: float = Field(0.5, gt=0, le=1, description="processing scale of the frame")
+    history: int = Field(500, ge=1, description="frames the background model remembers")
+    var_threshold: float = Field(
+        16.0, gt=0, description="MOG2: squared Mahalanobis distance that is foreground"
+    )
+    shadows: bool = Field(True, description="detect shadows and drop them")
+    warmup_frames: int = Field(30, ge=0, description="frames that only train the background")
+    min_area_px: float = Field(150.0, ge=1, description="smallest blob, in full-frame pixels")
+    open_px: int = Field(3, ge=1, description="opening kernel, in processed pixels")
+    close_px: int = Field(7, ge=1, description="closing kernel, in processed pixels")
+    roi_mask: ConfigPath | None = Field(
+        None, description="image whose white pixels are the region of interest"
+    )
+    appearance_bins: int = Field(
+        8, ge=0, description="hue and saturation bins of the appearance histogram (0: none)"
+    )
+    class_name: str = Field("car", description="class given to every blob")
+
+    @field_validator("roi_mask")
+    @classmethod
+    def _exists(cls, path):
+        if path is not None and not path.is_file():
+            raise ValueError(f"ROI mask {path} does not exist")
+        return path
+
+
+class BackgroundSubtraction:
+    """Foreground blobs of a background model as vehicle detections."""
+
+    name = "bgsub"
+    config_model = BgSubConfig
+
+    def __init__(self, config: BgSubConfig):
+        self.config = config
+        self.resume_warmup_frames = config.warmup_frames
+
+    @hookimpl
+    def traffic3d_stream_start(self, stream):
+        c = self.config
+        if c.method == "mog2":
+            self.model = cv2.createBackgroundSubtractorMOG2(c.history, c.var_threshold, c.shadows)
+        else:
+            self.model = cv2.createBackgroundSubtractorKNN(c.history, 400.0, c.shadows)
+        self.seen = 0
+        self.size = (max(1, round(stream.width_px * c.scale)), max(1, round(stream.height_px * c.scale)))
+        self.roi = None
+        if c.roi_mask is not None:
+            mask = cv2.imread(str(c.roi_mask), cv2.IMREAD_GRAYSCALE)
+            if mask is None:
+                raise ConfigError(f"detector.bgsub.roi_mask {c.roi_mask} cannot be read as an image")
+            self.roi = cv2.resize(mask, self.size, interpolation=cv2.INTER_NEAREST) > 127
+        self.open_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (c.open_px, c.open_px))
+        self.close_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (c.close_px, c.close_px))
+
+    def foreground(self, image: np.ndarray) -> np.ndarray:
+        """The cleaned foreground mask at processing scale (uint8, 0 or 255)."""
+        small = (
+            image if self.config.scale == 1 else cv2.resize(image, self.size, interpolation=cv2.INTER_AREA)
+        )
+        raw = self.model.apply(small)
+        mask = np.where(raw == 255, 255, 0).astype(np.uint8)  # 127 = shadow
+        if self.roi is not None:
+            mask[~self.roi] = 0
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self.open_kernel)
+        return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self.close_kernel)
+
+    @hookimpl
+    def traffic3d_detect(self, frame, image):
+        if image is None:
+            raise ConfigError(f"detector bgsub needs pixels; the source gave none at frame {frame.frame}")
+        if image.ndim != 3 or image.shape[0] == 0 or image.shape[1] == 0:
+            raise ConfigError(f"detector bgsub: frame {frame.frame} is empty or not a colour image")
+        mask = self.foreground(image)
+        self.seen += 1
+        if self.seen <= self.config.warmup_frames:
+            return []
+        return self.blobs(frame.frame, mask, image)
+
+    def blobs(self, frame: int, mask: np.ndarray, image: np.ndarray) -> list[Detection]:
+        c = self.config
+        inv = 1.0 / c.scale
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        min_area = c.min_area_px * c.scale * c.scale
+        hsv = (
+            cv2.cvtColor(cv2.resize(image, self.size, interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2HSV)
+            if c.appearance_bins
+            else None
+        )
+        out = []
+        for k in range(1, n):
+            x, y, w, h, area = stats[k]
+            if area < min_area:
+                continue
+            component = (labels[y : y + h, x : x + w] == k).astype(np.uint8)
+            contours, _ = cv2.findContours(component, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+            outline = max(contours, key=cv2.contourArea).reshape(-1, 2)
+            hull = cv2.convexHull(outline).reshape(-1, 2)
+            contour = [(float((px + x) * inv), float((py + y) * inv)) for px, py in hull]
+            appearance = None
+            if hsv is not None:
+                patch = hsv[y : y + h, x : x + w]
+                hist = cv2.calcHist(
+                    [patch],
+                    [0, 1],
+                    component,
+                    [c.appearance_bins, c.appearance_bins // 2 or 1],
+                    [0, 180, 0, 256],
+                )
+                hist = hist.ravel()
+                total = float(hist.sum())
+                appearance = [float(v) for v in hist / total] if total > 0 else None
+            box = (float(x * inv), float(y * inv), float((x + w) * inv), float((y + h) * inv))
+            score = float(min(1.0, area / (w * h))) if w * h else 0.0  # how solid the blob is
+            out.append(
+                Detection(
+                    frame=frame,
+                    box_px=box,
+                    score=score,
+                    class_name=c.class_name,
+                    contour_px=contour if len(contour) >= 3 else None,
+                    appearance=appearance,
+                )
+            )
+        return out
+
+
+traffic3d_plugin = BackgroundSubtraction

@@ -1,0 +1,51 @@
+"""`iou`: a SORT-style tracker (Bewley et al. 2016): constant-velocity Kalman prediction of each
+box, Hungarian assignment on IoU, no appearance. Swap it for `deepsort` in a config to compare."""
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from traffic3d.core.hooks import hookimpl
+from traffic3d.core.tracking.assignment import assign
+from traffic3d.core.tracking.boxes import iou_matrix
+from traffic3d.core.tracking.lifecycle import TrackedBox, prune
+
+
+class IouTrackerConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    iou_min: float = Field(0.3, gt=0, lt=1, description="smallest IoU that may continue a track")
+    n_init: int = Field(3, ge=1, description="hits before a track is confirmed")
+    max_age: int = Field(30, ge=1, description="frames a confirmed track survives unseen")
+
+
+class IouTracker:
+    """SORT-style tracker: Kalman prediction, IoU assignment, no appearance."""
+
+    name = "iou"
+    config_model = IouTrackerConfig
+
+    def __init__(self, config: IouTrackerConfig):
+        self.config = config
+
+    @hookimpl
+    def traffic3d_stream_start(self, stream):
+        self.fps = stream.fps
+        self.tracks: list[TrackedBox] = []
+        self.next_id = 1
+
+    @hookimpl
+    def traffic3d_track(self, frame, detections):
+        for t in self.tracks:
+            t.predict()
+        boxes = np.array([d.box_px for d in detections]).reshape(-1, 4)
+        predicted = np.array([t.box for t in self.tracks]).reshape(-1, 4)
+        pairs, _, new = assign(1.0 - iou_matrix(predicted, boxes), 1.0 - self.config.iou_min)
+        for i, j in pairs:
+            self.tracks[i].update(detections[j], self.config.n_init)
+        for j in new:
+            self.tracks.append(TrackedBox(self.next_id, detections[j], 1))
+            self.next_id += 1
+        self.tracks = prune(self.tracks, self.config.max_age)
+        return [t.record(frame.frame, self.fps) for t in self.tracks]
+
+
+traffic3d_plugin = IouTracker
