@@ -193,8 +193,9 @@ def _collide(scene: Scene, a: Vehicle, b: Vehicle) -> None:
         rest = int(np.argmax(v.trajectory.speed[frame:] == 0)) + frame
         if v.trajectory.t[rest] - contact_s >= 1.0:
             scene.events.append(TrueEvent(STOPS, [v.track_id], contact_s, float(v.trajectory.t[rest])))
+    # the pre-crash phase: the 2 s before contact, when a time to collision under 2 s is critical
     scene.events.append(
-        TrueEvent(COLLISION, [a.track_id, b.track_id], max(contact_s - 1.0, a.trajectory.t[0]), contact_s)
+        TrueEvent(COLLISION, [a.track_id, b.track_id], max(contact_s - 2.0, a.trajectory.t[0]), contact_s)
     )
 
 

@@ -221,10 +221,7 @@ def _draw_bev(panel, bev: BirdsEye, states, trails, crashing, predict_s: float) 
             )
     for s in states:
         colour = (0, 0, 255) if s.track_id in crashing else _colour(s.track_id)
-        if s.footprint_m is not None:
-            foot = np.array(s.footprint_m)
-        else:
-            foot = np.array([[s.x_m, s.y_m]])
+        foot = np.array(s.footprint_m) if s.footprint_m is not None else np.array([[s.x_m, s.y_m]])
         pts = np.array([bev.px(p) for p in foot], np.int32)
         if len(pts) >= 3:
             cv2.fillConvexPoly(panel, pts, colour)
