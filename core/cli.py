@@ -62,6 +62,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--size", default="1280x720")
     p.add_argument("--no-render", action="store_true", help="skip the rendered video")
 
+    p = commands.add_parser("models", help="model files: list them, fetch one")
+    models = p.add_subparsers(dest="models_command", required=True)
+    models.add_parser("list", help="the known models and where they are looked for")
+    m = models.add_parser("fetch", help="download a known model with its SHA-256 checked")
+    m.add_argument("name")
+    m.add_argument("--dir", type=Path, help="where to put it (default: the models directory)")
+    m.add_argument("--url", help="download from here instead (the checksum is still checked)")
+
     p = commands.add_parser("render", help="draw a run over its video, with a bird's-eye view")
     p.add_argument("run_dir", type=Path)
     p.add_argument("-o", "--output", type=Path, required=True, help="the video to write (.mp4)")
@@ -98,6 +106,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--meva", type=Path, required=True, help="a folder laid out like shared/data/meva")
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--config", type=Path, default=Path("configs/meva.yaml"), help="per-camera settings")
+    b = benches.add_parser("detection", help="bgsub and yolox on the CDnet highway clip against its masks")
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--shared", type=Path, default=Path("../shared"), help="the shared data folder")
+    b.add_argument("--model", type=Path, help="YOLOX ONNX file (default: shared/models/yolox_nano)")
     b = benches.add_parser("meva", help="annotated MEVA tracks through the projector and event rules, scored")
     b.add_argument("--data", type=Path, required=True, help="a folder laid out like shared/data/meva")
     b.add_argument("-o", "--output", type=Path, required=True)
@@ -166,6 +178,21 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         f"demo: {data['scenario']}, {data['frames']} frames, chain at {data['chain_fps']} fps, {data['seconds']} s in all"
     )
     print(f"demo: run, scores and demo.mp4 (video with bird's-eye view) in {data['out']}")
+    return 0
+
+
+def _cmd_models(args: argparse.Namespace) -> int:
+    from traffic3d.core.models.store import MODELS, fetch, models_dir
+
+    if args.models_command == "list":
+        for m in MODELS.values():
+            path = models_dir() / m.filename
+            print(
+                f"{m.name}: {m.filename}, {m.size_bytes} bytes, sha256 {m.sha256[:16]}..., {m.licence}; {'present' if path.is_file() else 'absent'} at {path}"
+            )
+        return 0
+    path = fetch(args.name, args.dir, args.url)
+    print(f"{args.name}: {path}")
     return 0
 
 
@@ -248,6 +275,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from traffic3d.core.bench.geometry import bench_geometry
 
         print(json.dumps(bench_geometry(args.meva, args.output, args.config), indent=2))
+    elif args.bench == "detection":
+        from traffic3d.core.bench.detection import bench_detection
+
+        videos = args.shared / "data" / "videos"
+        model = args.model or args.shared / "models" / "yolox_nano" / "yolox_nano.onnx"
+        result = bench_detection(
+            videos / "cdnet2014_highway.avi", videos / "cdnet2014_highway_groundtruth", model, args.output
+        )
+        print(json.dumps(result, indent=2))
     elif args.bench == "meva":
         from traffic3d.core.bench.meva import bench_meva
 
@@ -273,6 +309,7 @@ COMMANDS = {
     "synth": _cmd_synth,
     "render": _cmd_render,
     "demo": _cmd_demo,
+    "models": _cmd_models,
     "calibrate": _cmd_calibrate,
 }
 

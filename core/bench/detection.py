@@ -1,0 +1,141 @@
+"""`traffic3d bench detection`: the detectors on real footage with ground truth.
+
+On the CDnet 2014 highway clip inside its temporal ROI (ground-truth frames 470-1700, video
+frames 469-1699) and its spatial ROI: `bgsub`'s foreground precision, recall and F-measure
+against the ground-truth masks (255 vehicle, 0 background; 50 shadow and 170 unknown count as
+neither), and the box recall of `bgsub` and `yolox` against the ground truth's connected
+components (IoU >= 0.5; touching vehicles merge into one component in the truth, so recall is
+measured on components, not vehicles). Then milliseconds per frame for each detector at the
+clip's size and at 1920x1080.
+"""
+
+import json
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from traffic3d.core.hooks import StreamInfo
+from traffic3d.core.tracking.boxes import iou_matrix
+from traffic3d.schemas import FrameMeta
+
+FIRST, LAST = 469, 1699  # video frames of ground truth 470..1700
+
+
+def gt_mask(folder: Path, video_frame: int) -> np.ndarray | None:
+    path = folder / f"gt{video_frame + 1:06d}.png"
+    return cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.is_file() else None
+
+
+def gt_boxes(mask: np.ndarray, min_area: int = 100) -> np.ndarray:
+    n, _, stats, _ = cv2.connectedComponentsWithStats((mask == 255).astype(np.uint8))
+    return np.array([[x, y, x + w, y + h] for x, y, w, h, a in stats[1:n] if a >= min_area], float).reshape(
+        -1, 4
+    )
+
+
+def box_recall(truth: list[np.ndarray], found: list[np.ndarray]) -> float:
+    hits = total = 0
+    for t, f in zip(truth, found, strict=True):
+        total += len(t)
+        if len(t) and len(f):
+            hits += int((iou_matrix(t, f).max(axis=1) >= 0.5).sum())
+    return hits / total if total else 0.0
+
+
+def _meta(i: int, image: np.ndarray) -> FrameMeta:
+    return FrameMeta(
+        frame=i, source="bench", timestamp_s=i / 60, width_px=image.shape[1], height_px=image.shape[0]
+    )
+
+
+def bench_detection(video: Path, truth: Path, model: Path | None, out: Path) -> dict:
+    from traffic3d.plugins.bgsub import BackgroundSubtraction, BgSubConfig
+
+    roi = cv2.imread(str(truth / "ROI.bmp"), cv2.IMREAD_GRAYSCALE) > 0
+    capture = cv2.VideoCapture(str(video))
+    frames = []
+    while True:
+        ok, image = capture.read()
+        if not ok:
+            break
+        frames.append(image)
+    h, w = frames[0].shape[:2]
+    bgsub = BackgroundSubtraction(BgSubConfig(scale=1.0, min_area_px=100, warmup_frames=0))
+    bgsub.traffic3d_stream_start(StreamInfo("cdnet", 60, w, h))
+    tp = fp = fn = 0
+    truth_boxes, bg_boxes, yolo_boxes = [], [], []
+    yolox = _yolox(model)
+    start = time.perf_counter()
+    for i, image in enumerate(frames[: LAST + 1]):
+        mask = bgsub.foreground(image)
+        if i < FIRST:
+            continue
+        gt = gt_mask(truth, i)
+        if gt is None:
+            continue
+        scored = roi & ((gt == 255) | (gt == 0))
+        fg, true_fg = (mask > 0) & scored, (gt == 255) & scored
+        tp += int((fg & true_fg).sum())
+        fp += int((fg & ~true_fg).sum())
+        fn += int((~fg & true_fg).sum())
+        truth_boxes.append(gt_boxes(np.where(roi, gt, 0)))
+        bg_boxes.append(np.array([d.box_px for d in bgsub.blobs(i, mask, image)]).reshape(-1, 4))
+        if yolox is not None:
+            boxes, _, _ = yolox.infer(image)
+            yolo_boxes.append(boxes)
+    precision = tp / max(tp + fp, 1)
+    recall = tp / max(tp + fn, 1)
+    result = {
+        "clip": video.name,
+        "frames_scored": len(truth_boxes),
+        "bgsub": {
+            "precision": round(precision, 4),
+            "recall": round(recall, 4),
+            "f_measure": round(2 * precision * recall / max(precision + recall, 1e-12), 4),
+            "box_recall_iou50": round(box_recall(truth_boxes, bg_boxes), 4),
+        },
+        "yolox": None
+        if yolox is None
+        else {"box_recall_iou50": round(box_recall(truth_boxes, yolo_boxes), 4)},
+        "seconds": round(time.perf_counter() - start, 2),
+    }
+    result["timing_ms_per_frame"] = timing(frames[FIRST : FIRST + 120], yolox)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "detection.json").write_text(json.dumps(result, indent=2))
+    return result
+
+
+def _yolox(model: Path | None):
+    from traffic3d.core.errors import Traffic3dError
+    from traffic3d.plugins.yolox import Yolox, YoloxConfig
+
+    try:
+        return Yolox(YoloxConfig(model=model, threads=1))
+    except Traffic3dError:
+        return None
+
+
+def timing(frames: list[np.ndarray], yolox) -> dict:
+    """ms per frame of each detector's hook, at the clip's size and scaled up to 1920x1080."""
+    from traffic3d.plugins.bgsub import BackgroundSubtraction, BgSubConfig
+
+    out = {}
+    for label, size in (("clip", None), ("1920x1080", (1920, 1080))):
+        images = (
+            frames if size is None else [cv2.resize(f, size, interpolation=cv2.INTER_LINEAR) for f in frames]
+        )
+        h, w = images[0].shape[:2]
+        bgsub = BackgroundSubtraction(BgSubConfig(warmup_frames=0))
+        bgsub.traffic3d_stream_start(StreamInfo("timing", 30, w, h))
+        detectors = {"bgsub": bgsub}
+        if yolox is not None:
+            yolox.traffic3d_stream_start(StreamInfo("timing", 30, w, h))
+            detectors["yolox"] = yolox
+        for name, det in detectors.items():
+            start = time.perf_counter()
+            for i, image in enumerate(images):
+                det.traffic3d_detect(_meta(i, image), image)
+            out[f"{name}_{label}"] = round((time.perf_counter() - start) / len(images) * 1000, 2)
+    return out

@@ -1,0 +1,1 @@
+"""Model files: where they live, and fetching them with a checksum."""

@@ -1,0 +1,88 @@
+"""`replay`: detections read back from a file instead of computed: another run's
+`detections.arrow`, or a MOTChallenge `det.txt` (frame, id, x, y, w, h, score, ...; frames from 1).
+
+Lets a tracker or later stage be compared on exactly the same detections, or public detections
+be tracked. Reads the whole file at start; a malformed line is an error naming it.
+"""
+
+from collections import defaultdict
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from traffic3d.core.errors import FormatError
+from traffic3d.core.hooks import hookimpl
+from traffic3d.core.runtime.config_paths import ConfigPath
+from traffic3d.core.runtime.eventlog import read_records
+from traffic3d.schemas import Detection
+
+
+class ReplayConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    path: ConfigPath = Field(description="a detections.arrow log or a MOTChallenge det.txt")
+    format: Literal["auto", "arrow", "mot"] = Field("auto", description="auto: by the file's suffix")
+    class_name: str = Field("car", description="class of MOTChallenge detections")
+    score_min: float = Field(0.0, ge=0, description="drop detections scoring less")
+
+    @field_validator("path")
+    @classmethod
+    def _exists(cls, path):
+        if not path.is_file():
+            raise ValueError(f"detections file {path} does not exist")
+        return path
+
+
+def read_mot(path, class_name: str) -> list[Detection]:
+    """MOTChallenge det.txt: frame (from 1), id, left, top, width, height, score[, x, y, z]."""
+    out = []
+    for number, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        parts = line.replace(",", " ").split()
+        try:
+            frame, _, x, y, w, h, score = (float(v) for v in parts[:7])
+        except ValueError:
+            raise FormatError(
+                f"{path} line {number}: expected frame,id,x,y,w,h,score numbers: {line.strip()[:60]!r}"
+            ) from None
+        if len(parts) < 7 or frame < 1 or w <= 0 or h <= 0:
+            raise FormatError(
+                f"{path} line {number}: frame must be >= 1 and the box non-empty: {line.strip()[:60]!r}"
+            )
+        out.append(
+            Detection(
+                frame=int(frame) - 1,
+                box_px=(x, y, x + w, y + h),
+                score=min(max(score, 0.0), 1.0),
+                class_name=class_name,
+            )
+        )
+    return out
+
+
+class Replay:
+    """Detections from a file, frame by frame."""
+
+    name = "replay"
+    config_model = ReplayConfig
+
+    def __init__(self, config: ReplayConfig):
+        kind = config.format
+        if kind == "auto":
+            kind = "arrow" if config.path.suffix == ".arrow" else "mot"
+        records = (
+            read_records(config.path, Detection)
+            if kind == "arrow"
+            else read_mot(config.path, config.class_name)
+        )
+        self.by_frame: dict[int, list[Detection]] = defaultdict(list)
+        for d in records:
+            if d.score >= config.score_min:
+                self.by_frame[d.frame].append(d)
+
+    @hookimpl
+    def traffic3d_detect(self, frame, image):
+        return list(self.by_frame.get(frame.frame, ()))
+
+
+traffic3d_plugin = Replay
