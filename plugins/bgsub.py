@@ -26,7 +26,7 @@ class BgSubConfig(BaseModel):
     scale: float = Field(0.5, gt=0, le=1, description="processing scale of the frame")
     history: int = Field(500, ge=1, description="frames the background model remembers")
     var_threshold: float = Field(
-        16.0, gt=0, description="MOG2: squared Mahalanobis distance that is foreground"
+        25.0, gt=0, description="MOG2: squared Mahalanobis distance that is foreground (5 sigma: above codec noise)"
     )
     shadows: bool = Field(True, description="detect shadows and drop them")
     warmup_frames: int = Field(30, ge=0, description="frames that only train the background")
