@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from traffic3d.core.detection.background import Background
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.runtime.config_paths import ConfigPath
@@ -26,7 +27,9 @@ class BgSubConfig(BaseModel):
     scale: float = Field(0.5, gt=0, le=1, description="processing scale of the frame")
     history: int = Field(500, ge=1, description="frames the background model remembers")
     var_threshold: float = Field(
-        25.0, gt=0, description="MOG2: squared Mahalanobis distance that is foreground (5 sigma: above codec noise)"
+        25.0,
+        gt=0,
+        description="MOG2: squared Mahalanobis distance that is foreground (5 sigma: above codec noise)",
     )
     shadows: bool = Field(True, description="detect shadows and drop them")
     warmup_frames: int = Field(30, ge=0, description="frames that only train the background")
@@ -62,32 +65,30 @@ class BackgroundSubtraction:
     @hookimpl
     def traffic3d_stream_start(self, stream):
         c = self.config
-        if c.method == "mog2":
-            self.model = cv2.createBackgroundSubtractorMOG2(c.history, c.var_threshold, c.shadows)
-        else:
-            self.model = cv2.createBackgroundSubtractorKNN(c.history, 400.0, c.shadows)
-        self.seen = 0
-        self.size = (max(1, round(stream.width_px * c.scale)), max(1, round(stream.height_px * c.scale)))
-        self.roi = None
+        roi = None
         if c.roi_mask is not None:
-            mask = cv2.imread(str(c.roi_mask), cv2.IMREAD_GRAYSCALE)
-            if mask is None:
+            roi = cv2.imread(str(c.roi_mask), cv2.IMREAD_GRAYSCALE)
+            if roi is None:
                 raise ConfigError(f"detector.bgsub.roi_mask {c.roi_mask} cannot be read as an image")
-            self.roi = cv2.resize(mask, self.size, interpolation=cv2.INTER_NEAREST) > 127
-        self.open_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (c.open_px, c.open_px))
-        self.close_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (c.close_px, c.close_px))
+            roi = roi > 127
+        self.background = Background(
+            stream.width_px,
+            stream.height_px,
+            c.scale,
+            c.method,
+            c.history,
+            c.var_threshold,
+            c.shadows,
+            c.open_px,
+            c.close_px,
+            roi,
+        )
+        self.size = self.background.size
+        self.seen = 0
 
     def foreground(self, image: np.ndarray) -> np.ndarray:
         """The cleaned foreground mask at processing scale (uint8, 0 or 255)."""
-        small = (
-            image if self.config.scale == 1 else cv2.resize(image, self.size, interpolation=cv2.INTER_AREA)
-        )
-        raw = self.model.apply(small)
-        mask = np.where(raw == 255, 255, 0).astype(np.uint8)  # 127 = shadow
-        if self.roi is not None:
-            mask[~self.roi] = 0
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self.open_kernel)
-        return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self.close_kernel)
+        return self.background.apply(image)
 
     @hookimpl
     def traffic3d_detect(self, frame, image):
