@@ -110,6 +110,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--shared", type=Path, default=Path("../shared"), help="the shared data folder")
     b.add_argument("--model", type=Path, help="YOLOX ONNX file (default: shared/models/yolox_nano)")
+    b = benches.add_parser("tracking", help="deepsort and iou on synthetic scenes and degraded MEVA boxes")
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--meva", type=Path, default=Path("../shared/data/meva"))
+    b.add_argument("--clips", type=int, default=20, help="MEVA clips to use")
     b = benches.add_parser("meva", help="annotated MEVA tracks through the projector and event rules, scored")
     b.add_argument("--data", type=Path, required=True, help="a folder laid out like shared/data/meva")
     b.add_argument("-o", "--output", type=Path, required=True)
@@ -284,6 +288,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             videos / "cdnet2014_highway.avi", videos / "cdnet2014_highway_groundtruth", model, args.output
         )
         print(json.dumps(result, indent=2))
+    elif args.bench == "tracking":
+        from traffic3d.core.bench.tracking import bench_tracking
+
+        print(json.dumps(bench_tracking(args.meva, args.output, args.clips), indent=2))
     elif args.bench == "meva":
         from traffic3d.core.bench.meva import bench_meva
 
