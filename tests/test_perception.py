@@ -39,10 +39,11 @@ def _meta(i, image):
 
 
 def test_bgsub_finds_the_cdnet_vehicles_with_outlines(shared):
-    frames = _frames(shared / "data" / "videos" / "cdnet2014_highway.avi", FIRST + 40)
+    frames = _frames(shared / "data" / "videos" / "cdnet2014_highway.avi", FIRST + 300)
     detector = BackgroundSubtraction(BgSubConfig(scale=1.0, min_area_px=100, warmup_frames=0))
     detector.traffic3d_stream_start(StreamInfo("cdnet", 60, 320, 240))
     truth = shared / "data" / "videos" / "cdnet2014_highway_groundtruth"
+    roi = cv2.imread(str(truth / "ROI.bmp"), cv2.IMREAD_GRAYSCALE) > 0
     hits = total = 0
     for i, image in enumerate(frames):
         mask = detector.foreground(image)
@@ -50,10 +51,10 @@ def test_bgsub_finds_the_cdnet_vehicles_with_outlines(shared):
         mask = mask > 0
         if i >= FIRST:
             gt = gt_mask(truth, i)
-            total += int((gt == 255).sum())
-            hits += int(((gt == 255) & mask).sum())
+            total += int(((gt == 255) & roi).sum())
+            hits += int(((gt == 255) & roi & mask).sum())
             assert all(d.contour_px and len(d.contour_px) >= 3 and d.appearance for d in found)
-    assert hits / total > 0.6
+    assert hits / total > 0.7
 
 
 def test_bgsub_refuses_a_frame_without_pixels():
