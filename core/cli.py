@@ -37,6 +37,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--force", action="store_true", help="replace a run already in the directory")
     p.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a killed run")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress line")
 
     p = commands.add_parser("rerun", help="recompute the stages from one on, from a run's logs")
     p.add_argument("run_dir", type=Path)
@@ -126,7 +127,13 @@ def _parser() -> argparse.ArgumentParser:
 def _summary(manifest: Manifest, run_dir: Path) -> str:
     counts = ", ".join(f"{k} {v}" for k, v in manifest.counts.items())
     fps = manifest.frames / manifest.seconds if manifest.seconds else 0.0
-    return f"{run_dir}: {manifest.status.value}, {manifest.frames} frames in {manifest.seconds:.2f} s ({fps:.0f} fps); {counts}"
+    text = f"{run_dir}: {manifest.status.value}, {manifest.frames} frames in {manifest.seconds:.2f} s ({fps:.0f} fps); {counts}"
+    r = manifest.runtime
+    if "latency_p50_s" in r:
+        text += f"; latency p50 {r['latency_p50_s']:.3f} s, p95 {r['latency_p95_s']:.3f} s, max {r['latency_max_s']:.3f} s"
+    if r.get("dropped_frames") or r.get("failed_frames"):
+        text += f"; dropped {r.get('dropped_frames', 0)}, failed {r.get('failed_frames', 0)} frames"
+    return text
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -142,7 +149,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     run_dir = args.output or loaded.config.output.dir
     if run_dir is None:
         raise ConfigError(f"{args.config}: no output.dir in the config; give -o RUN_DIR")
-    manifest = run(loaded, run_dir, force=args.force)
+    manifest = run(loaded, run_dir, force=args.force, quiet=args.quiet)
     print(_summary(manifest, run_dir))
     return 0
 

@@ -8,6 +8,7 @@ from traffic3d.schemas.detection import Detection
 from traffic3d.schemas.event import Event
 from traffic3d.schemas.frame import FrameMeta
 from traffic3d.schemas.ground import GroundState
+from traffic3d.schemas.latency import FrameLatency
 from traffic3d.schemas.record import SCHEMA_VERSION, Record
 from traffic3d.schemas.track import Track, TrackState
 
@@ -15,6 +16,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "Detection",
     "Event",
+    "FrameLatency",
     "FrameMeta",
     "GroundState",
     "Record",

@@ -35,6 +35,7 @@ class StageConfig(BaseModel):
     model_config = ConfigDict(extra="allow")
     plugin: str | None = None
     plugins: list[str] | None = None
+    workers: int = Field(1, ge=1, le=64, description="detector only: worker processes running the detector")
 
     def plugin_refs(self) -> list[str]:
         if self.plugin is not None and self.plugins is not None:
@@ -65,9 +66,12 @@ class RunConfig(BaseModel):
     @model_validator(mode="after")
     def _one_plugin_per_single_stage(self) -> "RunConfig":
         for stage in STAGES:
-            refs = getattr(self, stage.name).plugin_refs()
+            block = getattr(self, stage.name)
+            refs = block.plugin_refs()
             if not stage.many and len(refs) != 1:
                 raise ValueError(f"{stage.name}: needs exactly one 'plugin'")
+            if stage.name != "detector" and block.workers != 1:
+                raise ValueError(f"{stage.name}.workers: only the detector runs in worker processes")
         return self
 
 
@@ -158,6 +162,8 @@ class LoadedConfig:
             chosen_list = self.for_stage(stage)
             refs = [c.spec.canonical_ref for c in chosen_list]
             block: dict[str, Any] = {"plugins": refs} if stage.many else {"plugin": refs[0]}
+            if stage.name == "detector" and self.config.detector.workers != 1:
+                block["workers"] = self.config.detector.workers
             for chosen in chosen_list:
                 block[chosen.spec.name] = chosen.settings_json()
             data[stage.name] = block
@@ -170,7 +176,13 @@ class LoadedConfig:
         upstream = hashlib.sha256(source.encode()).hexdigest()
         hashes = {"source": upstream}
         for stage in STAGES:
-            body = [(c.spec.canonical_ref, c.spec.version, c.settings_json()) for c in self.for_stage(stage)]
+            body: list = [
+                (c.spec.canonical_ref, c.spec.version, c.settings_json()) for c in self.for_stage(stage)
+            ]
+            if stage.name == "detector" and self.config.detector.workers != 1:
+                body.append(
+                    ("workers", self.config.detector.workers)
+                )  # a stateful detector sees a subsampled stream
             text = json.dumps([upstream, body], sort_keys=True)
             upstream = hashlib.sha256(text.encode()).hexdigest()
             hashes[stage.name] = upstream

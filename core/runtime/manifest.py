@@ -62,6 +62,9 @@ class Manifest(BaseModel):
     frames: int = 0
     counts: dict[str, int] = Field(default_factory=dict)
     seconds: float = 0.0
+    runtime: dict[str, Any] = Field(
+        default_factory=dict, description="latency percentiles, dropped and failed frames, workers"
+    )
 
     def finish(self, status: RunStatus) -> None:
         self.status = status

@@ -37,6 +37,8 @@ from traffic3d.core.runtime.manifest import (
     read_manifest,
     write_manifest,
 )
+from traffic3d.core.runtime.parallel import ParallelDetector
+from traffic3d.core.runtime.progress import Progress
 from traffic3d.core.runtime.stages import (
     BY_NAME,
     DETECTOR,
@@ -48,7 +50,7 @@ from traffic3d.core.runtime.stages import (
     stages_from,
 )
 from traffic3d.core.sources import open_source
-from traffic3d.schemas import FrameMeta
+from traffic3d.schemas import FrameLatency, FrameMeta
 
 
 class RunInterrupted(Traffic3dError):
@@ -140,13 +142,18 @@ class _RunLogs:
                 writer.path = path
             self.writers[name] = writer
         self._order = [name for name, _ in names]
+        self.latency = LogWriter(run_dir / "latency.arrow", FrameLatency) if with_frames else None
+        self.latencies: list[float] = []
         self._since_commit = 0
         self._started = time.perf_counter() - manifest.seconds
         self._flushed_through = manifest.committed_frame
         self._manifest_written = 0.0
 
-    def add(self, frame: FrameMeta, outputs: list[list]) -> None:
+    def add(self, frame: FrameMeta, outputs: list[list], latency_s: float | None = None) -> None:
         """Buffer one fully processed frame: its meta (when logged here) and each stage's records."""
+        if latency_s is not None and self.latency is not None:
+            self.latency.extend((FrameLatency(frame=frame.frame, latency_s=latency_s),))
+            self.latencies.append(latency_s)
         writers = self.writers
         offset = 0
         if FRAMES_LOG in writers:
@@ -170,6 +177,8 @@ class _RunLogs:
         reach. A manifest that lags only means a resume redoes a few more frames."""
         for writer in self.writers.values():
             writer.flush()
+        if self.latency is not None:
+            self.latency.flush()
         if self._since_commit:
             self._flushed_through = self._last
         self._since_commit = 0
@@ -187,6 +196,15 @@ class _RunLogs:
     def close(self, status: RunStatus) -> None:
         for writer in self.writers.values():
             writer.close()
+        if self.latency is not None:
+            self.latency.close()
+        if self.latencies:
+            values = np.array(self.latencies)
+            self.manifest.runtime.update(
+                latency_p50_s=round(float(np.percentile(values, 50)), 4),
+                latency_p95_s=round(float(np.percentile(values, 95)), 4),
+                latency_max_s=round(float(values.max()), 4),
+            )
         if self._since_commit:
             self._flushed_through = self._last
         self._since_commit = 0
@@ -226,14 +244,30 @@ def _prepare_run_dir(run_dir: Path, force: bool) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
 
 
-def _loop(chain: Chain, logs: _RunLogs, feed: Iterator[tuple[FrameMeta, object]], run_dir: Path) -> None:
-    """Drive every frame of `feed` through the chain into the logs; handle stop and failure."""
+def _loop(
+    chain: Chain,
+    logs: _RunLogs,
+    feed: Iterator[tuple[FrameMeta, object]],
+    run_dir: Path,
+    step=None,
+    captured: dict[int, float] | None = None,
+    progress: Progress | None = None,
+) -> None:
+    """Drive every frame of `feed` through the chain into the logs; handle stop and failure.
+    `captured` holds each frame's capture time, for its capture-to-events latency."""
     last: FrameMeta | None = None
+    step = step or chain.step
     with _stop_on_signals() as received, _few_collections():
         try:
             for frame, upstream in feed:
-                logs.add(frame, chain.step(frame, upstream))
+                outputs = step(frame, upstream)
+                latency = None
+                if captured is not None:
+                    latency = time.perf_counter() - captured.pop(frame.frame, time.perf_counter())
+                logs.add(frame, outputs, latency)
                 last = frame
+                if progress is not None:
+                    progress.tick()
                 if received:
                     break
             if not received:
@@ -241,6 +275,9 @@ def _loop(chain: Chain, logs: _RunLogs, feed: Iterator[tuple[FrameMeta, object]]
         except BaseException:
             logs.close(RunStatus.FAILED)
             raise
+        finally:
+            if progress is not None:
+                progress.close()
         if received:
             logs.close(RunStatus.INTERRUPTED)
             raise RunInterrupted(received[0], run_dir, logs.manifest.committed_frame)
@@ -274,17 +311,72 @@ def _frames_window(table, after: int, through: int | None):
     return table.filter(mask)
 
 
-def run(loaded: LoadedConfig, run_dir: Path, force: bool = False) -> Manifest:
-    """Run the whole chain on the config's source into `run_dir`."""
+def _stamped(frames: Iterator[tuple[FrameMeta, object]], captured: dict[int, float]):
+    for meta, image in frames:
+        captured[meta.frame] = time.perf_counter()
+        yield meta, image
+
+
+def run(loaded: LoadedConfig, run_dir: Path, force: bool = False, quiet: bool = False) -> Manifest:
+    """Run the whole chain on the config's source into `run_dir`. With `detector.workers` > 1
+    the detector runs in worker processes and its results come back through a reorder buffer."""
     _prepare_run_dir(run_dir, force)
     source = open_source(loaded.config.source)
+    workers = loaded.config.detector.workers
+    captured: dict[int, float] = {}
+    progress = Progress(getattr(source, "frames_total", None), quiet)
     with source:
         manifest = _new_manifest(loaded, DETECTOR, None)
         manifest.source = _source_entry(source)
-        chain = Chain(loaded, STAGES)
         logs = _RunLogs(run_dir, manifest, STAGES, True, loaded.config.output.batch_frames)
+        if workers == 1:
+            chain = Chain(loaded, STAGES)
+            chain.start(source.info)
+            _loop(
+                chain,
+                logs,
+                _stamped(_source_feed(source, -1, chain), captured),
+                run_dir,
+                captured=captured,
+                progress=progress,
+            )
+            return manifest
+        (detector,) = loaded.for_stage(DETECTOR)
+        chain = Chain(loaded, STAGES[1:])
         chain.start(source.info)
-        _loop(chain, logs, _source_feed(source, -1, chain), run_dir)
+        parallel = ParallelDetector(
+            detector.spec.canonical_ref,
+            loaded.base_dir,
+            detector.settings_json(),
+            source.info,
+            workers,
+            source.live,
+        )
+
+        def step(frame: FrameMeta, detections: list) -> list[list]:
+            return [detections, *chain.step(frame, detections)]
+
+        try:
+            _loop(
+                chain,
+                logs,
+                parallel.run(_stamped(source.frames(), captured)),
+                run_dir,
+                step,
+                captured,
+                progress,
+            )
+        finally:
+            stats = parallel.stats
+            manifest.runtime.update(
+                workers=workers,
+                dropped_frames=stats.dropped_frames,
+                failed_frames=stats.failed_frames,
+                worker_restarts=stats.worker_restarts,
+                retried_frames=stats.retried_frames,
+                worker_messages=stats.messages[:20],
+            )
+            write_manifest(run_dir, manifest)
     return manifest
 
 

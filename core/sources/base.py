@@ -13,6 +13,7 @@ class Source(ABC):
     """An opened source. Iterate `frames()` once; `close()` releases the device or file."""
 
     live: bool = False  # a camera or stream: it cannot be resumed or re-read
+    frames_total: int | None = None  # how many frames, when known (for progress)
     description: str
     info: StreamInfo
 

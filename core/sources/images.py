@@ -36,6 +36,7 @@ class ImageFolderSource(Source):
         first = self._read(0)
         height, width = first.shape[:2]
         self.info = StreamInfo(self.description, config.fps, width, height)
+        self.frames_total = len(self.files)
 
     def _read(self, index: int) -> np.ndarray:
         path = self.files[index]

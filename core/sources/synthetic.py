@@ -43,6 +43,7 @@ class SyntheticSource(Source):
         self.config = config
         self.description = f"synthetic:{config.width_px}x{config.height_px}x{config.frames}"
         self.info = StreamInfo(self.description, config.fps, config.width_px, config.height_px)
+        self.frames_total = config.frames
 
     def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         c = self.config

@@ -26,6 +26,7 @@ class TimelineSource(Source):
         self.config = config
         self.description = f"timeline:{config.name}"
         self.info = StreamInfo(self.description, config.fps, config.width_px, config.height_px)
+        self.frames_total = config.frames
 
     def frames(self) -> Iterator[tuple[FrameMeta, None]]:
         c = self.config

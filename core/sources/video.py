@@ -55,6 +55,8 @@ class VideoFileSource(Source):
         if not fps or fps <= 0 or width <= 0 or height <= 0:
             raise SourceError(f"video file {self.path} reports no frame rate or size")
         self.info = StreamInfo(self.description, float(fps), width, height)
+        count = int(self._capture.get(cv2.CAP_PROP_FRAME_COUNT))
+        self.frames_total = count if count > 0 else None
 
     def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         previous: int | None = None
