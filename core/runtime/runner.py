@@ -21,13 +21,14 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.compute as pc
 
 from traffic3d.core.errors import ConfigError, FormatError, Traffic3dError
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.chain import Chain
 from traffic3d.core.runtime.config import LoadedConfig, apply_overrides, validate_config
-from traffic3d.core.runtime.eventlog import LogWriter, read_table, records_by_frame
+from traffic3d.core.runtime.eventlog import LogWriter, read_records, read_table, records_by_frame
 from traffic3d.core.runtime.manifest import (
     MANIFEST,
     Manifest,
@@ -39,6 +40,7 @@ from traffic3d.core.runtime.manifest import (
 )
 from traffic3d.core.runtime.parallel import ParallelDetector
 from traffic3d.core.runtime.progress import Progress
+from traffic3d.core.runtime.sinks import EventSinks
 from traffic3d.core.runtime.stages import (
     BY_NAME,
     DETECTOR,
@@ -51,6 +53,7 @@ from traffic3d.core.runtime.stages import (
 )
 from traffic3d.core.sources import open_source
 from traffic3d.schemas import FrameLatency, FrameMeta
+from traffic3d.schemas.arrow import arrow_schema
 
 
 class RunInterrupted(Traffic3dError):
@@ -144,6 +147,14 @@ class _RunLogs:
         self._order = [name for name, _ in names]
         self.latency = LogWriter(run_dir / "latency.arrow", FrameLatency) if with_frames else None
         self.latencies: list[float] = []
+        self._latency_frames: list[int] = []
+        self._latency_written = 0
+        source = manifest.source.description.split(":", 1)[-1] if manifest.source else "stream"
+        self.sinks = (
+            EventSinks(run_dir, Path(source).name or "stream", append=bool(carried))
+            if EVENTS.log in self.writers
+            else None
+        )
         self._since_commit = 0
         self._started = time.perf_counter() - manifest.seconds
         self._flushed_through = manifest.committed_frame
@@ -152,7 +163,7 @@ class _RunLogs:
     def add(self, frame: FrameMeta, outputs: list[list], latency_s: float | None = None) -> None:
         """Buffer one fully processed frame: its meta (when logged here) and each stage's records."""
         if latency_s is not None and self.latency is not None:
-            self.latency.extend((FrameLatency(frame=frame.frame, latency_s=latency_s),))
+            self._latency_frames.append(frame.frame)
             self.latencies.append(latency_s)
         writers = self.writers
         offset = 0
@@ -162,6 +173,8 @@ class _RunLogs:
         for name, records in zip(self._order[offset:], outputs, strict=True):
             if records:
                 writers[name].extend(records)
+        if outputs and outputs[-1] and self.sinks is not None:
+            self.sinks.write(outputs[-1])
         self.manifest.frames += 1
         self._since_commit += 1
         self._last = frame.frame
@@ -171,20 +184,33 @@ class _RunLogs:
     def add_events(self, events: list) -> None:
         if events and EVENTS.log in self.writers:
             self.writers[EVENTS.log].extend(events)
+            if self.sinks is not None:
+                self.sinks.write(events)
 
     def commit(self) -> None:
         """Flush every log, then (at most every MANIFEST_INTERVAL_S) record the frame they all
         reach. A manifest that lags only means a resume redoes a few more frames."""
         for writer in self.writers.values():
             writer.flush()
-        if self.latency is not None:
-            self.latency.flush()
+        self._flush_latency()
         if self._since_commit:
             self._flushed_through = self._last
         self._since_commit = 0
         now = time.perf_counter()
         if now - self._manifest_written >= MANIFEST_INTERVAL_S:
             self._write_manifest()
+
+    def _flush_latency(self) -> None:
+        """Latencies are measurements, not plugin output: written column-wise, unvalidated."""
+        if self.latency is None or self._latency_written == len(self.latencies):
+            return
+        start = self._latency_written
+        table = pa.table(
+            {"frame": self._latency_frames[start:], "latency_s": self.latencies[start:]},
+            schema=arrow_schema(FrameLatency),
+        )
+        self.latency.write_table(table)
+        self._latency_written = len(self.latencies)
 
     def _write_manifest(self) -> None:
         self.manifest.committed_frame = self._flushed_through
@@ -196,8 +222,11 @@ class _RunLogs:
     def close(self, status: RunStatus) -> None:
         for writer in self.writers.values():
             writer.close()
+        self._flush_latency()
         if self.latency is not None:
             self.latency.close()
+        if self.sinks is not None:
+            self.sinks.close(read_records(self.writers[EVENTS.log].path, EVENTS.record))
         if self.latencies:
             values = np.array(self.latencies)
             self.manifest.runtime.update(

@@ -1,0 +1,34 @@
+"""Event sinks beside the Arrow log: a JSON-lines file written as events happen (one line per
+event, flushed at once, for streams and dashboards), and the ActEV system output at the end."""
+
+import json
+from pathlib import Path
+
+from traffic3d.core.actev.files import system_output, write_json
+from traffic3d.core.actev.instances import event_instances
+from traffic3d.schemas import Event
+
+JSONL = "events.jsonl"
+ACTEV = "actev-sys.json"
+
+
+class EventSinks:
+    def __init__(self, run_dir: Path, file_name: str, append: bool = False):
+        self.run_dir = run_dir
+        self.file_name = file_name
+        self.events: list[Event] = []
+        self._jsonl = (run_dir / JSONL).open("a" if append else "w")
+
+    def write(self, events: list[Event]) -> None:
+        for event in events:
+            self._jsonl.write(json.dumps(event.model_dump(mode="json")) + "\n")
+            self.events.append(event)
+        if events:
+            self._jsonl.flush()
+
+    def close(self, all_events: list[Event] | None = None) -> None:
+        self._jsonl.close()
+        events = all_events if all_events is not None else self.events
+        write_json(
+            self.run_dir / ACTEV, system_output(event_instances(events, self.file_name), [self.file_name])
+        )
