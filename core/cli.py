@@ -115,6 +115,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--meva", type=Path, default=Path("../shared/data/meva"))
     b.add_argument("--clips", type=int, default=20, help="MEVA clips to use")
+    b = benches.add_parser("speed", help="the whole chain at 1080p: bgsub and yolox, 1 and 2 workers")
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--shared", type=Path, default=Path("../shared"))
+    b.add_argument("--frames", type=int, default=300, help="frames of the real clip")
     b = benches.add_parser("meva", help="annotated MEVA tracks through the projector and event rules, scored")
     b.add_argument("--data", type=Path, required=True, help="a folder laid out like shared/data/meva")
     b.add_argument("-o", "--output", type=Path, required=True)
@@ -299,6 +303,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from traffic3d.core.bench.tracking import bench_tracking
 
         print(json.dumps(bench_tracking(args.meva, args.output, args.clips), indent=2))
+    elif args.bench == "speed":
+        from traffic3d.core.bench.speed import bench_speed
+
+        bench_speed(args.shared, args.output, frames=args.frames)
     elif args.bench == "meva":
         from traffic3d.core.bench.meva import bench_meva
 

@@ -405,8 +405,16 @@ def run(loaded: LoadedConfig, run_dir: Path, force: bool = False, quiet: bool = 
                 retried_frames=stats.retried_frames,
                 worker_messages=stats.messages[:20],
             )
-            write_manifest(run_dir, manifest)
+            _record_gaps(source, manifest, run_dir)
     return manifest
+
+
+def _record_gaps(source, manifest: Manifest, run_dir: Path) -> None:
+    """A live source's reconnections, into the manifest."""
+    gaps = getattr(source, "gaps", None)
+    if gaps:
+        manifest.runtime["stream_gaps"] = gaps[:100]
+    write_manifest(run_dir, manifest)
 
 
 def _source_entry(source) -> SourceEntry:

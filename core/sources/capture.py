@@ -1,6 +1,9 @@
 """Live sources: a local camera by index, or a stream URL (RTSP, HTTP, ...), via cv2.VideoCapture.
 
-Frames are numbered as they arrive and stamped with the time since the stream opened.
+Frames are stamped with the time since the stream opened, and numbered from that time
+(`round(t * fps)`), so a stall or a reconnection leaves a gap in the indices instead of
+squeezing time. A URL stream that drops is reopened with exponential backoff (0.5 s doubling to
+`backoff_max_s`) until `reconnect_for_s` have passed without a frame; each gap is recorded.
 """
 
 import time
@@ -29,19 +32,22 @@ class UrlSourceConfig(BaseModel):
     kind: Literal["url"]
     url: str = Field(min_length=1)
     fps: float | None = Field(None, gt=0, description="frame rate, when the stream does not report one")
+    reconnect_for_s: float = Field(60.0, ge=0, description="keep trying to reopen a dropped stream this long")
+    backoff_max_s: float = Field(10.0, gt=0, description="longest wait between two tries")
 
 
 class LiveCaptureSource(Source):
     live = True
 
     def __init__(self, config: CameraSourceConfig | UrlSourceConfig):
+        self.config = config
         if isinstance(config, CameraSourceConfig):
-            target: int | str = config.index
+            self.target: int | str = config.index
             self.description = f"camera:{config.index}"
         else:
-            target = config.url
+            self.target = config.url
             self.description = f"url:{config.url}"
-        self._capture = cv2.VideoCapture(target)
+        self._capture = cv2.VideoCapture(self.target)
         if not self._capture.isOpened():
             raise SourceError(f"{self.description} cannot be opened")
         fps = config.fps or self._capture.get(cv2.CAP_PROP_FPS) or 30.0
@@ -50,24 +56,55 @@ class LiveCaptureSource(Source):
         if width <= 0 or height <= 0:
             raise SourceError(f"{self.description} reports no frame size")
         self.info = StreamInfo(self.description, float(fps), width, height)
+        self.gaps: list[dict] = []  # {"after_frame", "seconds", "reconnects"}
+
+    def _reconnect(self) -> bool:
+        """Reopen the stream with exponential backoff; False when the time allowed runs out."""
+        c = self.config
+        if not isinstance(c, UrlSourceConfig) or c.reconnect_for_s == 0:
+            return False
+        deadline = time.monotonic() + c.reconnect_for_s
+        wait = 0.5
+        tries = 0
+        while time.monotonic() < deadline:
+            self._capture.release()
+            time.sleep(min(wait, max(0.0, deadline - time.monotonic())))
+            tries += 1
+            self._capture = cv2.VideoCapture(self.target)
+            if self._capture.isOpened():
+                self.reconnects = tries
+                return True
+            wait = min(wait * 2, c.backoff_max_s)
+        return False
 
     def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         start = time.monotonic()
-        index = 0
+        previous = -1
+        fps = self.info.fps
         while True:
             ok, image = self._capture.read()
             if not ok:
-                return
+                lost_at = time.monotonic()
+                if not self._reconnect():
+                    return
+                self.gaps.append(
+                    {
+                        "after_frame": previous,
+                        "seconds": round(time.monotonic() - lost_at, 3),
+                        "reconnects": getattr(self, "reconnects", 1),
+                    }
+                )
+                continue
+            t = time.monotonic() - start
+            index = max(previous + 1, round(t * fps))
+            previous = index
             height, width = image.shape[:2]
-            meta = FrameMeta(
-                frame=index,
-                source=self.description,
-                timestamp_s=time.monotonic() - start,
-                width_px=width,
-                height_px=height,
+            yield (
+                FrameMeta(
+                    frame=index, source=self.description, timestamp_s=t, width_px=width, height_px=height
+                ),
+                image,
             )
-            yield meta, image
-            index += 1
 
     def close(self) -> None:
         self._capture.release()
