@@ -56,5 +56,5 @@ def test_a_stream_that_stays_away_ends_the_source(stream_url):
 
 
 def test_a_url_that_cannot_be_opened_is_named():
-    with pytest.raises(SourceError, match="url:http://127.0.0.1:9/none.mp4 cannot be opened"):
+    with pytest.raises(SourceError, match=r"url:http://127\.0\.0\.1:9/none\.mp4 cannot be opened"):
         LiveCaptureSource(UrlSourceConfig(kind="url", url="http://127.0.0.1:9/none.mp4"))
