@@ -1,0 +1,23 @@
+# The CDnet 2014 highway clip end to end, with its hand calibration (configs/cameras/).
+# A straight two-lane road: speeds should be freeway speeds, and there should be no turns.
+#   traffic3d run configs/cdnet-highway.yaml
+source: {kind: video, path: ../../shared/data/videos/cdnet2014_highway.avi}
+detector:
+  plugin: bgsub
+  bgsub: {scale: 1.0, min_area_px: 120, warmup_frames: 60}
+tracker:
+  plugin: deepsort
+projector:
+  plugin: ground
+  ground: {camera: cameras/cdnet-highway.yaml, velocity: tracker, max_range_m: 150}
+events:
+  plugins: [kinematic, collision]
+  kinematic:
+    full_windows: false
+    turn_angle: settled
+    end_speeds: settled
+    border_gap_s: 0.5
+    track_ends: evidence
+    velocity_span_min_s: 0.5
+    velocity_span_max_s: 3.0
+output: {dir: ../runs/cdnet-highway}
