@@ -18,7 +18,7 @@ from traffic3d.core.hooks import hookimpl
 from traffic3d.core.tracking.assignment import INFEASIBLE, assign
 from traffic3d.core.tracking.boxes import iou_matrix, xyxy_to_xyah
 from traffic3d.core.tracking.kalman import CHI2_95_4DOF, mahalanobis_sq
-from traffic3d.core.tracking.lifecycle import TrackedBox, prune
+from traffic3d.core.tracking.lifecycle import BoxTrackerBase, TrackedBox, prune
 
 
 class DeepSortConfig(BaseModel):
@@ -40,7 +40,7 @@ def cosine_distances(tracks: list[TrackedBox], features: np.ndarray) -> np.ndarr
     return out
 
 
-class DeepSort:
+class DeepSort(BoxTrackerBase):
     """Deep SORT: Kalman motion, appearance cascade by track age, IoU for new tracks."""
 
     name = "deepsort"
@@ -51,9 +51,7 @@ class DeepSort:
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
-        self.fps = stream.fps
-        self.tracks: list[TrackedBox] = []
-        self.next_id = 1
+        self.start(stream.fps)
 
     @hookimpl
     def traffic3d_track(self, frame, detections):
@@ -104,8 +102,7 @@ class DeepSort:
             taken = {unmatched[b] for _, b in pairs}
             unmatched = [j for j in unmatched if j not in taken]
         for j in unmatched:
-            self.tracks.append(TrackedBox(self.next_id, detections[j], c.gallery_size))
-            self.next_id += 1
+            self.spawn(detections[j], c.gallery_size)
         self.tracks = prune(self.tracks, c.max_age)
         return [t.record(frame.frame, self.fps) for t in self.tracks]
 

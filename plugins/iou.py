@@ -7,7 +7,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.tracking.assignment import assign
 from traffic3d.core.tracking.boxes import iou_matrix
-from traffic3d.core.tracking.lifecycle import TrackedBox, prune
+from traffic3d.core.tracking.lifecycle import BoxTrackerBase, prune
 
 
 class IouTrackerConfig(BaseModel):
@@ -17,7 +17,7 @@ class IouTrackerConfig(BaseModel):
     max_age: int = Field(30, ge=1, description="frames a confirmed track survives unseen")
 
 
-class IouTracker:
+class IouTracker(BoxTrackerBase):
     """SORT-style tracker: Kalman prediction, IoU assignment, no appearance."""
 
     name = "iou"
@@ -28,9 +28,7 @@ class IouTracker:
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
-        self.fps = stream.fps
-        self.tracks: list[TrackedBox] = []
-        self.next_id = 1
+        self.start(stream.fps)
 
     @hookimpl
     def traffic3d_track(self, frame, detections):
@@ -42,8 +40,7 @@ class IouTracker:
         for i, j in pairs:
             self.tracks[i].update(detections[j], self.config.n_init)
         for j in new:
-            self.tracks.append(TrackedBox(self.next_id, detections[j], 1))
-            self.next_id += 1
+            self.spawn(detections[j], 1)
         self.tracks = prune(self.tracks, self.config.max_age)
         return [t.record(frame.frame, self.fps) for t in self.tracks]
 

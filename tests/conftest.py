@@ -1,6 +1,9 @@
-"""Shared fixtures: where ../shared is, and run configs over the test plugins."""
+"""Shared fixtures: where ../shared is, run configs over the test plugins, a local HTTP server."""
 
+import http.server
 import os
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -45,3 +48,23 @@ def write_yaml(path: Path, data: object) -> Path:
 @pytest.fixture
 def config_file(tmp_path: Path) -> Path:
     return write_yaml(tmp_path / "run.yaml", chain_config(tmp_path / "run"))
+
+
+@contextmanager
+def serve_folder(folder: Path):
+    """An HTTP server on 127.0.0.1 serving a folder; yields (base URL, server)."""
+
+    class Quiet(http.server.SimpleHTTPRequestHandler):
+        def __init__(self, *a, **k):
+            super().__init__(*a, directory=str(folder), **k)
+
+        def log_message(self, *args):
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Quiet)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}", server
+    finally:
+        server.shutdown()
+        server.server_close()

@@ -1,15 +1,14 @@
 """A URL source over a local HTTP server: frames come, and when the stream ends or drops it is
 reopened with backoff and the gap is recorded."""
 
-import http.server
-import threading
-
 import cv2
 import numpy as np
 import pytest
 
 from traffic3d.core.errors import SourceError
 from traffic3d.core.sources.capture import LiveCaptureSource, UrlSourceConfig
+
+from .conftest import serve_folder
 
 
 @pytest.fixture
@@ -20,17 +19,8 @@ def stream_url(tmp_path):
         writer.write(np.full((48, 64, 3), i * 10, np.uint8))
     writer.release()
 
-    class Quiet(http.server.SimpleHTTPRequestHandler):
-        def __init__(self, *a, **k):
-            super().__init__(*a, directory=str(tmp_path), **k)
-
-        def log_message(self, *args):
-            pass
-
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Quiet)
-    threading.Thread(target=server.serve_forever, daemon=True).start()
-    yield f"http://127.0.0.1:{server.server_address[1]}/clip.mp4", server
-    server.shutdown()
+    with serve_folder(tmp_path) as (base, server):
+        yield f"{base}/clip.mp4", server
 
 
 def test_a_dropped_stream_is_reopened_and_the_gap_recorded(stream_url):
@@ -50,7 +40,6 @@ def test_a_stream_that_stays_away_ends_the_source(stream_url):
     url, server = stream_url
     source = LiveCaptureSource(UrlSourceConfig(kind="url", url=url, reconnect_for_s=1.0, backoff_max_s=0.5))
     server.shutdown()
-    server.server_close()
     count = sum(1 for _ in source.frames())
     assert count <= 20
 

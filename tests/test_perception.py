@@ -1,8 +1,6 @@
 """Detectors and trackers on real footage, synthetic scenes and bad input."""
 
 import hashlib
-import http.server
-import threading
 from pathlib import Path
 
 import cv2
@@ -24,6 +22,8 @@ from traffic3d.plugins.iou import IouTracker, IouTrackerConfig
 from traffic3d.plugins.replay import ReplayConfig, read_mot
 from traffic3d.plugins.yolox import Yolox, YoloxConfig
 from traffic3d.schemas import Detection, FrameMeta, Track
+
+from .conftest import serve_folder
 
 
 def _frames(path: Path, count: int, start: int = 0) -> list[np.ndarray]:
@@ -146,18 +146,8 @@ def model_server(yolox_model, tmp_path):
     (root / "yolox_nano.onnx").write_bytes(yolox_model.read_bytes())
     (root / "broken.onnx").write_bytes(yolox_model.read_bytes()[:-10] + b"0123456789")
 
-    class Quiet(http.server.SimpleHTTPRequestHandler):
-        def __init__(self, *a, **k):
-            super().__init__(*a, directory=str(root), **k)
-
-        def log_message(self, *args):
-            pass
-
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Quiet)
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    yield f"http://127.0.0.1:{server.server_address[1]}"
-    server.shutdown()
+    with serve_folder(root) as (base, _):
+        yield base
 
 
 def test_fetch_downloads_and_checks_the_sha256(model_server, tmp_path, yolox_model):

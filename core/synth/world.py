@@ -154,6 +154,24 @@ def synthesize(scenario: str, out_dir: Path, size: tuple[int, int] = (1280, 720)
     return SynthResult(out_dir, n_frames, len(events), file_name)
 
 
+def true_state(vehicle, k: int, frame: int) -> GroundState:
+    """The exact ground state of a vehicle at sample k of its trajectory."""
+    tr = vehicle.trajectory
+    speed, heading = float(tr.speed[k]), float(tr.heading[k])
+    return GroundState(
+        frame=frame,
+        track_id=vehicle.track_id,
+        valid=True,
+        x_m=float(tr.x[k]),
+        y_m=float(tr.y[k]),
+        vx_mps=speed * math.cos(heading),
+        vy_mps=speed * math.sin(heading),
+        speed_mps=speed,
+        heading_rad=heading,
+        footprint_m=[tuple(map(float, c)) for c in vehicle.footprint(k)],
+    )
+
+
 def ground_truth(scene: Scene) -> list[tuple[FrameMeta, list[GroundState]]]:
     """Every frame's true ground states of every vehicle in the scene, in view or not."""
     n_frames = round(scene.duration_s * FPS)
@@ -167,22 +185,7 @@ def ground_truth(scene: Scene) -> list[tuple[FrameMeta, list[GroundState]]]:
             k = _state_at(v, f)
             if k is None:
                 continue
-            tr = v.trajectory
-            speed, heading = float(tr.speed[k]), float(tr.heading[k])
-            states.append(
-                GroundState(
-                    frame=f,
-                    track_id=v.track_id,
-                    valid=True,
-                    x_m=float(tr.x[k]),
-                    y_m=float(tr.y[k]),
-                    vx_mps=speed * math.cos(heading),
-                    vy_mps=speed * math.sin(heading),
-                    speed_mps=speed,
-                    heading_rad=heading,
-                    footprint_m=[tuple(map(float, c)) for c in v.footprint(k)],
-                )
-            )
+            states.append(true_state(v, k, f))
         out.append((meta, states))
     return out
 
@@ -235,22 +238,4 @@ def _record(
             )
         ]
     )
-    tr = vehicle.trajectory
-    speed = float(tr.speed[k])
-    heading = float(tr.heading[k])
-    logs["ground"].extend(
-        [
-            GroundState(
-                frame=meta.frame,
-                track_id=vehicle.track_id,
-                valid=True,
-                x_m=float(tr.x[k]),
-                y_m=float(tr.y[k]),
-                vx_mps=speed * math.cos(heading),
-                vy_mps=speed * math.sin(heading),
-                speed_mps=speed,
-                heading_rad=heading,
-                footprint_m=[tuple(map(float, c)) for c in box.footprint()],
-            )
-        ]
-    )
+    logs["ground"].extend([true_state(vehicle, k, meta.frame)])

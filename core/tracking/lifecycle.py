@@ -77,3 +77,16 @@ def prune(tracks: list[TrackedBox], max_age: int) -> list[TrackedBox]:
         for t in tracks
         if (t.confirmed and t.time_since_update <= max_age) or (not t.confirmed and t.time_since_update == 0)
     ]
+
+
+class BoxTrackerBase:
+    """What both box trackers keep between frames: the frame rate, the live tracks, the next id."""
+
+    def start(self, fps: float) -> None:
+        self.fps = fps
+        self.tracks: list[TrackedBox] = []
+        self.next_id = 1
+
+    def spawn(self, detection: Detection, gallery_size: int) -> None:
+        self.tracks.append(TrackedBox(self.next_id, detection, gallery_size))
+        self.next_id += 1
