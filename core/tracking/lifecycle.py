@@ -6,7 +6,7 @@ from collections import deque
 
 import numpy as np
 
-from traffic3d.core.tracking.boxes import xyah_to_xyxy, xyxy_to_xyah
+from traffic3d.core.tracking.boxes import xyxy_to_xyah
 from traffic3d.core.tracking.kalman import new_box_filter, predict, update
 from traffic3d.schemas import Detection, Track, TrackState
 
@@ -44,8 +44,10 @@ class TrackedBox:
         self._remember(detection)
 
     @property
-    def box(self) -> np.ndarray:
-        return xyah_to_xyxy(self.kf.x[:4, 0])[0]
+    def box(self) -> tuple[float, float, float, float]:
+        cx, cy, a, h = self.kf.x[:4, 0].tolist()
+        w = a * h
+        return (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
 
     def bottom_velocity_pxps(self, fps: float) -> tuple[float, float]:
         vcx, vcy, _, vh = self.kf.x[4:, 0]
@@ -58,7 +60,7 @@ class TrackedBox:
             state = TrackState.LOST
         else:
             state = TrackState.CONFIRMED
-        x1, y1, x2, y2 = (float(v) for v in self.box)
+        x1, y1, x2, y2 = self.box
         return Track(
             frame=frame,
             track_id=self.track_id,
