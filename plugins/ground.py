@@ -50,6 +50,11 @@ class GroundConfig(BaseModel):
         0.5, ge=0, description="below this speed the heading is kept, not measured"
     )
     max_range_m: float = Field(300.0, gt=0, description="farther than this from the camera's foot is invalid")
+    box_point: Literal["bottom_centre", "centre"] = Field(
+        "bottom_centre",
+        description="the image box point lifted to the road without a 3D box: its bottom centre (on the road), or its centre (at half the vehicle height)",
+    )
+    vehicle_height_m: float = Field(1.5, gt=0, description="height assumed for box_point: centre")
     box_as_outline: bool = Field(
         False, description="fit 3D boxes to the image box itself when a track has no contour"
     )
@@ -126,9 +131,19 @@ class GroundProjector:
         self._forget_stale(frame.timestamp_s)
         if not confirmed:
             return []
-        bottoms = np.array([((t.box_px[0] + t.box_px[2]) / 2, t.box_px[3]) for t in confirmed])
-        points, codes = self.camera.back_project(bottoms)
-        jacobians, jac_codes = self.camera.ground_jacobian(bottoms)
+        if self.config.box_point == "centre":
+            # the image of a box's centre is (to first order) the centre of its image box, from
+            # any side: the ray through it meets the plane at half the vehicle's height above the
+            # road point under the vehicle's centre, whatever the vehicle's orientation
+            anchors = np.array(
+                [((t.box_px[0] + t.box_px[2]) / 2, (t.box_px[1] + t.box_px[3]) / 2) for t in confirmed]
+            )
+            height = self.config.vehicle_height_m / 2
+        else:
+            anchors = np.array([((t.box_px[0] + t.box_px[2]) / 2, t.box_px[3]) for t in confirmed])
+            height = 0.0
+        points, codes = self.camera.back_project(anchors, height)
+        jacobians, jac_codes = self.camera.ground_jacobian(anchors, height)
         # a pixel of image noise moves the ground point by up to the Jacobian's largest stretch
         sigmas = self.config.pixel_sigma_px * np.linalg.norm(jacobians, ord=2, axis=(1, 2))
         use_jacobian = self.config.velocity == "tracker"

@@ -127,3 +127,17 @@ def test_points_above_the_horizon_or_too_far_are_invalid_with_a_reason(tmp_path)
     assert states[0].invalid_reason == "at or above the horizon"
     assert states[1].invalid_reason == "farther than 60 m"
     assert all(s.x_m is None for s in states)
+
+
+@pytest.mark.parametrize("heading", [0.0, 0.8, math.pi / 2, 2.5, -2.0], ids=lambda h: f"heading {h:.1f} rad")
+def test_the_box_centre_at_half_height_lands_under_the_vehicle_from_any_side(camera_file, heading):
+    projector = _projector(
+        camera_file, position="bottom_centre", velocity="positions", box_point="centre", vehicle_height_m=1.5
+    )
+    errors = []
+    for frame, pixels, box in _drive(heading, 8.0, 30):
+        track, _ = _track(frame, pixels, None, with_contour=False)
+        (state,) = projector.traffic3d_project(frame, [track])
+        errors.append(math.hypot(state.x_m - box.centre_m[0], state.y_m - box.centre_m[1]))
+    assert max(errors) < 0.6  # the bottom centre of the image box is off by up to half a car
+    assert state.heading_rad == pytest.approx(heading, abs=math.radians(3))
