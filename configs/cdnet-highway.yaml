@@ -9,7 +9,8 @@ tracker:
   plugin: deepsort
 projector:
   plugin: ground
-  ground: {camera: cameras/cdnet-highway.yaml, velocity: tracker, max_range_m: 150}
+  # far up the road a pixel is metres: leave out points known no better than to 1 m
+  ground: {camera: cameras/cdnet-highway.yaml, velocity: tracker, max_range_m: 150, max_position_sigma_m: 1.0}
 events:
   plugins: [kinematic, collision]
   kinematic:

@@ -30,6 +30,9 @@ class CollisionConfig(BaseModel):
     min_closing_speed_mps: float = Field(
         0.5, ge=0, description="pairs closing slower than this are not warned"
     )
+    max_speed_mps: float = Field(
+        60.0, gt=0, description="faster than 216 km/h is a tracking artefact, not a vehicle"
+    )
     default_length_m: float = Field(4.5, gt=0, description="footprint length when none was fitted")
     default_width_m: float = Field(1.8, gt=0, description="footprint width when none was fitted")
 
@@ -78,10 +81,13 @@ class CollisionEvents:
     @hookimpl
     def traffic3d_stream_start(self, stream):
         self.pairs = {}
+        self.first_gap: dict[tuple[int, int], float] = {}
         self.fps = stream.fps
 
     def _shape(self, s: GroundState) -> tuple[np.ndarray, np.ndarray] | None:
         velocity = np.array([s.vx_mps or 0.0, s.vy_mps or 0.0])
+        if float(np.hypot(*velocity)) > self.config.max_speed_mps:
+            return None
         if s.footprint_m is not None:
             return np.array(s.footprint_m), velocity
         if s.heading_rad is None:
@@ -110,8 +116,14 @@ class CollisionEvents:
                 closing = (
                     float(-(vb - va) @ direction / gap) if gap > 1e-9 else float(np.linalg.norm(vb - va))
                 )
-                ttc = time_to_contact(a, va, b, vb, self.config)
                 key = (a_id, b_id)
+                if key not in self.first_gap:
+                    # two tracks that overlap the first time they are seen together are one vehicle
+                    # seen twice (a split or merged blob), not two vehicles that can collide
+                    self.first_gap[key] = polygon_distance(a, b)
+                if self.first_gap[key] <= self.config.contact_margin_m:
+                    continue
+                ttc = time_to_contact(a, va, b, vb, self.config)
                 if (
                     ttc is None
                     or ttc > self.config.ttc_max_s

@@ -50,6 +50,11 @@ class GroundConfig(BaseModel):
         0.5, ge=0, description="below this speed the heading is kept, not measured"
     )
     max_range_m: float = Field(300.0, gt=0, description="farther than this from the camera's foot is invalid")
+    max_position_sigma_m: float | None = Field(
+        None,
+        gt=0,
+        description="points whose road position is less certain than this are invalid (None: no limit)",
+    )
     box_point: Literal["bottom_centre", "centre"] = Field(
         "bottom_centre",
         description="the image box point lifted to the road without a 3D box: its bottom centre (on the road), or its centre (at half the vehicle height)",
@@ -156,6 +161,19 @@ class GroundProjector:
             if code == Invalid.OK and np.hypot(*(points[i, :2] - foot)) > self.config.max_range_m:
                 states.append(
                     self._invalid(frame.frame, track.track_id, f"farther than {self.config.max_range_m:g} m")
+                )
+                continue
+            if (
+                code == Invalid.OK
+                and self.config.max_position_sigma_m
+                and sigmas[i] > self.config.max_position_sigma_m
+            ):
+                states.append(
+                    self._invalid(
+                        frame.frame,
+                        track.track_id,
+                        f"position uncertain by more than {self.config.max_position_sigma_m:g} m",
+                    )
                 )
                 continue
             if code != Invalid.OK:
