@@ -78,80 +78,38 @@ def straight(t0: float = 0.0) -> Scene:
     return scene
 
 
-def left_turn(t0: float = 0.0) -> Scene:
-    scene = Scene("left_turn")
-    s = (
-        Script(-40, -LANE_M / 2, 0, 6, start_s=t0)
-        .straight(5.5)
-        .mark("in")
-        .arc(LANE_M / 2 + 6, 90)
-        .mark("out")
-        .straight(4)
-    )
-    v = _vehicle(scene, s)
-    scene.events.append(TrueEvent(TURNS_LEFT, [v.track_id], s.time_of("in"), s.time_of("out")))
+def _one_vehicle(name: str, script: Script, event_type: str) -> Scene:
+    """A scene of one vehicle whose event runs from its script's "in" mark to its "out" mark."""
+    scene = Scene(name)
+    v = _vehicle(scene, script)
+    scene.events.append(TrueEvent(event_type, [v.track_id], script.time_of("in"), script.time_of("out")))
     return scene
+
+
+def left_turn(t0: float = 0.0) -> Scene:
+    script = Script(-40, -LANE_M / 2, 0, 6, start_s=t0).straight(5.5).mark("in").arc(LANE_M / 2 + 6, 90)
+    return _one_vehicle("left_turn", script.mark("out").straight(4), TURNS_LEFT)
 
 
 def right_turn(t0: float = 0.0) -> Scene:
-    scene = Scene("right_turn")
-    s = (
-        Script(-40, -LANE_M / 2, 0, 5, start_s=t0)
-        .straight(6.8)
-        .mark("in")
-        .arc(5.0, -90)
-        .mark("out")
-        .straight(4)
-    )
-    v = _vehicle(scene, s)
-    scene.events.append(TrueEvent(TURNS_RIGHT, [v.track_id], s.time_of("in"), s.time_of("out")))
-    return scene
+    script = Script(-40, -LANE_M / 2, 0, 5, start_s=t0).straight(6.8).mark("in").arc(5.0, -90)
+    return _one_vehicle("right_turn", script.mark("out").straight(4), TURNS_RIGHT)
 
 
 def u_turn(t0: float = 0.0) -> Scene:
-    scene = Scene("u_turn")
     # from the outer lane of the far side round to the near lane back: a 3.5 m radius
-    s = (
-        Script(-30, -LANE_M * 1.5, 0, 3.5, start_s=t0)
-        .straight(6)
-        .mark("in")
-        .arc(LANE_M, 180)
-        .mark("out")
-        .straight(5)
-    )
-    v = _vehicle(scene, s)
-    scene.events.append(TrueEvent(U_TURN, [v.track_id], s.time_of("in"), s.time_of("out")))
-    return scene
+    script = Script(-30, -LANE_M * 1.5, 0, 3.5, start_s=t0).straight(6).mark("in").arc(LANE_M, 180)
+    return _one_vehicle("u_turn", script.mark("out").straight(5), U_TURN)
 
 
 def stop(t0: float = 0.0) -> Scene:
-    scene = Scene("stop")
-    s = (
-        Script(-40, -LANE_M / 2, 0, 10, start_s=t0)
-        .straight(2.0)
-        .mark("in")
-        .change_speed(0, 3.0)
-        .mark("out")
-        .wait(3)
-    )
-    v = _vehicle(scene, s)
-    scene.events.append(TrueEvent(STOPS, [v.track_id], s.time_of("in"), s.time_of("out")))
-    return scene
+    script = Script(-40, -LANE_M / 2, 0, 10, start_s=t0).straight(2.0).mark("in").change_speed(0, 3.0)
+    return _one_vehicle("stop", script.mark("out").wait(3), STOPS)
 
 
 def start(t0: float = 0.0) -> Scene:
-    scene = Scene("start")
-    s = (
-        Script(-12, -LANE_M / 2, 0, 0, start_s=t0)
-        .wait(3)
-        .mark("in")
-        .change_speed(10, 2.5)
-        .mark("out")
-        .straight(3)
-    )
-    v = _vehicle(scene, s)
-    scene.events.append(TrueEvent(STARTS, [v.track_id], s.time_of("in"), s.time_of("out")))
-    return scene
+    script = Script(-12, -LANE_M / 2, 0, 0, start_s=t0).wait(3).mark("in").change_speed(10, 2.5)
+    return _one_vehicle("start", script.mark("out").straight(3), STARTS)
 
 
 def _contact_frame(a: Vehicle, b: Vehicle) -> int | None:
