@@ -1,26 +1,28 @@
-"""Least-squares lines over arbitrary windows of a growing series, in O(1) per window.
+"""Least-squares lines over arbitrary windows of a growing two-channel series, in O(1) a window.
 
-For each channel, prefix sums of w, w t, w t^2, w y and w t y (w a per-sample, per-channel weight;
-0 leaves a sample out of that channel) let the slope of the least-squares line over any index
-range be read off directly. Times enter relative to an origin that moves forward when the series
-is trimmed, and the sums are rebuilt then, so precision does not decay on long tracks. Indices
-stay absolute across trims.
+For each of the two channels, prefix sums of w, w t, w t^2, w y and w t y (w a per-sample,
+per-channel weight; 0 leaves a sample out of that channel) let the slope of the least-squares
+line over any index range be read off directly. Times enter relative to an origin that moves
+forward when the series is trimmed, and the sums are rebuilt then, so precision does not decay
+on long tracks. Indices stay absolute across trims. (Two channels is every use here: x and y, or
+speed and heading; the arithmetic is written out for them, as this is the event stage's inner loop.)
 """
 
 
 class RunningFit:
-    """A series of samples (t, values, weights) with prefix sums for window fits."""
+    """A series of samples (t, (a, b), (wa, wb)) with prefix sums for window fits."""
 
-    __slots__ = ("_base", "_channels", "_origin", "_sums", "t", "values", "weights")
+    __slots__ = ("_base", "_origin", "_sums", "t", "values", "weights")
 
-    def __init__(self, channels: int):
-        self._channels = channels
+    def __init__(self, channels: int = 2):
+        if channels != 2:
+            raise ValueError("RunningFit holds two channels")
         self._base = 0  # absolute index of t[0]
         self._origin: float | None = None
         self.t: list[float] = []
-        self.values: list[tuple[float, ...]] = []
-        self.weights: list[tuple[float, ...]] = []
-        self._sums: list[list[float]] = [[0.0] * (5 * channels)]
+        self.values: list[tuple[float, float]] = []
+        self.weights: list[tuple[float, float]] = []
+        self._sums: list[tuple[float, ...]] = [(0.0,) * 10]
 
     def __len__(self) -> int:
         return self._base + len(self.t)
@@ -29,27 +31,32 @@ class RunningFit:
     def first(self) -> int:
         return self._base
 
-    def _push_sums(self, t: float, values: tuple[float, ...], weights: tuple[float, ...]) -> None:
-        last = self._sums[-1]
+    def _push_sums(self, t: float, values: tuple[float, float], weights: tuple[float, float]) -> None:
+        n0, t0, tt0, y0, ty0, n1, t1, tt1, y1, ty1 = self._sums[-1]
         r = t - self._origin
-        row = last.copy()
-        for c in range(self._channels):
-            w = weights[c]
-            if w:
-                y = values[c]
-                k = 5 * c
-                wr = w * r
-                row[k] += w
-                row[k + 1] += wr
-                row[k + 2] += wr * r
-                row[k + 3] += w * y
-                row[k + 4] += wr * y
-        self._sums.append(row)
+        wa, wb = weights
+        a, b = values
+        ra, rb = wa * r, wb * r
+        self._sums.append(
+            (
+                n0 + wa,
+                t0 + ra,
+                tt0 + ra * r,
+                y0 + wa * a,
+                ty0 + ra * a,
+                n1 + wb,
+                t1 + rb,
+                tt1 + rb * r,
+                y1 + wb * b,
+                ty1 + rb * b,
+            )
+        )
 
-    def append(self, t: float, values: tuple[float, ...], weights: tuple[float, ...] | None = None) -> None:
+    def append(
+        self, t: float, values: tuple[float, float], weights: tuple[float, float] = (1.0, 1.0)
+    ) -> None:
         if self._origin is None:
             self._origin = t
-        weights = weights or (1.0,) * self._channels
         self._push_sums(t, values, weights)
         self.t.append(t)
         self.values.append(values)
@@ -58,22 +65,14 @@ class RunningFit:
     def time(self, index: int) -> float:
         return self.t[index - self._base]
 
-    def slopes(self, lo: int, hi: int) -> list[float | None]:
+    def slopes(self, lo: int, hi: int) -> tuple[float | None, float | None]:
         """Slope of each channel's least-squares line over samples lo..hi (inclusive); None for
         a channel whose window holds too little weight or too few distinct times."""
         a = self._sums[lo - self._base]
         b = self._sums[hi + 1 - self._base]
-        out: list[float | None] = []
-        for c in range(self._channels):
-            k = 5 * c
-            n = b[k] - a[k]
-            st = b[k + 1] - a[k + 1]
-            denominator = n * (b[k + 2] - a[k + 2]) - st * st
-            if n < 1.5 or denominator <= 1e-9 * max(1.0, n * n):
-                out.append(None)
-            else:
-                out.append((n * (b[k + 4] - a[k + 4]) - st * (b[k + 3] - a[k + 3])) / denominator)
-        return out
+        return _slope(b[0] - a[0], b[1] - a[1], b[2] - a[2], b[3] - a[3], b[4] - a[4]), _slope(
+            b[5] - a[5], b[6] - a[6], b[7] - a[7], b[8] - a[8], b[9] - a[9]
+        )
 
     def trim(self, keep_from: int) -> None:
         """Forget samples before absolute index `keep_from` (in large steps, amortised)."""
@@ -85,6 +84,13 @@ class RunningFit:
         del self.weights[:drop]
         self._base = keep_from
         self._origin = self.t[0] if self.t else None
-        self._sums = [[0.0] * (5 * self._channels)]
+        self._sums = [(0.0,) * 10]
         for t, values, weights in zip(self.t, self.values, self.weights, strict=True):
             self._push_sums(t, values, weights)
+
+
+def _slope(n: float, st: float, stt: float, sy: float, sty: float) -> float | None:
+    denominator = n * stt - st * st
+    if n < 1.5 or denominator <= 1e-9 * max(1.0, n * n):
+        return None
+    return (n * sty - st * sy) / denominator

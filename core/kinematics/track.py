@@ -98,49 +98,49 @@ class TrackKinematics:
         """The track ended: release every remaining sample, with truncated windows."""
         return self._advance(final=True)
 
-    def _window(self, centre: int, half: int, count: int, fit: RunningFit):
-        lo, hi = centre - half, centre + half
-        if self.p.full_windows and (lo < 0 or hi >= count):
-            return None
-        return fit.slopes(max(lo, 0, fit.first), min(hi, count - 1))
-
     def _advance(self, final: bool) -> list[Sample]:
-        n = len(self._positions)
-        while self._next_velocity < n:
-            j = self._next_velocity
-            half = self._half[j - self._base]
+        positions, polar, base = self._positions, self._polar, self._base
+        full = self.p.full_windows
+        n = len(positions)
+        j = self._next_velocity
+        while j < n:
+            half = self._half[j - base]
             if j + half >= n and not final:
                 break
             lo, hi = j - half, j + half
-            if self.p.full_windows and (lo < 0 or hi >= n):
-                velocity = None
-            else:
-                velocity = self._positions.slopes(max(lo, self._positions.first), min(hi, n - 1))
-            self._push_polar(
-                self._positions.time(j), None if velocity is None or velocity[0] is None else velocity
+            velocity = (
+                None
+                if full and (lo < 0 or hi >= n)
+                else positions.slopes(max(lo, positions.first), min(hi, n - 1))
             )
-            self._next_velocity += 1
+            self._push_polar(positions.time(j), None if velocity is None or velocity[0] is None else velocity)
+            j += 1
+        self._next_velocity = ready = j
         out = []
-        ready = self._next_velocity
         w = self._accel_half
-        while self._next_slope < ready:
-            m = self._next_slope
+        m = self._next_slope
+        while m < ready:
             if m + w >= ready and not final:
                 break
             # in literal mode the window must lie inside the whole track, known only at the end
-            slopes = self._window(m, w, ready if final else m + w + 1, self._polar)
-            i = m - self._base
+            count = ready if final else m + w + 1
+            lo, hi = m - w, m + w
+            slopes = (
+                None
+                if full and (lo < 0 or hi >= count)
+                else polar.slopes(max(lo, polar.first), min(hi, count - 1))
+            )
+            i = m - base
             if slopes is None or slopes[0] is None:
                 accel = turn_rate = None
             else:
                 accel = slopes[0]
                 turn_rate = slopes[1] if slopes[1] is not None else 0.0
             out.append(
-                Sample(
-                    self._frames[i], self._polar.time(m), self._speed[i], self._heading[i], accel, turn_rate
-                )
+                Sample(self._frames[i], polar.time(m), self._speed[i], self._heading[i], accel, turn_rate)
             )
-            self._next_slope += 1
+            m += 1
+        self._next_slope = m
         self._trim()
         return out
 
