@@ -17,8 +17,15 @@ from pydantic import BaseModel, ConfigDict, Field
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.tracking.assignment import INFEASIBLE, assign
 from traffic3d.core.tracking.boxes import iou_matrix, xyxy_to_xyah
-from traffic3d.core.tracking.kalman import CHI2_95_4DOF, mahalanobis_sq
-from traffic3d.core.tracking.lifecycle import BoxTrackerBase, TrackedBox, prune
+from traffic3d.core.tracking.kalman import CHI2_95_4DOF
+from traffic3d.core.tracking.lifecycle import (
+    BoxTrackerBase,
+    TrackedBox,
+    mahalanobis_tracks,
+    predict_tracks,
+    prune,
+    update_tracks,
+)
 
 
 class DeepSortConfig(BaseModel):
@@ -56,8 +63,8 @@ class DeepSort(BoxTrackerBase):
     @hookimpl
     def traffic3d_track(self, frame, detections):
         c = self.config
-        for t in self.tracks:
-            t.predict()
+        predict_tracks(self.tracks)
+        matches: list[tuple[TrackedBox, object]] = []
         boxes = np.array([d.box_px for d in detections]).reshape(-1, 4)
         measurements = xyxy_to_xyah(boxes)
         with_appearance = all(d.appearance is not None for d in detections) and len(detections) > 0
@@ -84,7 +91,7 @@ class DeepSort(BoxTrackerBase):
             limit = c.max_cosine_distance if features is not None else CHI2_95_4DOF
             pairs, _, _ = assign(cost, limit)
             for a, b in pairs:
-                self.tracks[level[a]].update(detections[unmatched[b]], c.n_init)
+                matches.append((self.tracks[level[a]], detections[unmatched[b]]))
                 matched_tracks.add(level[a])
             taken = {unmatched[b] for _, b in pairs}
             unmatched = [j for j in unmatched if j not in taken]
@@ -98,9 +105,10 @@ class DeepSort(BoxTrackerBase):
             predicted = np.array([self.tracks[i].box for i in candidates])
             pairs, _, _ = assign(1.0 - iou_matrix(predicted, boxes[unmatched]), 1.0 - c.iou_min)
             for a, b in pairs:
-                self.tracks[candidates[a]].update(detections[unmatched[b]], c.n_init)
+                matches.append((self.tracks[candidates[a]], detections[unmatched[b]]))
             taken = {unmatched[b] for _, b in pairs}
             unmatched = [j for j in unmatched if j not in taken]
+        update_tracks(matches, c.n_init)
         for j in unmatched:
             self.spawn(detections[j], c.gallery_size)
         self.tracks = prune(self.tracks, c.max_age)
@@ -109,7 +117,7 @@ class DeepSort(BoxTrackerBase):
     def _cascade_cost(
         self, tracks: list[TrackedBox], measurements: np.ndarray, features: np.ndarray | None
     ) -> np.ndarray:
-        gate = np.array([mahalanobis_sq(t.kf, measurements) for t in tracks])
+        gate = mahalanobis_tracks(tracks, measurements)
         if features is None:
             return np.where(gate > CHI2_95_4DOF, INFEASIBLE, gate)
         cost = cosine_distances(tracks, features)

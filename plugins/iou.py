@@ -7,7 +7,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.tracking.assignment import assign
 from traffic3d.core.tracking.boxes import iou_matrix
-from traffic3d.core.tracking.lifecycle import BoxTrackerBase, prune
+from traffic3d.core.tracking.lifecycle import BoxTrackerBase, predict_tracks, prune, update_tracks
 
 
 class IouTrackerConfig(BaseModel):
@@ -32,13 +32,11 @@ class IouTracker(BoxTrackerBase):
 
     @hookimpl
     def traffic3d_track(self, frame, detections):
-        for t in self.tracks:
-            t.predict()
+        predict_tracks(self.tracks)
         boxes = np.array([d.box_px for d in detections]).reshape(-1, 4)
         predicted = np.array([t.box for t in self.tracks]).reshape(-1, 4)
         pairs, _, new = assign(1.0 - iou_matrix(predicted, boxes), 1.0 - self.config.iou_min)
-        for i, j in pairs:
-            self.tracks[i].update(detections[j], self.config.n_init)
+        update_tracks([(self.tracks[i], detections[j]) for i, j in pairs], self.config.n_init)
         for j in new:
             self.spawn(detections[j], 1)
         self.tracks = prune(self.tracks, self.config.max_age)

@@ -173,3 +173,34 @@ def test_replay_reads_a_mot_file_and_names_a_malformed_line(tmp_path):
         read_mot(bad, "car")
     with pytest.raises(ValueError, match="does not exist"):
         ReplayConfig(path=tmp_path / "none.txt")
+
+
+def test_the_batched_filter_steps_are_filterpys_own():
+    from traffic3d.core.tracking.kalman import (
+        mahalanobis_sq,
+        mahalanobis_sq_many,
+        new_box_filter,
+        predict,
+        predict_many,
+        update,
+        update_many,
+    )
+
+    rng = np.random.default_rng(3)
+    boxes = rng.uniform([100, 100, 0.5, 20], [800, 500, 2.0, 120], size=(6, 4))
+    ours = [new_box_filter(b, 1.0) for b in boxes]
+    reference = [new_box_filter(b, 1.0) for b in boxes]
+    for _ in range(5):
+        predict_many(ours)
+        for kf in reference:
+            predict(kf)
+        z = boxes + rng.normal(0, 2, boxes.shape)
+        update_many(ours, z)
+        for kf, m in zip(reference, z, strict=True):
+            update(kf, m)
+    for a, b in zip(ours, reference, strict=True):
+        assert np.allclose(a.x, b.x, atol=1e-9) and np.allclose(a.P, b.P, atol=1e-9)
+    z = boxes + 3.0
+    assert np.allclose(
+        mahalanobis_sq_many(ours, z), np.array([mahalanobis_sq(kf, z) for kf in reference]), atol=1e-9
+    )

@@ -7,7 +7,7 @@ from collections import deque
 import numpy as np
 
 from traffic3d.core.tracking.boxes import xyxy_to_xyah
-from traffic3d.core.tracking.kalman import new_box_filter, predict, update
+from traffic3d.core.tracking.kalman import mahalanobis_sq_many, new_box_filter, predict_many, update_many
 from traffic3d.schemas import Detection, Track, TrackState
 
 
@@ -30,12 +30,8 @@ class TrackedBox:
             if norm > 0:
                 self.gallery.append(v / norm)
 
-    def predict(self) -> None:
-        predict(self.kf)
-        self.time_since_update += 1
-
-    def update(self, detection: Detection, n_init: int) -> None:
-        update(self.kf, xyxy_to_xyah(np.array(detection.box_px))[0])
+    def updated(self, detection: Detection, n_init: int) -> None:
+        """Book-keeping of a match; the filter itself is updated with the others (`update_tracks`)."""
         self.hits += 1
         self.time_since_update = 0
         self.class_name = detection.class_name
@@ -70,6 +66,26 @@ class TrackedBox:
             velocity_pxps=self.bottom_velocity_pxps(fps),
             contour_px=self.contour if self.time_since_update == 0 else None,
         )
+
+
+def predict_tracks(tracks: list[TrackedBox]) -> None:
+    """One prediction step for every track, all filters at once."""
+    predict_many([t.kf for t in tracks])
+    for t in tracks:
+        t.time_since_update += 1
+
+
+def update_tracks(pairs: list[tuple[TrackedBox, Detection]], n_init: int) -> None:
+    """Update each track with its matched detection, all filters at once."""
+    if not pairs:
+        return
+    update_many([t.kf for t, _ in pairs], xyxy_to_xyah(np.array([d.box_px for _, d in pairs])))
+    for t, d in pairs:
+        t.updated(d, n_init)
+
+
+def mahalanobis_tracks(tracks: list[TrackedBox], measurements: np.ndarray) -> np.ndarray:
+    return mahalanobis_sq_many([t.kf for t in tracks], measurements)
 
 
 def prune(tracks: list[TrackedBox], max_age: int) -> list[TrackedBox]:
