@@ -24,6 +24,7 @@ from traffic3d.core.tracking.lifecycle import (
     mahalanobis_tracks,
     predict_tracks,
     prune,
+    track_records,
     update_tracks,
 )
 
@@ -112,7 +113,7 @@ class DeepSort(BoxTrackerBase):
         for j in unmatched:
             self.spawn(detections[j], c.gallery_size)
         self.tracks = prune(self.tracks, c.max_age)
-        return [t.record(frame.frame, self.fps) for t in self.tracks]
+        return track_records(self.tracks, frame.frame, self.fps)
 
     def _cascade_cost(
         self, tracks: list[TrackedBox], measurements: np.ndarray, features: np.ndarray | None

@@ -7,7 +7,13 @@ from pydantic import BaseModel, ConfigDict, Field
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.tracking.assignment import assign
 from traffic3d.core.tracking.boxes import iou_matrix
-from traffic3d.core.tracking.lifecycle import BoxTrackerBase, predict_tracks, prune, update_tracks
+from traffic3d.core.tracking.lifecycle import (
+    BoxTrackerBase,
+    predict_tracks,
+    prune,
+    track_records,
+    update_tracks,
+)
 
 
 class IouTrackerConfig(BaseModel):
@@ -40,7 +46,7 @@ class IouTracker(BoxTrackerBase):
         for j in new:
             self.spawn(detections[j], 1)
         self.tracks = prune(self.tracks, self.config.max_age)
-        return [t.record(frame.frame, self.fps) for t in self.tracks]
+        return track_records(self.tracks, frame.frame, self.fps)
 
 
 traffic3d_plugin = IouTracker

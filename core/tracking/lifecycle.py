@@ -45,27 +45,37 @@ class TrackedBox:
         w = a * h
         return (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
 
-    def bottom_velocity_pxps(self, fps: float) -> tuple[float, float]:
-        vcx, vcy, _, vh = self.kf.x[4:, 0]
-        return float(vcx * fps), float((vcy + vh / 2) * fps)
 
-    def record(self, frame: int, fps: float) -> Track:
-        if not self.confirmed:
+def track_records(tracks: list[TrackedBox], frame: int, fps: float) -> list[Track]:
+    """Every track's record for this frame, boxes and velocities computed for all at once."""
+    if not tracks:
+        return []
+    x = np.stack([t.kf.x[:, 0] for t in tracks])
+    w = x[:, 2] * x[:, 3]
+    boxes = np.column_stack(
+        [x[:, 0] - w / 2, x[:, 1] - x[:, 3] / 2, x[:, 0] + w / 2, x[:, 1] + x[:, 3] / 2]
+    ).tolist()
+    velocities = np.column_stack([x[:, 4] * fps, (x[:, 5] + x[:, 7] / 2) * fps]).tolist()
+    out = []
+    for t, (x1, y1, x2, y2), (vx, vy) in zip(tracks, boxes, velocities, strict=True):
+        if not t.confirmed:
             state = TrackState.TENTATIVE
-        elif self.time_since_update > 0:
+        elif t.time_since_update > 0:
             state = TrackState.LOST
         else:
             state = TrackState.CONFIRMED
-        x1, y1, x2, y2 = self.box
-        return Track(
-            frame=frame,
-            track_id=self.track_id,
-            box_px=(x1, y1, max(x2, x1 + 1e-3), max(y2, y1 + 1e-3)),
-            state=state,
-            class_name=self.class_name,
-            velocity_pxps=self.bottom_velocity_pxps(fps),
-            contour_px=self.contour if self.time_since_update == 0 else None,
+        out.append(
+            Track(
+                frame=frame,
+                track_id=t.track_id,
+                box_px=(x1, y1, max(x2, x1 + 1e-3), max(y2, y1 + 1e-3)),
+                state=state,
+                class_name=t.class_name,
+                velocity_pxps=(vx, vy),
+                contour_px=t.contour if t.time_since_update == 0 else None,
+            )
         )
+    return out
 
 
 def predict_tracks(tracks: list[TrackedBox]) -> None:
