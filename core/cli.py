@@ -21,9 +21,10 @@ from traffic3d.core import __version__
 from traffic3d.core.errors import ConfigError, Traffic3dError
 from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.inspect import inspect_run
+from traffic3d.core.runtime.interrupts import RunInterrupted
 from traffic3d.core.runtime.manifest import Manifest
 from traffic3d.core.runtime.plugin_listing import describe_plugins
-from traffic3d.core.runtime.runner import RunInterrupted, rerun, resume, run
+from traffic3d.core.runtime.runner import rerun, resume, run
 
 
 def _parser() -> argparse.ArgumentParser:

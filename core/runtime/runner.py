@@ -11,24 +11,21 @@ SIGINT and SIGTERM stop the loop after the current frame, flush, close and raise
 `RunInterrupted`.
 """
 
-import gc
 import os
 import shutil
-import signal
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
 import pyarrow.compute as pc
 
-from traffic3d.core.errors import ConfigError, FormatError, Traffic3dError
+from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.chain import Chain
 from traffic3d.core.runtime.config import LoadedConfig, apply_overrides, validate_config
-from traffic3d.core.runtime.eventlog import LogWriter, read_records, read_table, records_by_frame
+from traffic3d.core.runtime.eventlog import read_table, records_by_frame
+from traffic3d.core.runtime.interrupts import RunInterrupted, few_collections, stop_on_signals
 from traffic3d.core.runtime.manifest import (
     MANIFEST,
     Manifest,
@@ -40,11 +37,10 @@ from traffic3d.core.runtime.manifest import (
 )
 from traffic3d.core.runtime.parallel import ParallelDetector
 from traffic3d.core.runtime.progress import Progress
-from traffic3d.core.runtime.sinks import EventSinks
+from traffic3d.core.runtime.run_logs import RunLogs, log_path
 from traffic3d.core.runtime.stages import (
     BY_NAME,
     DETECTOR,
-    EVENTS,
     FRAME_RECORD,
     FRAMES_LOG,
     STAGES,
@@ -52,193 +48,7 @@ from traffic3d.core.runtime.stages import (
     stages_from,
 )
 from traffic3d.core.sources import open_source
-from traffic3d.schemas import FrameLatency, FrameMeta
-from traffic3d.schemas.arrow import arrow_schema
-
-
-class RunInterrupted(Traffic3dError):
-    """The run was stopped by a signal; its logs are closed and resumable."""
-
-    def __init__(self, signum: int, run_dir: Path, committed_frame: int | None):
-        self.signum = signum
-        name = signal.Signals(signum).name
-        super().__init__(
-            f"interrupted by {name}; logs of {run_dir} closed after frame {committed_frame}; "
-            f"continue with: traffic3d run --resume {run_dir}"
-        )
-
-
-MANIFEST_INTERVAL_S = 0.25
-
-
-def log_path(run_dir: Path, name: str) -> Path:
-    return run_dir / f"{name}.arrow"
-
-
-@contextmanager
-def _stop_on_signals() -> Iterator[list[int]]:
-    """Turn SIGINT and SIGTERM into a flag the loop reads after each frame."""
-    received: list[int] = []
-    if not _in_main_thread():
-        yield received
-        return
-    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def handler(signum: int, _frame: object) -> None:
-        received.append(signum)
-
-    for s in previous:
-        signal.signal(s, handler)
-    try:
-        yield received
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-
-
-@contextmanager
-def _few_collections() -> Iterator[None]:
-    """Collect young objects less often while frames stream through.
-
-    Each frame allocates dozens of records, none of them in reference cycles; Python's default
-    (a collection every 700 allocations) then spends a fifth of a light chain's time in the
-    cycle collector. Memory stays bounded: records are freed by reference counting.
-    """
-    previous = gc.get_threshold()
-    gc.set_threshold(50_000, *previous[1:])
-    try:
-        yield
-    finally:
-        gc.set_threshold(*previous)
-
-
-def _in_main_thread() -> bool:
-    import threading
-
-    return threading.current_thread() is threading.main_thread()
-
-
-class _RunLogs:
-    """The writers of one run, the manifest, and the commit of each chunk."""
-
-    def __init__(
-        self,
-        run_dir: Path,
-        manifest: Manifest,
-        stages: tuple[Stage, ...],
-        with_frames: bool,
-        batch_frames: int,
-        carried: dict[str, object] | None = None,
-    ):
-        self.run_dir = run_dir
-        self.manifest = manifest
-        self.batch_frames = batch_frames
-        self.writers: dict[str, LogWriter] = {}
-        names = ([(FRAMES_LOG, FRAME_RECORD)] if with_frames else []) + [(s.log, s.record) for s in stages]
-        for name, model in names:
-            path = log_path(run_dir, name)
-            tmp = path.with_suffix(".arrow.tmp") if carried and name in carried else path
-            writer = LogWriter(tmp, model)
-            if carried and name in carried:
-                writer.write_table(carried[name])
-                os.replace(tmp, path)
-                writer.path = path
-            self.writers[name] = writer
-        self._order = [name for name, _ in names]
-        self.latency = LogWriter(run_dir / "latency.arrow", FrameLatency) if with_frames else None
-        self.latencies: list[float] = []
-        self._latency_frames: list[int] = []
-        self._latency_written = 0
-        source = manifest.source.description.split(":", 1)[-1] if manifest.source else "stream"
-        self.sinks = (
-            EventSinks(run_dir, Path(source).name or "stream", append=bool(carried))
-            if EVENTS.log in self.writers
-            else None
-        )
-        self._since_commit = 0
-        self._started = time.perf_counter() - manifest.seconds
-        self._flushed_through = manifest.committed_frame
-        self._manifest_written = 0.0
-
-    def add(self, frame: FrameMeta, outputs: list[list], latency_s: float | None = None) -> None:
-        """Buffer one fully processed frame: its meta (when logged here) and each stage's records."""
-        if latency_s is not None and self.latency is not None:
-            self._latency_frames.append(frame.frame)
-            self.latencies.append(latency_s)
-        writers = self.writers
-        offset = 0
-        if FRAMES_LOG in writers:
-            writers[FRAMES_LOG].extend((frame,))
-            offset = 1
-        for name, records in zip(self._order[offset:], outputs, strict=True):
-            if records:
-                writers[name].extend(records)
-        if outputs and outputs[-1] and self.sinks is not None:
-            self.sinks.write(outputs[-1])
-        self.manifest.frames += 1
-        self._since_commit += 1
-        self._last = frame.frame
-        if self._since_commit >= self.batch_frames:
-            self.commit()
-
-    def add_events(self, events: list) -> None:
-        if events and EVENTS.log in self.writers:
-            self.writers[EVENTS.log].extend(events)
-            if self.sinks is not None:
-                self.sinks.write(events)
-
-    def commit(self) -> None:
-        """Flush every log, then (at most every MANIFEST_INTERVAL_S) record the frame they all
-        reach. A manifest that lags only means a resume redoes a few more frames."""
-        for writer in self.writers.values():
-            writer.flush()
-        self._flush_latency()
-        if self._since_commit:
-            self._flushed_through = self._last
-        self._since_commit = 0
-        now = time.perf_counter()
-        if now - self._manifest_written >= MANIFEST_INTERVAL_S:
-            self._write_manifest()
-
-    def _flush_latency(self) -> None:
-        """Latencies are measurements, not plugin output: written column-wise, unvalidated."""
-        if self.latency is None or self._latency_written == len(self.latencies):
-            return
-        start = self._latency_written
-        table = pa.table(
-            {"frame": self._latency_frames[start:], "latency_s": self.latencies[start:]},
-            schema=arrow_schema(FrameLatency),
-        )
-        self.latency.write_table(table)
-        self._latency_written = len(self.latencies)
-
-    def _write_manifest(self) -> None:
-        self.manifest.committed_frame = self._flushed_through
-        self._manifest_written = time.perf_counter()
-        self.manifest.counts.update({name: w.count for name, w in self.writers.items()})
-        self.manifest.seconds = round(time.perf_counter() - self._started, 6)
-        write_manifest(self.run_dir, self.manifest)
-
-    def close(self, status: RunStatus) -> None:
-        for writer in self.writers.values():
-            writer.close()
-        self._flush_latency()
-        if self.latency is not None:
-            self.latency.close()
-        if self.sinks is not None:
-            self.sinks.close(read_records(self.writers[EVENTS.log].path, EVENTS.record))
-        if self.latencies:
-            values = np.array(self.latencies)
-            self.manifest.runtime.update(
-                latency_p50_s=round(float(np.percentile(values, 50)), 4),
-                latency_p95_s=round(float(np.percentile(values, 95)), 4),
-                latency_max_s=round(float(values.max()), 4),
-            )
-        if self._since_commit:
-            self._flushed_through = self._last
-        self._since_commit = 0
-        self.manifest.finish(status)
-        self._write_manifest()
+from traffic3d.schemas import FrameMeta
 
 
 def _plugin_entries(loaded: LoadedConfig) -> dict[str, list[PluginEntry]]:
@@ -275,7 +85,7 @@ def _prepare_run_dir(run_dir: Path, force: bool) -> None:
 
 def _loop(
     chain: Chain,
-    logs: _RunLogs,
+    logs: RunLogs,
     feed: Iterator[tuple[FrameMeta, object]],
     run_dir: Path,
     step=None,
@@ -286,7 +96,7 @@ def _loop(
     `captured` holds each frame's capture time, for its capture-to-events latency."""
     last: FrameMeta | None = None
     step = step or chain.step
-    with _stop_on_signals() as received, _few_collections():
+    with stop_on_signals() as received, few_collections():
         try:
             for frame, upstream in feed:
                 outputs = step(frame, upstream)
@@ -357,7 +167,7 @@ def run(loaded: LoadedConfig, run_dir: Path, force: bool = False, quiet: bool = 
     with source:
         manifest = _new_manifest(loaded, DETECTOR, None)
         manifest.source = _source_entry(source)
-        logs = _RunLogs(run_dir, manifest, STAGES, True, loaded.config.output.batch_frames)
+        logs = RunLogs(run_dir, manifest, STAGES, True, loaded.config.output.batch_frames)
         if workers == 1:
             chain = Chain(loaded, STAGES)
             chain.start(source.info)
@@ -463,7 +273,7 @@ def rerun(
     manifest = _new_manifest(loaded, stages[0], src_dir)
     manifest.source = src.source
     chain = Chain(loaded, stages)
-    logs = _RunLogs(run_dir, manifest, stages, False, loaded.config.output.batch_frames)
+    logs = RunLogs(run_dir, manifest, stages, False, loaded.config.output.batch_frames)
     chain.start(_stream_info(src))
     _loop(chain, logs, _log_feed(run_dir, upstream, run_dir, -1, src.committed_frame), run_dir)
     return manifest
@@ -500,7 +310,7 @@ def resume(run_dir: Path) -> Manifest:
     manifest.status = RunStatus.RUNNING
     manifest.ended_at = None
     chain = Chain(loaded, stages)
-    logs = _RunLogs(run_dir, manifest, stages, with_frames, loaded.config.output.batch_frames, carried)
+    logs = RunLogs(run_dir, manifest, stages, with_frames, loaded.config.output.batch_frames, carried)
     stream = _stream_info(manifest)
     chain.start(stream)
     replay_first = 1 if with_frames else 0

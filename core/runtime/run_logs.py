@@ -1,0 +1,145 @@
+"""The writers of one run: every stage's log, the latency log, the event sinks and the manifest,
+and the commit of each chunk of frames."""
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+from traffic3d.core.runtime.eventlog import LogWriter, read_records
+from traffic3d.core.runtime.manifest import Manifest, RunStatus, write_manifest
+from traffic3d.core.runtime.sinks import EventSinks
+from traffic3d.core.runtime.stages import EVENTS, FRAME_RECORD, FRAMES_LOG, Stage
+from traffic3d.schemas import FrameLatency, FrameMeta
+from traffic3d.schemas.arrow import arrow_schema
+
+MANIFEST_INTERVAL_S = 0.25
+
+
+def log_path(run_dir: Path, name: str) -> Path:
+    return run_dir / f"{name}.arrow"
+
+
+class RunLogs:
+    """The writers of one run, the manifest, and the commit of each chunk."""
+
+    def __init__(
+        self,
+        run_dir: Path,
+        manifest: Manifest,
+        stages: tuple[Stage, ...],
+        with_frames: bool,
+        batch_frames: int,
+        carried: dict[str, object] | None = None,
+    ):
+        self.run_dir = run_dir
+        self.manifest = manifest
+        self.batch_frames = batch_frames
+        self.writers: dict[str, LogWriter] = {}
+        names = ([(FRAMES_LOG, FRAME_RECORD)] if with_frames else []) + [(s.log, s.record) for s in stages]
+        for name, model in names:
+            path = log_path(run_dir, name)
+            tmp = path.with_suffix(".arrow.tmp") if carried and name in carried else path
+            writer = LogWriter(tmp, model)
+            if carried and name in carried:
+                writer.write_table(carried[name])
+                os.replace(tmp, path)
+                writer.path = path
+            self.writers[name] = writer
+        self._order = [name for name, _ in names]
+        self.latency = LogWriter(run_dir / "latency.arrow", FrameLatency) if with_frames else None
+        self.latencies: list[float] = []
+        self._latency_frames: list[int] = []
+        self._latency_written = 0
+        source = manifest.source.description.split(":", 1)[-1] if manifest.source else "stream"
+        self.sinks = (
+            EventSinks(run_dir, Path(source).name or "stream", append=bool(carried))
+            if EVENTS.log in self.writers
+            else None
+        )
+        self._since_commit = 0
+        self._started = time.perf_counter() - manifest.seconds
+        self._flushed_through = manifest.committed_frame
+        self._manifest_written = 0.0
+
+    def add(self, frame: FrameMeta, outputs: list[list], latency_s: float | None = None) -> None:
+        """Buffer one fully processed frame: its meta (when logged here) and each stage's records."""
+        if latency_s is not None and self.latency is not None:
+            self._latency_frames.append(frame.frame)
+            self.latencies.append(latency_s)
+        writers = self.writers
+        offset = 0
+        if FRAMES_LOG in writers:
+            writers[FRAMES_LOG].extend((frame,))
+            offset = 1
+        for name, records in zip(self._order[offset:], outputs, strict=True):
+            if records:
+                writers[name].extend(records)
+        if outputs and outputs[-1] and self.sinks is not None:
+            self.sinks.write(outputs[-1])
+        self.manifest.frames += 1
+        self._since_commit += 1
+        self._last = frame.frame
+        if self._since_commit >= self.batch_frames:
+            self.commit()
+
+    def add_events(self, events: list) -> None:
+        if events and EVENTS.log in self.writers:
+            self.writers[EVENTS.log].extend(events)
+            if self.sinks is not None:
+                self.sinks.write(events)
+
+    def commit(self) -> None:
+        """Flush every log, then (at most every MANIFEST_INTERVAL_S) record the frame they all
+        reach. A manifest that lags only means a resume redoes a few more frames."""
+        for writer in self.writers.values():
+            writer.flush()
+        self._flush_latency()
+        if self._since_commit:
+            self._flushed_through = self._last
+        self._since_commit = 0
+        now = time.perf_counter()
+        if now - self._manifest_written >= MANIFEST_INTERVAL_S:
+            self._write_manifest()
+
+    def _flush_latency(self) -> None:
+        """Latencies are measurements, not plugin output: written column-wise, unvalidated."""
+        if self.latency is None or self._latency_written == len(self.latencies):
+            return
+        start = self._latency_written
+        table = pa.table(
+            {"frame": self._latency_frames[start:], "latency_s": self.latencies[start:]},
+            schema=arrow_schema(FrameLatency),
+        )
+        self.latency.write_table(table)
+        self._latency_written = len(self.latencies)
+
+    def _write_manifest(self) -> None:
+        self.manifest.committed_frame = self._flushed_through
+        self._manifest_written = time.perf_counter()
+        self.manifest.counts.update({name: w.count for name, w in self.writers.items()})
+        self.manifest.seconds = round(time.perf_counter() - self._started, 6)
+        write_manifest(self.run_dir, self.manifest)
+
+    def close(self, status: RunStatus) -> None:
+        for writer in self.writers.values():
+            writer.close()
+        self._flush_latency()
+        if self.latency is not None:
+            self.latency.close()
+        if self.sinks is not None:
+            self.sinks.close(read_records(self.writers[EVENTS.log].path, EVENTS.record))
+        if self.latencies:
+            values = np.array(self.latencies)
+            self.manifest.runtime.update(
+                latency_p50_s=round(float(np.percentile(values, 50)), 4),
+                latency_p95_s=round(float(np.percentile(values, 95)), 4),
+                latency_max_s=round(float(values.max()), 4),
+            )
+        if self._since_commit:
+            self._flushed_through = self._last
+        self._since_commit = 0
+        self.manifest.finish(status)
+        self._write_manifest()
