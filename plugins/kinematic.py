@@ -157,11 +157,13 @@ class KinematicEvents:
         self.config = config
         self.fps = 30.0
         self.tracks: dict[int, _Track] = {}
+        self.last_sweep_s = float("-inf")
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
         self.fps = stream.fps
         self.tracks = {}
+        self.last_sweep_s = float("-inf")
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
@@ -177,6 +179,10 @@ class KinematicEvents:
                 state.frame, frame.timestamp_s, state.x_m, state.y_m, state.position_sigma_m
             )
             found += [(state.track_id, c) for c in track.feed(samples)]
+        # look for ended tracks a few times a second, not at every frame
+        if frame.timestamp_s - self.last_sweep_s < self.config.track_gap_s / 4:
+            return [self._event(frame.frame, track_id, c) for track_id, c in found]
+        self.last_sweep_s = frame.timestamp_s
         gone = [
             k for k, t in self.tracks.items() if frame.timestamp_s - t.last_seen_s > self.config.track_gap_s
         ]
