@@ -65,3 +65,35 @@ def test_a_live_source_that_falls_behind_drops_frames_and_counts_them(tmp_path):
     assert detector.stats.dropped_frames > 0
     assert len(out) + detector.stats.dropped_frames == 60
     assert out == sorted(out)
+
+
+def test_ctrl_c_to_the_process_group_stops_a_parallel_run_cleanly(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from .conftest import write_yaml
+
+    config = chain_config(tmp_path / "run", frames=2000)
+    config["source"]["delay_s"] = 0.005
+    config["detector"]["workers"] = 2
+    path = write_yaml(tmp_path / "run.yaml", config)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "traffic3d.core.cli", "run", str(path)],
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (tmp_path / "run" / "manifest.json").exists():
+        time.sleep(0.1)
+    time.sleep(2.0)
+    os.killpg(process.pid, signal.SIGINT)  # as a terminal's Ctrl-C does: every process of the group
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted by SIGINT" in stderr
+    manifest = read_manifest(tmp_path / "run")
+    assert manifest.status.value == "interrupted"
+    assert len(logs_of(tmp_path / "run")["frames"]) == manifest.committed_frame + 1

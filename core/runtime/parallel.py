@@ -46,9 +46,14 @@ def _worker(
     jobs,
     results,
 ) -> None:
-    """One worker: its own plugin instance, frames from its job queue, detections back."""
+    """One worker: its own plugin instance, frames from its job queue, detections back. Ctrl-C
+    reaches the whole process group; the main process decides when workers stop."""
+    import signal
+
     from traffic3d.core.runtime.loader import resolve
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     spec = resolve(ref, Path(base_dir))
     plugin = spec.cls(spec.config_model.model_validate(settings, context={"base_dir": Path(base_dir)}))
     if hasattr(plugin, "traffic3d_stream_start"):
