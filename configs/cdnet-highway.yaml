@@ -9,8 +9,9 @@ tracker:
   plugin: deepsort
 projector:
   plugin: ground
-  # far up the road a pixel is metres: leave out points known no better than to 1 m
-  ground: {camera: cameras/cdnet-highway.yaml, velocity: tracker, max_range_m: 150, max_position_sigma_m: 1.0}
+  # far up the road a pixel is metres: leave out points known no better than to 1 m, and
+  # measure speed over a 1 s baseline of positions (a jittering box edge is metres a frame there)
+  ground: {camera: cameras/cdnet-highway.yaml, velocity: positions, velocity_window_s: 1.0, max_range_m: 150, max_position_sigma_m: 1.0}
 events:
   plugins: [kinematic, collision]
   kinematic:

@@ -32,9 +32,10 @@ def test_the_highway_calibration_meets_its_own_checks(tmp_path, shared):
     assert (tmp_path / "grid.png").stat().st_size > 10_000
 
 
-def test_the_committed_camera_is_what_the_lines_give():
-    committed, _ = read_camera_yaml(REPO / "configs" / "cameras" / "cdnet-highway.yaml")
-    camera, _ = calibrate(read_lines(LINES))
+@pytest.mark.parametrize("name", ["cdnet-highway", "motorway-cctv"])
+def test_the_committed_camera_is_what_the_lines_give(name):
+    committed, _ = read_camera_yaml(REPO / "configs" / "cameras" / f"{name}.yaml")
+    camera, _ = calibrate(read_lines(REPO / "configs" / "cameras" / f"{name}-lines.yaml"))
     assert (
         np.allclose(committed.K, camera.K)
         and np.allclose(committed.R, camera.R)
@@ -76,3 +77,9 @@ def test_a_lines_file_without_a_scale_is_refused(tmp_path):
     )
     with pytest.raises(ConfigError, match=r"lines file .*scale"):
         read_lines(path)
+
+
+def test_the_motorway_calibration_meets_its_checks():
+    _, report = calibrate(read_lines(REPO / "configs" / "cameras" / "motorway-cctv-lines.yaml"))
+    for check in report["checks"]:
+        assert check["measured_m"] == pytest.approx(check["expected_m"], rel=0.1), check["name"]

@@ -165,7 +165,10 @@ def calibrate(lines: LinesFile) -> tuple[Camera, dict]:
     report = {
         "focal_px": float(camera.K[0, 0]),
         "camera_height_m": float(camera.centre_m[2]),
-        "vanishing_points_px": {"along": u.pixel.tolist(), "across_least_squares": v.pixel.tolist()},
+        "vanishing_points_px": {
+            "along": u.pixel.tolist(),
+            "across_least_squares": v.pixel.tolist() if v.finite else None,
+        },
         "focal_from": "across distance" if lines.across_distance else "the two vanishing points",
         "residuals_deg": {
             "along": u.residuals_deg.round(3).tolist(),
@@ -204,25 +207,30 @@ def _check(camera: Camera, check: Check) -> dict:
     }
 
 
-def draw_overlay(camera: Camera, image: np.ndarray, lines: LinesFile, extent_m: float = 120.0) -> np.ndarray:
-    """A one-metre road grid (every fifth line brighter), the segments and the scale points."""
+def draw_overlay(camera: Camera, image: np.ndarray, lines: LinesFile) -> np.ndarray:
+    """A road grid over the part of the road in view (one-metre lines, every fifth brighter; five-
+    metre lines when the view reaches past 200 m), the segments and the scale points."""
     out = image.copy()
     h, w = out.shape[:2]
     scale = max(1, round(960 / w))
     out = cv2.resize(out, (w * scale, h * scale), interpolation=cv2.INTER_CUBIC)
-    for k in range(-int(extent_m), int(extent_m) + 1):
-        for axis in (0, 1):
-            t = np.linspace(-extent_m, extent_m, 400)
-            pts = (
-                np.column_stack([np.full_like(t, k), t, np.zeros_like(t)])
-                if axis == 0
-                else np.column_stack([t, np.full_like(t, k), np.zeros_like(t)])
-            )
+    probe = np.stack(np.meshgrid(np.linspace(0, w - 1, 24), np.linspace(0, h - 1, 24)), -1).reshape(-1, 2)
+    ground, codes = camera.back_project(probe)
+    ground = ground[codes == 0][:, :2]
+    if len(ground) == 0:
+        return out
+    lo, hi = ground.min(axis=0), np.minimum(ground.max(axis=0), ground.min(axis=0) + 600)
+    step = 1.0 if (hi - lo).max() <= 200 else 5.0
+    for axis in (0, 1):
+        for k in np.arange(np.floor(lo[axis] / step) * step, hi[axis] + step, step):
+            t = np.linspace(lo[1 - axis], hi[1 - axis], 400)
+            pts = np.zeros((400, 3))
+            pts[:, axis], pts[:, 1 - axis] = k, t
             pix, ok = camera.project(pts)
             keep = ok & (pix[:, 0] > -w) & (pix[:, 0] < 2 * w) & (pix[:, 1] > -h) & (pix[:, 1] < 2 * h)
             if keep.sum() < 2:
                 continue
-            colour = (0, 220, 255) if k % 5 == 0 else (0, 140, 160)
+            colour = (0, 220, 255) if round(k / step) % 5 == 0 else (0, 140, 160)
             cv2.polylines(out, [np.round(pix[keep] * scale).astype(np.int32)], False, colour, 1, cv2.LINE_AA)
     for segs, colour in ((lines.along, (255, 80, 0)), (lines.across, (60, 60, 255))):
         for x1, y1, x2, y2 in segs:

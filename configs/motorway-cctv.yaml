@@ -1,0 +1,25 @@
+# The roadside motorway CCTV clip end to end, with its hand calibration (configs/cameras/).
+# A motorway bending gently away: speeds should be motorway speeds, and there should be no turns.
+#   traffic3d run configs/motorway-cctv.yaml
+source: {kind: video, path: ../../shared/data/videos/motorway_cctv_320x240.avi}
+detector:
+  plugin: bgsub
+  bgsub: {scale: 1.0, min_area_px: 80, warmup_frames: 50}
+tracker:
+  plugin: deepsort
+projector:
+  plugin: ground
+  # far up the road a pixel is metres: leave out points known no better than to 1 m, and
+  # measure speed over a 1 s baseline of positions (a jittering box edge is metres a frame there)
+  ground: {camera: cameras/motorway-cctv.yaml, velocity: positions, velocity_window_s: 1.0, max_range_m: 150, max_position_sigma_m: 1.0}
+events:
+  plugins: [kinematic, collision]
+  kinematic:
+    full_windows: false
+    turn_angle: settled
+    end_speeds: settled
+    border_gap_s: 0.5
+    track_ends: evidence
+    velocity_span_min_s: 0.5
+    velocity_span_max_s: 3.0
+output: {dir: ../runs/motorway-cctv}
