@@ -19,6 +19,8 @@ events:
     turn_angle: settled
     end_speeds: settled
     border_gap_s: 0.5
+    turn_radius_min_m: 3.0
+    lateral_accel_max_mps2: 8.0
     track_ends: evidence
     velocity_span_min_s: 0.5
     velocity_span_max_s: 3.0

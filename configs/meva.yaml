@@ -40,6 +40,8 @@ run:
       end_speeds: settled           # rest and motion read over a second around the run
       settle_s: 1.0
       border_gap_s: 0.5             # a turn or a braking does not pause for less than half a second
+      turn_radius_min_m: 3.0        # no road vehicle turns on a circle tighter than 3 m at its centre
+      lateral_accel_max_mps2: 8.0   # 0.8 g is beyond the grip of road tyres
       track_ends: evidence          # vehicles do not appear or vanish at speed (see core/kinematics/rules.py)
       track_end_reach_s: 5.0        # MEVA: a stop begins "up to 5 s" before rest; no final approach is slower
       track_gap_s: 1.0

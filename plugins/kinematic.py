@@ -32,6 +32,12 @@ class KinematicConfig(BaseModel):
     )
     turn_duration_min_s: float = Field(1.0, ge=0, description="shortest turn")
     turn_angle_min_deg: float = Field(30.0, gt=0, description="smallest heading change that is a turn")
+    turn_radius_min_m: float = Field(
+        0.0, ge=0, description="tighter circles are tracking artefacts (0: no limit)"
+    )
+    lateral_accel_max_mps2: float = Field(
+        0.0, ge=0, description="more lateral acceleration is a tracking artefact (0: no limit)"
+    )
     turn_angle_max_deg: float = Field(135.0, gt=0, description="larger heading changes are U-turns")
     # -- the linear model ----------------------------------------------------------------
     accel_trigger_mps2: float = Field(0.8, gt=0, description="acceleration that starts a start or stop")
@@ -97,6 +103,8 @@ class KinematicConfig(BaseModel):
             angle=self.turn_angle,
             settle_s=self.settle_s,
             gap_s=self.border_gap_s,
+            radius_min_m=self.turn_radius_min_m,
+            lateral_accel_max_mps2=self.lateral_accel_max_mps2,
         )
 
     def linear_params(self) -> LinearParams:

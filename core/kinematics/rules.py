@@ -11,6 +11,10 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
   `settled`: the mean heading over `settle_s` after the run minus the mean over `settle_s`
   before it, unwrapped. The border run covers only the sharp part of a turn, and a U-turn's
   180 degrees wraps onto a small angle, so the paper's measure under-reads both.
+* drivable turns (off in the paper): an angular rate that would put the vehicle on a circle
+  tighter than `radius_min_m`, or give it more lateral acceleration than `lateral_accel_max_mps2`,
+  is no turn but a tracking artefact (a swapped identity, a box that jumps, heading noise at
+  walking pace); such samples neither trigger nor continue a turn.
 * speeds at the ends, `ends`: v_r(t_s) and v_r(t_e) (the paper); `settled`: the lowest and
   highest speed over `settle_s` before t_s and after t_e, so a vehicle that creeps the last
   metre after the braking phase still counts as stopped.
@@ -45,6 +49,8 @@ class TurnParams:
     angle: Literal["border", "settled"] = "border"
     settle_s: float = 1.0
     gap_s: float = 0.0
+    radius_min_m: float = 0.0  # 0: no limit (the paper)
+    lateral_accel_max_mps2: float = 0.0  # 0: no limit (the paper)
 
 
 @dataclass(frozen=True)
@@ -143,12 +149,22 @@ class TurnDetector:
     def push(self, s: Sample) -> list[Candidate]:
         rate = abs(s.turn_rate_radps) if s.turn_rate_radps is not None else -1.0
         moving = s.speed_mps is not None and s.speed_mps >= self.p.speed_min_mps
+        if moving and not self._drivable(s.speed_mps, rate):
+            moving = False  # a heading change no vehicle can make: a tracking artefact
         border = moving and rate >= self.p.border_radps
         trigger = moving and rate >= self.p.trigger_radps
         return self._classify(self.runs.push(s, border, trigger))
 
     def finish(self) -> list[Candidate]:
         return self._classify(self.runs.finish())
+
+    def _drivable(self, speed: float, rate: float) -> bool:
+        """Whether a vehicle can turn this fast: its path's radius v / w is no tighter than
+        `radius_min_m`, and its lateral acceleration v w no more than tyres allow."""
+        p = self.p
+        if p.radius_min_m and rate * p.radius_min_m > speed:
+            return False
+        return not (p.lateral_accel_max_mps2 and speed * rate > p.lateral_accel_max_mps2)
 
     def _angle_deg(self, run: _Run) -> float | None:
         if self.p.angle == "border":

@@ -38,6 +38,8 @@ DEMO_KINEMATIC = {
     "track_ends": "evidence",
     "velocity_span_min_s": 0.5,
     "velocity_span_max_s": 3.0,
+    "turn_radius_min_m": 3.0,
+    "lateral_accel_max_mps2": 8.0,
 }
 
 
