@@ -14,7 +14,7 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
 * drivable turns (off in the paper): an angular rate that would put the vehicle on a circle
   tighter than `radius_min_m`, or give it more lateral acceleration than `lateral_accel_max_mps2`,
   is no turn but a tracking artefact (a swapped identity, a box that jumps, heading noise at
-  walking pace); such samples neither trigger nor continue a turn.
+  walking pace); such a sample cannot trigger a turn (it may continue one a drivable sample began).
 * speeds at the ends, `ends`: v_r(t_s) and v_r(t_e) (the paper); `settled`: the lowest and
   highest speed over `settle_s` before t_s and after t_e, so a vehicle that creeps the last
   metre after the braking phase still counts as stopped.
@@ -149,10 +149,9 @@ class TurnDetector:
     def push(self, s: Sample) -> list[Candidate]:
         rate = abs(s.turn_rate_radps) if s.turn_rate_radps is not None else -1.0
         moving = s.speed_mps is not None and s.speed_mps >= self.p.speed_min_mps
-        if moving and not self._drivable(s.speed_mps, rate):
-            moving = False  # a heading change no vehicle can make: a tracking artefact
         border = moving and rate >= self.p.border_radps
-        trigger = moving and rate >= self.p.trigger_radps
+        # a heading change no vehicle can make is a tracking artefact: it may not start a turn
+        trigger = moving and rate >= self.p.trigger_radps and self._drivable(s.speed_mps, rate)
         return self._classify(self.runs.push(s, border, trigger))
 
     def finish(self) -> list[Candidate]:

@@ -97,8 +97,9 @@ def right_turn(t0: float = 0.0) -> Scene:
 
 
 def u_turn(t0: float = 0.0) -> Scene:
-    # from the outer lane of the far side round to the near lane back: a 3.5 m radius
-    script = Script(-30, -LANE_M * 1.5, 0, 3.5, start_s=t0).straight(6).mark("in").arc(LANE_M, 180)
+    # from one outer lane round to the opposite outer lane: a 5.25 m radius, about the tightest a
+    # car can drive (kerb-to-kerb turning circles are 10-11 m across)
+    script = Script(-30, -LANE_M * 1.5, 0, 4.0, start_s=t0).straight(6).mark("in").arc(LANE_M * 1.5, 180)
     return _one_vehicle("u_turn", script.mark("out").straight(5), U_TURN)
 
 
