@@ -119,6 +119,7 @@ def test_after_sigkill_every_batch_is_readable_and_resume_loses_and_repeats_noth
     assert logs_of(killed) == logs_of(reference)
     frames = [row["frame"] for row in logs_of(killed)["frames"]]
     assert frames == list(range(400))
+    assert (killed / "events.jsonl").read_text() == (reference / "events.jsonl").read_text()
     assert read_manifest(killed).status == RunStatus.COMPLETED
 
 

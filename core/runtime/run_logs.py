@@ -13,7 +13,7 @@ from traffic3d.core.runtime.manifest import Manifest, RunStatus, write_manifest
 from traffic3d.core.runtime.sinks import EventSinks
 from traffic3d.core.runtime.stages import EVENTS, FRAME_RECORD, FRAMES_LOG, Stage
 from traffic3d.schemas import FrameLatency, FrameMeta
-from traffic3d.schemas.arrow import arrow_schema
+from traffic3d.schemas.arrow import arrow_schema, from_table
 
 MANIFEST_INTERVAL_S = 0.25
 
@@ -55,10 +55,11 @@ class RunLogs:
         self._latency_written = 0
         source = manifest.source.description.split(":", 1)[-1] if manifest.source else "stream"
         self.sinks = (
-            EventSinks(run_dir, Path(source).name or "stream", append=bool(carried))
-            if EVENTS.log in self.writers
-            else None
+            EventSinks(run_dir, Path(source).name or "stream") if EVENTS.log in self.writers else None
         )
+        if self.sinks is not None and carried and EVENTS.log in carried:
+            # a resumed run: the JSON lines start again from the events kept in the log
+            self.sinks.write(from_table(EVENTS.record, carried[EVENTS.log]))
         self._since_commit = 0
         self._started = time.perf_counter() - manifest.seconds
         self._flushed_through = manifest.committed_frame

@@ -13,11 +13,11 @@ ACTEV = "actev-sys.json"
 
 
 class EventSinks:
-    def __init__(self, run_dir: Path, file_name: str, append: bool = False):
+    def __init__(self, run_dir: Path, file_name: str):
         self.run_dir = run_dir
         self.file_name = file_name
         self.events: list[Event] = []
-        self._jsonl = (run_dir / JSONL).open("a" if append else "w")
+        self._jsonl = (run_dir / JSONL).open("w")
 
     def write(self, events: list[Event]) -> None:
         for event in events:
