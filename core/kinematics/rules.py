@@ -277,17 +277,7 @@ class LinearDetector:
 
     def _start(self, run: _Run, low: float, high: float, inferred: bool) -> Candidate:
         first = self.first.frame if inferred else run.start.frame
-        if inferred:  # ranked below observed starts: how slow the first seen speed was
-            score = 0.5 * max(0.0, 1.0 - low / self.p.move_speed_min_mps)
-        else:
-            score = max(0.0, 1.0 - low / self.p.stop_speed_max_mps)
-        attributes = {
-            "duration_s": run.last.t - run.start.t,
-            "speed_start_mps": low,
-            "speed_end_mps": high,
-            "inferred_from_track_end": float(inferred),
-        }
-        return Candidate(STARTS, first, run.last.frame, score, attributes)
+        return self._candidate(STARTS, run, first, run.last.frame, low, high, low, inferred)
 
     def _stop(
         self,
@@ -298,15 +288,32 @@ class LinearDetector:
         inferred: bool,
         seen_low: float | None = None,
     ) -> Candidate:
+        seen = seen_low if seen_low is not None else (self.last.speed_mps or 0.0)
+        return self._candidate(
+            STOPS, run, run.start.frame, end_frame, high, low, seen if inferred else low, inferred
+        )
+
+    def _candidate(
+        self,
+        kind: str,
+        run: _Run,
+        first: int,
+        last: int,
+        speed_start: float,
+        speed_end: float,
+        rest_speed: float,
+        inferred: bool,
+    ) -> Candidate:
+        """Scored by how close to rest the slow end is; inferred ones rank below observed ones,
+        by how slow the slowest speed seen was."""
         if inferred:
-            seen = seen_low if seen_low is not None else (self.last.speed_mps or 0.0)
-            score = 0.5 * max(0.0, 1.0 - seen / self.p.move_speed_min_mps)
+            score = 0.5 * max(0.0, 1.0 - rest_speed / self.p.move_speed_min_mps)
         else:
-            score = max(0.0, 1.0 - low / self.p.stop_speed_max_mps)
+            score = max(0.0, 1.0 - rest_speed / self.p.stop_speed_max_mps)
         attributes = {
             "duration_s": run.last.t - run.start.t,
-            "speed_start_mps": high,
-            "speed_end_mps": low,
+            "speed_start_mps": speed_start,
+            "speed_end_mps": speed_end,
             "inferred_from_track_end": float(inferred),
         }
-        return Candidate(STOPS, run.start.frame, end_frame, score, attributes)
+        return Candidate(kind, first, last, score, attributes)
