@@ -18,15 +18,7 @@ from traffic3d.core.hooks import hookimpl
 from traffic3d.core.tracking.assignment import INFEASIBLE, assign
 from traffic3d.core.tracking.boxes import iou_matrix, xyxy_to_xyah
 from traffic3d.core.tracking.kalman import CHI2_95_4DOF
-from traffic3d.core.tracking.lifecycle import (
-    BoxTrackerBase,
-    TrackedBox,
-    mahalanobis_tracks,
-    predict_tracks,
-    prune,
-    track_records,
-    update_tracks,
-)
+from traffic3d.core.tracking.lifecycle import BoxTrackerBase, TrackedBox
 
 
 class DeepSortConfig(BaseModel):
@@ -64,64 +56,49 @@ class DeepSort(BoxTrackerBase):
     @hookimpl
     def traffic3d_track(self, frame, detections):
         c = self.config
-        predict_tracks(self.tracks)
-        matches: list[tuple[TrackedBox, object]] = []
+        self.predict()
         boxes = np.array([d.box_px for d in detections]).reshape(-1, 4)
         measurements = xyxy_to_xyah(boxes)
-        with_appearance = all(d.appearance is not None for d in detections) and len(detections) > 0
         features = None
-        if with_appearance:
+        if detections and all(d.appearance is not None for d in detections):
             features = np.array([d.appearance for d in detections], np.float64)
             features /= np.maximum(np.linalg.norm(features, axis=1, keepdims=True), 1e-12)
 
-        unmatched = list(range(len(detections)))
-        confirmed = [i for i, t in enumerate(self.tracks) if t.confirmed]
-        matched_tracks: set[int] = set()
-        # 1. the matching cascade over confirmed tracks, most recently seen first
-        for age in range(1, c.max_age + 1):
-            level = [
-                i for i in confirmed if self.tracks[i].time_since_update == age and i not in matched_tracks
-            ]
-            if not level or not unmatched:
-                continue
-            cost = self._cascade_cost(
-                [self.tracks[i] for i in level],
-                measurements[unmatched],
-                None if features is None else features[unmatched],
-            )
-            limit = c.max_cosine_distance if features is not None else CHI2_95_4DOF
-            pairs, _, _ = assign(cost, limit)
-            for a, b in pairs:
-                matches.append((self.tracks[level[a]], detections[unmatched[b]]))
-                matched_tracks.add(level[a])
-            taken = {unmatched[b] for _, b in pairs}
-            unmatched = [j for j in unmatched if j not in taken]
+        matches: list[tuple[int, int]] = []
+        unmatched = np.arange(len(detections))
+        age = np.array([t.time_since_update for t in self.tracks], np.int64)
+        confirmed = np.array([t.confirmed for t in self.tracks], bool)
+        matched = np.zeros(len(self.tracks), bool)
+        # 1. the matching cascade over confirmed tracks, most recently seen first; the costs do
+        # not change while matching (filters are updated after it), so they are computed once
+        cost = self._cascade_cost(measurements, features)
+        limit = c.max_cosine_distance if features is not None else CHI2_95_4DOF
+        for level_age in np.unique(age[confirmed & (age <= c.max_age)]):
+            if not len(unmatched):
+                break
+            level = np.flatnonzero(confirmed & (age == level_age))
+            pairs, _, _ = assign(cost[np.ix_(level, unmatched)], limit)
+            matches += [(int(level[a]), int(unmatched[b])) for a, b in pairs]
+            matched[[level[a] for a, _ in pairs]] = True
+            unmatched = np.delete(unmatched, [b for _, b in pairs])
         # 2. IoU matching for tentative tracks and those missed for just one frame
-        candidates = [
-            i
-            for i, t in enumerate(self.tracks)
-            if i not in matched_tracks and (not t.confirmed or t.time_since_update == 1)
-        ]
-        if candidates and unmatched:
-            predicted = np.array([self.tracks[i].box for i in candidates])
-            pairs, _, _ = assign(1.0 - iou_matrix(predicted, boxes[unmatched]), 1.0 - c.iou_min)
-            for a, b in pairs:
-                matches.append((self.tracks[candidates[a]], detections[unmatched[b]]))
-            taken = {unmatched[b] for _, b in pairs}
-            unmatched = [j for j in unmatched if j not in taken]
-        update_tracks(matches, c.n_init)
+        candidates = np.flatnonzero(~matched & (~confirmed | (age == 1)))
+        if len(candidates) and len(unmatched):
+            cost = 1.0 - iou_matrix(self.bank.boxes(candidates), boxes[unmatched])
+            pairs, _, _ = assign(cost, 1.0 - c.iou_min)
+            matches += [(int(candidates[a]), int(unmatched[b])) for a, b in pairs]
+            unmatched = np.delete(unmatched, [b for _, b in pairs])
+        self.update([(i, detections[j]) for i, j in matches], c.n_init)
         for j in unmatched:
             self.spawn(detections[j], c.gallery_size)
-        self.tracks = prune(self.tracks, c.max_age)
-        return track_records(self.tracks, frame.frame, self.fps)
+        self.prune(c.max_age)
+        return self.records(frame.frame)
 
-    def _cascade_cost(
-        self, tracks: list[TrackedBox], measurements: np.ndarray, features: np.ndarray | None
-    ) -> np.ndarray:
-        gate = mahalanobis_tracks(tracks, measurements)
-        if features is None:
-            return np.where(gate > CHI2_95_4DOF, INFEASIBLE, gate)
-        cost = cosine_distances(tracks, features)
+    def _cascade_cost(self, measurements: np.ndarray, features: np.ndarray | None) -> np.ndarray:
+        """Every track against every detection: the appearance distance (or, without appearance,
+        the Mahalanobis distance), infeasible outside the Mahalanobis gate."""
+        gate = self.bank.mahalanobis_sq(np.arange(len(self.tracks)), measurements)
+        cost = gate if features is None else cosine_distances(self.tracks, features)
         return np.where(gate > CHI2_95_4DOF, INFEASIBLE, cost)
 
 

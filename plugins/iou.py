@@ -7,13 +7,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.tracking.assignment import assign
 from traffic3d.core.tracking.boxes import iou_matrix
-from traffic3d.core.tracking.lifecycle import (
-    BoxTrackerBase,
-    predict_tracks,
-    prune,
-    track_records,
-    update_tracks,
-)
+from traffic3d.core.tracking.lifecycle import BoxTrackerBase
 
 
 class IouTrackerConfig(BaseModel):
@@ -38,15 +32,14 @@ class IouTracker(BoxTrackerBase):
 
     @hookimpl
     def traffic3d_track(self, frame, detections):
-        predict_tracks(self.tracks)
+        self.predict()
         boxes = np.array([d.box_px for d in detections]).reshape(-1, 4)
-        predicted = np.array([t.box for t in self.tracks]).reshape(-1, 4)
-        pairs, _, new = assign(1.0 - iou_matrix(predicted, boxes), 1.0 - self.config.iou_min)
-        update_tracks([(self.tracks[i], detections[j]) for i, j in pairs], self.config.n_init)
+        pairs, _, new = assign(1.0 - iou_matrix(self.bank.boxes(), boxes), 1.0 - self.config.iou_min)
+        self.update([(i, detections[j]) for i, j in pairs], self.config.n_init)
         for j in new:
             self.spawn(detections[j], 1)
-        self.tracks = prune(self.tracks, self.config.max_age)
-        return track_records(self.tracks, frame.frame, self.fps)
+        self.prune(self.config.max_age)
+        return self.records(frame.frame)
 
 
 traffic3d_plugin = IouTracker

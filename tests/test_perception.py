@@ -175,32 +175,38 @@ def test_replay_reads_a_mot_file_and_names_a_malformed_line(tmp_path):
         ReplayConfig(path=tmp_path / "none.txt")
 
 
-def test_the_batched_filter_steps_are_filterpys_own():
-    from traffic3d.core.tracking.kalman import (
-        mahalanobis_sq,
-        mahalanobis_sq_many,
-        new_box_filter,
-        predict,
-        predict_many,
-        update,
-        update_many,
-    )
+def test_the_filter_bank_steps_are_filterpys_own():
+    from traffic3d.core.tracking.kalman import BoxFilterBank, mahalanobis_sq, new_box_filter, predict, update
 
     rng = np.random.default_rng(3)
     boxes = rng.uniform([100, 100, 0.5, 20], [800, 500, 2.0, 120], size=(6, 4))
-    ours = [new_box_filter(b, 1.0) for b in boxes]
+    bank = BoxFilterBank(1.0)
+    for b in boxes:
+        bank.add(b)
     reference = [new_box_filter(b, 1.0) for b in boxes]
-    for _ in range(5):
-        predict_many(ours)
+    for step in range(5):
+        bank.predict()
         for kf in reference:
             predict(kf)
         z = boxes + rng.normal(0, 2, boxes.shape)
-        update_many(ours, z)
-        for kf, m in zip(reference, z, strict=True):
-            update(kf, m)
-    for a, b in zip(ours, reference, strict=True):
-        assert np.allclose(a.x, b.x, atol=1e-9) and np.allclose(a.P, b.P, atol=1e-9)
+        rows = [0, 2, 3, 5] if step % 2 else list(range(6))  # some tracks unmatched on odd steps
+        bank.update(rows, z[rows])
+        for i in rows:
+            update(reference[i], z[i])
+    for i, kf in enumerate(reference):
+        assert np.allclose(bank.filter(i).x, kf.x, atol=1e-9) and np.allclose(
+            bank.filter(i).P, kf.P, atol=1e-9
+        )
+    bank.predict()
+    for kf in reference:
+        predict(kf)
     z = boxes + 3.0
     assert np.allclose(
-        mahalanobis_sq_many(ours, z), np.array([mahalanobis_sq(kf, z) for kf in reference]), atol=1e-9
+        bank.mahalanobis_sq(range(6), z), np.array([mahalanobis_sq(kf, z) for kf in reference]), atol=1e-9
     )
+    bank.keep(np.array([True, False, True, False, False, True]))
+    assert len(bank) == 3 and np.allclose(bank.filter(1).x, reference[2].x, atol=1e-9)
+    assert np.allclose(bank.mahalanobis_sq([1], z[2:3]), mahalanobis_sq(reference[2], z[2:3]), atol=1e-9)
+    with pytest.raises(RuntimeError, match="twice"):
+        bank.update([1], boxes[1:2])
+        bank.update([1], boxes[1:2])

@@ -5,12 +5,16 @@
 * MEVA: the annotated vehicle boxes of the DEV clips, degraded the way a detector degrades them:
   each box edge jittered by 3 % of the box size (Gaussian), 10 % of the boxes missed, and on
   average 0.2 false boxes a frame (car-sized, at random places); scored against the annotations.
-* throughput: 40 boxes a frame moving at random, frames per second of each tracker alone.
+* throughput: 40 boxes a frame moving at random, frames per second of each tracker alone, on one
+  core: measured in a child process pinned to one CPU with single-threaded BLAS, the median of
+  three passes.
 
 MOTA, IDF1 and ID switches (per 100 true tracks) come from py-motmetrics (matches at IoU >= 0.5).
 """
 
 import json
+import multiprocessing
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -183,6 +187,35 @@ def throughput(boxes_per_frame: int = 40, frames: int = 600, seed: int = 9) -> d
     return {"boxes_per_frame": boxes_per_frame, "fps": out}
 
 
+def throughput_on_one_core(repeats: int = 3) -> dict:
+    """`throughput` in a spawned child pinned to one CPU, BLAS and OpenMP limited to one thread."""
+    one_thread = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    saved = {k: os.environ.get(k) for k in one_thread}
+    os.environ.update(one_thread)
+    try:
+        with multiprocessing.get_context("spawn").Pool(1) as pool:
+            runs = pool.map(_pinned_throughput, range(repeats))
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    fps = {name: float(np.median([r["fps"][name] for r in runs])) for name in runs[0]["fps"]}
+    return {
+        "boxes_per_frame": runs[0]["boxes_per_frame"],
+        "fps": fps,
+        "fps_runs": [r["fps"] for r in runs],
+        "cores": 1,
+    }
+
+
+def _pinned_throughput(_: int) -> dict:
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    return throughput()
+
+
 def bench_tracking(meva: Path, out: Path, clips: int = 20) -> dict:
     from traffic3d.core.synth.world import synthesize
 
@@ -215,7 +248,7 @@ def bench_tracking(meva: Path, out: Path, clips: int = 20) -> dict:
             "true_tracks": tracks,
             "id_switches_per_100_tracks": round(100 * switches / max(tracks, 1), 2),
         }
-    result["throughput_40_boxes"] = throughput()
+    result["throughput_40_boxes"] = throughput_on_one_core()
     result["seconds"] = round(time.perf_counter() - start, 1)
     out.mkdir(parents=True, exist_ok=True)
     (out / "tracking.json").write_text(json.dumps(result, indent=2))

@@ -13,7 +13,14 @@ def assign(cost: np.ndarray, max_cost: float) -> tuple[list[tuple[int, int]], li
         return [], list(range(rows)), list(range(cols))
     gated = np.where(cost > max_cost, INFEASIBLE, cost)
     r, c = linear_sum_assignment(gated)
-    pairs = [(int(i), int(j)) for i, j in zip(r, c, strict=True) if gated[i, j] < INFEASIBLE]
-    used_r = {i for i, _ in pairs}
-    used_c = {j for _, j in pairs}
-    return pairs, [i for i in range(rows) if i not in used_r], [j for j in range(cols) if j not in used_c]
+    ok = gated[r, c] < INFEASIBLE
+    r, c = r[ok], c[ok]
+    free_r = np.ones(rows, bool)
+    free_r[r] = False
+    free_c = np.ones(cols, bool)
+    free_c[c] = False
+    return (
+        list(zip(r.tolist(), c.tolist(), strict=True)),
+        np.flatnonzero(free_r).tolist(),
+        np.flatnonzero(free_c).tolist(),
+    )

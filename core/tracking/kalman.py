@@ -2,6 +2,12 @@
 
 Noise scales with the box height, as in SORT and Deep SORT: position noise is a fraction of the
 height, so a near and a far vehicle are filtered alike.
+
+`new_box_filter` builds one track's filter as a filterpy `KalmanFilter`, and `predict` / `update`
+step it with filterpy's own equations. A tracker keeps all its tracks in a `BoxFilterBank`: the
+same model, with every track's state in arrays and the model's block structure used, so a
+frame's predict, update and gating are a few element-wise array operations instead of one
+filterpy call per track. The bank is tested step for step against filterpy.
 """
 
 import numpy as np
@@ -70,54 +76,128 @@ def mahalanobis_sq(kf: KalmanFilter, measurements: np.ndarray) -> np.ndarray:
     return np.einsum("ij,jk,ik->i", d, np.linalg.inv(S), d)
 
 
-def _stack(kfs: list[KalmanFilter]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    x = np.stack([kf.x[:, 0] for kf in kfs])
-    P = np.stack([kf.P for kf in kfs])
-    h = np.maximum(x[:, 3], 1.0)[:, None, None]
-    return x, P, h * h
+class BoxFilterBank:
+    """The filters of all of a tracker's tracks, row i being track i.
 
+    F moves each box entry (cx, cy, a, h) by its own rate, H picks the four entries, and Q, R
+    and the starting P are diagonal, so filterpy's eight-state filter is exactly four independent
+    (value, rate) filters, and P stays made of four 2x2 blocks. The bank keeps the state as
+    `value`, `rate` (N, 4) and the blocks as `p_vv`, `p_vr`, `p_rr` (N, 4), and runs filterpy's
+    predict and Joseph-form update as element-wise array arithmetic.
 
-def predict_many(kfs: list[KalmanFilter]) -> None:
-    """filterpy's predict for many filters at once: x = F x, P = F P F' + Q (Q from each box's height)."""
-    if not kfs:
-        return
-    x, P, h2 = _stack(kfs)
-    F = kfs[0].F
-    Q = _Q_SCALED * h2 + _Q_FIXED
-    x = x @ F.T
-    P = F @ P @ F.T + Q
-    for i, kf in enumerate(kfs):
-        kf.x = x[i][:, None]
-        kf.P = P[i]
-        kf.Q = Q[i]
+    Rows are added with `add` (started from `new_box_filter`) and dropped with `keep`; the
+    tracker keeps its per-track records in the same order. Each frame is one `predict` of every
+    row, then gating (`mahalanobis_sq`) and at most one `update` of each row.
+    """
 
+    def __init__(self, dt: float = 1.0):
+        template = new_box_filter(np.array([0.0, 0.0, 1.0, 1.0]), dt)
+        expected_F = np.eye(8) + dt * np.eye(8, k=4)
+        if not (np.array_equal(template.F, expected_F) and np.array_equal(template.H, np.eye(4, 8))):
+            raise ValueError("the box filter must be constant velocity per box entry, measuring the box")
+        self.dt = dt
+        self.value = np.zeros((0, 4))
+        self.rate = np.zeros((0, 4))
+        self.p_vv = np.zeros((0, 4))
+        self.p_vr = np.zeros((0, 4))
+        self.p_rr = np.zeros((0, 4))
+        self.innovation_var = np.zeros((0, 4))  # H P H' + R of the last prediction
+        self.r = np.zeros((0, 4))  # R of the last prediction
+        self._updated = np.zeros(0, bool)
 
-def update_many(kfs: list[KalmanFilter], measurements: np.ndarray) -> None:
-    """filterpy's update (Joseph form) for many filters at once, one measurement (cx, cy, a, h) each."""
-    if not kfs:
-        return
-    x, P, h2 = _stack(kfs)
-    H = kfs[0].H
-    R = _R_SCALED * h2 + _R_FIXED
-    y = measurements - x @ H.T
-    PHt = P @ H.T
-    S = H @ PHt + R
-    K = PHt @ np.linalg.inv(S)
-    x = x + np.einsum("nij,nj->ni", K, y)
-    I_KH = np.eye(8) - K @ H
-    P = I_KH @ P @ np.transpose(I_KH, (0, 2, 1)) + K @ R @ np.transpose(K, (0, 2, 1))
-    for i, kf in enumerate(kfs):
-        kf.x = x[i][:, None]
-        kf.P = P[i]
-        kf.R = R[i]
+    _ROWS = ("value", "rate", "p_vv", "p_vr", "p_rr", "innovation_var", "r", "_updated")
 
+    def __len__(self) -> int:
+        return len(self.value)
 
-def mahalanobis_sq_many(kfs: list[KalmanFilter], measurements: np.ndarray) -> np.ndarray:
-    """Squared Mahalanobis distance of each measurement (M, 4) from each filter's box: (N, M)."""
-    if not kfs or len(measurements) == 0:
-        return np.zeros((len(kfs), len(measurements)))
-    x, P, h2 = _stack(kfs)
-    H = kfs[0].H
-    S = H @ P @ H.T + (_R_SCALED * h2 + _R_FIXED)
-    d = measurements[None, :, :] - (x @ H.T)[:, None, :]
-    return np.einsum("nmi,nij,nmj->nm", d, np.linalg.inv(S), d)
+    def add(self, xyah: np.ndarray) -> None:
+        """One new track's filter, started exactly as `new_box_filter` starts it."""
+        kf = new_box_filter(np.asarray(xyah, np.float64), self.dt)
+        x, P, R = kf.x[:, 0], kf.P, np.diag(kf.R)
+        if np.count_nonzero(P - np.diag(np.diag(P))) or np.count_nonzero(kf.R - np.diag(R)):
+            raise ValueError("the box filter must start with diagonal P and R")
+        d = np.diag(P)
+        new = (x[:4], x[4:], d[:4], np.zeros(4), d[4:], d[:4] + R, R)
+        for name, row in zip(self._ROWS, new, strict=False):
+            setattr(self, name, np.concatenate([getattr(self, name), row[None]]))
+        self._updated = np.append(self._updated, False)
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Keep only these rows (a boolean mask or indices), in order."""
+        for name in self._ROWS:
+            setattr(self, name, getattr(self, name)[rows])
+
+    @property
+    def x(self) -> np.ndarray:
+        """The state (N, 8): (cx, cy, a, h) and their rates per frame."""
+        return np.hstack([self.value, self.rate])
+
+    def filter(self, row: int) -> KalmanFilter:
+        """Row `row` as a filterpy filter (a copy), for inspection and tests."""
+        kf = new_box_filter(self.value[row], self.dt)
+        kf.x = self.x[row][:, None].copy()
+        P = np.diag(np.concatenate([self.p_vv[row], self.p_rr[row]]))
+        P[range(4), range(4, 8)] = P[range(4, 8), range(4)] = self.p_vr[row]
+        kf.P = P
+        return kf
+
+    @staticmethod
+    def _variances(height: np.ndarray, scaled: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+        h = np.maximum(height, 1.0)[:, None]
+        return np.diag(scaled) * (h * h) + np.diag(fixed)
+
+    def predict(self) -> None:
+        """filterpy's predict for every row, x = F x and P = F P F' + Q (Q from each box's
+        height), and the innovation variance H P H' + R of the predicted box."""
+        if not len(self):
+            return
+        dt = self.dt
+        q = self._variances(self.value[:, 3], _Q_SCALED, _Q_FIXED)
+        self.value = self.value + dt * self.rate
+        self.p_vv = self.p_vv + 2 * dt * self.p_vr + dt * dt * self.p_rr + q[:, :4]
+        self.p_vr = self.p_vr + dt * self.p_rr
+        self.p_rr = self.p_rr + q[:, 4:]
+        self.r = self._variances(self.value[:, 3], _R_SCALED, _R_FIXED)
+        self.innovation_var = self.p_vv + self.r
+        self._updated[:] = False
+
+    def update(self, rows: np.ndarray, measurements: np.ndarray) -> None:
+        """filterpy's update (Joseph form) of these rows, one measurement (cx, cy, a, h) each."""
+        rows = np.asarray(rows, np.intp)
+        if not len(rows):
+            return
+        if self._updated[rows].any():
+            raise RuntimeError("a box filter was updated twice without a prediction between")
+        self._updated[rows] = True
+        p_vv, p_vr, p_rr, r = self.p_vv[rows], self.p_vr[rows], self.p_rr[rows], self.r[rows]
+        k_v = p_vv / self.innovation_var[rows]
+        k_r = p_vr / self.innovation_var[rows]
+        y = measurements - self.value[rows]
+        self.value[rows] += k_v * y
+        self.rate[rows] += k_r * y
+        # P = (I - K H) P (I - K H)' + K R K', per (value, rate) block
+        self.p_vv[rows] = (1 - k_v) ** 2 * p_vv + r * k_v * k_v
+        self.p_vr[rows] = (1 - k_v) * (p_vr - k_r * p_vv) + r * k_v * k_r
+        self.p_rr[rows] = p_rr - 2 * k_r * p_vr + k_r * k_r * p_vv + r * k_r * k_r
+
+    def mahalanobis_sq(self, rows: np.ndarray, measurements: np.ndarray) -> np.ndarray:
+        """Squared Mahalanobis distance of each measurement (M, 4) from each row's predicted box:
+        (rows, M)."""
+        rows = np.asarray(rows, np.intp)
+        if not len(rows) or not len(measurements):
+            return np.zeros((len(rows), len(measurements)))
+        # sum_k w_k (z_k - v_k)^2 with w = 1 / innovation variance, expanded into matrix
+        # products (coordinates centred first, to keep the terms small)
+        origin = measurements.mean(axis=0)
+        z = measurements - origin
+        v = self.value[rows] - origin
+        w = 1.0 / self.innovation_var[rows]
+        return w @ (z * z).T - 2 * (w * v) @ z.T + (w * v * v).sum(axis=1)[:, None]
+
+    def boxes(self, rows=slice(None)) -> np.ndarray:
+        """The rows' boxes (x1, y1, x2, y2)."""
+        s = self.value[rows]
+        w = s[:, 2] * s[:, 3]
+        return np.column_stack(
+            [s[:, 0] - w / 2, s[:, 1] - s[:, 3] / 2, s[:, 0] + w / 2, s[:, 1] + s[:, 3] / 2]
+        )
