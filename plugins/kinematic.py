@@ -145,9 +145,10 @@ class _Track:
 
     def feed(self, samples) -> list:
         out = []
+        turn, linear = self.turn.push, self.linear.push
         for sample in samples:
-            out += self.turn.push(sample)
-            out += self.linear.push(sample)
+            out += turn(sample)
+            out += linear(sample)
         return out
 
     def close(self) -> list:
@@ -176,17 +177,17 @@ class KinematicEvents:
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
         found = []
+        tracks, now = self.tracks, frame.timestamp_s
         for state in states:
             if not state.valid:
                 continue
-            track = self.tracks.get(state.track_id)
+            track = tracks.get(state.track_id)
             if track is None:
-                track = self.tracks[state.track_id] = _Track(self.config, self.fps)
-            track.last_seen_s = frame.timestamp_s
-            samples = track.kinematics.add(
-                state.frame, frame.timestamp_s, state.x_m, state.y_m, state.position_sigma_m
-            )
-            found += [(state.track_id, c) for c in track.feed(samples)]
+                track = tracks[state.track_id] = _Track(self.config, self.fps)
+            track.last_seen_s = now
+            samples = track.kinematics.add(state.frame, now, state.x_m, state.y_m, state.position_sigma_m)
+            if samples:
+                found += [(state.track_id, c) for c in track.feed(samples)]
         # look for ended tracks a few times a second, not at every frame
         if frame.timestamp_s - self.last_sweep_s < self.config.track_gap_s / 4:
             return [self._event(frame.frame, track_id, c) for track_id, c in found]

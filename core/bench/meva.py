@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from traffic3d.core.actev.files import (
     FileEntry,
     activity_index,
@@ -30,6 +32,7 @@ from traffic3d.core.actev.names import TARGET_ACTIVITIES
 from traffic3d.core.actev.nist_frames import selected_all
 from traffic3d.core.actev.report import summary, write_report
 from traffic3d.core.actev.scoring import score
+from traffic3d.core.bench.one_core import on_one_core
 from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.formats.kpf import read_activities
 from traffic3d.core.runtime.config import apply_overrides, read_yaml, validate_config
@@ -180,11 +183,27 @@ def bench_meva(
     return data_summary
 
 
-def event_stage_speed(out: Path, clips: list[Clip], configs: list[dict]) -> dict:
-    """The event plugins alone: every clip's logged ground states fed to them in memory."""
+def event_stage_speed(out: Path, clips: list[Clip], configs: list[dict], repeats: int = 3) -> dict:
+    """The event plugins alone, on one pinned core: the median of `repeats` passes."""
+    runs = on_one_core(event_stage_pass, out, clips, configs, repeats=repeats)
+    seconds = float(np.median([r["seconds"] for r in runs]))
+    frames = runs[0]["vehicle_frames"]
+    return {
+        "vehicle_frames": frames,
+        "seconds": round(seconds, 3),
+        "vehicle_frames_per_s": round(frames / seconds, 1) if seconds else None,
+        "seconds_runs": [r["seconds"] for r in runs],
+        "cores": 1,
+    }
+
+
+def event_stage_pass(out: Path, clips: list[Clip], configs: list[dict]) -> dict:
+    """One pass of the event plugins alone: every clip's logged ground states fed to them in
+    memory (reading and building the records is not timed)."""
     from traffic3d.core.hooks import StreamInfo
     from traffic3d.core.runtime.chain import Chain
     from traffic3d.core.runtime.eventlog import read_table, records_by_frame
+    from traffic3d.core.runtime.interrupts import few_collections
     from traffic3d.core.runtime.stages import EVENTS
     from traffic3d.schemas import FrameMeta, GroundState
 
@@ -206,12 +225,13 @@ def event_stage_speed(out: Path, clips: list[Clip], configs: list[dict]) -> dict
             for f in frames
         ]
         chain = Chain(validate_config(config, clip.name, Path.cwd()), [EVENTS])
-        start = time.perf_counter()
-        chain.start(StreamInfo(clip.name, FPS, clip.width_px, clip.height_px))
-        for meta, states in zip(metas, groups, strict=True):
-            chain.step(meta, states)
-        chain.end(metas[-1] if metas else None)
-        seconds += time.perf_counter() - start
+        with few_collections():  # as the runner runs its frame loop
+            start = time.perf_counter()
+            chain.start(StreamInfo(clip.name, FPS, clip.width_px, clip.height_px))
+            for meta, states in zip(metas, groups, strict=True):
+                chain.step(meta, states)
+            chain.end(metas[-1] if metas else None)
+            seconds += time.perf_counter() - start
         vehicle_frames += ground.num_rows
     return {
         "vehicle_frames": vehicle_frames,

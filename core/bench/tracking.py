@@ -13,8 +13,6 @@ MOTA, IDF1 and ID switches (per 100 true tracks) come from py-motmetrics (matche
 """
 
 import json
-import multiprocessing
-import os
 import tempfile
 import time
 from pathlib import Path
@@ -23,6 +21,7 @@ import motmetrics as mm
 import numpy as np
 
 from traffic3d.core.bench.meva import discover
+from traffic3d.core.bench.one_core import on_one_core
 from traffic3d.core.formats.kpf import read_geom, read_types
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.eventlog import read_records
@@ -188,19 +187,8 @@ def throughput(boxes_per_frame: int = 40, frames: int = 600, seed: int = 9) -> d
 
 
 def throughput_on_one_core(repeats: int = 3) -> dict:
-    """`throughput` in a spawned child pinned to one CPU, BLAS and OpenMP limited to one thread."""
-    one_thread = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    saved = {k: os.environ.get(k) for k in one_thread}
-    os.environ.update(one_thread)
-    try:
-        with multiprocessing.get_context("spawn").Pool(1) as pool:
-            runs = pool.map(_pinned_throughput, range(repeats))
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+    """`throughput` on one pinned core (`core/bench/one_core.py`), the median of `repeats` passes."""
+    runs = on_one_core(throughput, repeats=repeats)
     fps = {name: float(np.median([r["fps"][name] for r in runs])) for name in runs[0]["fps"]}
     return {
         "boxes_per_frame": runs[0]["boxes_per_frame"],
@@ -208,12 +196,6 @@ def throughput_on_one_core(repeats: int = 3) -> dict:
         "fps_runs": [r["fps"] for r in runs],
         "cores": 1,
     }
-
-
-def _pinned_throughput(_: int) -> dict:
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    return throughput()
 
 
 def bench_tracking(meva: Path, out: Path, clips: int = 20) -> dict:

@@ -100,12 +100,12 @@ class _RunDetector:
 
     def push(self, sample: Sample, border: bool, trigger: bool) -> list[_Run]:
         done = []
-        for run in self.pending:
-            run.after.append(sample)
-        still = []
-        for run in self.pending:
-            (done if sample.t - run.last.t >= self.settle_s else still).append(run)
-        self.pending = still
+        if self.pending:
+            still = []
+            for run in self.pending:
+                run.after.append(sample)
+                (done if sample.t - run.last.t >= self.settle_s else still).append(run)
+            self.pending = still
         run = self.run
         if border:
             if run is None:
@@ -122,9 +122,11 @@ class _RunDetector:
                     self.pending.append(run)
                 else:
                     done.append(run)
-        self.history.append(sample)
-        while self.history and self.history[0].t < sample.t - self.settle_s:
-            self.history.popleft()
+        history = self.history
+        history.append(sample)
+        oldest = sample.t - self.settle_s
+        while history[0].t < oldest:
+            history.popleft()
         return done
 
     def finish(self) -> list[_Run]:
@@ -152,7 +154,8 @@ class TurnDetector:
         border = moving and rate >= self.p.border_radps
         # a heading change no vehicle can make is a tracking artefact: it may not start a turn
         trigger = moving and rate >= self.p.trigger_radps and self._drivable(s.speed_mps, rate)
-        return self._classify(self.runs.push(s, border, trigger))
+        closed = self.runs.push(s, border, trigger)
+        return self._classify(closed) if closed else closed
 
     def finish(self) -> list[Candidate]:
         return self._classify(self.runs.finish())
@@ -222,8 +225,11 @@ class LinearDetector:
             self.runs.run.slow_before = self.slow_so_far and slow
         self.slow_so_far &= slow
         # a held stop is dropped when the vehicle speeds up again or the wait runs out
-        self.held = [(r, sp) for r, sp in self.held if slow and s.t - r.last.t <= self.p.track_end_reach_s]
-        return self._classify(closed)
+        if self.held:
+            self.held = [
+                (r, sp) for r, sp in self.held if slow and s.t - r.last.t <= self.p.track_end_reach_s
+            ]
+        return self._classify(closed) if closed else closed
 
     def finish(self) -> list[Candidate]:
         out = self._classify(self.runs.finish(), at_end=True)

@@ -12,12 +12,13 @@ speed and heading; the arithmetic is written out for them, as this is the event 
 class RunningFit:
     """A series of samples (t, (a, b), (wa, wb)) with prefix sums for window fits."""
 
-    __slots__ = ("_base", "_origin", "_sums", "t", "values", "weights")
+    __slots__ = ("_origin", "_sums", "end", "first", "t", "values", "weights")
 
     def __init__(self, channels: int = 2):
         if channels != 2:
             raise ValueError("RunningFit holds two channels")
-        self._base = 0  # absolute index of t[0]
+        self.first = 0  # absolute index of t[0]
+        self.end = 0  # absolute index one past the last sample
         self._origin: float | None = None
         self.t: list[float] = []
         self.values: list[tuple[float, float]] = []
@@ -25,13 +26,13 @@ class RunningFit:
         self._sums: list[tuple[float, ...]] = [(0.0,) * 10]
 
     def __len__(self) -> int:
-        return self._base + len(self.t)
+        return self.end
 
-    @property
-    def first(self) -> int:
-        return self._base
-
-    def _push_sums(self, t: float, values: tuple[float, float], weights: tuple[float, float]) -> None:
+    def append(
+        self, t: float, values: tuple[float, float], weights: tuple[float, float] = (1.0, 1.0)
+    ) -> None:
+        if self._origin is None:
+            self._origin = t
         n0, t0, tt0, y0, ty0, n1, t1, tt1, y1, ty1 = self._sums[-1]
         r = t - self._origin
         wa, wb = weights
@@ -51,46 +52,37 @@ class RunningFit:
                 ty1 + rb * b,
             )
         )
-
-    def append(
-        self, t: float, values: tuple[float, float], weights: tuple[float, float] = (1.0, 1.0)
-    ) -> None:
-        if self._origin is None:
-            self._origin = t
-        self._push_sums(t, values, weights)
+        self.end += 1
         self.t.append(t)
         self.values.append(values)
         self.weights.append(weights)
 
     def time(self, index: int) -> float:
-        return self.t[index - self._base]
+        return self.t[index - self.first]
 
     def slopes(self, lo: int, hi: int) -> tuple[float | None, float | None]:
         """Slope of each channel's least-squares line over samples lo..hi (inclusive); None for
         a channel whose window holds too little weight or too few distinct times."""
-        a = self._sums[lo - self._base]
-        b = self._sums[hi + 1 - self._base]
-        return _slope(b[0] - a[0], b[1] - a[1], b[2] - a[2], b[3] - a[3], b[4] - a[4]), _slope(
-            b[5] - a[5], b[6] - a[6], b[7] - a[7], b[8] - a[8], b[9] - a[9]
-        )
+        a0, a1, a2, a3, a4, a5, a6, a7, a8, a9 = self._sums[lo - self.first]
+        b0, b1, b2, b3, b4, b5, b6, b7, b8, b9 = self._sums[hi + 1 - self.first]
+        # slope = (n sty - st sy) / (n stt - st^2), written out for both channels (inner loop)
+        n, st = b0 - a0, b1 - a1
+        d = n * (b2 - a2) - st * st
+        first = (n * (b4 - a4) - st * (b3 - a3)) / d if n >= 1.5 and d > 1e-9 * max(1.0, n * n) else None
+        n, st = b5 - a5, b6 - a6
+        d = n * (b7 - a7) - st * st
+        second = (n * (b9 - a9) - st * (b8 - a8)) / d if n >= 1.5 and d > 1e-9 * max(1.0, n * n) else None
+        return first, second
 
     def trim(self, keep_from: int) -> None:
         """Forget samples before absolute index `keep_from` (in large steps, amortised)."""
-        drop = keep_from - self._base
+        drop = keep_from - self.first
         if drop < 64 or drop * 2 < len(self.t):
             return
-        del self.t[:drop]
-        del self.values[:drop]
-        del self.weights[:drop]
-        self._base = keep_from
-        self._origin = self.t[0] if self.t else None
+        kept = list(zip(self.t[drop:], self.values[drop:], self.weights[drop:], strict=True))
+        self.first = self.end = keep_from
+        self._origin = None
+        self.t, self.values, self.weights = [], [], []
         self._sums = [(0.0,) * 10]
-        for t, values, weights in zip(self.t, self.values, self.weights, strict=True):
-            self._push_sums(t, values, weights)
-
-
-def _slope(n: float, st: float, stt: float, sy: float, sty: float) -> float | None:
-    denominator = n * stt - st * st
-    if n < 1.5 or denominator <= 1e-9 * max(1.0, n * n):
-        return None
-    return (n * sty - st * sy) / denominator
+        for sample in kept:
+            self.append(*sample)

@@ -86,12 +86,16 @@ class TrackKinematics:
         self._next_velocity = 0
         self._next_slope = 0
         self._accel_half = params.accel_half
+        self._max_velocity_half = params.max_velocity_half
+        self._half_cache = params.cache
 
     def add(self, frame: int, t: float, x: float, y: float, sigma_m: float | None = None) -> list[Sample]:
         """Add a ground position; return the samples whose kinematics became final."""
         self._positions.append(t, (x, y))
         self._frames.append(frame)
-        self._half.append(self.p.velocity_half_samples(sigma_m or self.p.default_sigma_m))
+        sigma = round(sigma_m or self.p.default_sigma_m, 3)
+        half = self._half_cache.get(sigma)
+        self._half.append(half if half is not None else self.p.velocity_half_samples(sigma))
         return self._advance(final=False)
 
     def finish(self) -> list[Sample]:
@@ -99,49 +103,50 @@ class TrackKinematics:
         return self._advance(final=True)
 
     def _advance(self, final: bool) -> list[Sample]:
+        # the event stage's inner loop: attributes are read into locals once
         positions, polar, base = self._positions, self._polar, self._base
         full = self.p.full_windows
-        n = len(positions)
+        halves = self._half
+        n, first = positions.end, positions.first
         j = self._next_velocity
         while j < n:
-            half = self._half[j - base]
-            if j + half >= n and not final:
-                break
+            half = halves[j - base]
             lo, hi = j - half, j + half
-            velocity = (
-                None
-                if full and (lo < 0 or hi >= n)
-                else positions.slopes(max(lo, positions.first), min(hi, n - 1))
-            )
-            self._push_polar(positions.time(j), None if velocity is None or velocity[0] is None else velocity)
+            if hi >= n and not final:
+                break
+            if full and (lo < 0 or hi >= n):
+                velocity = None
+            else:
+                velocity = positions.slopes(lo if lo > first else first, hi if hi < n else n - 1)
+                if velocity[0] is None:
+                    velocity = None
+            self._push_polar(positions.time(j), velocity)
             j += 1
         self._next_velocity = ready = j
         out = []
         w = self._accel_half
         m = self._next_slope
+        first = polar.first
+        frames, speeds, headings = self._frames, self._speed, self._heading
         while m < ready:
             if m + w >= ready and not final:
                 break
             # in literal mode the window must lie inside the whole track, known only at the end
-            count = ready if final else m + w + 1
+            last = ready - 1 if final else m + w
             lo, hi = m - w, m + w
-            slopes = (
-                None
-                if full and (lo < 0 or hi >= count)
-                else polar.slopes(max(lo, polar.first), min(hi, count - 1))
-            )
+            accel = turn_rate = None
+            if not (full and (lo < 0 or hi > last)):
+                accel, turn_rate = polar.slopes(lo if lo > first else first, hi if hi < last else last)
+                if accel is None:
+                    turn_rate = None
+                elif turn_rate is None:
+                    turn_rate = 0.0
             i = m - base
-            if slopes is None or slopes[0] is None:
-                accel = turn_rate = None
-            else:
-                accel = slopes[0]
-                turn_rate = slopes[1] if slopes[1] is not None else 0.0
-            out.append(
-                Sample(self._frames[i], polar.time(m), self._speed[i], self._heading[i], accel, turn_rate)
-            )
+            out.append(Sample(frames[i], polar.time(m), speeds[i], headings[i], accel, turn_rate))
             m += 1
         self._next_slope = m
-        self._trim()
+        if m - base > 256 + w + self._max_velocity_half:
+            self._trim()
         return out
 
     def _push_polar(self, t: float, velocity) -> None:
@@ -164,7 +169,7 @@ class TrackKinematics:
         )
 
     def _trim(self) -> None:
-        keep = min(self._next_velocity - self.p.max_velocity_half, self._next_slope - self._accel_half) - 1
+        keep = min(self._next_velocity - self._max_velocity_half, self._next_slope - self._accel_half) - 1
         if keep - self._base < 256:
             return
         self._positions.trim(keep)
