@@ -7,9 +7,19 @@ contact is predicted on `confirm_frames` consecutive frames, within `ttc_max_s`,
 `vehicle_collision` event naming both tracks, from the first warning to the predicted contact,
 with the time to contact and a score that rises as contact nears. A vehicle without a fitted
 footprint gets a default-sized rectangle along its heading.
+
+Only states that describe one vehicle whose motion is measured are predicted; the others are
+left out of the frame's pairs (they say nothing about a collision either way):
+* no ground velocity yet (a new track): unknown motion, not a vehicle at rest;
+* faster than `max_speed_mps`;
+* a footprint longer or wider than any road vehicle (`max_length_m`, `max_width_m`): two
+  vehicles merged into one blob, or a segmentation artefact;
+* a velocity that moved, within the last `accel_span_s`, further than tyres allow over that
+  span (`max_accel_mps2`, about 1 g): the box is jumping, and its velocity is not the vehicle's.
 """
 
 import math
+from collections import deque
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -33,6 +43,18 @@ class CollisionConfig(BaseModel):
     max_speed_mps: float = Field(
         60.0, gt=0, description="faster than 216 km/h is a tracking artefact, not a vehicle"
     )
+    max_length_m: float = Field(
+        25.0, gt=0, description="longer footprints are not one vehicle (the longest road trains: 25.25 m)"
+    )
+    max_width_m: float = Field(
+        3.0, gt=0, description="wider footprints are not one vehicle (legal width 2.55-2.6 m)"
+    )
+    max_accel_mps2: float = Field(
+        9.81, gt=0, description="tyre friction (about 1 g) bounds a vehicle's acceleration before impact"
+    )
+    accel_span_s: float = Field(
+        0.25, gt=0, description="span the acceleration check compares velocities over"
+    )
     default_length_m: float = Field(4.5, gt=0, description="footprint length when none was fitted")
     default_width_m: float = Field(1.8, gt=0, description="footprint width when none was fitted")
 
@@ -49,6 +71,12 @@ def time_to_contact(
         if polygon_distance(a + va * tau, b + vb * tau) <= config.contact_margin_m:
             return float(tau)
     return None
+
+
+def _extent(footprint: np.ndarray) -> tuple[float, float]:
+    """(length, width) of a footprint quadrangle: its longer and shorter side."""
+    sides = np.linalg.norm(np.roll(footprint, -1, axis=0) - footprint, axis=1)
+    return float(sides.max()), float(sides.min())
 
 
 def _radius(footprint: np.ndarray) -> float:
@@ -82,29 +110,51 @@ class CollisionEvents:
     def traffic3d_stream_start(self, stream):
         self.pairs = {}
         self.first_gap: dict[tuple[int, int], float] = {}
+        self.velocities: dict[int, deque[tuple[float, np.ndarray]]] = {}
         self.fps = stream.fps
 
-    def _shape(self, s: GroundState) -> tuple[np.ndarray, np.ndarray] | None:
-        velocity = np.array([s.vx_mps or 0.0, s.vy_mps or 0.0])
-        if float(np.hypot(*velocity)) > self.config.max_speed_mps:
+    def _shape(self, s: GroundState, now_s: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """The state's footprint and velocity, or None when it cannot be predicted (see above)."""
+        c = self.config
+        if s.vx_mps is None or s.vy_mps is None:
+            return None
+        velocity = np.array([s.vx_mps, s.vy_mps])
+        if float(np.hypot(*velocity)) > c.max_speed_mps or not self._accel_plausible(
+            s.track_id, now_s, velocity
+        ):
             return None
         if s.footprint_m is not None:
-            return np.array(s.footprint_m), velocity
+            footprint = np.array(s.footprint_m)
+            length, width = _extent(footprint)
+            return (footprint, velocity) if length <= c.max_length_m and width <= c.max_width_m else None
         if s.heading_rad is None:
             return None
         centre = np.array([s.x_m, s.y_m])
-        return box_footprint(
-            centre, s.heading_rad, self.config.default_length_m, self.config.default_width_m
-        ), velocity
+        return box_footprint(centre, s.heading_rad, c.default_length_m, c.default_width_m), velocity
+
+    def _accel_plausible(self, track_id: int, now_s: float, velocity: np.ndarray) -> bool:
+        """Whether every velocity of the last `accel_span_s` is within reach of this one at
+        `max_accel_mps2` (a jumping box swings its velocity faster than any vehicle can)."""
+        c = self.config
+        history = self.velocities.setdefault(track_id, deque())
+        history.append((now_s, velocity))
+        while now_s - history[0][0] > c.accel_span_s:
+            history.popleft()
+        change = max(float(np.linalg.norm(velocity - v)) for _, v in history)
+        return change <= c.max_accel_mps2 * c.accel_span_s
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
         shapes = {}
         for s in states:
             if s.valid:
-                shape = self._shape(s)
+                shape = self._shape(s, frame.timestamp_s)
                 if shape is not None:
                     shapes[s.track_id] = shape
+        for track_id in [
+            k for k, h in self.velocities.items() if frame.timestamp_s - h[-1][0] > self.config.horizon_s
+        ]:
+            del self.velocities[track_id]  # a track gone for a while
         ids = sorted(shapes)
         seen = set()
         events = []
@@ -159,6 +209,7 @@ class CollisionEvents:
     @hookimpl
     def traffic3d_stream_end(self, last_frame):
         self.pairs = {}
+        self.velocities = {}
         return []
 
 

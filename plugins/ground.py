@@ -50,6 +50,11 @@ class GroundConfig(BaseModel):
         0.5, ge=0, description="below this speed the heading is kept, not measured"
     )
     max_range_m: float = Field(300.0, gt=0, description="farther than this from the camera's foot is invalid")
+    border_margin_px: float = Field(
+        2.0,
+        ge=0,
+        description="a box edge this close to the image border is cut by it; a cut bottom edge is not where the vehicle meets the road (0: keep)",
+    )
     max_position_sigma_m: float | None = Field(
         None,
         gt=0,
@@ -129,6 +134,20 @@ class GroundProjector:
                 f"after {turns} quarter turns, the stream is {stream.width_px}x{stream.height_px}"
             )
         self.memory: dict[int, _TrackMemory] = {}
+        self.image_size_px = (stream.width_px, stream.height_px)
+
+    def _cut_by_border(self, box: tuple[float, float, float, float]) -> bool:
+        """Whether the image border cuts the edge the ground point is read from: the bottom edge
+        (the vehicle's contact with the road) for `bottom_centre`, any edge for `centre`. A box cut
+        at a side still shows the row where the vehicle meets the road."""
+        margin = self.config.border_margin_px
+        if margin <= 0:
+            return False
+        width, height = self.image_size_px
+        x1, y1, x2, y2 = box
+        if y2 > height - margin:
+            return True
+        return self.config.box_point == "centre" and (x1 < margin or y1 < margin or x2 > width - margin)
 
     @hookimpl
     def traffic3d_project(self, frame, tracks: list[Track]) -> list[GroundState]:
@@ -158,6 +177,9 @@ class GroundProjector:
             memory = self.memory.setdefault(track.track_id, _TrackMemory())
             memory.last_seen_s = frame.timestamp_s
             code = int(codes[i])
+            if self._cut_by_border(track.box_px):
+                states.append(self._invalid(frame.frame, track.track_id, "box cut by the image border"))
+                continue
             if code == Invalid.OK and np.hypot(*(points[i, :2] - foot)) > self.config.max_range_m:
                 states.append(
                     self._invalid(frame.frame, track.track_id, f"farther than {self.config.max_range_m:g} m")

@@ -26,6 +26,9 @@ def camera_file(tmp_path):
 
 
 def _projector(camera_file, **settings):
+    """The projector on the test camera. The driving tests' boxes are exact projections, whole
+    even where they reach past the image, so the image-border cut is off unless asked for."""
+    settings.setdefault("border_margin_px", 0.0)
     projector = GroundProjector(GroundConfig(camera=camera_file, **settings))
     projector.traffic3d_stream_start(StreamInfo("test", FPS, 1280, 720))
     return projector
@@ -111,22 +114,28 @@ def test_points_above_the_horizon_or_too_far_are_invalid_with_a_reason(tmp_path)
     a, b, c = camera.horizon()
     assert 0 < -(a * 640 + c) / b < 300  # the horizon crosses the image near the top
     write_camera_yaml(tmp_path / "low.yaml", camera, "synthetic")
-    projector = _projector(tmp_path / "low.yaml", max_range_m=60)
+    projector = _projector(tmp_path / "low.yaml", max_range_m=60, border_margin_px=2.0)
     frame = FrameMeta(frame=0, source="t", timestamp_s=0, width_px=1280, height_px=720)
     far, _ = camera.project(np.array([[100.0, 0.0, 0.0]]))
     u, v = far[0]
     tracks = [
-        Track(frame=0, track_id=1, box_px=(600, 0, 680, 5), state=TrackState.CONFIRMED, class_name="car"),
+        Track(frame=0, track_id=1, box_px=(600, 4, 680, 9), state=TrackState.CONFIRMED, class_name="car"),
         Track(
             frame=0, track_id=2, box_px=(u - 5, v - 5, u + 5, v), state=TrackState.CONFIRMED, class_name="car"
         ),
         Track(frame=0, track_id=3, box_px=(600, 600, 680, 700), state=TrackState.TENTATIVE, class_name="car"),
+        Track(frame=0, track_id=4, box_px=(600, 640, 680, 719.5), state=TrackState.CONFIRMED, class_name="car"),
+        Track(frame=0, track_id=5, box_px=(0.5, 500, 80, 560), state=TrackState.CONFIRMED, class_name="car"),
     ]
     states = projector.traffic3d_project(frame, tracks)
-    assert [s.track_id for s in states] == [1, 2]  # the tentative track is not projected
+    assert [s.track_id for s in states] == [1, 2, 4, 5]  # the tentative track is not projected
     assert states[0].invalid_reason == "at or above the horizon"
     assert states[1].invalid_reason == "farther than 60 m"
-    assert all(s.x_m is None for s in states)
+    # the image border cuts box 4's bottom edge: its bottom centre is not where it meets the road;
+    # box 5 is cut at the side, and still shows that row
+    assert states[2].invalid_reason == "box cut by the image border"
+    assert states[3].valid
+    assert all(s.x_m is None for s in states[:3])
 
 
 @pytest.mark.parametrize("heading", [0.0, 0.8, math.pi / 2, 2.5, -2.0], ids=lambda h: f"heading {h:.1f} rad")
