@@ -124,7 +124,9 @@ def test_points_above_the_horizon_or_too_far_are_invalid_with_a_reason(tmp_path)
             frame=0, track_id=2, box_px=(u - 5, v - 5, u + 5, v), state=TrackState.CONFIRMED, class_name="car"
         ),
         Track(frame=0, track_id=3, box_px=(600, 600, 680, 700), state=TrackState.TENTATIVE, class_name="car"),
-        Track(frame=0, track_id=4, box_px=(600, 640, 680, 719.5), state=TrackState.CONFIRMED, class_name="car"),
+        Track(
+            frame=0, track_id=4, box_px=(600, 640, 680, 719.5), state=TrackState.CONFIRMED, class_name="car"
+        ),
         Track(frame=0, track_id=5, box_px=(0.5, 500, 80, 560), state=TrackState.CONFIRMED, class_name="car"),
     ]
     states = projector.traffic3d_project(frame, tracks)
