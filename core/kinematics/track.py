@@ -18,6 +18,7 @@ half-windows; `finish()` releases the rest when the track ends.
 """
 
 import math
+from bisect import bisect_left
 from dataclasses import dataclass, field
 
 from traffic3d.core.kinematics.running_fit import RunningFit
@@ -33,25 +34,30 @@ class KinematicsParams:
     heading_min_speed_mps: float = 1.0
     full_windows: bool = False
     default_sigma_m: float = 0.1
-    cache: dict = field(default_factory=dict, compare=False, repr=False)
+    # sigma at which the velocity half-window grows from each size to the next (see below)
+    _steps_m: tuple[float, ...] = field(default=(), init=False, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        # the half-window round(T(sigma) fps / 2), T = (12 sigma^2 dt / speed_sigma^2)^(1/3)
+        # clamped to [min, max] span, is a step function of sigma: h(sigma) = h_min + the number of
+        # steps at or below sigma, where the step to h + 1 is at T = (2h + 1) / fps
+        dt = 1.0 / self.fps
+        steps = [
+            math.sqrt(((2 * h + 1) * dt) ** 3 * self.speed_sigma_mps**2 / (12.0 * dt))
+            for h in range(self._half_of_span(self.velocity_min_span_s), self.max_velocity_half)
+        ]
+        object.__setattr__(self, "_steps_m", tuple(steps))
+
+    def _half_of_span(self, span_s: float) -> int:
+        return max(1, round(span_s * self.fps / 2))
 
     def velocity_half_samples(self, sigma_m: float) -> int:
-        """Half-window in samples for a position error (cached, sigma rounded to a millimetre)."""
-        key = round(sigma_m, 3)
-        half = self.cache.get(key)
-        if half is None:
-            half = self.cache[key] = self._velocity_half_samples(key)
-        return half
-
-    def _velocity_half_samples(self, sigma_m: float) -> int:
-        dt = 1.0 / self.fps
-        span = (12.0 * sigma_m * sigma_m * dt / (self.speed_sigma_mps**2)) ** (1.0 / 3.0)
-        span = min(max(span, self.velocity_min_span_s), self.velocity_max_span_s)
-        return max(1, round(span * self.fps / 2))
+        """Half-window in samples for a position error sigma_m (metres)."""
+        return self._half_of_span(self.velocity_min_span_s) + bisect_left(self._steps_m, sigma_m)
 
     @property
     def max_velocity_half(self) -> int:
-        return max(1, round(self.velocity_max_span_s * self.fps / 2))
+        return self._half_of_span(self.velocity_max_span_s)
 
     @property
     def accel_half(self) -> int:
@@ -87,15 +93,12 @@ class TrackKinematics:
         self._next_slope = 0
         self._accel_half = params.accel_half
         self._max_velocity_half = params.max_velocity_half
-        self._half_cache = params.cache
 
     def add(self, frame: int, t: float, x: float, y: float, sigma_m: float | None = None) -> list[Sample]:
         """Add a ground position; return the samples whose kinematics became final."""
         self._positions.append(t, (x, y))
         self._frames.append(frame)
-        sigma = round(sigma_m or self.p.default_sigma_m, 3)
-        half = self._half_cache.get(sigma)
-        self._half.append(half if half is not None else self.p.velocity_half_samples(sigma))
+        self._half.append(self.p.velocity_half_samples(sigma_m or self.p.default_sigma_m))
         return self._advance(final=False)
 
     def finish(self) -> list[Sample]:
