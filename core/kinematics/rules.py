@@ -22,7 +22,10 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
   vehicle does not appear or vanish at speed. A braking run after which the vehicle stays slower
   than `move_speed_min` until its track ends, within `track_end_reach_s`, ends at rest at the
   track's end; an acceleration run before which the vehicle was slower than that since its
-  track began, within `track_end_reach_s`, began at rest at the track's start. (Annotated tracks
+  track began, within `track_end_reach_s`, began at rest at the track's start; and an
+  acceleration run from rest after which the vehicle is under way (faster than `stop_speed_max`)
+  but still short of `move_speed_min` is a start once it reaches that speed, or when its track
+  ends within `track_end_reach_s` with the vehicle not back at rest. (Annotated tracks
   begin "when motion is evident" and end "when motion has stopped"; a background-subtraction
   detector sees a vehicle only while it moves; and boxes interpolated between key frames make
   the last metres of a stop look like a creep.) Such inferred events score at most 0.5, below
@@ -212,6 +215,9 @@ class LinearDetector:
         self.last: Sample | None = None
         self.slow_so_far = True  # every speed since the track began was below move_speed_min
         self.held: list[tuple[_Run, tuple[float, float, float, float]]] = []  # stops awaiting the track's end
+        # starts from rest that were still short of move_speed_min: (run, lowest start speed,
+        # whether the rest was inferred), awaiting the vehicle reaching that speed or its track's end
+        self.held_starts: list[tuple[_Run, float, bool]] = []
 
     def push(self, s: Sample) -> list[Candidate]:
         if self.first is None:
@@ -229,13 +235,36 @@ class LinearDetector:
             self.held = [
                 (r, sp) for r, sp in self.held if slow and s.t - r.last.t <= self.p.track_end_reach_s
             ]
-        return self._classify(closed) if closed else closed
+        out = self._classify(closed) if closed else closed
+        if self.held_starts:
+            out = out + self._held_starts(s, slow)
+        return out
+
+    def _held_starts(self, s: Sample, slow: bool) -> list[Candidate]:
+        """A held start is confirmed when the vehicle reaches move_speed_min, dropped when it is
+        back at rest or the wait runs out."""
+        out, keep = [], []
+        at_rest = s.speed_mps is not None and s.speed_mps <= self.p.stop_speed_max_mps
+        for run, low, began_at_rest in self.held_starts:
+            if not slow:
+                out.append(
+                    self._start(run, low, s.speed_mps, inferred=began_at_rest, began_at_rest=began_at_rest)
+                )
+            elif not at_rest and s.t - run.last.t <= self.p.track_end_reach_s:
+                keep.append((run, low, began_at_rest))
+        self.held_starts = keep
+        return out
 
     def finish(self) -> list[Candidate]:
         out = self._classify(self.runs.finish(), at_end=True)
         for run, speeds in self.held:  # the track ended without the vehicle moving off again
             out.append(self._stop(run, speeds[1], 0.0, self.last.frame, inferred=True))
+        for run, low, began_at_rest in self.held_starts:  # the track ended with the vehicle under way
+            out.append(
+                self._start(run, low, self.last.speed_mps or 0.0, inferred=True, began_at_rest=began_at_rest)
+            )
         self.held = []
+        self.held_starts = []
         return out
 
     def _speeds(self, run: _Run) -> tuple[float, float, float, float] | None:
@@ -265,9 +294,17 @@ class LinearDetector:
                 and run.slow_before
                 and run.start.t - self.first.t <= p.track_end_reach_s
             )
-            rises = end_high >= p.move_speed_min_mps and (start_low <= end_low or began_at_rest)
-            if (start_low <= p.stop_speed_max_mps or began_at_rest) and rises:
-                out.append(self._start(run, start_low, end_high, inferred=began_at_rest))
+            from_rest = start_low <= p.stop_speed_max_mps or began_at_rest
+            rises = start_low <= end_low or began_at_rest
+            if from_rest and rises and end_high >= p.move_speed_min_mps:
+                out.append(self._start(run, start_low, end_high, began_at_rest, began_at_rest))
+                continue
+            if evidence and from_rest and rises and end_low > p.stop_speed_max_mps:
+                # under way but still short of move_speed_min: wait for it, or for the track's end
+                if at_end:
+                    out.append(self._start(run, start_low, end_high, True, began_at_rest))
+                else:
+                    self.held_starts.append((run, start_low, began_at_rest))
                 continue
             if start_high >= p.move_speed_min_mps:
                 if end_low <= p.stop_speed_max_mps:
@@ -281,8 +318,10 @@ class LinearDetector:
                         self.held.append((run, speeds))
         return out
 
-    def _start(self, run: _Run, low: float, high: float, inferred: bool) -> Candidate:
-        first = self.first.frame if inferred else run.start.frame
+    def _start(self, run: _Run, low: float, high: float, inferred: bool, began_at_rest: bool) -> Candidate:
+        """A start from `low` to `high`; `inferred` when the track's ends stood in for what was not
+        seen; it begins at the track's start when the rest before it was inferred."""
+        first = self.first.frame if began_at_rest else run.start.frame
         return self._candidate(STARTS, run, first, run.last.frame, low, high, low, inferred)
 
     def _stop(

@@ -1,0 +1,71 @@
+"""The linear model (starts, stops) on hand-made speed profiles: a start that is still short of
+move_speed_min is decided by what follows it (the vehicle reaching that speed, the track ending
+with it under way, or the vehicle back at rest)."""
+
+import numpy as np
+import pytest
+
+from traffic3d.core.actev.names import STARTS
+from traffic3d.core.hooks import StreamInfo
+from traffic3d.plugins.kinematic import KinematicEvents
+from traffic3d.schemas import FrameMeta, GroundState
+
+from .test_synthetic_events import shipped_kinematic
+
+FPS = 30.0
+
+
+def _profile(*phases: tuple[float, float]) -> np.ndarray:
+    """Speeds per frame from (duration_s, acceleration_mps2) phases, starting at rest."""
+    speeds, v = [], 0.0
+    for duration, accel in phases:
+        for _ in range(round(duration * FPS)):
+            v = max(0.0, v + accel / FPS)
+            speeds.append(v)
+    return np.array(speeds)
+
+
+def _events(speeds: np.ndarray, **settings) -> list:
+    config = shipped_kinematic().model_copy(update=settings)
+    plugin = KinematicEvents(config)
+    plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
+    x = np.cumsum(speeds) / FPS
+    events = []
+    meta = None
+    for f, xf in enumerate(x):
+        meta = FrameMeta(frame=f, source="t", timestamp_s=f / FPS, width_px=1280, height_px=720)
+        state = GroundState(frame=f, track_id=3, valid=True, x_m=float(xf), y_m=0.0, position_sigma_m=0.02)
+        events += plugin.traffic3d_detect_events(meta, [state])
+    return events + plugin.traffic3d_stream_end(meta)
+
+
+REST, PULL_AWAY = (1.5, 0.0), (1.5, 1.0)  # 1.5 s at rest; 1.5 s at 1 m/s^2, to 1.5 m/s
+
+
+@pytest.mark.parametrize(
+    ("case", "phases", "starts", "inferred"),
+    [
+        ("reaches 1.5 m/s, the track ends under way", [REST, PULL_AWAY, (1.0, 0.0)], 1, True),
+        ("reaches 1.5 m/s, then gently on to 2.5 m/s", [REST, PULL_AWAY, (1.0, 0.0), (4.0, 0.25)], 1, False),
+        (
+            "reaches 1.5 m/s, then back at rest",
+            [REST, PULL_AWAY, (1.0, 0.0), (2.0, -0.75), (2.0, 0.0)],
+            0,
+            None,
+        ),
+        ("pulls away to 3 m/s", [REST, (3.0, 1.0), (1.0, 0.0)], 1, False),
+    ],
+)
+def test_a_start_short_of_moving_speed_waits_for_what_follows(case, phases, starts, inferred):
+    found = [e for e in _events(_profile(*phases)) if e.event_type == STARTS]
+    assert len(found) == starts, case
+    if starts:
+        (start,) = found
+        assert bool(start.attributes["inferred_from_track_end"]) is inferred, case
+        assert 30 <= start.start_frame <= 60  # the pull-away begins at 1.5 s
+        assert (start.score <= 0.5) is inferred  # inferred events rank below observed ones
+
+
+def test_the_papers_rule_needs_moving_speed():
+    found = _events(_profile(REST, PULL_AWAY, (1.0, 0.0)), track_ends="missing")
+    assert [e for e in found if e.event_type == STARTS] == []
