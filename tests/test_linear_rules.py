@@ -5,7 +5,7 @@ with it under way, or the vehicle back at rest)."""
 import numpy as np
 import pytest
 
-from traffic3d.core.actev.names import STARTS
+from traffic3d.core.actev.names import STARTS, STOPS
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.plugins.kinematic import KinematicEvents
 from traffic3d.schemas import FrameMeta, GroundState
@@ -15,9 +15,9 @@ from .test_synthetic_events import shipped_kinematic
 FPS = 30.0
 
 
-def _profile(*phases: tuple[float, float]) -> np.ndarray:
-    """Speeds per frame from (duration_s, acceleration_mps2) phases, starting at rest."""
-    speeds, v = [], 0.0
+def _profile(*phases: tuple[float, float], v0: float = 0.0) -> np.ndarray:
+    """Speeds per frame from (duration_s, acceleration_mps2) phases, starting at v0."""
+    speeds, v = [], v0
     for duration, accel in phases:
         for _ in range(round(duration * FPS)):
             v = max(0.0, v + accel / FPS)
@@ -69,3 +69,20 @@ def test_a_start_short_of_moving_speed_waits_for_what_follows(case, phases, star
 def test_the_papers_rule_needs_moving_speed():
     found = _events(_profile(REST, PULL_AWAY, (1.0, 0.0)), track_ends="missing")
     assert [e for e in found if e.event_type == STARTS] == []
+
+
+@pytest.mark.parametrize(
+    ("case", "v0", "phases", "stops"),
+    [
+        ("seen from 1.5 m/s braking to rest", 1.5, [(0.5, 0.0), (1.5, -1.0), (1.5, 0.0)], 1),
+        ("creeping at 1.5 m/s throughout", 1.5, [(4.0, 0.0)], 0),
+        ("at rest, creeping to 1.5 m/s and back to rest", 0.0, [REST, PULL_AWAY, (1.5, -1.0), (1.5, 0.0)], 0),
+    ],
+)
+def test_a_track_that_begins_under_way_and_brakes_to_rest_is_a_stop(case, v0, phases, stops):
+    found = [e for e in _events(_profile(*phases, v0=v0)) if e.event_type == STOPS]
+    assert len(found) == stops, case
+    if stops:
+        (stop,) = found
+        assert stop.start_frame == 0 and stop.attributes["inferred_from_track_end"] == 1.0
+        assert _events(_profile(*phases, v0=v0), track_ends="missing") == []  # the paper's rule

@@ -25,7 +25,10 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
   track began, within `track_end_reach_s`, began at rest at the track's start; and an
   acceleration run from rest after which the vehicle is under way (faster than `stop_speed_max`)
   but still short of `move_speed_min` is a start once it reaches that speed, or when its track
-  ends within `track_end_reach_s` with the vehicle not back at rest. (Annotated tracks
+  ends within `track_end_reach_s` with the vehicle not back at rest; and a braking run to an
+  observed rest, before which the vehicle was under way (faster than `stop_speed_max`) since its
+  track began, within `track_end_reach_s`, is a stop even when the speeds seen stayed short of
+  `move_speed_min`. (Annotated tracks
   begin "when motion is evident" and end "when motion has stopped"; a background-subtraction
   detector sees a vehicle only while it moves; and boxes interpolated between key frames make
   the last metres of a stop look like a creep.) Such inferred events score at most 0.5, below
@@ -88,6 +91,7 @@ class _Run:
     after: list[Sample]
     at_track_end: bool = False  # the run was still open when the track ended
     slow_before: bool = False  # the vehicle was slower than move_speed_min from the track's start to here
+    moving_before: bool = False  # the vehicle was faster than stop_speed_max from the track's start to here
 
 
 class _RunDetector:
@@ -214,6 +218,7 @@ class LinearDetector:
         self.first: Sample | None = None
         self.last: Sample | None = None
         self.slow_so_far = True  # every speed since the track began was below move_speed_min
+        self.moving_so_far = True  # every speed since the track began was above stop_speed_max
         self.held: list[tuple[_Run, tuple[float, float, float, float]]] = []  # stops awaiting the track's end
         # starts from rest that were still short of move_speed_min: (run, lowest start speed,
         # whether the rest was inferred), awaiting the vehicle reaching that speed or its track's end
@@ -224,12 +229,15 @@ class LinearDetector:
             self.first = s
         self.last = s
         slow = s.speed_mps is None or s.speed_mps < self.p.move_speed_min_mps
+        moving = s.speed_mps is not None and s.speed_mps > self.p.stop_speed_max_mps
         accel = abs(s.accel_mps2) if s.accel_mps2 is not None else -1.0
         opened = self.runs.run is None
         closed = self.runs.push(s, accel >= self.p.border_mps2, accel >= self.p.trigger_mps2)
         if opened and self.runs.run is not None:
             self.runs.run.slow_before = self.slow_so_far and slow
+            self.runs.run.moving_before = self.moving_so_far and moving
         self.slow_so_far &= slow
+        self.moving_so_far &= moving
         # a held stop is dropped when the vehicle speeds up again or the wait runs out
         if self.held:
             self.held = [
@@ -306,6 +314,18 @@ class LinearDetector:
                 else:
                     self.held_starts.append((run, start_low, began_at_rest))
                 continue
+            began_under_way = (
+                evidence
+                and run.moving_before
+                and start_high > end_high
+                and run.start.t - self.first.t <= p.track_end_reach_s
+            )
+            if start_high < p.move_speed_min_mps and began_under_way and end_low <= p.stop_speed_max_mps:
+                # under way since the track began, braking to an observed rest: it was moving before
+                out.append(
+                    self._stop(run, start_high, end_low, run.last.frame, inferred=True, from_track_start=True)
+                )
+                continue
             if start_high >= p.move_speed_min_mps:
                 if end_low <= p.stop_speed_max_mps:
                     out.append(self._stop(run, start_high, end_low, run.last.frame, inferred=False))
@@ -332,11 +352,15 @@ class LinearDetector:
         end_frame: int,
         inferred: bool,
         seen_low: float | None = None,
+        from_track_start: bool = False,
     ) -> Candidate:
+        """A stop from `high` to `low`; `inferred` when a track end stood in for what was not seen:
+        the rest after it (scored by `seen_low`, the slowest speed seen, or the track's last), or
+        the motion before it (`from_track_start`: it begins at the track's start)."""
         seen = seen_low if seen_low is not None else (self.last.speed_mps or 0.0)
-        return self._candidate(
-            STOPS, run, run.start.frame, end_frame, high, low, seen if inferred else low, inferred
-        )
+        first = self.first.frame if from_track_start else run.start.frame
+        rest = low if from_track_start or not inferred else seen
+        return self._candidate(STOPS, run, first, end_frame, high, low, rest, inferred)
 
     def _candidate(
         self,
