@@ -66,8 +66,7 @@ class DeepSort(BoxTrackerBase):
 
         matches: list[tuple[int, int]] = []
         unmatched = np.arange(len(detections))
-        age = np.array([t.time_since_update for t in self.tracks], np.int64)
-        confirmed = np.array([t.confirmed for t in self.tracks], bool)
+        age, confirmed = self.age, self.confirmed
         matched = np.zeros(len(self.tracks), bool)
         # 1. the matching cascade over confirmed tracks, most recently seen first; the costs do
         # not change while matching (filters are updated after it), so they are computed once

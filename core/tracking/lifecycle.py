@@ -17,83 +17,82 @@ _TRACKS = TypeAdapter(list[Track])
 
 
 class TrackedBox:
-    """One track's book-keeping; its filter is the bank row of the same position."""
+    """One track's identity and latest detection; its lifecycle counters and its filter are the
+    tracker's array rows and bank row of the same position."""
 
-    __slots__ = ("class_name", "confirmed", "contour", "gallery", "hits", "time_since_update", "track_id")
+    __slots__ = ("class_name", "contour", "gallery", "track_id")
 
     def __init__(self, track_id: int, detection: Detection, gallery_size: int):
         self.track_id = track_id
-        self.hits = 1
-        self.time_since_update = 0
-        self.confirmed = False
+        self.gallery: deque[np.ndarray] = deque(maxlen=gallery_size)
+        self.matched(detection)
+
+    def matched(self, detection: Detection) -> None:
+        """Remember what a matched detection says beyond its box."""
         self.class_name = detection.class_name
         self.contour = detection.contour_px
-        self.gallery: deque[np.ndarray] = deque(maxlen=gallery_size)
-        self._remember(detection)
-
-    def _remember(self, detection: Detection) -> None:
         if detection.appearance is not None:
             v = np.asarray(detection.appearance, np.float64)
             norm = np.linalg.norm(v)
             if norm > 0:
                 self.gallery.append(v / norm)
 
-    def updated(self, detection: Detection, n_init: int) -> None:
-        """Book-keeping of a match; the filter itself is updated in the bank."""
-        self.hits += 1
-        self.time_since_update = 0
-        self.class_name = detection.class_name
-        self.contour = detection.contour_px
-        self.confirmed |= self.hits >= n_init
-        self._remember(detection)
-
-    @property
-    def state(self) -> TrackState:
-        if not self.confirmed:
-            return TrackState.TENTATIVE
-        return TrackState.LOST if self.time_since_update > 0 else TrackState.CONFIRMED
-
 
 class BoxTrackerBase:
-    """What both box trackers keep between frames: the frame rate, the live tracks and their
-    filters (same order), the next id."""
+    """What both box trackers keep between frames: the frame rate, the live tracks, their
+    lifecycle counters (`hits`, `age`: frames since the last match, `confirmed`) and their filters,
+    all in the same order, and the next id."""
 
     def start(self, fps: float) -> None:
         self.fps = fps
         self.tracks: list[TrackedBox] = []
+        self.hits = np.zeros(0, np.int64)
+        self.age = np.zeros(0, np.int64)
+        self.confirmed = np.zeros(0, bool)
         self.bank = BoxFilterBank(1.0)
         self.next_id = 1
 
     def spawn(self, detection: Detection, gallery_size: int) -> None:
         self.tracks.append(TrackedBox(self.next_id, detection, gallery_size))
+        self.hits = np.append(self.hits, 1)
+        self.age = np.append(self.age, 0)
+        self.confirmed = np.append(self.confirmed, False)
         self.bank.add(xyxy_to_xyah(np.array(detection.box_px))[0])
         self.next_id += 1
 
     def predict(self) -> None:
         """One prediction step for every track."""
         self.bank.predict()
-        for t in self.tracks:
-            t.time_since_update += 1
+        self.age += 1
 
     def update(self, matches: list[tuple[int, Detection]], n_init: int) -> None:
         """Update each matched track (by position) with its detection."""
         if not matches:
             return
-        rows = [i for i, _ in matches]
+        rows = np.array([i for i, _ in matches], np.intp)
         self.bank.update(rows, xyxy_to_xyah(np.array([d.box_px for _, d in matches])))
+        self.hits[rows] += 1
+        self.age[rows] = 0
+        self.confirmed[rows] |= self.hits[rows] >= n_init
         for i, d in matches:
-            self.tracks[i].updated(d, n_init)
+            self.tracks[i].matched(d)
 
     def prune(self, max_age: int) -> None:
         """Drop tentative tracks that missed a frame and confirmed ones unseen for max_age frames."""
-        keep = [
-            (t.confirmed and t.time_since_update <= max_age) or (not t.confirmed and t.time_since_update == 0)
-            for t in self.tracks
-        ]
-        if all(keep):
+        keep = np.where(self.confirmed, self.age <= max_age, self.age == 0)
+        if keep.all():
             return
-        self.tracks = [t for t, k in zip(self.tracks, keep, strict=True) if k]
-        self.bank.keep(np.array(keep, bool))
+        self.tracks = [t for t, k in zip(self.tracks, keep.tolist(), strict=True) if k]
+        self.hits, self.age, self.confirmed = self.hits[keep], self.age[keep], self.confirmed[keep]
+        self.bank.keep(keep)
+
+    def states(self) -> list[TrackState]:
+        """Each track's lifecycle state: tentative until confirmed, then confirmed or lost."""
+        lost = self.age > 0
+        return [
+            TrackState.LOST if is_lost else TrackState.CONFIRMED if ok else TrackState.TENTATIVE
+            for ok, is_lost in zip((self.confirmed).tolist(), (self.confirmed & lost).tolist(), strict=True)
+        ]
 
     def records(self, frame: int) -> list[Track]:
         """Every track's record for this frame, boxes and velocities computed for all at once."""
@@ -109,11 +108,18 @@ class BoxTrackerBase:
                     "frame": frame,
                     "track_id": t.track_id,
                     "box_px": box,
-                    "state": t.state,
+                    "state": state,
                     "class_name": t.class_name,
                     "velocity_pxps": v,
-                    "contour_px": t.contour if t.time_since_update == 0 else None,
+                    "contour_px": t.contour if fresh else None,
                 }
-                for t, box, v in zip(self.tracks, boxes.tolist(), velocities.tolist(), strict=True)
+                for t, state, fresh, box, v in zip(
+                    self.tracks,
+                    self.states(),
+                    (self.age == 0).tolist(),
+                    boxes.tolist(),
+                    velocities.tolist(),
+                    strict=True,
+                )
             ]
         )
