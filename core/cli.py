@@ -120,6 +120,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--shared", type=Path, default=Path("../shared"))
     b.add_argument("--frames", type=int, default=300, help="frames of the real clip")
+    b = benches.add_parser("clips", help="the real straight-road clips end to end: false alarms and speeds")
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--shared", type=Path, default=Path("../shared"))
+    b.add_argument("--configs", type=Path, default=Path("configs"), help="the folder of the shipped configs")
     b = benches.add_parser("meva", help="annotated MEVA tracks through the projector and event rules, scored")
     b.add_argument("--data", type=Path, required=True, help="a folder laid out like shared/data/meva")
     b.add_argument("-o", "--output", type=Path, required=True)
@@ -308,6 +312,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from traffic3d.core.bench.speed import bench_speed
 
         bench_speed(args.shared, args.output, frames=args.frames)
+    elif args.bench == "clips":
+        from traffic3d.core.bench.clips import bench_clips
+
+        print(json.dumps(bench_clips(args.configs, args.shared, args.output), indent=2))
     elif args.bench == "meva":
         from traffic3d.core.bench.meva import bench_meva
 

@@ -1,11 +1,12 @@
 """The MEVA and geometry benchmarks on a two-clip slice of the shared MEVA set (the same-time
-G300 and G639 clips), the overhead benchmark on a few frames."""
+G300 and G639 clips), the overhead benchmark on a few frames, and the real straight-road clips."""
 
 import csv
 import json
 
 import pytest
 
+from traffic3d.core.bench.clips import bench_clips
 from traffic3d.core.bench.geometry import cross_camera, meva_cameras
 from traffic3d.core.bench.meva import bench_meva
 from traffic3d.core.bench.overhead import bench_overhead
@@ -81,3 +82,16 @@ def test_the_overhead_bench_reports_its_figures(tmp_path):
     result = bench_overhead(tmp_path, frames=200, records=5)
     assert {r["frames"] for r in result["runs"]} == {200}
     assert json.loads((tmp_path / "overhead.json").read_text())["runs"][0]["fps"] > 0
+
+
+def test_the_straight_road_clips_give_no_turn_or_collision_and_speeds_their_markings_agree_with(
+    tmp_path, shared
+):
+    result = bench_clips(REPO / "configs", shared, tmp_path)
+    assert json.loads((tmp_path / "clips.json").read_text()) == result
+    for name, clip in result["clips"].items():
+        assert clip["frames"] > 700 and clip["turn_and_collision_false_alarms_per_min"] == 0, name
+        # the calibrated speeds and the calibration-free marking-crossing speeds tell the same story
+        calibrated, marking = clip["speed_kmh"]["median"], clip["marking_speed_kmh"]["median_at_tagged_fps"]
+        assert clip["marking_speed_kmh"]["vehicles"] >= 10, name
+        assert 0.7 < calibrated / marking < 1.3, name
