@@ -87,7 +87,7 @@ class DeepSort(BoxTrackerBase):
             pairs, _, _ = assign(cost, 1.0 - c.iou_min)
             matches += [(int(candidates[a]), int(unmatched[b])) for a, b in pairs]
             unmatched = np.delete(unmatched, [b for _, b in pairs])
-        self.update([(i, detections[j]) for i, j in matches], c.n_init)
+        self.update(matches, detections, boxes, c.n_init)
         for j in unmatched:
             self.spawn(detections[j], c.gallery_size)
         self.prune(c.max_age)

@@ -35,7 +35,7 @@ class IouTracker(BoxTrackerBase):
         self.predict()
         boxes = np.array([d.box_px for d in detections]).reshape(-1, 4)
         pairs, _, new = assign(1.0 - iou_matrix(self.bank.boxes(), boxes), 1.0 - self.config.iou_min)
-        self.update([(i, detections[j]) for i, j in pairs], self.config.n_init)
+        self.update(pairs, detections, boxes, self.config.n_init)
         for j in new:
             self.spawn(detections[j], 1)
         self.prune(self.config.max_age)

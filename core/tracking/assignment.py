@@ -11,7 +11,10 @@ def assign(cost: np.ndarray, max_cost: float) -> tuple[list[tuple[int, int]], li
     rows, cols = cost.shape
     if rows == 0 or cols == 0:
         return [], list(range(rows)), list(range(cols))
-    gated = np.where(cost > max_cost, INFEASIBLE, cost)
+    feasible = cost <= max_cost
+    if not feasible.any():  # common for the cascade's older levels: nothing to solve
+        return [], list(range(rows)), list(range(cols))
+    gated = np.where(feasible, cost, INFEASIBLE)
     r, c = linear_sum_assignment(gated)
     ok = gated[r, c] < INFEASIBLE
     r, c = r[ok], c[ok]

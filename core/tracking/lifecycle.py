@@ -65,17 +65,20 @@ class BoxTrackerBase:
         self.bank.predict()
         self.age += 1
 
-    def update(self, matches: list[tuple[int, Detection]], n_init: int) -> None:
-        """Update each matched track (by position) with its detection."""
+    def update(
+        self, matches: list[tuple[int, int]], detections: list[Detection], boxes: np.ndarray, n_init: int
+    ) -> None:
+        """Update each matched track with its detection: `matches` holds (track position,
+        detection index) pairs, `boxes` the frame's detection boxes (x1, y1, x2, y2) as an array."""
         if not matches:
             return
-        rows = np.array([i for i, _ in matches], np.intp)
-        self.bank.update(rows, xyxy_to_xyah(np.array([d.box_px for _, d in matches])))
+        rows, columns = np.array(matches, np.intp).T
+        self.bank.update(rows, xyxy_to_xyah(boxes[columns]))
         self.hits[rows] += 1
         self.age[rows] = 0
         self.confirmed[rows] |= self.hits[rows] >= n_init
-        for i, d in matches:
-            self.tracks[i].matched(d)
+        for i, j in matches:
+            self.tracks[i].matched(detections[j])
 
     def prune(self, max_age: int) -> None:
         """Drop tentative tracks that missed a frame and confirmed ones unseen for max_age frames."""
