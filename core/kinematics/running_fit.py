@@ -65,13 +65,14 @@ class RunningFit:
         a channel whose window holds too little weight or too few distinct times."""
         a0, a1, a2, a3, a4, a5, a6, a7, a8, a9 = self._sums[lo - self.first]
         b0, b1, b2, b3, b4, b5, b6, b7, b8, b9 = self._sums[hi + 1 - self.first]
-        # slope = (n sty - st sy) / (n stt - st^2), written out for both channels (inner loop)
+        # slope = (n sty - st sy) / (n stt - st^2), written out for both channels (inner loop);
+        # a window needs weight 1.5 or more and distinct times (n >= 1.5, so max(1, n^2) = n^2)
         n, st = b0 - a0, b1 - a1
         d = n * (b2 - a2) - st * st
-        first = (n * (b4 - a4) - st * (b3 - a3)) / d if n >= 1.5 and d > 1e-9 * max(1.0, n * n) else None
+        first = (n * (b4 - a4) - st * (b3 - a3)) / d if n >= 1.5 and d > 1e-9 * n * n else None
         n, st = b5 - a5, b6 - a6
         d = n * (b7 - a7) - st * st
-        second = (n * (b9 - a9) - st * (b8 - a8)) / d if n >= 1.5 and d > 1e-9 * max(1.0, n * n) else None
+        second = (n * (b9 - a9) - st * (b8 - a8)) / d if n >= 1.5 and d > 1e-9 * n * n else None
         return first, second
 
     def trim(self, keep_from: int) -> None:
