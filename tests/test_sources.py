@@ -19,6 +19,15 @@ def test_a_real_clip_yields_every_frame_in_order(shared):
     assert metas[25].timestamp_s == pytest.approx(1.0)
 
 
+def test_a_wrong_frame_rate_tag_can_be_overridden(shared):
+    path = shared / "data" / "videos" / "motorway_cctv_320x240.avi"
+    with open_source(VideoSourceConfig(kind="video", path=path, fps=12.5)) as source:
+        assert source.info.fps == 12.5
+        metas = [meta for meta, _ in source.frames()]
+    assert [m.frame for m in metas] == list(range(748))  # still counted by the file's times
+    assert metas[25].timestamp_s == pytest.approx(2.0)
+
+
 INDEX_CASES = [
     pytest.param(1.0, 30.0, 29, 30, id="a timestamp gives its frame"),
     pytest.param(1.1, 30.0, 29, 33, id="a dropped frame does not shift later indices"),

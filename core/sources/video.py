@@ -16,7 +16,7 @@ os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 
 import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.errors import SourceError
 from traffic3d.core.hooks import StreamInfo
@@ -29,6 +29,12 @@ class VideoSourceConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     kind: Literal["video"]
     path: ConfigPath
+    fps: float | None = Field(
+        None,
+        gt=0,
+        description="the clip's real frame rate, where the file's tag is known to be wrong (a recorder "
+        "that keeps every other frame): frames are still counted by the file's times, and timed by this",
+    )
 
 
 def frame_index_from_time(timestamp_s: float, fps: float, previous: int | None) -> int:
@@ -54,14 +60,15 @@ class VideoFileSource(Source):
         height = int(self._capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
         if not fps or fps <= 0 or width <= 0 or height <= 0:
             raise SourceError(f"video file {self.path} reports no frame rate or size")
-        self.info = StreamInfo(self.description, float(fps), width, height)
+        self.tagged_fps = float(fps)
+        self.info = StreamInfo(self.description, float(config.fps or fps), width, height)
         count = int(self._capture.get(cv2.CAP_PROP_FRAME_COUNT))
         self.frames_total = count if count > 0 else None
 
     def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         previous: int | None = None
         first_time_s: float | None = None
-        fps = self.info.fps
+        tagged, fps = self.tagged_fps, self.info.fps
         while True:
             ok, image = self._capture.read()
             if not ok:
@@ -71,7 +78,7 @@ class VideoFileSource(Source):
             timestamp_s = max(self._capture.get(cv2.CAP_PROP_POS_MSEC) / 1000.0, 0.0)
             if first_time_s is None:
                 first_time_s = timestamp_s
-            index = frame_index_from_time(timestamp_s - first_time_s, fps, previous)
+            index = frame_index_from_time(timestamp_s - first_time_s, tagged, previous)
             previous = index
             height, width = image.shape[:2]
             meta = FrameMeta(
