@@ -44,4 +44,7 @@ run:
       lateral_accel_max_mps2: 8.0   # 0.8 g is beyond the grip of road tyres
       track_ends: evidence          # vehicles do not appear or vanish at speed (see core/kinematics/rules.py)
       track_end_reach_s: 5.0        # MEVA: a stop begins "up to 5 s" before rest; no final approach is slower
+      cut_turns: true               # annotated tracks begin and end with the activity, not with the turn
+      cut_u_turn_min_deg: 90        # a junction turn is over by 90 degrees: one still turning past it may be going round
+      slow_ends: true               # MEVA: starts "from stopped or a slow velocity", stops "even if the car never completely stops"
       track_gap_s: 1.0

@@ -76,6 +76,16 @@ class KinematicConfig(BaseModel):
     track_end_reach_s: float = Field(
         5.0, gt=0, description="longest slow approach to rest before a track ends (evidence)"
     )
+    cut_turns: bool = Field(
+        False, description="a turn cut short by its track's start or end turned at least as far as seen"
+    )
+    cut_u_turn_min_deg: float = Field(
+        90.0, gt=0, le=180, description="a turn cut short past this angle may be a U-turn (cut_turns)"
+    )
+    slow_ends: bool = Field(
+        False,
+        description="starts from and stops to a slow speed (under move_speed_min) count too, ranked lowest",
+    )
     track_gap_s: float = Field(1.0, gt=0, description="a track unseen this long has ended")
 
     @model_validator(mode="after")
@@ -105,6 +115,8 @@ class KinematicConfig(BaseModel):
             gap_s=self.border_gap_s,
             radius_min_m=self.turn_radius_min_m,
             lateral_accel_max_mps2=self.lateral_accel_max_mps2,
+            cut_turns=self.cut_turns,
+            cut_u_turn_min_deg=self.cut_u_turn_min_deg,
         )
 
     def linear_params(self) -> LinearParams:
@@ -119,6 +131,7 @@ class KinematicConfig(BaseModel):
             gap_s=self.border_gap_s,
             track_ends=self.track_ends,
             track_end_reach_s=self.track_end_reach_s,
+            slow_ends=self.slow_ends,
         )
 
     def kinematics_params(self, fps: float) -> KinematicsParams:

@@ -61,7 +61,17 @@ def test_a_clip_run_can_be_rerun_from_events_with_new_parameters(meva_run, tmp_p
     )
     rerun(run_dir, "events", tmp_path / "strict", ["events.kinematic.turn_angle_min_deg=100"])
     strict = read_records(tmp_path / "strict" / "events.arrow", Event)
-    assert not [e for e in strict if e.event_type in ("vehicle_turns_left", "vehicle_turns_right")]
+    turns = [e for e in strict if e.event_type in ("vehicle_turns_left", "vehicle_turns_right")]
+    # only turns cut short by a track's end remain, as lower bounds ranked below any seen whole
+    assert all(e.attributes["inferred_from_track_end"] == 1.0 and e.score <= 0.5 for e in turns)
+    rerun(
+        run_dir,
+        "events",
+        tmp_path / "literal",
+        ["events.kinematic.turn_angle_min_deg=100", "events.kinematic.cut_turns=false"],
+    )
+    literal = read_records(tmp_path / "literal" / "events.arrow", Event)
+    assert not [e for e in literal if e.event_type in ("vehicle_turns_left", "vehicle_turns_right")]
 
 
 def test_meva_speeds_are_plausible(meva_slice):

@@ -86,3 +86,44 @@ def test_a_track_that_begins_under_way_and_brakes_to_rest_is_a_stop(case, v0, ph
         (stop,) = found
         assert stop.start_frame == 0 and stop.attributes["inferred_from_track_end"] == 1.0
         assert _events(_profile(*phases, v0=v0), track_ends="missing") == []  # the paper's rule
+
+
+def test_a_braking_straight_into_a_pull_away_is_a_stop_then_a_start():
+    # |a| dips under the border for a moment only, well within border_gap_s: one run by
+    # magnitude, whose end speeds (6 m/s both) make it neither; runs keep their sign
+    phases = [(1.0, 0.0), (3.0, -2.0), (3.0, 2.0), (1.5, 0.0)]
+    found = _events(_profile(*phases, v0=6.0))
+    kinds = [e.event_type for e in sorted(found, key=lambda e: e.start_frame)]
+    assert kinds == [STOPS, STARTS]
+    stop, start = sorted(found, key=lambda e: e.start_frame)
+    assert stop.end_frame <= start.start_frame
+    assert stop.attributes["inferred_from_track_end"] == start.attributes["inferred_from_track_end"] == 0.0
+
+
+@pytest.mark.parametrize("slow_ends", [True, False])
+def test_a_slowing_to_a_crawl_and_on_again_counts_only_with_slow_ends(slow_ends):
+    # 6 m/s down to 1 m/s (never at rest) and back up to 6 m/s
+    phases = [(1.0, 0.0), (2.5, -2.0), (1.5, 0.0), (2.5, 2.0), (1.5, 0.0)]
+    found = sorted(_events(_profile(*phases, v0=6.0), slow_ends=slow_ends), key=lambda e: e.start_frame)
+    if not slow_ends:
+        assert found == []
+        return
+    assert [e.event_type for e in found] == [STOPS, STARTS]
+    for event in found:
+        assert event.attributes["slow_end"] == 1.0
+        assert 0.0 < event.score <= 0.25  # below every start or stop from or to rest
+    assert found[0].attributes["speed_end_mps"] == pytest.approx(1.0, abs=0.2)
+
+
+@pytest.mark.parametrize(("track_ends", "starts"), [("evidence", 1), ("missing", 0)])
+def test_a_start_the_tracks_start_stands_in_for_is_timed_from_the_tracks_start(track_ends, starts):
+    # seen first at 0.8 m/s, a short sharp pull-away to 2.8 m/s: its run alone is shorter than
+    # linear_duration_min_s, but the vehicle was pulling away since before its track began
+    sharp = {"window_s": 0.1, "velocity_span_min_s": 0.1, "velocity_span_max_s": 0.1}
+    profile = _profile((0.7, 0.0), (0.4, 5.0), (1.5, 0.0), v0=0.8)
+    found = [e for e in _events(profile, track_ends=track_ends, **sharp) if e.event_type == STARTS]
+    assert len(found) == starts
+    if starts:
+        (start,) = found
+        assert start.start_frame == 0 and start.attributes["inferred_from_track_end"] == 1.0
+        assert start.attributes["duration_s"] < 1.0  # the run itself

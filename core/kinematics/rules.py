@@ -15,6 +15,17 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
   tighter than `radius_min_m`, or give it more lateral acceleration than `lateral_accel_max_mps2`,
   is no turn but a tracking artefact (a swapped identity, a box that jumps, heading noise at
   walking pace); such a sample cannot trigger a turn (it may continue one a drivable sample began).
+* turns cut short (`cut_turns`, off in the paper): a run already open at the track's first
+  sample or still open at its last turned at least as far as seen, so the valid condition
+  |theta| > theta_min cannot refute it and its class is open upwards. Under theta_min it is a
+  turn scored at half the paper's score (below every turn seen whole); past
+  `cut_u_turn_min_deg` (a junction turn is over by 90 degrees) it is its class and also a
+  U-turn scored at half the paper's. For annotated tracks, which begin and end with the
+  activity (MEVA: a U-turn's annotation "begins when the vehicle has ceased linear motion").
+* signs: a linear run keeps the sign of its acceleration. A braking straight into a pull-away
+  is a stop and then a start; bridged by `gap_s` into one run by |a_r|, its end speeds would
+  make it neither. Turn runs go by |a_theta| as in the paper: far away, heading noise can flip
+  the rate's sign inside one turn, and the settled angle does not depend on the run's sign.
 * speeds at the ends, `ends`: v_r(t_s) and v_r(t_e) (the paper); `settled`: the lowest and
   highest speed over `settle_s` before t_s and after t_e, so a vehicle that creeps the last
   metre after the braking phase still counts as stopped.
@@ -32,7 +43,13 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
   begin "when motion is evident" and end "when motion has stopped"; a background-subtraction
   detector sees a vehicle only while it moves; and boxes interpolated between key frames make
   the last metres of a stop look like a creep.) Such inferred events score at most 0.5, below
-  observed ones.
+  observed ones. A start or stop whose rest or motion the track's start stands in for is timed
+  from the track's start for t_linear_min, as its reported interval is.
+* slow ends (`slow_ends`, off in the paper): a run through v_move_min that never reached rest
+  is a start from a slow speed or a stop to one, scored at most 0.25, below all others (MEVA: a
+  start is "from stopped or a slow velocity", a stop counts "even if the car never completely
+  stops"). A held stop whose vehicle speeds up again, or stays slow past `track_end_reach_s`,
+  becomes one.
 """
 
 import math
@@ -57,6 +74,8 @@ class TurnParams:
     gap_s: float = 0.0
     radius_min_m: float = 0.0  # 0: no limit (the paper)
     lateral_accel_max_mps2: float = 0.0  # 0: no limit (the paper)
+    cut_turns: bool = False  # a turn cut short by its track's start or end is a lower bound
+    cut_u_turn_min_deg: float = 90.0  # a turn cut short past this may be a U-turn
 
 
 @dataclass(frozen=True)
@@ -71,6 +90,7 @@ class LinearParams:
     gap_s: float = 0.0
     track_ends: Literal["missing", "evidence"] = "missing"
     track_end_reach_s: float = 5.0
+    slow_ends: bool = False  # starts from and stops to a slow speed count too (ranked lowest)
 
 
 @dataclass(frozen=True)
@@ -89,23 +109,28 @@ class _Run:
     triggered: bool
     before: list[Sample]
     after: list[Sample]
+    sign: int  # +1: speeding up or turning left; -1: braking or turning right
     at_track_end: bool = False  # the run was still open when the track ended
+    at_track_start: bool = False  # the run was already open at the track's first sample
     slow_before: bool = False  # the vehicle was slower than move_speed_min from the track's start to here
     moving_before: bool = False  # the vehicle was faster than stop_speed_max from the track's start to here
 
 
 class _RunDetector:
-    """Border runs with their trigger flag and the samples around them."""
+    """Border runs with their trigger flag and the samples around them. With `signed`, a run
+    keeps one sign: a reversal closes it and opens the next, even within `gap_s`."""
 
-    def __init__(self, settle_s: float, gap_s: float, needs_after: bool):
+    def __init__(self, settle_s: float, gap_s: float, needs_after: bool, signed: bool):
         self.settle_s = settle_s
         self.gap_s = gap_s
         self.needs_after = needs_after
+        self.signed = signed
         self.history: deque[Sample] = deque()
         self.run: _Run | None = None
         self.pending: list[_Run] = []
 
-    def push(self, sample: Sample, border: bool, trigger: bool) -> list[_Run]:
+    def push(self, sample: Sample, sign: int, trigger: bool) -> list[_Run]:
+        """`sign`: +1 or -1 where the border holds with that sign, 0 where it fails."""
         done = []
         if self.pending:
             still = []
@@ -114,27 +139,33 @@ class _RunDetector:
                 (done if sample.t - run.last.t >= self.settle_s else still).append(run)
             self.pending = still
         run = self.run
-        if border:
+        if run is not None and (
+            (sign == -run.sign and self.signed) or (not sign and sample.t - run.last.t > self.gap_s)
+        ):
+            self._close(run, sample, done)
+            run = None
+        if sign:
             if run is None:
                 before = [s for s in self.history if s.t >= sample.t - self.settle_s]
-                self.run = _Run(sample, sample, trigger, before, [])
+                self.run = _Run(sample, sample, trigger, before, [], sign, at_track_start=not self.history)
             else:
                 run.last = sample
                 run.triggered |= trigger
-        elif run is not None and sample.t - run.last.t > self.gap_s:
-            self.run = None
-            if run.triggered:
-                if self.needs_after:
-                    run.after = [sample]
-                    self.pending.append(run)
-                else:
-                    done.append(run)
         history = self.history
         history.append(sample)
         oldest = sample.t - self.settle_s
         while history[0].t < oldest:
             history.popleft()
         return done
+
+    def _close(self, run: _Run, sample: Sample, done: list[_Run]) -> None:
+        self.run = None
+        if run.triggered:
+            if self.needs_after:
+                run.after = [sample]
+                self.pending.append(run)
+            else:
+                done.append(run)
 
     def finish(self) -> list[_Run]:
         done = list(self.pending)
@@ -153,15 +184,17 @@ def _mean_heading(samples: list[Sample]) -> float | None:
 class TurnDetector:
     def __init__(self, params: TurnParams):
         self.p = params
-        self.runs = _RunDetector(params.settle_s, params.gap_s, params.angle == "settled")
+        # heading noise far away can flip the rate's sign inside a turn: its runs go by magnitude
+        self.runs = _RunDetector(params.settle_s, params.gap_s, params.angle == "settled", signed=False)
 
     def push(self, s: Sample) -> list[Candidate]:
-        rate = abs(s.turn_rate_radps) if s.turn_rate_radps is not None else -1.0
+        signed = s.turn_rate_radps
+        rate = abs(signed) if signed is not None else -1.0
         moving = s.speed_mps is not None and s.speed_mps >= self.p.speed_min_mps
-        border = moving and rate >= self.p.border_radps
+        sign = (1 if signed > 0 else -1) if moving and rate >= self.p.border_radps else 0
         # a heading change no vehicle can make is a tracking artefact: it may not start a turn
         trigger = moving and rate >= self.p.trigger_radps and self._drivable(s.speed_mps, rate)
-        closed = self.runs.push(s, border, trigger)
+        closed = self.runs.push(s, sign, trigger)
         return self._classify(closed) if closed else closed
 
     def finish(self) -> list[Candidate]:
@@ -188,33 +221,43 @@ class TurnDetector:
 
     def _classify(self, runs: list[_Run]) -> list[Candidate]:
         out = []
+        p = self.p
         for run in runs:
             duration = run.last.t - run.start.t
             angle = self._angle_deg(run)
-            if angle is None or duration < self.p.duration_min_s or abs(angle) <= self.p.angle_min_deg:
+            if angle is None or duration < p.duration_min_s:
                 continue
+            # a turn cut short by its track's start or end turned at least this far
+            cut = p.cut_turns and (run.at_track_start or run.at_track_end)
             magnitude = abs(angle)
-            if magnitude > self.p.angle_max_deg:
+            if magnitude <= p.angle_min_deg and not cut:
+                continue
+            attributes = {
+                "turn_angle_deg": angle,
+                "duration_s": duration,
+                "inferred_from_track_end": float(cut),
+            }
+            if magnitude > p.angle_max_deg:
                 kind, score = U_TURN, min(magnitude / 180.0, 1.0)
             else:
                 kind = TURNS_LEFT if angle > 0 else TURNS_RIGHT
                 score = max(0.0, 1.0 - abs(magnitude - 90.0) / 90.0)
-            out.append(
-                Candidate(
-                    kind,
-                    run.start.frame,
-                    run.last.frame,
-                    score,
-                    {"turn_angle_deg": angle, "duration_s": duration},
+                if magnitude <= p.angle_min_deg:
+                    score *= 0.5  # may be a turn: below every turn seen whole
+            out.append(Candidate(kind, run.start.frame, run.last.frame, score, attributes))
+            if cut and kind != U_TURN and magnitude >= p.cut_u_turn_min_deg:
+                # past the end of an ordinary turn and still turning: it may be going round
+                out.append(
+                    Candidate(U_TURN, run.start.frame, run.last.frame, 0.5 * magnitude / 180.0, attributes)
                 )
-            )
         return out
 
 
 class LinearDetector:
     def __init__(self, params: LinearParams):
         self.p = params
-        self.runs = _RunDetector(params.settle_s, params.gap_s, params.speeds == "settled")
+        # a braking straight into a pull-away is a stop and then a start, not one run
+        self.runs = _RunDetector(params.settle_s, params.gap_s, params.speeds == "settled", signed=True)
         self.first: Sample | None = None
         self.last: Sample | None = None
         self.slow_so_far = True  # every speed since the track began was below move_speed_min
@@ -230,20 +273,27 @@ class LinearDetector:
         self.last = s
         slow = s.speed_mps is None or s.speed_mps < self.p.move_speed_min_mps
         moving = s.speed_mps is not None and s.speed_mps > self.p.stop_speed_max_mps
-        accel = abs(s.accel_mps2) if s.accel_mps2 is not None else -1.0
-        opened = self.runs.run is None
-        closed = self.runs.push(s, accel >= self.p.border_mps2, accel >= self.p.trigger_mps2)
+        signed = s.accel_mps2
+        accel = abs(signed) if signed is not None else -1.0
+        sign = (1 if signed > 0 else -1) if accel >= self.p.border_mps2 else 0
+        opened = self.runs.run is None or sign == -self.runs.run.sign
+        closed = self.runs.push(s, sign, accel >= self.p.trigger_mps2)
         if opened and self.runs.run is not None:
             self.runs.run.slow_before = self.slow_so_far and slow
             self.runs.run.moving_before = self.moving_so_far and moving
         self.slow_so_far &= slow
         self.moving_so_far &= moving
-        # a held stop is dropped when the vehicle speeds up again or the wait runs out
-        if self.held:
-            self.held = [
-                (r, sp) for r, sp in self.held if slow and s.t - r.last.t <= self.p.track_end_reach_s
-            ]
         out = self._classify(closed) if closed else closed
+        # a held stop is dropped when the vehicle speeds up again or the wait runs out: then it
+        # slowed down without stopping
+        if self.held:
+            keep = []
+            for r, sp in self.held:
+                if slow and s.t - r.last.t <= self.p.track_end_reach_s:
+                    keep.append((r, sp))
+                elif (slowed := self._slow_end(r, sp)) is not None:
+                    out = [*out, slowed]
+            self.held = keep
         if self.held_starts:
             out = out + self._held_starts(s, slow)
         return out
@@ -291,52 +341,73 @@ class LinearDetector:
         p = self.p
         evidence = p.track_ends == "evidence"
         for run in runs:
-            duration = run.last.t - run.start.t
             speeds = self._speeds(run)
-            if speeds is None or duration < p.duration_min_s:
+            if speeds is None:
                 continue
             start_low, start_high, end_low, end_high = speeds
+            long_enough = run.last.t - run.start.t >= p.duration_min_s
+            near_track_start = run.start.t - self.first.t <= p.track_end_reach_s
             began_at_rest = (
-                evidence
-                and start_low > p.stop_speed_max_mps
-                and run.slow_before
-                and run.start.t - self.first.t <= p.track_end_reach_s
+                evidence and start_low > p.stop_speed_max_mps and run.slow_before and near_track_start
             )
+            began_under_way = evidence and run.moving_before and start_high > end_high and near_track_start
+            # a start or stop that the track's start stands in for began no later than the track
+            from_track_start = began_at_rest or began_under_way
+            if not long_enough and not (from_track_start and run.last.t - self.first.t >= p.duration_min_s):
+                continue
             from_rest = start_low <= p.stop_speed_max_mps or began_at_rest
             rises = start_low <= end_low or began_at_rest
-            if from_rest and rises and end_high >= p.move_speed_min_mps:
-                out.append(self._start(run, start_low, end_high, began_at_rest, began_at_rest))
-                continue
-            if evidence and from_rest and rises and end_low > p.stop_speed_max_mps:
-                # under way but still short of move_speed_min: wait for it, or for the track's end
-                if at_end:
-                    out.append(self._start(run, start_low, end_high, True, began_at_rest))
-                else:
-                    self.held_starts.append((run, start_low, began_at_rest))
-                continue
-            began_under_way = (
-                evidence
-                and run.moving_before
-                and start_high > end_high
-                and run.start.t - self.first.t <= p.track_end_reach_s
-            )
+            if (long_enough or began_at_rest) and from_rest and rises:
+                if end_high >= p.move_speed_min_mps:
+                    out.append(self._start(run, start_low, end_high, began_at_rest, began_at_rest))
+                    continue
+                if evidence and end_low > p.stop_speed_max_mps:
+                    # under way but still short of move_speed_min: wait for it, or for the track's end
+                    if at_end:
+                        out.append(self._start(run, start_low, end_high, True, began_at_rest))
+                    else:
+                        self.held_starts.append((run, start_low, began_at_rest))
+                    continue
             if start_high < p.move_speed_min_mps and began_under_way and end_low <= p.stop_speed_max_mps:
                 # under way since the track began, braking to an observed rest: it was moving before
                 out.append(
                     self._stop(run, start_high, end_low, run.last.frame, inferred=True, from_track_start=True)
                 )
                 continue
+            if not long_enough:
+                continue
             if start_high >= p.move_speed_min_mps:
                 if end_low <= p.stop_speed_max_mps:
                     out.append(self._stop(run, start_high, end_low, run.last.frame, inferred=False))
-                elif evidence and end_low < p.move_speed_min_mps:
+                    continue
+                if evidence and end_low < p.move_speed_min_mps:
                     if at_end:  # the track ends right here, slow: it came to rest
                         out.append(
                             self._stop(run, start_high, 0.0, self.last.frame, inferred=True, seen_low=end_low)
                         )
                     else:
                         self.held.append((run, speeds))
+                    continue
+            if (slow_end := self._slow_end(run, speeds)) is not None:
+                out.append(slow_end)
         return out
+
+    def _slow_end(self, run: _Run, speeds: tuple[float, float, float, float]) -> Candidate | None:
+        """With `slow_ends`, a run through move_speed_min that never reached rest: a start from a
+        slow speed to one under way, or a slowing from under way to a slow speed."""
+        if not self.p.slow_ends:
+            return None
+        start_low, start_high, end_low, end_high = speeds
+        moving = self.p.move_speed_min_mps
+        if start_low < moving <= end_high and start_low < end_low:
+            return self._candidate(
+                STARTS, run, run.start.frame, run.last.frame, start_low, end_high, start_low, "slow"
+            )
+        if end_low < moving <= start_high and end_high < start_high:
+            return self._candidate(
+                STOPS, run, run.start.frame, run.last.frame, start_high, end_low, end_low, "slow"
+            )
+        return None
 
     def _start(self, run: _Run, low: float, high: float, inferred: bool, began_at_rest: bool) -> Candidate:
         """A start from `low` to `high`; `inferred` when the track's ends stood in for what was not
@@ -371,11 +442,14 @@ class LinearDetector:
         speed_start: float,
         speed_end: float,
         rest_speed: float,
-        inferred: bool,
+        inferred: bool | Literal["slow"],
     ) -> Candidate:
-        """Scored by how close to rest the slow end is; inferred ones rank below observed ones,
-        by how slow the slowest speed seen was."""
-        if inferred:
+        """Scored by how close to rest the slow end is: observed ones in [0, 1] by v_stop_max,
+        ones whose rest a track end stood in for in [0, 0.5] by the slowest speed seen, and
+        slow ends (no rest at all) in [0, 0.25], both by v_move_min."""
+        if inferred == "slow":
+            score = 0.25 * max(0.0, 1.0 - rest_speed / self.p.move_speed_min_mps)
+        elif inferred:
             score = 0.5 * max(0.0, 1.0 - rest_speed / self.p.move_speed_min_mps)
         else:
             score = max(0.0, 1.0 - rest_speed / self.p.stop_speed_max_mps)
@@ -383,6 +457,7 @@ class LinearDetector:
             "duration_s": run.last.t - run.start.t,
             "speed_start_mps": speed_start,
             "speed_end_mps": speed_end,
-            "inferred_from_track_end": float(inferred),
+            "inferred_from_track_end": float(inferred is True),
+            "slow_end": float(inferred == "slow"),
         }
         return Candidate(kind, first, last, score, attributes)

@@ -1,0 +1,70 @@
+"""The turning model on hand-made paths: a turn cut short by its track's start or end turned at
+least as far as seen (`cut_turns`), so its class is open upwards."""
+
+import math
+
+import numpy as np
+import pytest
+
+from traffic3d.core.actev.names import TURNS_LEFT, U_TURN
+from traffic3d.core.hooks import StreamInfo
+from traffic3d.plugins.kinematic import KinematicEvents
+from traffic3d.schemas import FrameMeta, GroundState
+
+from .test_synthetic_events import shipped_kinematic
+
+FPS = 30.0
+SPEED_MPS = 6.0
+
+
+def _path(*phases: tuple[float, float]) -> np.ndarray:
+    """Ground positions per frame at SPEED_MPS from (duration_s, turn_rate_degps) phases."""
+    points, x, y, heading = [], 0.0, 0.0, 0.0
+    for duration, rate in phases:
+        for _ in range(round(duration * FPS)):
+            heading += math.radians(rate) / FPS
+            x += SPEED_MPS * math.cos(heading) / FPS
+            y += SPEED_MPS * math.sin(heading) / FPS
+            points.append((x, y))
+    return np.array(points)
+
+
+def _events(path: np.ndarray, **settings) -> list:
+    plugin = KinematicEvents(shipped_kinematic().model_copy(update=settings))
+    plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
+    events, meta = [], None
+    for f, (x, y) in enumerate(path):
+        meta = FrameMeta(frame=f, source="t", timestamp_s=f / FPS, width_px=1280, height_px=720)
+        state = GroundState(
+            frame=f, track_id=5, valid=True, x_m=float(x), y_m=float(y), position_sigma_m=0.02
+        )
+        events += plugin.traffic3d_detect_events(meta, [state])
+    return events + plugin.traffic3d_stream_end(meta)
+
+
+STRAIGHT = (2.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("case", "phases", "cut_turns", "expected"),
+    [
+        # (event type, whether inferred from the track's end) for each event found
+        ("120 deg, the track ends mid-turn", [STRAIGHT, (4.0, 30.0)], True, {(TURNS_LEFT, 1), (U_TURN, 1)}),
+        ("the same, the paper's rule", [STRAIGHT, (4.0, 30.0)], False, {(TURNS_LEFT, 0)}),
+        ("120 deg seen whole", [STRAIGHT, (4.0, 30.0), STRAIGHT], True, {(TURNS_LEFT, 0)}),
+        ("50 deg, the track ends mid-turn", [STRAIGHT, (2.5, 20.0)], True, {(TURNS_LEFT, 1)}),
+        ("20 deg, the track ends mid-turn", [STRAIGHT, (1.2, 20.0)], True, {(TURNS_LEFT, 1)}),
+        ("the same, the paper's rule", [STRAIGHT, (1.2, 20.0)], False, set()),
+        ("a 20 deg bend seen whole", [STRAIGHT, (1.2, 20.0), STRAIGHT], True, set()),
+        ("20 deg, the track begins mid-turn", [(1.2, 20.0), STRAIGHT], True, {(TURNS_LEFT, 1)}),
+    ],
+)
+def test_a_turn_cut_short_is_a_lower_bound(case, phases, cut_turns, expected):
+    found = _events(_path(*phases), cut_turns=cut_turns)
+    assert {(e.event_type, int(e.attributes["inferred_from_track_end"])) for e in found} == expected, case
+    for event in found:
+        angle = abs(event.attributes["turn_angle_deg"])
+        if event.event_type == U_TURN:
+            assert angle >= 90 and event.score <= 0.5  # ranked below every U-turn seen whole
+        elif angle <= 30:
+            assert event.score <= 0.5 * 30 / 90  # below every turn seen whole
