@@ -132,28 +132,29 @@ class _RunDetector:
     def push(self, sample: Sample, sign: int, trigger: bool) -> list[_Run]:
         """`sign`: +1 or -1 where the border holds with that sign, 0 where it fails."""
         done = []
+        t = sample.t
+        oldest = t - self.settle_s
         if self.pending:
             still = []
             for run in self.pending:
                 run.after.append(sample)
-                (done if sample.t - run.last.t >= self.settle_s else still).append(run)
+                (done if run.last.t <= oldest else still).append(run)
             self.pending = still
         run = self.run
+        history = self.history
         if run is not None and (
-            (sign == -run.sign and self.signed) or (not sign and sample.t - run.last.t > self.gap_s)
+            (sign == -run.sign and self.signed) or (not sign and t - run.last.t > self.gap_s)
         ):
             self._close(run, sample, done)
             run = None
         if sign:
             if run is None:
-                before = [s for s in self.history if s.t >= sample.t - self.settle_s]
-                self.run = _Run(sample, sample, trigger, before, [], sign, at_track_start=not self.history)
+                before = [s for s in history if s.t >= oldest]
+                self.run = _Run(sample, sample, trigger, before, [], sign, at_track_start=not history)
             else:
                 run.last = sample
                 run.triggered |= trigger
-        history = self.history
         history.append(sample)
-        oldest = sample.t - self.settle_s
         while history[0].t < oldest:
             history.popleft()
         return done
@@ -271,16 +272,18 @@ class LinearDetector:
         if self.first is None:
             self.first = s
         self.last = s
-        slow = s.speed_mps is None or s.speed_mps < self.p.move_speed_min_mps
-        moving = s.speed_mps is not None and s.speed_mps > self.p.stop_speed_max_mps
+        p, runs, speed = self.p, self.runs, s.speed_mps
+        slow = speed is None or speed < p.move_speed_min_mps
+        moving = speed is not None and speed > p.stop_speed_max_mps
         signed = s.accel_mps2
         accel = abs(signed) if signed is not None else -1.0
-        sign = (1 if signed > 0 else -1) if accel >= self.p.border_mps2 else 0
-        opened = self.runs.run is None or sign == -self.runs.run.sign
-        closed = self.runs.push(s, sign, accel >= self.p.trigger_mps2)
-        if opened and self.runs.run is not None:
-            self.runs.run.slow_before = self.slow_so_far and slow
-            self.runs.run.moving_before = self.moving_so_far and moving
+        sign = (1 if signed > 0 else -1) if accel >= p.border_mps2 else 0
+        run = runs.run
+        closed = runs.push(s, sign, accel >= p.trigger_mps2)
+        opened = runs.run
+        if opened is not None and opened is not run:
+            opened.slow_before = self.slow_so_far and slow
+            opened.moving_before = self.moving_so_far and moving
         self.slow_so_far &= slow
         self.moving_so_far &= moving
         out = self._classify(closed) if closed else closed
