@@ -40,4 +40,8 @@ run:
       end_speeds: ends
       settle_s: 1.0
       border_gap_s: 0.0
+      track_ends: missing
+      cut_turns: false
+      slow_ends: false
+      gentle_starts_stops: false
       track_gap_s: 1.0

@@ -46,5 +46,6 @@ run:
       track_end_reach_s: 5.0        # MEVA: a stop begins "up to 5 s" before rest; no final approach is slower
       cut_turns: true               # annotated tracks begin and end with the activity, not with the turn
       cut_u_turn_min_deg: 90        # a junction turn is over by 90 degrees: one still turning past it may be going round
+      gentle_starts_stops: true     # car parks: pulling away at 0.3 m/s^2 from rest to under way is still a start
       slow_ends: true               # MEVA: starts "from stopped or a slow velocity", stops "even if the car never completely stops"
       track_gap_s: 1.0

@@ -86,6 +86,9 @@ class KinematicConfig(BaseModel):
         False,
         description="starts from and stops to a slow speed (under move_speed_min) count too, ranked lowest",
     )
+    gentle_starts_stops: bool = Field(
+        False, description="a run from rest to under way (or back) counts without reaching the trigger"
+    )
     track_gap_s: float = Field(1.0, gt=0, description="a track unseen this long has ended")
 
     @model_validator(mode="after")
@@ -132,6 +135,7 @@ class KinematicConfig(BaseModel):
             track_ends=self.track_ends,
             track_end_reach_s=self.track_end_reach_s,
             slow_ends=self.slow_ends,
+            gentle=self.gentle_starts_stops,
         )
 
     def kinematics_params(self, fps: float) -> KinematicsParams:

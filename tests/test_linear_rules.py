@@ -127,3 +127,18 @@ def test_a_start_the_tracks_start_stands_in_for_is_timed_from_the_tracks_start(t
         (start,) = found
         assert start.start_frame == 0 and start.attributes["inferred_from_track_end"] == 1.0
         assert start.attributes["duration_s"] < 1.0  # the run itself
+
+
+@pytest.mark.parametrize("gentle", [True, False])
+def test_a_gentle_pull_away_from_rest_is_a_start_only_with_gentle_starts_stops(gentle):
+    # 0.4 m/s^2 from rest to 2.4 m/s: under the 0.8 m/s^2 trigger all the way
+    phases = [REST, (6.0, 0.4), (1.5, 0.0)]
+    found = [e for e in _events(_profile(*phases), gentle_starts_stops=gentle) if e.event_type == STARTS]
+    assert len(found) == int(gentle)
+    if gentle:
+        (start,) = found
+        assert 30 <= start.start_frame <= 60 and start.attributes["inferred_from_track_end"] == 0.0
+        assert start.score <= 0.5  # below a start the trigger saw
+        assert [
+            e for e in _events(_profile(REST, (6.0, 1.0), (1.5, 0.0))) if e.score > 0.5
+        ]  # which rank higher

@@ -45,6 +45,12 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
   the last metres of a stop look like a creep.) Such inferred events score at most 0.5, below
   observed ones. A start or stop whose rest or motion the track's start stands in for is timed
   from the track's start for t_linear_min, as its reported interval is.
+* gentle starts and stops (`gentle`, off in the paper): a linear run that never reached the
+  trigger is kept, and it is a start or stop when its speeds show the change of state itself
+  (from rest to under way, or back, observed or with a track end standing in); it scores half
+  as much as one the trigger saw. The trigger only tells a real acceleration from speed noise,
+  and noise does not carry a vehicle from v_stop_max to v_move_min; car-park pull-aways of
+  0.3-0.5 m/s^2 stay under the trigger all the way.
 * slow ends (`slow_ends`, off in the paper): a run through v_move_min that never reached rest
   is a start from a slow speed or a stop to one, scored at most 0.25, below all others (MEVA: a
   start is "from stopped or a slow velocity", a stop counts "even if the car never completely
@@ -91,6 +97,7 @@ class LinearParams:
     track_ends: Literal["missing", "evidence"] = "missing"
     track_end_reach_s: float = 5.0
     slow_ends: bool = False  # starts from and stops to a slow speed count too (ranked lowest)
+    gentle: bool = False  # runs from rest to under way (or back) count without the trigger
 
 
 @dataclass(frozen=True)
@@ -120,11 +127,14 @@ class _RunDetector:
     """Border runs with their trigger flag and the samples around them. With `signed`, a run
     keeps one sign: a reversal closes it and opens the next, even within `gap_s`."""
 
-    def __init__(self, settle_s: float, gap_s: float, needs_after: bool, signed: bool):
+    def __init__(
+        self, settle_s: float, gap_s: float, needs_after: bool, signed: bool, untriggered: bool = False
+    ):
         self.settle_s = settle_s
         self.gap_s = gap_s
         self.needs_after = needs_after
         self.signed = signed
+        self.untriggered = untriggered  # runs the trigger never reached are kept too
         self.history: deque[Sample] = deque()
         self.run: _Run | None = None
         self.pending: list[_Run] = []
@@ -161,7 +171,7 @@ class _RunDetector:
 
     def _close(self, run: _Run, sample: Sample, done: list[_Run]) -> None:
         self.run = None
-        if run.triggered:
+        if run.triggered or self.untriggered:
             if self.needs_after:
                 run.after = [sample]
                 self.pending.append(run)
@@ -170,7 +180,7 @@ class _RunDetector:
 
     def finish(self) -> list[_Run]:
         done = list(self.pending)
-        if self.run is not None and self.run.triggered:
+        if self.run is not None and (self.run.triggered or self.untriggered):
             self.run.at_track_end = True
             done.append(self.run)
         self.pending, self.run = [], None
@@ -258,7 +268,9 @@ class LinearDetector:
     def __init__(self, params: LinearParams):
         self.p = params
         # a braking straight into a pull-away is a stop and then a start, not one run
-        self.runs = _RunDetector(params.settle_s, params.gap_s, params.speeds == "settled", signed=True)
+        self.runs = _RunDetector(
+            params.settle_s, params.gap_s, params.speeds == "settled", signed=True, untriggered=params.gentle
+        )
         self.first: Sample | None = None
         self.last: Sample | None = None
         self.slow_so_far = True  # every speed since the track began was below move_speed_min
@@ -398,7 +410,7 @@ class LinearDetector:
     def _slow_end(self, run: _Run, speeds: tuple[float, float, float, float]) -> Candidate | None:
         """With `slow_ends`, a run through move_speed_min that never reached rest: a start from a
         slow speed to one under way, or a slowing from under way to a slow speed."""
-        if not self.p.slow_ends:
+        if not (self.p.slow_ends and run.triggered):
             return None
         start_low, start_high, end_low, end_high = speeds
         moving = self.p.move_speed_min_mps
@@ -456,6 +468,8 @@ class LinearDetector:
             score = 0.5 * max(0.0, 1.0 - rest_speed / self.p.move_speed_min_mps)
         else:
             score = max(0.0, 1.0 - rest_speed / self.p.stop_speed_max_mps)
+        if not run.triggered:
+            score *= 0.5  # a gentle change ranks below one the trigger saw
         attributes = {
             "duration_s": run.last.t - run.start.t,
             "speed_start_mps": speed_start,
