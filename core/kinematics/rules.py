@@ -22,9 +22,10 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
   `cut_u_turn_min_deg` (a junction turn is over by 90 degrees) it is its class and also a
   U-turn scored at half the paper's. For annotated tracks, which begin and end with the
   activity (MEVA: a U-turn's annotation "begins when the vehicle has ceased linear motion").
-* signs: a linear run keeps the sign of its acceleration. A braking straight into a pull-away
-  is a stop and then a start; bridged by `gap_s` into one run by |a_r|, its end speeds would
-  make it neither. Turn runs go by |a_theta| as in the paper: far away, heading noise can flip
+* signs (always): a linear run keeps the sign of its acceleration. A braking straight into a
+  pull-away is a stop and then a start; bridged by `gap_s` into one run by |a_r|, its end
+  speeds would make it neither. (With the paper's `gap_s` of 0, |a_r| falls under the border
+  between the two anyway, so the paper's rule is unchanged.) Turn runs go by |a_theta| as in the paper: far away, heading noise can flip
   the rate's sign inside one turn, and the settled angle does not depend on the run's sign.
 * speeds at the ends, `ends`: v_r(t_s) and v_r(t_e) (the paper); `settled`: the lowest and
   highest speed over `settle_s` before t_s and after t_e, so a vehicle that creeps the last
@@ -45,7 +46,7 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
   the last metres of a stop look like a creep.) Such inferred events score at most 0.5, below
   observed ones. A start or stop whose rest or motion the track's start stands in for is timed
   from the track's start for t_linear_min, as its reported interval is.
-* gentle starts and stops (`gentle`, off in the paper): a linear run that never reached the
+* gentle starts and stops (`gentle_starts_stops`, off in the paper): a linear run that never reached the
   trigger is kept, and it is a start or stop when its speeds show the change of state itself
   (from rest to under way, or back, observed or with a track end standing in); it scores half
   as much as one the trigger saw. The trigger only tells a real acceleration from speed noise,
