@@ -25,8 +25,9 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
 * signs (always): a linear run keeps the sign of its acceleration. A braking straight into a
   pull-away is a stop and then a start; bridged by `gap_s` into one run by |a_r|, its end
   speeds would make it neither. (With the paper's `gap_s` of 0, |a_r| falls under the border
-  between the two anyway, so the paper's rule is unchanged.) Turn runs go by |a_theta| as in the paper: far away, heading noise can flip
-  the rate's sign inside one turn, and the settled angle does not depend on the run's sign.
+  between the two anyway, so the paper's rule is unchanged.) Turn runs go by |a_theta| as in
+  the paper: far away, heading noise can flip the rate's sign inside one turn, and the settled
+  angle does not depend on the run's sign.
 * speeds at the ends, `ends`: v_r(t_s) and v_r(t_e) (the paper); `settled`: the lowest and
   highest speed over `settle_s` before t_s and after t_e, so a vehicle that creeps the last
   metre after the braking phase still counts as stopped.
@@ -46,10 +47,10 @@ Measures, the paper's and the extensions (each a config switch, so both can be s
   the last metres of a stop look like a creep.) Such inferred events score at most 0.5, below
   observed ones. A start or stop whose rest or motion the track's start stands in for is timed
   from the track's start for t_linear_min, as its reported interval is.
-* gentle starts and stops (`gentle_starts_stops`, off in the paper): a linear run that never reached the
-  trigger is kept, and it is a start or stop when its speeds show the change of state itself
-  (from rest to under way, or back, observed or with a track end standing in); it scores half
-  as much as one the trigger saw. The trigger only tells a real acceleration from speed noise,
+* gentle starts and stops (`gentle_starts_stops`, off in the paper): a linear run that never
+  reached the trigger is kept, and it is a start or stop when its speeds show the change of
+  state itself (from rest to under way, or back, observed or with a track end standing in); it
+  scores half as much as one the trigger saw. The trigger only tells a real acceleration from speed noise,
   and noise does not carry a vehicle from v_stop_max to v_move_min; car-park pull-aways of
   0.3-0.5 m/s^2 stay under the trigger all the way.
 * slow ends (`slow_ends`, off in the paper): a run through v_move_min that never reached rest
