@@ -118,7 +118,7 @@ class _Run:
     triggered: bool
     before: list[Sample]
     after: list[Sample]
-    sign: int  # +1: speeding up or turning left; -1: braking or turning right
+    sign: int  # signed runs: +1 speeding up, -1 braking; runs by magnitude: 1
     at_track_end: bool = False  # the run was still open when the track ended
     at_track_start: bool = False  # the run was already open at the track's first sample
     slow_before: bool = False  # the vehicle was slower than move_speed_min from the track's start to here
@@ -201,10 +201,9 @@ class TurnDetector:
         self.runs = _RunDetector(params.settle_s, params.gap_s, params.angle == "settled", signed=False)
 
     def push(self, s: Sample) -> list[Candidate]:
-        signed = s.turn_rate_radps
-        rate = abs(signed) if signed is not None else -1.0
+        rate = abs(s.turn_rate_radps) if s.turn_rate_radps is not None else -1.0
         moving = s.speed_mps is not None and s.speed_mps >= self.p.speed_min_mps
-        sign = (1 if signed > 0 else -1) if moving and rate >= self.p.border_radps else 0
+        sign = 1 if moving and rate >= self.p.border_radps else 0  # turn runs go by magnitude
         # a heading change no vehicle can make is a tracking artefact: it may not start a turn
         trigger = moving and rate >= self.p.trigger_radps and self._drivable(s.speed_mps, rate)
         closed = self.runs.push(s, sign, trigger)
