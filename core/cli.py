@@ -130,6 +130,14 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--config", type=Path, default=Path("configs/meva.yaml"), help="the run template")
     b.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     b.add_argument("--workers", type=int, default=2, help="clips run in this many processes")
+    b = benches.add_parser(
+        "roadtrack", help="RoadTrack's stopped-vehicle benchmark on its detections, scored"
+    )
+    b.add_argument("--data", type=Path, required=True, help="a folder laid out like shared/data/roadtrack")
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--config", type=Path, default=Path("configs/roadtrack.yaml"), help="the run template")
+    b.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    b.add_argument("--workers", type=int, default=2, help="sequences run in this many processes")
     return parser
 
 
@@ -328,6 +336,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         print(
             f"meva: the event stage alone: {stage['vehicle_frames']} vehicle-frames in {stage['seconds']:.2f} s = {stage['vehicle_frames_per_s']:.0f} vehicle-frames/s"
         )
+    elif args.bench == "roadtrack":
+        from traffic3d.core.bench.roadtrack import bench_roadtrack
+
+        result = bench_roadtrack(args.data, args.output, args.config, args.overrides, args.workers)
+        print(json.dumps(result, indent=2))
     return 0
 
 

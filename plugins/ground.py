@@ -16,7 +16,6 @@ For each confirmed track and frame (DESIGN.md section 2):
 """
 
 import math
-from collections import deque
 from typing import Literal
 
 import numpy as np
@@ -27,6 +26,12 @@ from traffic3d.core.formats.camera_yaml import load_camera
 from traffic3d.core.geometry.box3d import fit_box
 from traffic3d.core.geometry.camera import Camera, Invalid, reason_text
 from traffic3d.core.hooks import hookimpl
+from traffic3d.core.kinematics.position_history import (
+    PositionHistory,
+    bottom_cut_by_border,
+    forget_stale,
+    slope_velocity,
+)
 from traffic3d.core.runtime.config_paths import ConfigPath
 from traffic3d.schemas import GroundState, Track, TrackState
 
@@ -80,37 +85,6 @@ class GroundConfig(BaseModel):
         return path
 
 
-class _TrackMemory:
-    __slots__ = ("from_footprint", "heading_rad", "last_seen_s", "positions")
-
-    def __init__(self) -> None:
-        self.positions: deque[tuple[float, float, float]] = deque()  # (t, x, y) of one kind of point
-        self.from_footprint = False  # which kind: footprint centres or bottom centres
-        self.heading_rad: float | None = None
-        self.last_seen_s = 0.0
-
-    def add(self, t: float, xy: np.ndarray, from_footprint: bool, window_s: float) -> None:
-        if from_footprint != self.from_footprint:
-            self.positions.clear()  # two kinds of point do not make one trajectory
-            self.from_footprint = from_footprint
-        self.positions.append((t, float(xy[0]), float(xy[1])))
-        while self.positions[0][0] < t - window_s:
-            self.positions.popleft()
-
-
-def slope_velocity(samples: deque, window_s: float) -> tuple[float, float] | None:
-    """Least-squares velocity of (t, x, y) samples; None until they span a third of the window."""
-    if len(samples) < 2:
-        return None
-    data = np.asarray(samples)
-    t = data[:, 0] - data[-1, 0]
-    if t[0] > -window_s / 3:
-        return None
-    design = np.column_stack([t, np.ones_like(t)])
-    (vx, _), (vy, _) = np.linalg.lstsq(design, data[:, 1:], rcond=None)[0].T
-    return float(vx), float(vy)
-
-
 class GroundProjector:
     """Confirmed tracks to ground states in metres through a calibrated camera."""
 
@@ -133,21 +107,13 @@ class GroundProjector:
                 f"projector.ground.camera {self.config.camera}: camera image is {self.camera.width_px}x{self.camera.height_px} "
                 f"after {turns} quarter turns, the stream is {stream.width_px}x{stream.height_px}"
             )
-        self.memory: dict[int, _TrackMemory] = {}
+        self.memory: dict[int, PositionHistory] = {}
         self.image_size_px = (stream.width_px, stream.height_px)
 
     def _cut_by_border(self, box: tuple[float, float, float, float]) -> bool:
-        """Whether the image border cuts the edge the ground point is read from: the bottom edge
-        (the vehicle's contact with the road) for `bottom_centre`, any edge for `centre`. A box cut
-        at a side still shows the row where the vehicle meets the road."""
-        margin = self.config.border_margin_px
-        if margin <= 0:
-            return False
-        width, height = self.image_size_px
-        x1, y1, x2, y2 = box
-        if y2 > height - margin:
-            return True
-        return self.config.box_point == "centre" and (x1 < margin or y1 < margin or x2 > width - margin)
+        return bottom_cut_by_border(
+            box, self.image_size_px, self.config.border_margin_px, self.config.box_point == "centre"
+        )
 
     @hookimpl
     def traffic3d_project(self, frame, tracks: list[Track]) -> list[GroundState]:
@@ -174,7 +140,7 @@ class GroundProjector:
         foot = self.camera.centre_m[:2]
         states = []
         for i, track in enumerate(confirmed):
-            memory = self.memory.setdefault(track.track_id, _TrackMemory())
+            memory = self.memory.setdefault(track.track_id, PositionHistory())
             memory.last_seen_s = frame.timestamp_s
             code = int(codes[i])
             if self._cut_by_border(track.box_px):
@@ -214,7 +180,7 @@ class GroundProjector:
         return states
 
     def _state(
-        self, frame, track: Track, memory: _TrackMemory, bottom_xy: np.ndarray, jacobian, sigma_m
+        self, frame, track: Track, memory: PositionHistory, bottom_xy: np.ndarray, jacobian, sigma_m
     ) -> GroundState:
         footprint = None
         position = bottom_xy
@@ -258,9 +224,7 @@ class GroundProjector:
         return GroundState(frame=frame, track_id=track_id, valid=False, invalid_reason=reason)
 
     def _forget_stale(self, now_s: float) -> None:
-        horizon = 4 * self.config.velocity_window_s + 2.0
-        for track_id in [k for k, m in self.memory.items() if now_s - m.last_seen_s > horizon]:
-            del self.memory[track_id]
+        forget_stale(self.memory, now_s, 4 * self.config.velocity_window_s + 2.0)
 
     @hookimpl
     def traffic3d_stream_end(self, last_frame):

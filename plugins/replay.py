@@ -1,5 +1,6 @@
 """`replay`: detections read back from a file instead of computed: another run's
-`detections.arrow`, or a MOTChallenge `det.txt` (frame, id, x, y, w, h, score, ...; frames from 1).
+`detections.arrow`, or a MOTChallenge `det.txt` (frame, id, x, y, w, h, score, ...; frames from 1;
+a row of -1 after the frame marks a frame without detections).
 
 Lets a tracker or later stage be compared on exactly the same detections, or public detections
 be tracked. Reads the whole file at start; a malformed line is an error naming it.
@@ -45,6 +46,8 @@ def read_mot(path, class_name: str) -> list[Detection]:
             raise FormatError(
                 f"{path} line {number}: expected frame,id,x,y,w,h,score numbers: {line.strip()[:60]!r}"
             ) from None
+        if (x, y, w, h, score) == (-1, -1, -1, -1, -1):
+            continue  # a frame without detections, written as a row of -1 (RoadTrack does this)
         if len(parts) < 7 or frame < 1 or w <= 0 or h <= 0:
             raise FormatError(
                 f"{path} line {number}: frame must be >= 1 and the box non-empty: {line.strip()[:60]!r}"

@@ -6,9 +6,14 @@ from pydantic import Field, model_validator
 
 from traffic3d.schemas.record import FrameIndex, Record
 
+ONGOING = "ongoing"
+"""The attribute (1.0) of an event reported while it is still going on (a vehicle still at rest);
+the same event is reported again, complete, when it ends."""
+
 
 class Event(Record):
-    """One event. `frame` is the frame at which it was emitted (its end was known then)."""
+    """One event. `frame` is the frame at which it was emitted (its end was known then, or, for
+    an event with the `ongoing` attribute, the frame up to which it is known)."""
 
     event_type: str = Field(min_length=1, description="ActEV name, e.g. vehicle_turns_left")
     start_frame: FrameIndex
@@ -18,6 +23,11 @@ class Event(Record):
     attributes: dict[str, float] = Field(
         default_factory=dict, description="measured quantities, e.g. turn_angle_deg"
     )
+
+    @property
+    def ongoing(self) -> bool:
+        """Whether this is the early report of an event still going on (see `ONGOING`)."""
+        return self.attributes.get(ONGOING) == 1.0
 
     @model_validator(mode="after")
     def _ordered_span(self) -> Self:

@@ -11,9 +11,12 @@ from traffic3d.schemas import Event
 def event_instances(
     events: Iterable[Event], file: str, first_id: int = 1, activities: set[str] | None = None
 ) -> list[Instance]:
-    """System instances for a file's events (optionally only the given activity names)."""
+    """System instances for a file's events (optionally only the given activity names); an
+    event's early report while it is still going on is left out, its complete report counts."""
     out = []
     for event in events:
+        if event.ongoing:
+            continue
         if activities is not None and event.event_type not in activities:
             continue
         out.append(

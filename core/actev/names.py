@@ -7,6 +7,8 @@ STARTS = "vehicle_starts"
 STOPS = "vehicle_stops"
 REVERSES = "vehicle_reverses"
 COLLISION = "vehicle_collision"  # ours: MEVA has no collision activity
+NEAR_MISS = "vehicle_near_miss"  # ours: a predicted conflict, warned before contact
+STATIONARY = "vehicle_stationary"  # ours: a vehicle at rest on the carriageway
 
 TARGET_ACTIVITIES = (TURNS_LEFT, TURNS_RIGHT, U_TURN, STARTS, STOPS)
 """The five vehicle activities the kinematic rules decide and the MEVA benchmark scores."""

@@ -1,0 +1,29 @@
+# The RoadTrack benchmark (`traffic3d bench roadtrack`): how each sequence is run.
+# The bench fills in per sequence: a timeline source (10 fps), the `replay` detector on the
+# sequence's det.txt and the camera's homography file; everything else comes from `run` below.
+# Nothing here is fitted to the DEV cameras: every value is a physical quantity chosen by reasoning,
+# and the same settings run on cameras known only by their homography.
+
+run:
+  tracker:
+    plugin: iou
+    iou:
+      iou_min: 0.3           # SORT's default overlap
+      n_init: 3              # three detections in a row make a vehicle
+      max_age: 30            # a stopped vehicle missed by the detector is kept for 3 s
+  projector:
+    plugin: homography
+    homography:
+      velocity: positions    # the road positions, fitted over a window, not the image velocity
+      velocity_window_s: 1.0
+      pixel_sigma_px: 1.0    # boxes of 8-15 px jitter by about a pixel at each edge
+  events:
+    plugins: [stationary]
+    stationary:
+      min_duration_s: 1.5    # a vehicle at rest for 1.5 s on a highway lane is not in traffic
+      window_max_s: 6.0      # a far vehicle's speed is averaged over up to 6 s before it is judged
+      speed_max_mps: 2.8     # stopped, as the benchmark defines it: under 10 km/h on a highway lane
+      speed_move_mps: 4.2    # under way again: above 15 km/h (half as fast again: noise does not toggle it)
+      speed_sigma_max_mps: 1.0   # a speed known to 1 m/s tells 10 km/h from rest
+      require_motion_before: false  # a stopped vehicle the tracker picks up again has a new, motionless track
+      track_gap_s: 3.0       # the tracker's max_age: a vehicle unseen longer has gone

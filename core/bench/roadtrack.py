@@ -1,0 +1,157 @@
+"""`traffic3d bench roadtrack`: RoadTrack's stopped-vehicle benchmark, every sequence a run.
+
+Each sequence is an ordinary run in `OUT/runs/<seq>`: a timeline source at the benchmark's
+10 fps, the `replay` detector on its det.txt (the benchmark's YOLO11m detections), and the run
+template's tracker, projector (the camera's homography, written from cameras.json to
+`OUT/cameras/<camera>.yaml`) and event plugins. The frames at which the run called a vehicle
+stopped are those from each `vehicle_stationary` event's `confirmed_frame` (when it was first
+reported) to its `end_frame`, with the track's box at each; they are scored with the benchmark's
+protocol (`core/roadtrack/scoring.py`). Only what was known at a frame counts at that frame, so
+the latency is the latency a live user would see.
+
+Besides the protocol, the recall of every confirmed track against the ground-truth vehicles at
+event-IoU thresholds 0-0.3 (as Table I of Yu et al.) measures the tracker alone.
+"""
+
+import json
+import time
+from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from traffic3d.core.actev.names import STATIONARY
+from traffic3d.core.errors import ConfigError, FormatError
+from traffic3d.core.formats.homography_yaml import write_homography_file
+from traffic3d.core.roadtrack.files import Sequence, discover, last_frame, read_cameras, read_ground_truth
+from traffic3d.core.roadtrack.scoring import SequenceScore, matched_event_ious, recall_at, score_sequence
+from traffic3d.core.runtime.config import apply_overrides, read_yaml, validate_config
+from traffic3d.core.runtime.eventlog import read_records
+from traffic3d.core.runtime.runner import run
+from traffic3d.schemas import Event, Track, TrackState
+
+FPS = 10.0  # every RoadTrack sequence (the published code assumes it; the one video agrees)
+WIDTH_PX, HEIGHT_PX = 640, 540  # every RoadTrack camera (the video; no detection lies outside it)
+ANCHOR = {
+    "method": "RoadTrack (published)",
+    "precision": 0.946,
+    "recall": 0.980,
+    "f1": 0.962,
+    "latency_frames": 31.2,
+}
+
+
+def sequence_config(
+    seq: Sequence, template: dict[str, Any], cameras: Path, out: Path, overrides: list[str]
+) -> dict:
+    frames = max(last_frame(seq.detections), last_frame(seq.ground_truth) if seq.positive else -1) + 1
+    config = {
+        "source": {
+            "kind": "timeline",
+            "name": seq.name,
+            "frames": frames,
+            "fps": FPS,
+            "width_px": WIDTH_PX,
+            "height_px": HEIGHT_PX,
+        },
+        "detector": {"plugin": "replay", "replay": {"path": str(seq.detections), "format": "mot"}},
+        **json.loads(json.dumps(template.get("run", {}))),
+        "output": {"dir": str(out / "runs" / seq.name), "batch_frames": 1000},
+    }
+    projector = config.setdefault("projector", {"plugin": "homography"})
+    if projector.get("plugin") == "homography":
+        projector.setdefault("homography", {})["homography"] = str(cameras / f"{seq.camera}.yaml")
+    return apply_overrides(config, overrides)
+
+
+def stopped_reports(run_dir: Path) -> tuple[dict[int, dict[int, tuple]], dict[int, dict[int, tuple]]]:
+    """(the boxes the run reported as stopped, every confirmed track's boxes), identity -> frame -> box."""
+    tracks: dict[int, dict[int, tuple]] = defaultdict(dict)
+    everything: dict[int, dict[int, tuple]] = defaultdict(dict)
+    for t in read_records(run_dir / "tracks.arrow", Track):
+        everything[t.track_id][t.frame] = t.box_px
+        if t.state is TrackState.CONFIRMED:
+            tracks[t.track_id][t.frame] = t.box_px
+    reported: dict[int, dict[int, tuple]] = defaultdict(dict)
+    for event in read_records(run_dir / "events.arrow", Event):
+        if event.event_type != STATIONARY or event.ongoing:
+            continue
+        track_id = event.track_ids[0]
+        first = int(event.attributes["confirmed_frame"])
+        for frame in range(first, event.end_frame + 1):
+            box = everything[track_id].get(frame)
+            if box is not None:
+                reported[track_id][frame] = box
+    return dict(reported), dict(tracks)
+
+
+def _run_sequence(job: tuple[dict, str | None]) -> dict:
+    config, truth_file = job
+    loaded = validate_config(config, f"bench roadtrack ({config['source']['name']})", Path.cwd())
+    run_dir = Path(config["output"]["dir"])
+    start = time.perf_counter()
+    manifest = run(loaded, run_dir, force=True)
+    seconds = time.perf_counter() - start
+    reported, tracks = stopped_reports(run_dir)
+    truth = read_ground_truth(Path(truth_file)) if truth_file else {}
+    score = score_sequence(truth, reported)
+    return {
+        "score": score.__dict__,
+        "event_ious": matched_event_ious(truth, tracks),
+        "seconds": seconds,
+        "frames": manifest.frames,
+    }
+
+
+def bench_roadtrack(data: Path, out: Path, config_path: Path, overrides: list[str], workers: int = 2) -> dict:
+    start = time.perf_counter()
+    data, out = data.resolve(), out.resolve()
+    template = read_yaml(config_path)
+    unknown = set(template) - {"run"}
+    if unknown:
+        raise ConfigError(f"{config_path}: {sorted(unknown)[0]}: unknown key (known: run)")
+    sequences = discover(data)
+    cameras = out / "cameras"
+    cameras.mkdir(parents=True, exist_ok=True)
+    for camera, content in read_cameras(data / "cameras.json", WIDTH_PX, HEIGHT_PX).items():
+        write_homography_file(cameras / f"{camera}.yaml", content)
+    missing = sorted({s.camera for s in sequences} - {p.stem for p in cameras.glob("*.yaml")})
+    if missing:
+        raise FormatError(f"{data / 'cameras.json'} has no camera {missing[0]}")
+    jobs = [
+        (sequence_config(s, template, cameras, out, overrides), str(s.ground_truth) if s.positive else None)
+        for s in sequences
+    ]
+    validate_config(jobs[0][0], str(config_path), config_path.parent)  # fail fast on a bad template
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        results = list(pool.map(_run_sequence, jobs, chunksize=4))
+    total = SequenceScore()
+    per_camera: dict[str, SequenceScore] = defaultdict(SequenceScore)
+    ious: list[float] = []
+    frames = 0
+    run_seconds = 0.0
+    for seq, result in zip(sequences, results, strict=True):
+        score = SequenceScore(**result["score"])
+        total.add(score)
+        per_camera[seq.camera].add(score)
+        ious += result["event_ious"]
+        frames += result["frames"]
+        run_seconds += result["seconds"]
+    seconds = time.perf_counter() - start
+    summary = {
+        "sequences": len(sequences),
+        **total.summary(),
+        "seconds": round(seconds, 1),
+        "frames": frames,
+        "frames_per_s": round(frames / seconds, 1),
+        "run_seconds_summed_over_workers": round(run_seconds, 1),
+        "per_camera": {k: {**v.summary()} for k, v in sorted(per_camera.items())},
+        "track_recall_at_event_iou": recall_at(ious),
+        "stopped_vehicles": len(ious),
+        "anchor": ANCHOR,
+        "config": str(config_path),
+        "overrides": overrides,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "roadtrack.json").write_text(json.dumps(summary, indent=2))
+    return summary

@@ -1,0 +1,62 @@
+"""A track's recent road positions and the velocity fitted to them, as the projectors keep them.
+
+Both projectors (`ground`, `homography`) hold one `PositionHistory` per track: the (t, x, y) of
+the last `window_s` of one kind of point, the heading last measured, and when the track was last
+seen, so that stale tracks can be forgotten.
+"""
+
+from collections import deque
+
+import numpy as np
+
+
+class PositionHistory:
+    __slots__ = ("from_footprint", "heading_rad", "last_seen_s", "positions")
+
+    def __init__(self) -> None:
+        self.positions: deque[tuple[float, float, float]] = deque()  # (t, x, y) of one kind of point
+        self.from_footprint = False  # which kind: footprint centres or bottom centres
+        self.heading_rad: float | None = None
+        self.last_seen_s = 0.0
+
+    def add(self, t: float, xy: np.ndarray, from_footprint: bool, window_s: float) -> None:
+        if from_footprint != self.from_footprint:
+            self.positions.clear()  # two kinds of point do not make one trajectory
+            self.from_footprint = from_footprint
+        self.positions.append((t, float(xy[0]), float(xy[1])))
+        while self.positions[0][0] < t - window_s:
+            self.positions.popleft()
+
+
+def slope_velocity(samples: deque, window_s: float) -> tuple[float, float] | None:
+    """Least-squares velocity of (t, x, y) samples; None until they span a third of the window."""
+    if len(samples) < 2:
+        return None
+    data = np.asarray(samples)
+    t = data[:, 0] - data[-1, 0]
+    if t[0] > -window_s / 3:
+        return None
+    design = np.column_stack([t, np.ones_like(t)])
+    (vx, _), (vy, _) = np.linalg.lstsq(design, data[:, 1:], rcond=None)[0].T
+    return float(vx), float(vy)
+
+
+def forget_stale(memory: dict[int, PositionHistory], now_s: float, horizon_s: float) -> None:
+    """Drop the histories of tracks unseen for longer than `horizon_s`."""
+    for track_id in [k for k, m in memory.items() if now_s - m.last_seen_s > horizon_s]:
+        del memory[track_id]
+
+
+def bottom_cut_by_border(
+    box: tuple[float, float, float, float], size_px: tuple[int, int], margin_px: float, any_edge: bool
+) -> bool:
+    """Whether the image border cuts the edge a ground point is read from: the bottom edge (where
+    the vehicle meets the road), or any edge when `any_edge` (a box centre). A box cut at a side
+    still shows the row where the vehicle meets the road."""
+    if margin_px <= 0:
+        return False
+    width, height = size_px
+    x1, y1, x2, y2 = box
+    if y2 > height - margin_px:
+        return True
+    return any_edge and (x1 < margin_px or y1 < margin_px or x2 > width - margin_px)

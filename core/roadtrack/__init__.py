@@ -1,0 +1,1 @@
+"""The RoadTrack stopped-vehicle benchmark: its files and its scoring protocol."""
