@@ -24,6 +24,8 @@ run:
       window_max_s: 6.0      # a far vehicle's speed is averaged over up to 6 s before it is judged
       speed_max_mps: 2.8     # stopped, as the benchmark defines it: under 10 km/h on a highway lane
       speed_move_mps: 4.2    # under way again: above 15 km/h (half as fast again: noise does not toggle it)
-      speed_sigma_max_mps: 1.0   # a speed known to 1 m/s tells 10 km/h from rest
-      require_motion_before: false  # a stopped vehicle the tracker picks up again has a new, motionless track
+      confidence_sigmas: 2.0 # a speed must clear a threshold by two standard errors (97.7 %, one-sided)
+      require_motion_before: true   # a box that never moved may be a sign detected as a truck
+      handover_m: 3.0        # a new track this close to where a moving one ended is that vehicle again
+      handover_s: 30.0
       track_gap_s: 3.0       # the tracker's max_age: a vehicle unseen longer has gone

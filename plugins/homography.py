@@ -29,6 +29,7 @@ from traffic3d.core.kinematics.position_history import (
     bottom_cut_by_border,
     forget_stale,
     slope_velocity,
+    spectral_norms,
 )
 from traffic3d.core.runtime.config_paths import ConfigPath
 from traffic3d.schemas import GroundState, Track, TrackState
@@ -112,7 +113,7 @@ class HomographyProjector:
         centres = np.column_stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2])
         points, ok = self.homography.to_road(bottoms)
         jacobians, _ = self.homography.jacobian(bottoms)
-        sigmas = c.pixel_sigma_px * np.linalg.norm(jacobians, ord=2, axis=(1, 2))
+        sigmas = c.pixel_sigma_px * spectral_norms(jacobians)
         ranges = np.hypot(*(points - self.origin_m).T)
         ignored = in_regions(centres, self.regions)
         states = []

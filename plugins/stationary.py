@@ -3,20 +3,26 @@ reported as soon as the rest is known and followed frame by frame while it lasts
 
 Per track, the road positions of the last `window_max_s` are kept. At each frame the speed is
 the least-squares slope of the positions over the last `min_duration_s`; its standard error is
-the larger of what the projector's `position_sigma_m` gives and what the scatter of the
-positions about the fitted line gives (the measured jitter of this track's boxes). When that
-error is above `speed_sigma_max_mps` (a far vehicle, a few pixels tall), the window grows, up to
-`window_max_s`, until the speed is known well enough to tell rest from motion (or is clearly,
-by three errors, that of a vehicle under way); a track whose speed cannot be known that well is
-not judged.
+the larger of what the projector's `position_sigma_m` (its mean over the window) gives and what the scatter of the
+positions about the fitted line gives (the measured jitter of this track's boxes). The vehicle
+is judged only when the speed is known well enough to decide:
+* at rest when the speed is below `speed_max_mps` by `confidence_sigmas` standard errors;
+* under way when it is above `speed_move_mps` by as many (the gap between the two thresholds
+  keeps noise from toggling the state).
+When neither holds (a far vehicle, a few pixels tall, whose position jitters by metres), the
+window doubles, up to `window_max_s`, until one does; a track that stays undecided keeps its
+state. Reports are therefore as early as the camera's precision at that place allows: near
+vehicles within `min_duration_s`, far ones later.
 
-A vehicle is at rest when that speed is at or below `speed_max_mps`, and under way again when
-it reaches `speed_move_mps` (the gap between the two keeps noise from toggling the state).
-With `require_motion_before`, only a track that was seen under way first can come to rest: a
-box that never moved is as likely a sign or a shadow detected as a vehicle as a parked one. It
-is off by default, because a stopped vehicle that the tracker loses and picks up again (a few
-frames without its detection) continues as a new track that has never moved; a track born in
-the stream's first second is exempt either way (the video's start is not the vehicle's).
+With `require_motion_before` (the default), only a vehicle seen to move can come to rest: a box
+that never moved is as likely a sign, a signal head or a shadow detected as a vehicle as a
+parked one. A track has moved once it is under way (as above) or once it is farther from where
+it was first seen than `handover_m` or three position errors (a vehicle first seen already
+slowing down). A vehicle keeps what was seen of it across its tracks: a new track born within
+`handover_m` (or three position errors) of where a track that had moved was last seen, within
+`handover_s`, continues it (a stopped vehicle the tracker lost for a few frames without its
+detection). A track born in the stream's first second is exempt (the video's start is not the
+vehicle's), but passes no motion on.
 
 Two records per stop, both `vehicle_stationary` naming the track:
 * when the rest is confirmed, the early report, with the `ongoing` attribute 1, from the
@@ -55,12 +61,16 @@ class StationaryConfig(BaseModel):
     speed_move_mps: float = Field(
         2.0, gt=0, description="at or above this a vehicle at rest is under way again"
     )
-    speed_sigma_max_mps: float = Field(
-        0.5, gt=0, description="a speed less certain than this cannot tell rest from motion"
+    confidence_sigmas: float = Field(
+        2.0, gt=0, le=10, description="standard errors by which a speed must clear a threshold to decide"
     )
     require_motion_before: bool = Field(
-        False, description="only a track seen under way (or there from the stream's start) can come to rest"
+        True, description="only a vehicle seen under way (or there from the stream's start) can come to rest"
     )
+    handover_m: float = Field(
+        3.0, gt=0, description="a new track born this close to where a moving track ended continues it"
+    )
+    handover_s: float = Field(30.0, gt=0, le=3600, description="how long a place remembers that track")
     track_gap_s: float = Field(2.0, gt=0, le=3600, description="a track unseen this long has ended")
     default_position_sigma_m: float = Field(
         0.1, gt=0, description="position error when the projector gives none"
@@ -76,11 +86,11 @@ class StationaryConfig(BaseModel):
 
 
 def window_speed(
-    samples: np.ndarray, span_s: float, sigma_max_mps: float, window_max_s: float, moving_mps: float
+    samples: np.ndarray, span_s: float, window_max_s: float, decided
 ) -> tuple[float, float, int] | None:
     """(speed, its standard error, index of the window's first sample) of the shortest window
-    from `span_s` up to `window_max_s` (doubling) whose speed is known to `sigma_max_mps`, or
-    is clearly (three errors) above `moving_mps`; None if there is none.
+    from `span_s` up to `window_max_s` (doubling) for which `decided(speed, error)` holds, or
+    None if there is none.
 
     `samples` rows are (frame, t, x, y, sigma), oldest first, the newest the current frame.
     """
@@ -89,18 +99,17 @@ def window_speed(
     while True:
         first = int(np.searchsorted(samples[:, 1], now - span - 1e-9))
         window = samples[first:]
-        if len(window) >= 3 and now - window[0, 1] >= 0.8 * span:
+        if len(window) >= 3 and now - window[0, 1] >= 0.95 * span:
             t = window[:, 1] - window[:, 1].mean()
             spread = float(t @ t)
-            vx = float(t @ (window[:, 2] - window[:, 2].mean())) / spread
-            vy = float(t @ (window[:, 3] - window[:, 3].mean())) / spread
-            residuals = np.hypot(
-                window[:, 2] - window[:, 2].mean() - vx * t, window[:, 3] - window[:, 3].mean() - vy * t
-            )
-            scatter = math.sqrt(float(residuals @ residuals) / max(len(window) - 2, 1) / 2)
-            sigma = max(float(np.median(window[:, 4])), scatter) / math.sqrt(spread)
+            dx = window[:, 2] - window[:, 2].mean()
+            dy = window[:, 3] - window[:, 3].mean()
+            vx, vy = float(t @ dx) / spread, float(t @ dy) / spread
+            rx, ry = dx - vx * t, dy - vy * t
+            scatter = math.sqrt(float(rx @ rx + ry @ ry) / max(len(window) - 2, 1) / 2)
+            sigma = max(float(window[:, 4].mean()), scatter) / math.sqrt(spread)
             speed = math.hypot(vx, vy)
-            if sigma <= sigma_max_mps or speed - 3 * sigma >= moving_mps:
+            if decided(speed, sigma):
                 return speed, sigma, first
         if span >= window_max_s or now - samples[0, 1] < span:
             return None
@@ -108,16 +117,30 @@ def window_speed(
 
 
 class _Track:
-    __slots__ = ("confirmed_frame", "last_frame", "last_rest_frame", "moved", "onset_frame", "samples", "xy")
+    __slots__ = (
+        "born_xy",
+        "confirmed_frame",
+        "exempt",
+        "last_frame",
+        "last_rest_frame",
+        "moved",
+        "onset_frame",
+        "samples",
+    )
 
-    def __init__(self) -> None:
+    def __init__(self, moved: bool, exempt: bool) -> None:
         self.samples: deque[tuple[float, float, float, float, float]] = deque()
-        self.moved = False
+        self.moved = moved  # seen to move (or continuing a track that was)
+        self.born_xy: tuple[float, float] | None = None
+        self.exempt = exempt  # there from the stream's start
         self.onset_frame: int | None = None  # set while at rest
         self.confirmed_frame = 0
         self.last_rest_frame = 0
         self.last_frame = 0
-        self.xy = (0.0, 0.0)
+
+    @property
+    def xy(self) -> tuple[float, float]:
+        return self.samples[-1][2], self.samples[-1][3]
 
 
 class StationaryEvents:
@@ -128,34 +151,40 @@ class StationaryEvents:
 
     def __init__(self, config: StationaryConfig):
         self.config = config
-        self.tracks: dict[int, _Track] = {}
-        self.fps = 30.0
-        self.first_s: float | None = None
+        self.traffic3d_stream_start(stream=None)
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
-        self.tracks = {}
-        self.fps = stream.fps
+        self.tracks: dict[int, _Track] = {}
+        self.fps = stream.fps if stream is not None else 30.0
         self.first_s: float | None = None
+        self.places: deque[tuple[float, float, float, float]] = deque()  # (t, x, y, sigma) where movers ended
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
         c = self.config
+        now = frame.timestamp_s
         if self.first_s is None:
-            self.first_s = frame.timestamp_s
+            self.first_s = now
+        while self.places and self.places[0][0] < now - c.handover_s:
+            self.places.popleft()
         events = []
         for s in states:
             if not s.valid:
                 continue
+            sigma = s.position_sigma_m if s.position_sigma_m is not None else c.default_position_sigma_m
             track = self.tracks.get(s.track_id)
             if track is None:
-                track = self.tracks[s.track_id] = _Track()
-                track.moved = frame.timestamp_s <= self.first_s + 1.0  # there when the video began
-
+                exempt = now <= self.first_s + 1.0
+                track = self.tracks[s.track_id] = _Track(self._handed_over(s.x_m, s.y_m, sigma), exempt)
             track.last_frame = frame.frame
-            sigma = s.position_sigma_m if s.position_sigma_m is not None else c.default_position_sigma_m
-            track.samples.append((frame.frame, frame.timestamp_s, s.x_m, s.y_m, sigma))
-            while track.samples[0][1] < frame.timestamp_s - c.window_max_s - 1e-9:
+            track.samples.append((frame.frame, now, s.x_m, s.y_m, sigma))
+            if track.born_xy is None:
+                track.born_xy = (s.x_m, s.y_m)
+            elif not track.moved:
+                reach = max(c.handover_m, 3 * sigma)
+                track.moved = math.hypot(s.x_m - track.born_xy[0], s.y_m - track.born_xy[1]) > reach
+            while track.samples[0][1] < now - c.window_max_s - 1e-9:
                 track.samples.popleft()
             event = self._step(frame, s.track_id, track)
             if event is not None:
@@ -163,31 +192,45 @@ class StationaryEvents:
         for track_id in [
             k for k, t in self.tracks.items() if (frame.frame - t.last_frame) / self.fps > c.track_gap_s
         ]:
-            events += self._close(frame.frame, track_id)
+            events += self._close(frame.frame, now, track_id)
         return events
+
+    def _handed_over(self, x: float, y: float, sigma: float) -> bool:
+        """Whether a track that had moved ended here recently (then a new track continues it)."""
+        reach = max(self.config.handover_m, 3 * sigma)
+        return any(math.hypot(x - px, y - py) <= max(reach, 3 * ps) for _, px, py, ps in self.places)
 
     def _step(self, frame: FrameMeta, track_id: int, track: _Track) -> Event | None:
         c = self.config
+        z = c.confidence_sigmas
+
+        def at_rest(speed, sigma):
+            return speed + z * sigma <= c.speed_max_mps
+
+        def under_way(speed, sigma):
+            return speed - z * sigma >= c.speed_move_mps
+
         measured = window_speed(
-            np.array(track.samples), c.min_duration_s, c.speed_sigma_max_mps, c.window_max_s, c.speed_move_mps
+            np.array(track.samples),
+            c.min_duration_s,
+            c.window_max_s,
+            lambda v, e: at_rest(v, e) or under_way(v, e),
         )
         if measured is None:
-            return None
-        speed, _, first = measured
-        if track.onset_frame is not None:  # at rest: until it moves again
-            if speed >= c.speed_move_mps:
-                return self._complete(frame.frame, track_id, track)
-            track.last_rest_frame = frame.frame
-            track.xy = (track.samples[-1][2], track.samples[-1][3])
-            return None
-        if speed >= c.speed_move_mps:
+            return None  # undecided: the state stays
+        speed, sigma, first = measured
+        if under_way(speed, sigma):
             track.moved = True
-        if speed > c.speed_max_mps or (c.require_motion_before and not track.moved):
+            return self._complete(frame.frame, track_id, track) if track.onset_frame is not None else None
+        if track.onset_frame is not None:
+            track.last_rest_frame = frame.frame
+            return None
+        if c.require_motion_before and not (track.moved or track.exempt):
             return None
         onset = int(track.samples[first][0])
         track.onset_frame, track.confirmed_frame, track.last_rest_frame = onset, frame.frame, frame.frame
-        track.xy = (track.samples[-1][2], track.samples[-1][3])
         rest_s = frame.timestamp_s - track.samples[first][1]
+        x, y = track.xy
         return Event(
             frame=frame.frame,
             event_type=STATIONARY,
@@ -195,13 +238,7 @@ class StationaryEvents:
             end_frame=frame.frame,
             track_ids=[track_id],
             score=self._score(rest_s),
-            attributes={
-                ONGOING: 1.0,
-                "latency_s": rest_s,
-                "speed_mps": speed,
-                "x_m": track.xy[0],
-                "y_m": track.xy[1],
-            },
+            attributes={ONGOING: 1.0, "latency_s": rest_s, "speed_mps": speed, "x_m": x, "y_m": y},
         )
 
     def _score(self, rest_s: float) -> float:
@@ -210,8 +247,8 @@ class StationaryEvents:
     def _complete(self, frame: int, track_id: int, track: _Track) -> Event:
         onset = track.onset_frame
         track.onset_frame = None
-        track.moved = True
         rest_s = (track.last_rest_frame - onset) / self.fps
+        x, y = track.xy
         return Event(
             frame=frame,
             event_type=STATIONARY,
@@ -222,13 +259,16 @@ class StationaryEvents:
             attributes={
                 "stationary_s": rest_s,
                 "confirmed_frame": float(track.confirmed_frame),
-                "x_m": track.xy[0],
-                "y_m": track.xy[1],
+                "x_m": x,
+                "y_m": y,
             },
         )
 
-    def _close(self, frame: int, track_id: int) -> list[Event]:
+    def _close(self, frame: int, now_s: float, track_id: int) -> list[Event]:
         track = self.tracks.pop(track_id)
+        if track.moved:
+            x, y = track.xy
+            self.places.append((now_s, x, y, track.samples[-1][4]))
         return [] if track.onset_frame is None else [self._complete(frame, track_id, track)]
 
     @hookimpl
@@ -236,7 +276,13 @@ class StationaryEvents:
         if last_frame is None:
             self.tracks = {}
             return []
-        return [e for track_id in sorted(self.tracks) for e in self._close(last_frame.frame, track_id)]
+        events = [
+            e
+            for track_id in sorted(self.tracks)
+            for e in self._close(last_frame.frame, last_frame.timestamp_s, track_id)
+        ]
+        self.places.clear()
+        return events
 
 
 traffic3d_plugin = StationaryEvents

@@ -30,15 +30,22 @@ class PositionHistory:
 
 def slope_velocity(samples: deque, window_s: float) -> tuple[float, float] | None:
     """Least-squares velocity of (t, x, y) samples; None until they span a third of the window."""
-    if len(samples) < 2:
+    if len(samples) < 2 or samples[0][0] > samples[-1][0] - window_s / 3:
         return None
     data = np.asarray(samples)
-    t = data[:, 0] - data[-1, 0]
-    if t[0] > -window_s / 3:
-        return None
-    design = np.column_stack([t, np.ones_like(t)])
-    (vx, _), (vy, _) = np.linalg.lstsq(design, data[:, 1:], rcond=None)[0].T
+    centred = data - data.mean(axis=0)
+    t = centred[:, 0]
+    vx, vy = (t @ centred[:, 1:]) / (t @ t)
     return float(vx), float(vy)
+
+
+def spectral_norms(matrices: np.ndarray) -> np.ndarray:
+    """The largest singular value of each 2x2 matrix (N x 2 x 2), in closed form."""
+    a, b = matrices[:, 0, 0], matrices[:, 0, 1]
+    c, d = matrices[:, 1, 0], matrices[:, 1, 1]
+    half = (a * a + b * b + c * c + d * d) / 2
+    det = a * d - b * c
+    return np.sqrt(half + np.sqrt(np.maximum(half * half - det * det, 0.0)))
 
 
 def forget_stale(memory: dict[int, PositionHistory], now_s: float, horizon_s: float) -> None:

@@ -1,0 +1,127 @@
+"""RoadTrack's scoring protocol on hand-made cases, its files, and the bench on a few real sequences."""
+
+import json
+
+import pytest
+
+from traffic3d.core.bench.roadtrack import bench_roadtrack
+from traffic3d.core.errors import FormatError
+from traffic3d.core.roadtrack.files import camera_of, read_cameras, read_ground_truth
+from traffic3d.core.roadtrack.scoring import (
+    box_iou,
+    matched_event_ious,
+    recall_at,
+    score_sequence,
+)
+
+from .conftest import REPO
+
+BOX = (100.0, 100.0, 120.0, 120.0)
+SHIFTED = (104.0, 100.0, 124.0, 120.0)  # IoU 16/24 = 0.667 with BOX
+FAR = (300.0, 300.0, 320.0, 320.0)
+
+
+def _frames(first, last, box=BOX):
+    return {f: box for f in range(first, last)}
+
+
+def test_box_iou_of_known_overlaps():
+    assert box_iou(BOX, BOX) == 1.0
+    assert box_iou(BOX, SHIFTED) == pytest.approx(16 / 24)
+    assert box_iou(BOX, FAR) == 0.0
+
+
+@pytest.mark.parametrize(
+    "reported, tp, misses, fp, latency",
+    [
+        ({1: _frames(0, 100)}, 1, 0, 0, 0),
+        ({1: _frames(80, 100, SHIFTED)}, 1, 0, 0, 80),
+        ({1: _frames(81, 100)}, 0, 1, 0, None),
+        ({1: _frames(50, 100), 2: _frames(0, 40, FAR)}, 1, 0, 1, 50),
+        ({1: {**_frames(0, 100), **_frames(100, 111)}}, 1, 0, 0, 0),
+        ({1: {**_frames(0, 100), **_frames(100, 112)}}, 1, 0, 1, 0),
+        ({}, 0, 1, 0, None),
+    ],
+    ids=[
+        "reported on every frame: a hit at once",
+        "20 % of the frames, from frame 80: a hit with latency 80",
+        "19 % of the frames: a miss",
+        "a second identity elsewhere: one false positive",
+        "reported 11 frames past the truth: 100 of 111 good, not false",
+        "reported 12 frames past the truth: 100 of 112 good, false",
+        "nothing reported: a miss",
+    ],
+)
+def test_protocol_on_one_stopped_vehicle_of_100_frames(reported, tp, misses, fp, latency):
+    score = score_sequence({0: _frames(0, 100)}, reported)
+    assert (score.tp, score.misses, score.fp) == (tp, misses, fp)
+    assert score.latencies_frames == ([] if latency is None else [latency])
+
+
+def test_every_report_on_a_sequence_without_stopped_vehicles_is_false():
+    score = score_sequence({}, {1: _frames(0, 10), 2: _frames(5, 50, FAR)})
+    assert (score.tp, score.misses, score.fp) == (0, 0, 2)
+    assert score.summary()["precision"] == 0.0
+
+
+def test_event_iou_pairs_vehicles_and_tracks_one_to_one():
+    truth = {0: _frames(0, 100), 1: _frames(0, 100, FAR)}
+    tracks = {5: _frames(0, 50), 6: _frames(0, 100, FAR), 7: _frames(0, 100)}
+    assert matched_event_ious(truth, tracks) == [1.0, 1.0]
+    assert matched_event_ious(truth, {5: _frames(0, 50)}) == [0.5, 0.0]
+    assert recall_at([0.5, 0.0, 0.25]) == {"0": 0.6667, "0.1": 0.6667, "0.2": 0.6667, "0.3": 0.3333}
+
+
+@pytest.mark.parametrize(
+    "line, message",
+    [
+        ("0,0,1,1,5,5,1,2", "1..10000000"),
+        ("3000000000,0,1,1,5,5,1,2", "1..10000000"),
+        ("1,0,1,1,nan,5,1,2", "not a finite number"),
+        ("1,0,a,1,5,5,1,2", "not a number"),
+        ("1,0,1,1", "expected frame,id"),
+    ],
+    ids=["frame 0", "a frame of three billion", "a NaN width", "a word", "a short line"],
+)
+def test_a_bad_ground_truth_line_is_one_line_naming_file_and_line(tmp_path, line, message):
+    path = tmp_path / "gt.txt"
+    path.write_text(f"1,0,1,1,5,5,1,2\n{line}\n")
+    with pytest.raises(FormatError, match=message) as error:
+        read_ground_truth(path)
+    assert f"{path} line 2" in str(error.value)
+
+
+def test_ground_truth_frames_become_0_based(tmp_path):
+    path = tmp_path / "gt.txt"
+    path.write_text("233,0,334,194,16,20,0.59,2\n")
+    assert read_ground_truth(path) == {0: {232: (334.0, 194.0, 350.0, 214.0)}}
+
+
+def test_sequence_names_give_their_camera():
+    assert camera_of("04-14_09_K295_179") == "K295"
+    with pytest.raises(FormatError, match="MM-DD_HH"):
+        camera_of("K295")
+
+
+def test_the_shared_cameras_read_as_homography_files(shared):
+    cameras = read_cameras(shared / "data" / "roadtrack" / "cameras.json", 640, 540)
+    assert sorted(cameras) == ["K204", "K211", "K221", "K295"]
+    assert cameras["K204"].units_per_m == 9.2
+
+
+def test_the_bench_scores_real_sequences(shared, tmp_path):
+    """Two stop sequences and one of normal traffic through the shipped template."""
+
+    source = shared / "data" / "roadtrack"
+    data = tmp_path / "data"
+    (data / "sequences" / "P").mkdir(parents=True)
+    (data / "sequences" / "N").mkdir(parents=True)
+    (data / "cameras.json").write_text((source / "cameras.json").read_text())
+    for kind, name in [("P", "04-14_09_K295_179"), ("P", "04-12_15_K295_1087"), ("N", "04-11_17_K204_2000")]:
+        (data / "sequences" / kind / name).symlink_to(source / "sequences" / kind / name)
+    result = bench_roadtrack(data, tmp_path / "out", REPO / "configs" / "roadtrack.yaml", [], workers=1)
+    written = json.loads((tmp_path / "out" / "roadtrack.json").read_text())
+    assert written["sequences"] == 3 and written["stopped_vehicles"] == result["tp"] + result["misses"]
+    assert result["tp"] == 2 and result["fp"] == 0, "both stopped vehicles found, nothing in normal traffic"
+    assert result["latency_frames"] < 40
+    assert set(result["per_camera"]) == {"K204", "K295"}

@@ -1,0 +1,128 @@
+"""The `stationary` plugin on hand-made speed profiles along a road: what comes to rest, when it
+is reported, and what must not be reported."""
+
+import numpy as np
+import pytest
+
+from traffic3d.core.actev.names import STATIONARY
+from traffic3d.core.hooks import StreamInfo
+from traffic3d.plugins.stationary import StationaryConfig, StationaryEvents
+from traffic3d.schemas import FrameMeta, GroundState
+
+FPS = 10.0
+
+
+def _profile(*legs: tuple[float, float, float]) -> np.ndarray:
+    """Positions along the road, one per frame, from legs of (seconds, start speed, end speed)."""
+    x, out = 0.0, []
+    for seconds, v0, v1 in legs:
+        n = round(seconds * FPS)
+        for i in range(n):
+            v = v0 + (v1 - v0) * i / n
+            x += v / FPS
+            out.append(x)
+    return np.array(out)
+
+
+def _run(positions, noise_m=0.0, sigma_m=0.1, seed=0, first_frame=0, **settings):
+    plugin = StationaryEvents(StationaryConfig(**settings))
+    plugin.traffic3d_stream_start(stream=StreamInfo("test", FPS, 640, 480))
+    rng = np.random.default_rng(seed)
+    events = []
+    last = None
+    for f in range(first_frame):  # the stream runs before the track appears
+        meta = FrameMeta(frame=f, source="test", timestamp_s=f / FPS, width_px=640, height_px=480)
+        events += plugin.traffic3d_detect_events(frame=meta, states=[])
+    for i, x in enumerate(positions):
+        f = first_frame + i
+        last = FrameMeta(frame=f, source="test", timestamp_s=f / FPS, width_px=640, height_px=480)
+        state = GroundState(
+            frame=f,
+            track_id=7,
+            valid=True,
+            x_m=float(x + rng.normal(0, noise_m)) if noise_m else float(x),
+            y_m=float(rng.normal(0, noise_m)) if noise_m else 0.0,
+            position_sigma_m=sigma_m,
+        )
+        events += plugin.traffic3d_detect_events(frame=last, states=[state])
+    events += plugin.traffic3d_stream_end(last_frame=last)
+    return events
+
+
+BRAKE_REST_GO = ((3, 25, 25), (5, 25, 0), (10, 0, 0), (4, 0, 10), (3, 10, 10))
+
+
+def test_a_vehicle_that_brakes_rests_10_s_and_leaves_is_reported_early_then_complete():
+    early, complete = _run(_profile(*BRAKE_REST_GO))
+    rest_starts = 80  # frame at which the 5 s of braking end
+    assert early.event_type == complete.event_type == STATIONARY
+    assert early.ongoing and not complete.ongoing
+    assert rest_starts - 15 <= early.start_frame <= rest_starts + 5
+    assert early.frame <= rest_starts + 20, "reported within 2 s of coming to rest"
+    assert early.attributes["latency_s"] == pytest.approx((early.frame - early.start_frame) / FPS)
+    assert complete.start_frame == early.start_frame
+    assert complete.attributes["confirmed_frame"] == early.frame
+    assert 175 <= complete.end_frame <= 195, "ends when it is under way again"
+
+
+@pytest.mark.parametrize(
+    "legs, settings",
+    [
+        (((20, 25, 25),), {}),
+        (((5, 25, 5), (10, 5, 5), (5, 5, 25)), {}),
+        (((5, 25, 2), (1, 2, 2), (4, 2, 20)), {}),
+        (((20, 0, 0),), {"require_motion_before": True}),
+    ],
+    ids=[
+        "cruising at 90 km/h",
+        "crawling at 18 km/h",
+        "slowing to 7 km/h and going on",
+        "a box that never moved, when motion is required first",
+    ],
+)
+def test_no_rest_is_reported_for(legs, settings):
+    frames = _profile(*legs)
+    assert _run(frames, first_frame=50, **settings) == []
+
+
+def test_a_track_there_from_the_streams_start_may_rest_when_motion_is_required():
+    events = _run(_profile((20, 0, 0)), require_motion_before=True)
+    assert [e.ongoing for e in events] == [True, False]
+
+
+def test_a_far_vehicle_with_metres_of_jitter_is_judged_over_a_longer_window():
+    """Jitter of 2 m a frame: 1.5 s cannot tell rest from 10 km/h, a longer window can."""
+    legs = ((3, 25, 25), (4, 25, 0), (20, 0, 0))
+    events = _run(_profile(*legs), noise_m=2.0, sigma_m=2.0, speed_max_mps=2.8, speed_move_mps=4.2)
+    early = [e for e in events if e.ongoing]
+    assert len(early) == 1
+    assert early[0].attributes["latency_s"] > 1.5 + 1e-9, "needed more than the shortest window"
+    assert early[0].frame < 120
+
+
+def test_fast_noisy_traffic_is_never_taken_for_rest():
+    events = _run(_profile((30, 25, 25)), noise_m=2.0, sigma_m=2.0, speed_max_mps=2.8, speed_move_mps=4.2)
+    assert events == []
+
+
+def test_a_track_unseen_for_the_gap_closes_its_rest():
+    plugin = StationaryEvents(StationaryConfig(track_gap_s=1.0))
+    plugin.traffic3d_stream_start(stream=StreamInfo("test", FPS, 640, 480))
+    events = []
+    for f in range(60):
+        meta = FrameMeta(frame=f, source="test", timestamp_s=f / FPS, width_px=640, height_px=480)
+        seen = [GroundState(frame=f, track_id=1, valid=True, x_m=5.0, y_m=0.0)] if f < 40 else []
+        events += plugin.traffic3d_detect_events(frame=meta, states=seen)
+    assert [e.ongoing for e in events] == [True, False]
+    assert events[-1].end_frame == 39 and events[-1].frame == 50
+    assert plugin.tracks == {}
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [{"speed_move_mps": 0.5}, {"window_max_s": 1.0}, {"min_duration_s": float("inf")}],
+    ids=["move speed under the rest speed", "window shorter than the rest", "an infinite duration"],
+)
+def test_inconsistent_settings_are_refused(settings):
+    with pytest.raises(ValueError):
+        StationaryConfig(**settings)
