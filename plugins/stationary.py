@@ -24,6 +24,12 @@ slowing down). A vehicle keeps what was seen of it across its tracks: a new trac
 detection). A track born in the stream's first second is exempt (the video's start is not the
 vehicle's), but passes no motion on.
 
+A box that jumps from a moving vehicle onto something at rest (an occluder, a sign, another
+vehicle) seems to stop faster than tyres allow. So a rest is confirmed only once its first frame
+is at least `v / max_decel_mps2` after the middle of the last window in which the track was
+under way at speed v: a box that halts too abruptly is reported only if the halt outlasts that
+(a vehicle stopped by a crash stays, and is reported a little later).
+
 Two records per stop, both `vehicle_stationary` naming the track:
 * when the rest is confirmed, the early report, with the `ongoing` attribute 1, from the
   first frame of the window that showed it (`start_frame`) to this frame; its latency
@@ -71,6 +77,9 @@ class StationaryConfig(BaseModel):
         3.0, gt=0, description="a new track born this close to where a moving track ended continues it"
     )
     handover_s: float = Field(30.0, gt=0, le=3600, description="how long a place remembers that track")
+    max_decel_mps2: float = Field(
+        9.81, gt=0, description="tyre friction (about 1 g) bounds how fast a vehicle can come to rest"
+    )
     track_gap_s: float = Field(2.0, gt=0, le=3600, description="a track unseen this long has ended")
     default_position_sigma_m: float = Field(
         0.1, gt=0, description="position error when the projector gives none"
@@ -120,6 +129,7 @@ class _Track:
     __slots__ = (
         "born_xy",
         "confirmed_frame",
+        "cruise",
         "exempt",
         "last_frame",
         "last_rest_frame",
@@ -132,6 +142,7 @@ class _Track:
         self.samples: deque[tuple[float, float, float, float, float]] = deque()
         self.moved = moved  # seen to move (or continuing a track that was)
         self.born_xy: tuple[float, float] | None = None
+        self.cruise: tuple[float, float] | None = None  # (t, speed) of the last window under way
         self.exempt = exempt  # there from the stream's start
         self.onset_frame: int | None = None  # set while at rest
         self.confirmed_frame = 0
@@ -219,14 +230,18 @@ class StationaryEvents:
         if measured is None:
             return None  # undecided: the state stays
         speed, sigma, first = measured
+        window_t = track.samples[first][1]
         if under_way(speed, sigma):
             track.moved = True
+            track.cruise = ((window_t + frame.timestamp_s) / 2, speed)
             return self._complete(frame.frame, track_id, track) if track.onset_frame is not None else None
         if track.onset_frame is not None:
             track.last_rest_frame = frame.frame
             return None
         if c.require_motion_before and not (track.moved or track.exempt):
             return None
+        if track.cruise is not None and window_t - track.cruise[0] < track.cruise[1] / c.max_decel_mps2:
+            return None  # halted faster than tyres allow: wait until the halt outlasts that
         onset = int(track.samples[first][0])
         track.onset_frame, track.confirmed_frame, track.last_rest_frame = onset, frame.frame, frame.frame
         rest_s = frame.timestamp_s - track.samples[first][1]

@@ -175,6 +175,15 @@ def test_replay_reads_a_mot_file_and_names_a_malformed_line(tmp_path):
         ReplayConfig(path=tmp_path / "none.txt")
 
 
+def test_replay_skips_the_row_of_minus_ones_that_marks_a_frame_without_detections(tmp_path):
+    path = tmp_path / "det.txt"
+    path.write_text("1,-1,-1,-1,-1,-1,-1,-1,-1,-1\n2,-1,12,20,30,40,0.8,2,-1,-1\n")
+    assert [d.frame for d in read_mot(path, "car")] == [1]
+    path.write_text("1,-1,-1,-1,-1,-1,0.5,-1,-1,-1\n")
+    with pytest.raises(FormatError, match="line 1"):
+        read_mot(path, "car")
+
+
 def test_the_filter_bank_steps_are_filterpys_own():
     from traffic3d.core.tracking.kalman import BoxFilterBank, mahalanobis_sq, new_box_filter, predict, update
 

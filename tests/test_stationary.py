@@ -126,3 +126,12 @@ def test_a_track_unseen_for_the_gap_closes_its_rest():
 def test_inconsistent_settings_are_refused(settings):
     with pytest.raises(ValueError):
         StationaryConfig(**settings)
+
+
+def test_a_box_that_halts_faster_than_tyres_allow_is_not_at_rest_until_the_halt_outlasts_it():
+    """From 25 m/s to rest within 0.2 s (12 g): a box jumping onto something still, not braking."""
+    jump = _profile((3, 25, 25), (0.2, 25, 0), (2, 0, 0), (3, 0, 25))
+    assert _run(jump, first_frame=20) == []
+    crash = _profile((3, 25, 25), (0.2, 25, 0), (20, 0, 0))
+    early = [e for e in _run(crash, first_frame=20) if e.ongoing]
+    assert len(early) == 1 and early[0].frame >= 20 + 32 + 25, "reported once the halt outlasts 25 / 9.81 s"
