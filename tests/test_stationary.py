@@ -135,3 +135,31 @@ def test_a_box_that_halts_faster_than_tyres_allow_is_not_at_rest_until_the_halt_
     crash = _profile((3, 25, 25), (0.2, 25, 0), (20, 0, 0))
     early = [e for e in _run(crash, first_frame=20) if e.ongoing]
     assert len(early) == 1 and early[0].frame >= 20 + 32 + 25, "reported once the halt outlasts 25 / 9.81 s"
+
+
+def test_state_stays_bounded_over_a_long_stream_of_passing_and_stopping_vehicles():
+    """An hour at 10 fps: a new vehicle every 2 s, each driving 8 s, every fifth halting for 5 s."""
+    plugin = StationaryEvents(StationaryConfig(handover_s=30.0))
+    plugin.traffic3d_stream_start(stream=StreamInfo("test", FPS, 640, 480))
+    profiles = {
+        k: _profile((3, 20, 0), (5, 0, 0), (3, 0, 20)) if k % 5 == 0 else _profile((8, 20, 20))
+        for k in (0, 1)
+    }
+    largest_tracks = largest_places = stops = 0
+    for f in range(36_000):
+        meta = FrameMeta(frame=f, source="test", timestamp_s=f / FPS, width_px=640, height_px=480)
+        states = []
+        for vehicle in range(max(0, (f - 110) // 20), f // 20 + 1):
+            path = profiles[0 if vehicle % 5 == 0 else 1]
+            i = f - vehicle * 20
+            if 0 <= i < len(path):
+                states.append(
+                    GroundState(
+                        frame=f, track_id=vehicle, valid=True, x_m=float(path[i]), y_m=vehicle % 3 * 3.5
+                    )
+                )
+        stops += sum(not e.ongoing for e in plugin.traffic3d_detect_events(frame=meta, states=states))
+        largest_tracks = max(largest_tracks, len(plugin.tracks))
+        largest_places = max(largest_places, len(plugin.places))
+    assert stops == 36_000 // 20 // 5, "every halting vehicle's stop, once"
+    assert largest_tracks <= 12 and largest_places <= 30 / 2 + 2
