@@ -15,7 +15,6 @@ For each confirmed track and frame (DESIGN.md section 2):
   from the camera's foot is reported invalid with the reason.
 """
 
-import math
 from typing import Literal
 
 import numpy as np
@@ -202,21 +201,14 @@ class GroundProjector:
             jac, code = jacobian
             if code == Invalid.OK and track.velocity_pxps is not None:
                 velocity = tuple(float(v) for v in jac @ np.asarray(track.velocity_pxps))
-        speed = None if velocity is None else math.hypot(*velocity)
-        if speed is not None and speed >= self.config.heading_min_speed_mps:
-            memory.heading_rad = math.atan2(velocity[1], velocity[0])
-        return GroundState(
-            frame=frame.frame,
-            track_id=track.track_id,
-            valid=True,
-            x_m=float(position[0]),
-            y_m=float(position[1]),
-            vx_mps=None if velocity is None else velocity[0],
-            vy_mps=None if velocity is None else velocity[1],
-            speed_mps=speed,
-            heading_rad=memory.heading_rad,
-            position_sigma_m=sigma_m,
-            footprint_m=footprint,
+        return memory.state(
+            frame.frame,
+            track.track_id,
+            position,
+            velocity,
+            self.config.heading_min_speed_mps,
+            sigma_m,
+            footprint,
         )
 
     @staticmethod

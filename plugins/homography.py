@@ -15,7 +15,6 @@ the 3D box (a homography knows the road plane and nothing above it):
   certain than `max_position_sigma_m`, is invalid with the reason.
 """
 
-import math
 from typing import Literal
 
 import numpy as np
@@ -154,21 +153,7 @@ class HomographyProjector:
             velocity = tuple(float(v) for v in jacobian @ np.asarray(track.velocity_pxps))
         else:
             velocity = slope_velocity(memory.positions, c.velocity_window_s)
-        speed = None if velocity is None else math.hypot(*velocity)
-        if speed is not None and speed >= c.heading_min_speed_mps:
-            memory.heading_rad = math.atan2(velocity[1], velocity[0])
-        return GroundState(
-            frame=frame.frame,
-            track_id=track.track_id,
-            valid=True,
-            x_m=float(xy[0]),
-            y_m=float(xy[1]),
-            vx_mps=None if velocity is None else velocity[0],
-            vy_mps=None if velocity is None else velocity[1],
-            speed_mps=speed,
-            heading_rad=memory.heading_rad,
-            position_sigma_m=sigma_m,
-        )
+        return memory.state(frame.frame, track.track_id, xy, velocity, c.heading_min_speed_mps, sigma_m)
 
     @hookimpl
     def traffic3d_stream_end(self, last_frame):

@@ -3,14 +3,18 @@
 
 import numpy as np
 import pytest
-import torch
-from torchvision.models.detection import maskrcnn_resnet50_fpn
 
 from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.plugins.deepsort import DeepSort, DeepSortConfig
 from traffic3d.plugins.maskrcnn import COCO_VEHICLE_LABELS, MaskRcnn, MaskRcnnConfig, mask_outline
 from traffic3d.schemas import FrameMeta
+
+EXTRA = "the maskrcnn extra (torch, torchvision) is not installed: pip install -e '.[maskrcnn]'; .ci/run installs it"
+torch = pytest.importorskip("torch", reason=EXTRA)
+maskrcnn_resnet50_fpn = pytest.importorskip(
+    "torchvision.models.detection", reason=EXTRA
+).maskrcnn_resnet50_fpn
 
 
 @pytest.fixture(scope="module")

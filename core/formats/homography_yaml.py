@@ -15,16 +15,11 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from traffic3d.core.errors import CalibrationError, FormatError
+from traffic3d.core.formats.camera_yaml import ImageSize
 from traffic3d.core.geometry.homography import Homography
 
 Row3 = tuple[float, float, float]
 Region = tuple[float, float, float, float]
-
-
-class ImageSize(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    width_px: int = Field(gt=0)
-    height_px: int = Field(gt=0)
 
 
 class Obtained(BaseModel):

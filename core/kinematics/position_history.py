@@ -5,9 +5,12 @@ the last `window_s` of one kind of point, the heading last measured, and when th
 seen, so that stale tracks can be forgotten.
 """
 
+import math
 from collections import deque
 
 import numpy as np
+
+from traffic3d.schemas import GroundState
 
 
 class PositionHistory:
@@ -26,6 +29,35 @@ class PositionHistory:
         self.positions.append((t, float(xy[0]), float(xy[1])))
         while self.positions[0][0] < t - window_s:
             self.positions.popleft()
+
+    def state(
+        self,
+        frame: int,
+        track_id: int,
+        xy: np.ndarray,
+        velocity: tuple[float, float] | None,
+        heading_min_speed_mps: float,
+        sigma_m: float | None,
+        footprint: list[tuple[float, float]] | None = None,
+    ) -> GroundState:
+        """The valid ground state at `xy` moving at `velocity`; the heading is measured from the
+        velocity above `heading_min_speed_mps` and held (from this history) below it."""
+        speed = None if velocity is None else math.hypot(*velocity)
+        if speed is not None and speed >= heading_min_speed_mps:
+            self.heading_rad = math.atan2(velocity[1], velocity[0])
+        return GroundState(
+            frame=frame,
+            track_id=track_id,
+            valid=True,
+            x_m=float(xy[0]),
+            y_m=float(xy[1]),
+            vx_mps=None if velocity is None else velocity[0],
+            vy_mps=None if velocity is None else velocity[1],
+            speed_mps=speed,
+            heading_rad=self.heading_rad,
+            position_sigma_m=sigma_m,
+            footprint_m=footprint,
+        )
 
 
 def slope_velocity(samples: deque, window_s: float) -> tuple[float, float] | None:
