@@ -44,7 +44,10 @@ def traffic3d_stream_start(stream: StreamInfo) -> None:
     """Called once for every plugin of the run, before its stage sees the first frame.
 
     Stateful plugins reset here. A resumed run starts each stage again: the tracker and later
-    stages are replayed from the logged frames, the detector starts fresh after them.
+    stages are replayed from the logged frames. The detector starts fresh, and is shown again the
+    frames before the resume point that its class attribute `resume_warmup_frames` asks for
+    (absent: none; None: every frame from the stream's start, for a model such as a background
+    that remembers all it saw), in the worker layout of the first part, its output dropped.
     """
 
 

@@ -57,10 +57,10 @@ class BackgroundSubtraction:
 
     name = "bgsub"
     config_model = BgSubConfig
+    resume_warmup_frames = None  # the model never quite forgets a frame: a resume replays them all
 
     def __init__(self, config: BgSubConfig):
         self.config = config
-        self.resume_warmup_frames = config.warmup_frames
 
     @hookimpl
     def traffic3d_stream_start(self, stream):

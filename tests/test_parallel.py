@@ -97,3 +97,71 @@ def test_ctrl_c_to_the_process_group_stops_a_parallel_run_cleanly(tmp_path):
     manifest = read_manifest(tmp_path / "run")
     assert manifest.status.value == "interrupted"
     assert len(logs_of(tmp_path / "run")["frames"]) == manifest.committed_frame + 1
+
+
+def _descendants(pid: int) -> set[int]:
+    from pathlib import Path
+
+    found, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            children = Path(f"/proc/{p}/task/{p}/children").read_text().split()
+        except OSError:
+            continue
+        for c in map(int, children):
+            found.add(c)
+            todo.append(c)
+    return found
+
+
+def _alive(pid: int) -> bool:
+    from pathlib import Path
+
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+def test_after_sigkill_of_a_parallel_run_no_worker_nor_shared_memory_is_left(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from .conftest import write_yaml
+
+    config = chain_config(tmp_path / "run", frames=5000)
+    config["source"]["delay_s"] = 0.005
+    config["detector"]["workers"] = 2
+    path = write_yaml(tmp_path / "run.yaml", config)
+
+    def segments() -> set[Path]:  # frame slots and the queues' semaphores
+        return {*Path("/dev/shm").glob("psm_*"), *Path("/dev/shm").glob("sem.mp-*")}
+
+    segments_before = segments()
+    process = subprocess.Popen(
+        [sys.executable, "-m", "traffic3d.core.cli", "run", str(path)],
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 60
+    children: set[int] = set()
+    while time.monotonic() < deadline and len(children) < 3:  # two workers and the resource tracker
+        children = _descendants(process.pid)
+        time.sleep(0.1)
+    time.sleep(1.0)
+    children = _descendants(process.pid)
+    assert len(children) >= 2
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline and any(_alive(c) for c in children):
+        time.sleep(0.1)
+    assert not [c for c in children if _alive(c)], "processes outlived the killed run"
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and segments() - segments_before:
+        time.sleep(0.1)
+    assert segments() - segments_before == set()

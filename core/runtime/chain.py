@@ -5,10 +5,24 @@ from collections.abc import Sequence
 import pluggy
 
 from traffic3d.core import hooks
+from traffic3d.core.errors import PluginError
 from traffic3d.core.hooks import PROJECT, StreamInfo
-from traffic3d.core.runtime.config import LoadedConfig
+from traffic3d.core.runtime.config import ChosenPlugin, LoadedConfig
 from traffic3d.core.runtime.stages import DETECTOR, Stage
 from traffic3d.schemas import Event, FrameMeta, Record
+
+
+def construct(chosen: ChosenPlugin) -> object:
+    """An instance of a chosen plugin, made from its settings; PluginError when its class
+    does not take them."""
+    spec = chosen.spec
+    try:
+        return spec.cls(chosen.settings)
+    except TypeError as exc:
+        raise PluginError(
+            f"{chosen.stage.name} plugin '{spec.name}' ({spec.origin}) cannot be constructed from its "
+            f"settings: {exc}; a plugin class takes one argument, its config_model instance"
+        ) from None
 
 
 class Chain:
@@ -21,7 +35,7 @@ class Chain:
         self.plugins: dict[Stage, list[object]] = {s: [] for s in self.stages}
         for chosen in loaded.plugins:
             if chosen.stage in self.plugins:
-                instance = chosen.spec.cls(chosen.settings)
+                instance = construct(chosen)
                 self.pm.register(instance, name=f"{chosen.stage.name}:{chosen.spec.name}")
                 self.plugins[chosen.stage].append(instance)
         self.pm.check_pending()
@@ -62,9 +76,3 @@ class Chain:
         """Tell every plugin the stream ended; return the events still open."""
         parts = self.pm.hook.traffic3d_stream_end(last_frame=last_frame)
         return [event for part in parts if part for event in part]
-
-    def warmup_frames(self) -> int:
-        """How many frames before a resume point the detector wants to see again."""
-        if not self.stages or self.stages[0] is not DETECTOR:
-            return 0
-        return max((int(getattr(p, "resume_warmup_frames", 0)) for p in self.plugins[DETECTOR]), default=0)

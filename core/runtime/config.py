@@ -22,7 +22,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from traffic3d.core.errors import ConfigError
+from traffic3d.core.errors import ConfigError, PluginError
 from traffic3d.core.runtime.config_paths import ConfigPath
 from traffic3d.core.runtime.loader import PluginSpec, resolve_for_stage
 from traffic3d.core.runtime.stages import STAGES, Stage
@@ -177,7 +177,9 @@ class LoadedConfig:
         hashes = {"source": upstream}
         for stage in STAGES:
             body: list = [
-                (c.spec.canonical_ref, c.spec.version, c.settings_json()) for c in self.for_stage(stage)
+                (c.spec.canonical_ref, c.spec.version, c.settings_json())
+                + ((c.spec.code_sha256,) if c.spec.code_sha256 else ())
+                for c in self.for_stage(stage)
             ]
             if stage.name == "detector" and self.config.detector.workers != 1:
                 body.append(
@@ -206,7 +208,12 @@ def validate_config(raw: dict[str, Any], origin: str, base_dir: Path) -> LoadedC
         settings = block.settings()
         used: set[str] = set()
         for ref in refs:
-            spec = resolve_for_stage(ref, stage, base_dir)
+            try:
+                spec = resolve_for_stage(ref, stage, base_dir)
+            except PluginError as exc:
+                raise PluginError(f"{origin}: {stage.name}: {exc}") from None
+            if spec.name in used:
+                raise ConfigError(f"{origin}: {stage.name}: plugin '{spec.name}' is named twice")
             used.add(spec.name)
             own = settings.get(spec.name, {})
             if not isinstance(own, dict):

@@ -1,11 +1,19 @@
 """The event log: one Arrow IPC stream per stage in the run directory.
 
-A writer buffers a stage's records and appends them as one record batch per chunk of frames,
-each batch written straight to the file, so a killed run keeps every batch it completed. The
-reader returns the complete batches of a log and ignores a torn last batch; it refuses a log
-written with another schema version or for another record type.
+A writer writes the schema as soon as the log opens (an empty log is still a log), then
+appends a stage's records as one record batch per chunk of frames, each straight to the file
+with the CRC-32 of its bytes in the batch's metadata, so a killed run keeps every batch it
+completed and damage is told apart from a torn tail.
+
+A reader returns the batches of a log in order. It refuses a log written with another schema
+version or for another record type, and a batch whose bytes do not match their checksum. A
+batch that cannot be read at all is the torn tail of a killed run only when every row the
+manifest committed came before it; it is then left out with a `LogWarning`, and is an error
+naming the file and the batch otherwise.
 """
 
+import warnings
+import zlib
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
@@ -16,6 +24,16 @@ from traffic3d.core.errors import FormatError
 from traffic3d.schemas import SCHEMA_VERSION, Record
 from traffic3d.schemas.arrow import arrow_schema, from_table, to_batch
 
+CHECKSUM_KEY = "traffic3d.crc32"
+
+
+class LogWarning(UserWarning):
+    """Something in a log was left out, and why: the CLI prints it as one line."""
+
+
+def _checksum(batch: pa.RecordBatch) -> str:
+    return str(zlib.crc32(batch.serialize()))
+
 
 class LogWriter:
     """Appends records of one model to `<path>` as an Arrow IPC stream."""
@@ -24,26 +42,34 @@ class LogWriter:
         self.path = path
         self.model = model
         self.schema = arrow_schema(model)
-        self._sink = pa.OSFile(str(path), "wb")
+        try:
+            self._sink = pa.OSFile(str(path), "wb")
+        except OSError as exc:
+            raise FormatError(f"log {path} cannot be written ({exc.strerror or exc})") from None
         self._writer = pa.ipc.new_stream(self._sink, self.schema)
+        self._write((_empty(self.schema),))  # the schema, on disk from the start
         self._pending: list[Record] = []
         self.count = 0
+
+    def _write(self, batches: Sequence[pa.RecordBatch]) -> None:
+        for batch in batches:
+            self._writer.write_batch(batch, custom_metadata={CHECKSUM_KEY: _checksum(batch)})
 
     def extend(self, records: Sequence[Record]) -> None:
         self._pending.extend(records)
 
     def write_table(self, table: pa.Table) -> None:
         """Write records that are already Arrow (a log carried over from an earlier run)."""
-        for batch in table.to_batches():
-            self._writer.write_batch(batch)
-            self.count += batch.num_rows
+        batches = table.to_batches()
+        self._write(batches)
+        self.count += table.num_rows
 
     def flush(self) -> None:
         """Write the buffered records as one record batch (nothing when there are none)."""
         if not self._pending:
             return
         batch = to_batch(self.model, self._pending)
-        self._writer.write_batch(batch)
+        self._write((batch,))
         self.count += batch.num_rows
         self._pending.clear()
 
@@ -53,6 +79,10 @@ class LogWriter:
         self._sink.close()
 
 
+def _empty(schema: pa.Schema) -> pa.RecordBatch:
+    return pa.record_batch([pa.array([], type=f.type) for f in schema], schema=schema)
+
+
 def _check_schema(path: Path, schema: pa.Schema, model: type[Record]) -> None:
     meta = {k.decode(): v.decode() for k, v in (schema.metadata or {}).items()}
     record = meta.get("traffic3d.record")
@@ -60,40 +90,67 @@ def _check_schema(path: Path, schema: pa.Schema, model: type[Record]) -> None:
     if record != model.__name__:
         raise FormatError(f"{path}: holds {record or 'unknown'} records, expected {model.__name__}")
     if version != str(SCHEMA_VERSION):
+        written = f"record schema version {version}" if version is not None else "no record schema version"
         raise FormatError(
-            f"{path}: written with record schema version {version}, this traffic3d reads version "
+            f"{path}: written with {written}, this traffic3d reads record schema version "
             f"{SCHEMA_VERSION}; rerun the stage that wrote it"
         )
 
 
-def read_batches(path: Path, model: type[Record]) -> Iterator[pa.RecordBatch]:
-    """The complete record batches of a log, in order; a torn last batch is left out."""
+def read_batches(
+    path: Path, model: type[Record], committed_rows: int | None = None
+) -> Iterator[pa.RecordBatch]:
+    """The record batches of a log, in order.
+
+    `committed_rows` is the row count the run's manifest committed for this log, for a run that
+    did not complete: a batch that cannot be read after that many rows is a torn tail, left out
+    with a `LogWarning`. With None the log must be whole (a completed run, a file named by hand).
+    """
     if not path.is_file():
         raise FormatError(f"log {path} does not exist")
     with pa.OSFile(str(path), "rb") as source:
         try:
             reader = pa.ipc.open_stream(source)
-        except pa.ArrowInvalid as exc:
+        except (pa.ArrowInvalid, OSError) as exc:
             raise FormatError(f"{path}: not an Arrow stream log ({exc})") from None
         _check_schema(path, reader.schema, model)
+        rows = 0
+        index = 0
         while True:
             try:
-                yield reader.read_next_batch()
+                batch, meta = reader.read_next_batch_with_custom_metadata()
             except StopIteration:
                 return
-            except (pa.ArrowInvalid, OSError):
-                return  # torn tail of a killed run: every complete batch has been read
+            except (pa.ArrowInvalid, OSError) as exc:
+                if committed_rows is not None and rows >= committed_rows:
+                    warnings.warn(
+                        f"{path}: left out a torn batch after the {rows} committed rows (a killed run)",
+                        LogWarning,
+                        stacklevel=2,
+                    )
+                    return
+                raise FormatError(
+                    f"{path}: batch {index} (after {rows} rows) cannot be read: {exc}"
+                ) from None
+            expected = meta.get(CHECKSUM_KEY) if meta is not None else None
+            if expected is None or expected.decode() != _checksum(batch):
+                raise FormatError(
+                    f"{path}: batch {index} (after {rows} rows) is damaged: its checksum differs"
+                )
+            rows += batch.num_rows
+            index += 1
+            yield batch
 
 
-def read_table(path: Path, model: type[Record]) -> pa.Table:
-    """A log as one Arrow table (complete batches only)."""
-    batches = list(read_batches(path, model))
+def read_table(path: Path, model: type[Record], committed_rows: int | None = None) -> pa.Table:
+    """A log as one Arrow table (see `read_batches` for `committed_rows`)."""
+    batches = list(read_batches(path, model, committed_rows))
     return pa.Table.from_batches(batches, schema=arrow_schema(model))
 
 
-def read_records(path: Path, model: type[Record]) -> list[Record]:
+def read_records(path: Path, model: type[Record], committed_rows: int | None = None) -> list[Record]:
     """A log as record models."""
-    return from_table(model, read_table(path, model))
+    return from_table(model, read_table(path, model, committed_rows))
 
 
 def records_by_frame(table: pa.Table, model: type[Record], frames: Sequence[int]) -> Iterator[list[Record]]:

@@ -10,6 +10,7 @@ class or the module. A plugin class has a `name`, an optional `config_model` (a 
 its settings in the run config), an optional `version`, and hook implementations.
 """
 
+import hashlib
 import importlib
 import importlib.metadata
 import importlib.resources
@@ -43,6 +44,7 @@ class PluginSpec:
     ref: str  # the name as written in the config
     cls: type
     origin: str  # "builtin", "entry point <dist>" or the file path
+    code_sha256: str | None = None  # a file plugin's code, as imported: part of its stage's hash
 
     @property
     def name(self) -> str:
@@ -89,12 +91,20 @@ def _is_path(ref: str) -> bool:
     return ".py" in ref or "/" in ref or "\\" in ref
 
 
-def _split_attribute(ref: str) -> tuple[str, str | None]:
+def split_attribute(ref: str) -> tuple[str, str | None]:
     """'plugins.py:Tracker' to ('plugins.py', 'Tracker'); a plain path keeps no attribute."""
     head, sep, tail = ref.rpartition(":")
     if sep and head.endswith(".py") and tail.isidentifier():
         return head, tail
     return ref, None
+
+
+def file_sha256(path: Path) -> str:
+    """The SHA-256 of a plugin file's bytes; PluginError when it cannot be read."""
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise PluginError(f"plugin file {path} cannot be read ({exc.strerror or exc})") from None
 
 
 def _import_file(path: Path) -> ModuleType:
@@ -126,13 +136,15 @@ def _class_of(obj: object, where: str, attribute: str = MODULE_ATTRIBUTE) -> typ
 def resolve(ref: str, base_dir: Path | None = None) -> PluginSpec:
     """Find the plugin a config names, or fail with a one-line error."""
     if _is_path(ref):
-        file_ref, attribute = _split_attribute(ref)
+        file_ref, attribute = split_attribute(ref)
         path = Path(file_ref).expanduser()
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
+        code = file_sha256(path) if path.is_file() else None
         module = _import_file(path)
         cls = _class_of(module, f"plugin file {path}", attribute or MODULE_ATTRIBUTE)
-        return PluginSpec(ref, cls, str(path.resolve()) + (f":{attribute}" if attribute else ""))
+        origin = str(path.resolve()) + (f":{attribute}" if attribute else "")
+        return PluginSpec(ref, cls, origin, code)
     if ref in builtin_names():
         try:
             module = importlib.import_module(f"traffic3d.plugins.{ref}")

@@ -32,6 +32,7 @@ class PluginEntry(BaseModel):
     name: str
     version: str
     origin: str
+    code_sha256: str | None = Field(None, description="a file plugin's code, as the run imported it")
 
 
 class SourceEntry(BaseModel):
@@ -74,8 +75,12 @@ class Manifest(BaseModel):
 def write_manifest(run_dir: Path, manifest: Manifest) -> None:
     path = run_dir / MANIFEST
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(manifest.model_dump(mode="json"), indent=2))
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(json.dumps(manifest.model_dump(mode="json"), indent=2))
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise FormatError(f"{path}: cannot be written ({exc.strerror or exc})") from None
 
 
 def read_manifest(run_dir: Path) -> Manifest:
@@ -83,13 +88,25 @@ def read_manifest(run_dir: Path) -> Manifest:
     if not path.is_file():
         raise FormatError(f"{run_dir} is not a run directory (no {MANIFEST})")
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise FormatError(f"{path}: malformed JSON at line {exc.lineno}") from None
-    version = data.get("schema_version") if isinstance(data, dict) else None
-    if version != SCHEMA_VERSION:
+    except UnicodeDecodeError as exc:
+        raise FormatError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise FormatError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if not isinstance(data, dict):
+        raise FormatError(f"{path}: expected a JSON object")
+    version = data.get("schema_version")
+    if version != SCHEMA_VERSION or isinstance(version, bool):
+        if version is None:
+            written = "no schema_version"
+        elif isinstance(version, int) and not isinstance(version, bool):
+            written = f"record schema version {version}"
+        else:
+            written = f"schema_version {json.dumps(version)} (not an integer)"
         raise FormatError(
-            f"{path}: written with record schema version {version}, this traffic3d reads {SCHEMA_VERSION}"
+            f"{path}: written with {written}, this traffic3d reads record schema version {SCHEMA_VERSION}"
         )
     try:
         return Manifest.model_validate(data)

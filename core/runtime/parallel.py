@@ -10,6 +10,7 @@ that fails twice is released with no detections and counted as failed.
 """
 
 import multiprocessing as mp
+import os
 import queue
 import sys
 import time
@@ -23,6 +24,9 @@ import numpy as np
 
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.schemas import Detection, FrameMeta
+
+PARENT_CHECK_S = 0.5
+"""How often an idle worker looks whether the run that started it is still alive."""
 
 
 @dataclass
@@ -45,35 +49,51 @@ def _worker(
     shape: tuple,
     jobs,
     results,
+    parent_pid: int,
 ) -> None:
-    """One worker: its own plugin instance, frames from its job queue, detections back. Ctrl-C
-    reaches the whole process group; the main process decides when workers stop."""
+    """One worker: its own plugin manager holding one instance of the detector, frames from its
+    job queue, detections back. Ctrl-C reaches the whole process group; the main process decides
+    when workers stop, and a worker whose parent died (SIGKILL) stops by itself."""
+    import os
     import signal
 
+    import pluggy
+
+    from traffic3d.core import hooks
     from traffic3d.core.runtime.loader import resolve
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     spec = resolve(ref, Path(base_dir))
     plugin = spec.cls(spec.config_model.model_validate(settings, context={"base_dir": Path(base_dir)}))
-    if hasattr(plugin, "traffic3d_stream_start"):
-        plugin.traffic3d_stream_start(stream=StreamInfo(*stream))
+    pm = pluggy.PluginManager(hooks.PROJECT)
+    pm.add_hookspecs(hooks)
+    pm.register(plugin, name=f"detector:{spec.name}")
     memory = shared_memory.SharedMemory(name=shm_name)
     pool = np.ndarray(shape, dtype=np.uint8, buffer=memory.buf)
     try:
+        pm.hook.traffic3d_stream_start(stream=StreamInfo(*stream))
         while True:
-            job = jobs.get()
+            try:
+                job = jobs.get(timeout=PARENT_CHECK_S)
+            except queue.Empty:
+                if os.getppid() != parent_pid:
+                    return  # the run was killed: nobody will read what this worker makes
+                continue
             if job is None:
                 break
             slot, meta, h, w = job
             try:
-                detections = plugin.traffic3d_detect(frame=meta, image=pool[slot, :h, :w])
+                detections = pm.hook.traffic3d_detect(frame=meta, image=pool[slot, :h, :w])
                 results.put((index, slot, meta.frame, detections, None))
             except Exception as exc:  # a plugin bug: report it with the frame, keep serving
                 results.put((index, slot, meta.frame, None, f"{type(exc).__name__}: {exc}"))
     finally:
-        del pool
-        memory.close()
+        try:
+            pm.hook.traffic3d_stream_end(last_frame=None)
+        finally:
+            del pool
+            memory.close()
 
 
 class ParallelDetector:
@@ -117,6 +137,7 @@ class ParallelDetector:
                 self.shape,
                 self.jobs[index],
                 self.results,
+                os.getpid(),
             ),
         )
         proc.start()
@@ -164,13 +185,20 @@ class ParallelDetector:
                     self._dispatch(slot, meta, attempts + 1)
 
     def run(
-        self, frames: Iterator[tuple[FrameMeta, np.ndarray]]
+        self,
+        frames: Iterator[tuple[FrameMeta, np.ndarray]],
+        skip_through: int = -1,
+        warmup: int | None = 0,
     ) -> Iterator[tuple[FrameMeta, list[Detection]]]:
-        """Detections for each frame, in frame order (dropped frames are skipped)."""
+        """Detections for each frame after `skip_through`, in frame order (dropped frames are
+        skipped). Of the frames before it, the last `warmup` (all for None) still go to their
+        worker, as in the run being resumed, and their detections are dropped."""
         order: deque[FrameMeta] = deque()
         done: dict[int, list[Detection]] = {}
         try:
             for meta, image in frames:
+                if warmup is not None and meta.frame <= skip_through - warmup:
+                    continue
                 if not self.free:
                     if self.live:
                         self._collect(done, timeout=0.0)
@@ -188,12 +216,16 @@ class ParallelDetector:
                     self._collect(done, timeout=0.0)
                 while order and order[0].frame in done:
                     m = order.popleft()
-                    yield m, done.pop(m.frame)
+                    detections = done.pop(m.frame)
+                    if m.frame > skip_through:
+                        yield m, detections
             while order:
                 while order[0].frame not in done:
                     self._collect(done, timeout=0.05)
                 m = order.popleft()
-                yield m, done.pop(m.frame)
+                detections = done.pop(m.frame)
+                if m.frame > skip_through:
+                    yield m, detections
         finally:
             self.close()
 

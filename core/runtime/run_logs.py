@@ -5,21 +5,41 @@ import os
 import time
 from pathlib import Path
 
-import numpy as np
 import pyarrow as pa
 
-from traffic3d.core.runtime.eventlog import LogWriter, read_records
+from traffic3d.core.errors import FormatError
+from traffic3d.core.runtime.eventlog import LogWriter, read_records, read_table
+from traffic3d.core.runtime.latency_sketch import LatencySketch
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, write_manifest
 from traffic3d.core.runtime.sinks import EventSinks
 from traffic3d.core.runtime.stages import EVENTS, FRAME_RECORD, FRAMES_LOG, Stage
-from traffic3d.schemas import FrameLatency, FrameMeta
+from traffic3d.schemas import FrameLatency, FrameMeta, Record
 from traffic3d.schemas.arrow import arrow_schema, from_table
 
 MANIFEST_INTERVAL_S = 0.25
+LATENCY_LOG = "latency"
+"""Each frame's capture-to-events latency, for runs from a source."""
+LATENCY_RECORD = FrameLatency
 
 
 def log_path(run_dir: Path, name: str) -> Path:
     return run_dir / f"{name}.arrow"
+
+
+def read_log(run_dir: Path, name: str, model: type[Record], manifest: Manifest) -> pa.Table:
+    """A log of a run directory, checked against the run's manifest: a completed run's log must
+    hold exactly the rows the manifest counts; an unfinished run's log at least the rows it
+    committed, past which a torn tail is left out with a warning."""
+    path = log_path(run_dir, name)
+    counted = manifest.counts.get(name)
+    done = manifest.status == RunStatus.COMPLETED
+    table = read_table(path, model, None if done else (counted or 0))
+    if counted is not None and (table.num_rows < counted or (done and table.num_rows != counted)):
+        raise FormatError(
+            f"{path}: holds {table.num_rows} records, the manifest committed {counted}; "
+            "the log was cut or replaced"
+        )
+    return table
 
 
 class RunLogs:
@@ -49,10 +69,17 @@ class RunLogs:
                 writer.path = path
             self.writers[name] = writer
         self._order = [name for name, _ in names]
-        self.latency = LogWriter(run_dir / "latency.arrow", FrameLatency) if with_frames else None
-        self.latencies: list[float] = []
-        self._latency_frames: list[int] = []
-        self._latency_written = 0
+        self.latency = None
+        self.sketch = LatencySketch()
+        self._latency_frames: list[int] = []  # measured since the last commit
+        self._latencies: list[float] = []
+        if with_frames:
+            self.latency = LogWriter(log_path(run_dir, LATENCY_LOG).with_suffix(".arrow.tmp"), FrameLatency)
+            if carried and LATENCY_LOG in carried:
+                self.latency.write_table(carried[LATENCY_LOG])
+                self.sketch.add(carried[LATENCY_LOG].column("latency_s").to_numpy())
+            os.replace(self.latency.path, log_path(run_dir, LATENCY_LOG))
+            self.latency.path = log_path(run_dir, LATENCY_LOG)
         source = manifest.source.description.split(":", 1)[-1] if manifest.source else "stream"
         self.sinks = (
             EventSinks(run_dir, Path(source).name or "stream") if EVENTS.log in self.writers else None
@@ -69,7 +96,7 @@ class RunLogs:
         """Buffer one fully processed frame: its meta (when logged here) and each stage's records."""
         if latency_s is not None and self.latency is not None:
             self._latency_frames.append(frame.frame)
-            self.latencies.append(latency_s)
+            self._latencies.append(latency_s)
         writers = self.writers
         offset = 0
         if FRAMES_LOG in writers:
@@ -107,15 +134,15 @@ class RunLogs:
 
     def _flush_latency(self) -> None:
         """Latencies are measurements, not plugin output: written column-wise, unvalidated."""
-        if self.latency is None or self._latency_written == len(self.latencies):
+        if self.latency is None or not self._latencies:
             return
-        start = self._latency_written
         table = pa.table(
-            {"frame": self._latency_frames[start:], "latency_s": self.latencies[start:]},
+            {"frame": self._latency_frames, "latency_s": self._latencies},
             schema=arrow_schema(FrameLatency),
         )
         self.latency.write_table(table)
-        self._latency_written = len(self.latencies)
+        self.sketch.add(self._latencies)
+        self._latency_frames, self._latencies = [], []
 
     def _write_manifest(self) -> None:
         self.manifest.committed_frame = self._flushed_through
@@ -132,12 +159,11 @@ class RunLogs:
             self.latency.close()
         if self.sinks is not None:
             self.sinks.close(read_records(self.writers[EVENTS.log].path, EVENTS.record))
-        if self.latencies:
-            values = np.array(self.latencies)
+        if self.sketch.count:
             self.manifest.runtime.update(
-                latency_p50_s=round(float(np.percentile(values, 50)), 4),
-                latency_p95_s=round(float(np.percentile(values, 95)), 4),
-                latency_max_s=round(float(values.max()), 4),
+                latency_p50_s=round(self.sketch.percentile(50), 4),
+                latency_p95_s=round(self.sketch.percentile(95), 4),
+                latency_max_s=round(self.sketch.max_s, 4),
             )
         if self._since_commit:
             self._flushed_through = self._last

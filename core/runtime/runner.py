@@ -18,6 +18,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.compute as pc
 
 from traffic3d.core.errors import ConfigError, FormatError
@@ -36,8 +37,9 @@ from traffic3d.core.runtime.manifest import (
     write_manifest,
 )
 from traffic3d.core.runtime.parallel import ParallelDetector
+from traffic3d.core.runtime.plugin_files import check_plugin_files
 from traffic3d.core.runtime.progress import Progress
-from traffic3d.core.runtime.run_logs import RunLogs, log_path
+from traffic3d.core.runtime.run_logs import LATENCY_LOG, LATENCY_RECORD, RunLogs, log_path, read_log
 from traffic3d.core.runtime.stages import (
     BY_NAME,
     DETECTOR,
@@ -54,7 +56,13 @@ from traffic3d.schemas import FrameMeta
 def _plugin_entries(loaded: LoadedConfig) -> dict[str, list[PluginEntry]]:
     return {
         stage.name: [
-            PluginEntry(ref=c.spec.ref, name=c.spec.name, version=c.spec.version, origin=c.spec.origin)
+            PluginEntry(
+                ref=c.spec.ref,
+                name=c.spec.name,
+                version=c.spec.version,
+                origin=c.spec.origin,
+                code_sha256=c.spec.code_sha256,
+            )
             for c in loaded.for_stage(stage)
         ]
         for stage in STAGES
@@ -73,14 +81,27 @@ def _new_manifest(loaded: LoadedConfig, first_stage: Stage, reused_from: Path | 
 
 
 def _prepare_run_dir(run_dir: Path, force: bool) -> None:
-    if (run_dir / MANIFEST).exists():
-        if not force:
+    """Make `run_dir` ready for a new run: refuse one that holds a run or other files unless
+    `force`, then remove only what a run writes there."""
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ConfigError(f"-o {run_dir}: is a file, not a directory")
+    if run_dir.is_dir() and not force:
+        if (run_dir / MANIFEST).exists():
             raise ConfigError(
                 f"{run_dir} already holds a run; choose another -o, add --force, or --resume it"
             )
-        for p in run_dir.glob("*.arrow"):
-            p.unlink()
-    run_dir.mkdir(parents=True, exist_ok=True)
+        if any(run_dir.iterdir()):
+            raise ConfigError(f"{run_dir} holds other files; choose an empty or new -o, or add --force")
+    if run_dir.is_dir():
+        for p in [*run_dir.glob("*.arrow"), *run_dir.glob("*.arrow.tmp"), run_dir / MANIFEST]:
+            p.unlink(missing_ok=True)
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        probe = run_dir / ".traffic3d-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"-o {run_dir}: cannot write there ({exc.strerror or exc})") from None
 
 
 def _loop(
@@ -123,23 +144,25 @@ def _loop(
         logs.close(RunStatus.COMPLETED)
 
 
-def _source_feed(source, skip_through: int, chain: Chain) -> Iterator[tuple[FrameMeta, np.ndarray]]:
-    """The source's frames after `skip_through`; the detector's warm-up frames before it."""
-    warmup = chain.warmup_frames()
+def _source_feed(
+    source, skip_through: int, warmup: int | None, detect_only
+) -> Iterator[tuple[FrameMeta, np.ndarray]]:
+    """The source's frames after `skip_through`; before it, the detector is shown its warm-up
+    frames (all of them for `warmup` None) through `detect_only`."""
     for frame, image in source.frames():
         if frame.frame <= skip_through:
-            if frame.frame > skip_through - warmup:
-                chain.detect_only(frame, image)
+            if warmup is None or frame.frame > skip_through - warmup:
+                detect_only(frame, image)
             continue
         yield frame, image
 
 
-def _log_feed(run_dir: Path, upstream: Stage | None, frames_dir: Path, after: int, through: int | None):
+def _table_feed(frames_table, upstream: Stage, table, after: int, through: int | None):
     """Frames (and the upstream stage's records for each) from logs, for `after < frame <= through`."""
-    frames_table = _frames_window(read_table(log_path(frames_dir, FRAMES_LOG), FRAME_RECORD), after, through)
+    frames_table = _frames_window(frames_table, after, through)
     metas = records_by_frame(frames_table, FRAME_RECORD, frames_table.column("frame").to_pylist())
     frames = [m[0] for m in metas]
-    table = _frames_window(read_table(log_path(run_dir, upstream.log), upstream.record), after, through)
+    table = _frames_window(table, after, through)
     yield from zip(frames, records_by_frame(table, upstream.record, [f.frame for f in frames]), strict=True)
 
 
@@ -150,9 +173,11 @@ def _frames_window(table, after: int, through: int | None):
     return table.filter(mask)
 
 
-def _stamped(frames: Iterator[tuple[FrameMeta, object]], captured: dict[int, float]):
+def _stamped(frames: Iterator[tuple[FrameMeta, object]], captured: dict[int, float], after: int = -1):
+    """The frames, each one after `after` stamped with its capture time into `captured`."""
     for meta, image in frames:
-        captured[meta.frame] = time.perf_counter()
+        if meta.frame > after:
+            captured[meta.frame] = time.perf_counter()
         yield meta, image
 
 
@@ -161,62 +186,88 @@ def run(loaded: LoadedConfig, run_dir: Path, force: bool = False, quiet: bool = 
     the detector runs in worker processes and its results come back through a reorder buffer."""
     _prepare_run_dir(run_dir, force)
     source = open_source(loaded.config.source)
-    workers = loaded.config.detector.workers
-    captured: dict[int, float] = {}
-    progress = Progress(getattr(source, "frames_total", None), quiet)
     with source:
         manifest = _new_manifest(loaded, DETECTOR, None)
         manifest.source = _source_entry(source)
         logs = RunLogs(run_dir, manifest, STAGES, True, loaded.config.output.batch_frames)
-        if workers == 1:
-            chain = Chain(loaded, STAGES)
-            chain.start(source.info)
-            _loop(
-                chain,
-                logs,
-                _stamped(_source_feed(source, -1, chain), captured),
-                run_dir,
-                captured=captured,
-                progress=progress,
-            )
-            return manifest
-        (detector,) = loaded.for_stage(DETECTOR)
-        chain = Chain(loaded, STAGES[1:])
-        chain.start(source.info)
-        parallel = ParallelDetector(
-            detector.spec.canonical_ref,
-            loaded.base_dir,
-            detector.settings_json(),
-            source.info,
-            workers,
-            source.live,
-        )
-
-        def step(frame: FrameMeta, detections: list) -> list[list]:
-            return [detections, *chain.step(frame, detections)]
-
-        try:
-            _loop(
-                chain,
-                logs,
-                parallel.run(_stamped(source.frames(), captured)),
-                run_dir,
-                step,
-                captured,
-                progress,
-            )
-        finally:
-            stats = parallel.stats
-            manifest.runtime.update(
-                workers=workers,
-                dropped_frames=stats.dropped_frames,
-                failed_frames=stats.failed_frames,
-                worker_restarts=stats.worker_restarts,
-                retried_frames=stats.retried_frames,
-                worker_messages=stats.messages[:20],
-            )
-            _record_gaps(source, manifest, run_dir)
+        progress = Progress(getattr(source, "frames_total", None), quiet)
+        _run_source(loaded, source, logs, run_dir, -1, None, progress)
     return manifest
+
+
+def _run_source(
+    loaded: LoadedConfig,
+    source,
+    logs: RunLogs,
+    run_dir: Path,
+    skip_through: int,
+    carried: dict[str, pa.Table] | None,
+    progress: Progress | None = None,
+) -> None:
+    """The whole chain on the source's frames after `skip_through`. A resumed run (`carried`,
+    the logs kept up to `skip_through`) first replays the stages after the detector from them
+    and shows the detector its warm-up frames, in the same worker layout as the first part."""
+    workers = loaded.config.detector.workers
+    warmup = warmup_frames(loaded)
+    captured: dict[int, float] = {}
+    manifest = logs.manifest
+    if workers == 1:
+        chain = Chain(loaded, STAGES)
+        chain.start(source.info)
+        _replay(chain, carried, skip_through, first=1)
+        feed = _source_feed(source, skip_through, warmup, chain.detect_only)
+        try:
+            _loop(chain, logs, _stamped(feed, captured), run_dir, captured=captured, progress=progress)
+        finally:
+            _record_gaps(source, manifest, run_dir)
+        return
+    (detector,) = loaded.for_stage(DETECTOR)
+    chain = Chain(loaded, STAGES[1:])
+    chain.start(source.info)
+    _replay(chain, carried, skip_through, first=0)
+    parallel = ParallelDetector(
+        detector.spec.canonical_ref,
+        loaded.base_dir,
+        detector.settings_json(),
+        source.info,
+        workers,
+        source.live,
+    )
+
+    def step(frame: FrameMeta, detections: list) -> list[list]:
+        return [detections, *chain.step(frame, detections)]
+
+    frames = parallel.run(_stamped(source.frames(), captured, skip_through), skip_through, warmup)
+    try:
+        _loop(chain, logs, frames, run_dir, step, captured, progress)
+    finally:
+        stats = parallel.stats
+        runtime = manifest.runtime
+        runtime["workers"] = workers
+        for key in ("dropped_frames", "failed_frames", "worker_restarts", "retried_frames"):
+            runtime[key] = int(runtime.get(key, 0)) + getattr(stats, key)
+        runtime["worker_messages"] = (list(runtime.get("worker_messages", [])) + stats.messages)[:20]
+        _record_gaps(source, manifest, run_dir)
+
+
+def warmup_frames(loaded: LoadedConfig) -> int | None:
+    """How many frames before a resume point the run's detector must see again (None: all)."""
+    counts = [getattr(c.spec.cls, "resume_warmup_frames", 0) for c in loaded.for_stage(DETECTOR)]
+    if any(n is None for n in counts):
+        return None
+    return max((int(n) for n in counts), default=0)
+
+
+def _replay(chain: Chain, carried: dict[str, pa.Table] | None, through: int, first: int) -> None:
+    """Bring the chain's stages from `first` on to their state after frame `through`, by
+    feeding them the carried log of the stage before them."""
+    if not carried or through < 0 or first >= len(chain.stages):
+        return
+    stage = chain.stages[first]
+    upstream = STAGES[STAGES.index(stage) - 1]
+    feed = _table_feed(carried[FRAMES_LOG], upstream, carried[upstream.log], -1, through)
+    for frame, records in feed:
+        chain.step(frame, records, first=first)
 
 
 def _record_gaps(source, manifest: Manifest, run_dir: Path) -> None:
@@ -254,6 +305,7 @@ def rerun(
     src = read_manifest(src_dir)
     if src.committed_frame is None:
         raise FormatError(f"{src_dir}: the run committed no frame; nothing to rerun from")
+    check_plugin_files(src, src_dir)
     raw = apply_overrides(src.config, overrides)
     loaded = validate_config(raw, str(src_dir / MANIFEST), src_dir)
     stages = stages_from(from_stage)
@@ -266,20 +318,27 @@ def rerun(
         )
     if run_dir.resolve() == src_dir.resolve():
         raise ConfigError("rerun needs a new run directory (-o), the source run is kept as it was")
+    frames_table = read_log(src_dir, FRAMES_LOG, FRAME_RECORD, src)
+    upstream_table = read_log(src_dir, upstream.log, upstream.record, src)
     _prepare_run_dir(run_dir, force)
     for stage in (None, *STAGES[: STAGES.index(upstream) + 1]):
         name = FRAMES_LOG if stage is None else stage.log
         _link_or_copy(log_path(src_dir, name), log_path(run_dir, name))
     manifest = _new_manifest(loaded, stages[0], src_dir)
     manifest.source = src.source
+    reused = (FRAMES_LOG, *(s.log for s in STAGES[: STAGES.index(upstream) + 1]))
+    manifest.counts = {name: count for name, count in src.counts.items() if name in reused}
     chain = Chain(loaded, stages)
     logs = RunLogs(run_dir, manifest, stages, False, loaded.config.output.batch_frames)
     chain.start(_stream_info(src))
-    _loop(chain, logs, _log_feed(run_dir, upstream, run_dir, -1, src.committed_frame), run_dir)
+    feed = _table_feed(frames_table, upstream, upstream_table, -1, src.committed_frame)
+    _loop(chain, logs, feed, run_dir)
     return manifest
 
 
 def _link_or_copy(src: Path, dst: Path) -> None:
+    if not src.is_file():
+        raise FormatError(f"log {src} does not exist")
     try:
         os.link(src, dst)
     except OSError:
@@ -293,40 +352,35 @@ def resume(run_dir: Path) -> Manifest:
         raise ConfigError(f"{run_dir}: the run is complete; nothing to resume")
     if manifest.source is not None and manifest.source.live:
         raise ConfigError(f"{run_dir}: a live source ({manifest.source.description}) cannot be resumed")
+    check_plugin_files(manifest, run_dir)
     loaded = validate_config(manifest.config, str(run_dir / MANIFEST), run_dir)
     if loaded.stage_hashes() != manifest.stage_hashes:
-        raise ConfigError(f"{run_dir}: a plugin's version or settings changed since the run started")
+        raise ConfigError(f"{run_dir}: a plugin's version, code or settings changed since the run started")
     committed = manifest.committed_frame if manifest.committed_frame is not None else -1
-    first = BY_NAME[manifest.first_stage]
-    stages = stages_from(first.name)
-    with_frames = first is DETECTOR
-    carried = {}
-    for name, model in ([(FRAMES_LOG, FRAME_RECORD)] if with_frames else []) + [
-        (s.log, s.record) for s in stages
-    ]:
-        table = read_table(log_path(run_dir, name), model)
-        carried[name] = table.filter(pc.less_equal(table.column("frame"), committed))
-    manifest.frames = _count_frames(run_dir, committed)
+    stages = stages_from(manifest.first_stage)
+    with_frames = stages[0] is DETECTOR
+    upstream = None if with_frames else STAGES[STAGES.index(stages[0]) - 1]
+    inputs = {FRAMES_LOG: read_log(run_dir, FRAMES_LOG, FRAME_RECORD, manifest)}
+    if upstream is not None:  # a rerun's input logs, read whole
+        inputs[upstream.log] = read_log(run_dir, upstream.log, upstream.record, manifest)
+    kept = {s.log: read_log(run_dir, s.log, s.record, manifest) for s in stages}
+    if with_frames:
+        kept[FRAMES_LOG] = inputs[FRAMES_LOG]
+        if log_path(run_dir, LATENCY_LOG).is_file():
+            kept[LATENCY_LOG] = read_table(log_path(run_dir, LATENCY_LOG), LATENCY_RECORD, 0)
+    kept = {name: t.filter(pc.less_equal(t.column("frame"), committed)) for name, t in kept.items()}
+    manifest.frames = int(pc.sum(pc.less_equal(inputs[FRAMES_LOG].column("frame"), committed)).as_py() or 0)
     manifest.status = RunStatus.RUNNING
     manifest.ended_at = None
-    chain = Chain(loaded, stages)
-    logs = RunLogs(run_dir, manifest, stages, with_frames, loaded.config.output.batch_frames, carried)
-    stream = _stream_info(manifest)
-    chain.start(stream)
-    replay_first = 1 if with_frames else 0
-    upstream = STAGES[STAGES.index(stages[replay_first]) - 1] if replay_first < len(stages) else None
-    if upstream is not None and committed >= 0:
-        for frame, records in _log_feed(run_dir, upstream, run_dir, -1, committed):
-            chain.step(frame, records, first=replay_first)
+    logs = RunLogs(run_dir, manifest, stages, with_frames, loaded.config.output.batch_frames, kept)
     if with_frames:
         source = open_source(loaded.config.source)
         with source:
-            _loop(chain, logs, _source_feed(source, committed, chain), run_dir)
-    else:
-        _loop(chain, logs, _log_feed(run_dir, upstream, run_dir, committed, None), run_dir)
+            _run_source(loaded, source, logs, run_dir, committed, kept)
+        return manifest
+    chain = Chain(loaded, stages)
+    chain.start(_stream_info(manifest))
+    _replay(chain, inputs, committed, first=0)
+    feed = _table_feed(inputs[FRAMES_LOG], upstream, inputs[upstream.log], committed, None)
+    _loop(chain, logs, feed, run_dir)
     return manifest
-
-
-def _count_frames(run_dir: Path, committed: int) -> int:
-    table = read_table(log_path(run_dir, FRAMES_LOG), FRAME_RECORD)
-    return int(pc.sum(pc.less_equal(table.column("frame"), committed)).as_py() or 0)
