@@ -14,7 +14,9 @@ with 128 + the signal's number after closing its logs.
 
 import argparse
 import json
+import os
 import sys
+import warnings
 from pathlib import Path
 
 from traffic3d.core import __version__
@@ -359,10 +361,20 @@ COMMANDS = {
 }
 
 
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    return f"traffic3d: warning: {message}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    warnings.formatwarning = _one_line_warning
     try:
         return COMMANDS[args.command](args)
+    except BrokenPipeError:
+        # the reader went away (`inspect --json | head`): stop quietly, as Unix tools do
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except RunInterrupted as exc:
         print(f"traffic3d: {exc}", file=sys.stderr)
         return 128 + exc.signum
@@ -372,6 +384,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("traffic3d: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # an output that cannot be written: read-only, a file, a full disk
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"traffic3d: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -6,12 +6,15 @@ Lets a tracker or later stage be compared on exactly the same detections, or pub
 be tracked. Reads the whole file at start; a malformed line is an error naming it.
 """
 
+import math
 from collections import defaultdict
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from traffic3d.core.errors import FormatError
+from traffic3d.core.formats.frame_numbers import frame_number
+from traffic3d.core.formats.text_file import read_text
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.runtime.config_paths import ConfigPath
 from traffic3d.core.runtime.eventlog import read_records
@@ -36,7 +39,7 @@ class ReplayConfig(BaseModel):
 def read_mot(path, class_name: str) -> list[Detection]:
     """MOTChallenge det.txt: frame (from 1), id, left, top, width, height, score[, x, y, z]."""
     out = []
-    for number, line in enumerate(path.read_text().splitlines(), 1):
+    for number, line in enumerate(read_text(path, "detections").splitlines(), 1):
         if not line.strip():
             continue
         parts = line.replace(",", " ").split()
@@ -48,10 +51,12 @@ def read_mot(path, class_name: str) -> list[Detection]:
             ) from None
         if (x, y, w, h, score) == (-1, -1, -1, -1, -1):
             continue  # a frame without detections, written as a row of -1 (RoadTrack does this)
-        if len(parts) < 7 or frame < 1 or w <= 0 or h <= 0:
+        if not all(math.isfinite(v) for v in (x, y, w, h, score)) or w <= 0 or h <= 0:
             raise FormatError(
-                f"{path} line {number}: frame must be >= 1 and the box non-empty: {line.strip()[:60]!r}"
+                f"{path} line {number}: the box and score must be finite and the box non-empty: "
+                f"{line.strip()[:60]!r}"
             )
+        frame = frame_number(frame, f"{path} line {number}", lowest=1)
         out.append(
             Detection(
                 frame=int(frame) - 1,

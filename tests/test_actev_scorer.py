@@ -114,7 +114,10 @@ def test_signal_round_trip(spans):
     ("signal", "message"),
     [
         pytest.param({"10": 1}, "never off", id="a span that never ends"),
-        pytest.param({"a": 1, "20": 0}, "frame numbers", id="a key that is not a frame"),
+        pytest.param({"a": 1, "20": 0}, "frame 'a' is not a whole number", id="a key that is not a frame"),
+        pytest.param({"-5": 1, "20": 0}, "frame -5 is outside", id="a negative frame"),
+        pytest.param({"10": 1, "3000000000": 0}, "frame 3000000000 is outside", id="a huge frame"),
+        pytest.param({"10": 1, "20": "0"}, "is not 0 or 1", id="a value that is a string"),
         pytest.param({"10": 2, "20": 0}, "not 0 or 1", id="a value that is not 0 or 1"),
         pytest.param({}, "non-empty", id="an empty signal"),
     ],

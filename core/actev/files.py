@@ -5,12 +5,14 @@ System output and reference share one shape; the system's activities also carry
 """
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from traffic3d.core.actev.signals import Segments, format_signal, parse_signal
 from traffic3d.core.errors import FormatError
+from traffic3d.core.formats.text_file import read_text
 
 
 @dataclass
@@ -29,10 +31,9 @@ class FileEntry:
 
 
 def _load(path: Path) -> Any:
-    if not path.is_file():
-        raise FormatError(f"ActEV file {path} does not exist")
+    text = read_text(path, "ActEV")
     try:
-        return json.loads(path.read_text())
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise FormatError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
 
@@ -51,6 +52,8 @@ def read_instances(path: Path, system: bool) -> tuple[list[Instance], list[str]]
             name, activity_id, localization = item["activity"], item["activityID"], item["localization"]
         except (KeyError, TypeError):
             raise FormatError(f"{where}: needs activity, activityID and localization") from None
+        if not isinstance(name, str) or not name:
+            raise FormatError(f"{where}: activity must be a name (a string)")
         if not isinstance(activity_id, int) or isinstance(activity_id, bool):
             raise FormatError(f"{where}: activityID must be an integer")
         if not isinstance(localization, dict) or len(localization) != 1:
@@ -59,8 +62,8 @@ def read_instances(path: Path, system: bool) -> tuple[list[Instance], list[str]]
         conf = None
         if system:
             conf = item.get("presenceConf")
-            if not isinstance(conf, int | float) or isinstance(conf, bool):
-                raise FormatError(f"{where}: presenceConf must be a number")
+            if not isinstance(conf, int | float) or isinstance(conf, bool) or not math.isfinite(conf):
+                raise FormatError(f"{where}: presenceConf must be a finite number")
             conf = float(conf)
         out.append(Instance(name, activity_id, file, parse_signal(signal, where), conf))
     return out, files
@@ -73,11 +76,14 @@ def read_file_index(path: Path) -> dict[str, FileEntry]:
     out = {}
     for name, entry in data.items():
         try:
-            out[name] = FileEntry(
-                float(entry["framerate"]), parse_signal(entry["selected"], f"{path} {name}.selected")
-            )
-        except (KeyError, TypeError, ValueError):
+            framerate, selected = entry["framerate"], entry["selected"]
+        except (KeyError, TypeError):
             raise FormatError(f"{path} {name}: needs framerate and selected") from None
+        if isinstance(framerate, bool) or not isinstance(framerate, int | float):
+            raise FormatError(f"{path} {name}.framerate: must be a number")
+        if not math.isfinite(framerate) or framerate <= 0:
+            raise FormatError(f"{path} {name}.framerate: {framerate} is not a positive frame rate")
+        out[name] = FileEntry(float(framerate), parse_signal(selected, f"{path} {name}.selected"))
     return out
 
 

@@ -8,6 +8,7 @@ on/off pairs make a multi-segment span. Internally a span is a sorted list of ha
 from collections.abc import Mapping
 
 from traffic3d.core.errors import FormatError
+from traffic3d.core.formats.frame_numbers import frame_number
 
 Segments = list[tuple[int, int]]
 
@@ -15,10 +16,12 @@ Segments = list[tuple[int, int]]
 def parse_signal(signal: Mapping[str, int], where: str) -> Segments:
     if not isinstance(signal, Mapping) or not signal:
         raise FormatError(f"{where}: a temporal signal must be a non-empty object of frame: 0|1")
-    try:
-        keys = sorted((int(k), int(v)) for k, v in signal.items())
-    except (TypeError, ValueError):
-        raise FormatError(f"{where}: temporal signal keys must be frame numbers and values 0 or 1") from None
+    keys = []
+    for k, v in signal.items():
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise FormatError(f"{where}: temporal signal value {str(v)[:20]!r} at frame {k} is not 0 or 1")
+        keys.append((frame_number(k, f"{where} temporal signal key"), v))
+    keys.sort()
     segments: Segments = []
     start = None
     for frame, value in keys:

@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from traffic3d.core.errors import CalibrationError, FormatError
 from traffic3d.core.formats.krtd import read_krtd
+from traffic3d.core.formats.text_file import read_text
 from traffic3d.core.geometry.camera import Camera
 
 Row3 = tuple[float, float, float]
@@ -78,10 +79,9 @@ def write_camera_yaml(
 
 
 def read_camera_yaml(path: Path) -> tuple[Camera, CameraFile]:
-    if not path.is_file():
-        raise FormatError(f"camera file {path} does not exist")
+    text = read_text(path, "camera")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.safe_load(text)
         data = CameraFile.model_validate(raw)
     except yaml.YAMLError as exc:
         raise FormatError(f"camera file {path}: malformed YAML: {str(exc).splitlines()[0]}") from None

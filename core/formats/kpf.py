@@ -9,6 +9,7 @@ expression per field rather than a YAML parser; types and activities are small a
 PyYAML. Frames (`ts0`) count from 0, as in the project.
 """
 
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +19,8 @@ import yaml
 
 from traffic3d.core.actev.names import canonical
 from traffic3d.core.errors import FormatError
+from traffic3d.core.formats.frame_numbers import frame_number
+from traffic3d.core.formats.text_file import read_text
 
 _KEY = r"['\"]?{}['\"]?\s*:\s*"
 _ID1 = re.compile(_KEY.format("id1") + r"['\"]?(-?\d+)")
@@ -61,20 +64,21 @@ class Activity:
 
 def read_geom(path: Path) -> dict[int, BoxTrack]:
     """Every object's boxes, sorted by frame (a frame annotated twice keeps its last box)."""
-    if not path.is_file():
-        raise FormatError(f"KPF file {path} does not exist")
     ids, frames, boxes = [], [], []
-    with path.open() as lines:
-        for number, line in enumerate(lines, 1):
-            if not _IS_GEOM.match(line):
-                continue
-            id1, ts0, g0 = _ID1.search(line), _TS0.search(line), _G0.search(line)
-            if not (id1 and ts0 and g0):
-                missing = [k for k, m in (("id1", id1), ("ts0", ts0), ("g0", g0)) if not m]
-                raise FormatError(f"{path} line {number}: geom record without {', '.join(missing)}")
-            ids.append(int(id1.group(1)))
-            frames.append(int(ts0.group(1)))
-            boxes.append([float(g) for g in g0.groups()])
+    for number, line in enumerate(read_text(path, "KPF").splitlines(), 1):
+        if not _IS_GEOM.match(line):
+            continue
+        id1, ts0, g0 = _ID1.search(line), _TS0.search(line), _G0.search(line)
+        if not (id1 and ts0 and g0):
+            missing = [k for k, m in (("id1", id1), ("ts0", ts0), ("g0", g0)) if not m]
+            raise FormatError(f"{path} line {number}: geom record without {', '.join(missing)}")
+        where = f"{path} line {number}"
+        ids.append(int(id1.group(1)))
+        frames.append(frame_number(int(ts0.group(1)), f"{where} ts0"))
+        box = [float(g) for g in g0.groups()]
+        if not all(math.isfinite(v) for v in box):
+            raise FormatError(f"{where}: g0 is not four finite numbers")
+        boxes.append(box)
     if not ids:
         return {}
     ids_a, frames_a, boxes_a = np.array(ids, np.int64), np.array(frames, np.int64), np.array(boxes)
@@ -89,10 +93,8 @@ def read_geom(path: Path) -> dict[int, BoxTrack]:
 
 
 def _records(path: Path, key: str) -> list[tuple[int, dict]]:
-    if not path.is_file():
-        raise FormatError(f"KPF file {path} does not exist")
     out = []
-    for number, line in enumerate(path.read_text().splitlines(), 1):
+    for number, line in enumerate(read_text(path, "KPF").splitlines(), 1):
         text = line.strip()
         if not text.startswith("-"):
             continue
@@ -120,9 +122,12 @@ def read_types(path: Path) -> dict[int, str]:
 def _span(timespan, where: str) -> tuple[int, int]:
     try:
         start, end = timespan[0]["tsr0"]
-        return int(start), int(end)
     except (KeyError, TypeError, ValueError, IndexError):
         raise FormatError(f"{where}: timespan without tsr0 [start, end]") from None
+    start, end = frame_number(start, f"{where} tsr0"), frame_number(end, f"{where} tsr0")
+    if end < start:
+        raise FormatError(f"{where}: timespan tsr0 [{start}, {end}] ends before it starts")
+    return start, end
 
 
 def read_activities(path: Path) -> list[Activity]:
@@ -136,6 +141,10 @@ def read_activities(path: Path) -> list[Activity]:
         except (KeyError, TypeError, ValueError):
             raise FormatError(f"{where}: activity without act2 and id2") from None
         start, end = _span(record.get("timespan"), where)
-        actors = [Actor(int(a["id1"]), *_span(a.get("timespan"), where)) for a in record.get("actors") or []]
+        actors = []
+        for a in record.get("actors") or []:
+            if not isinstance(a, dict) or not isinstance(a.get("id1"), int) or isinstance(a.get("id1"), bool):
+                raise FormatError(f"{where}: actor without an integer id1")
+            actors.append(Actor(a["id1"], *_span(a.get("timespan"), where)))
         activities.append(Activity(activity_id, name, start, end, actors))
     return activities

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from traffic3d.core.errors import CalibrationError, FormatError
+from traffic3d.core.formats.text_file import read_text
 from traffic3d.core.geometry.camera import Camera
 
 
@@ -42,9 +43,7 @@ def parse_krtd(text: str, origin: str = "<krtd>") -> Camera:
 
 
 def read_krtd(path: Path, width_px: int | None = None, height_px: int | None = None) -> Camera:
-    if not path.is_file():
-        raise FormatError(f"camera file {path} does not exist")
-    camera = parse_krtd(path.read_text(), str(path))
+    camera = parse_krtd(read_text(path, "camera"), str(path))
     if width_px is None:
         return camera
     return Camera(camera.K, camera.R, camera.t, camera.distortion, width_px, height_px)

@@ -14,9 +14,8 @@ from pathlib import Path
 
 from traffic3d.core.errors import FormatError
 from traffic3d.core.formats.camera_yaml import ImageSize
+from traffic3d.core.formats.frame_numbers import MAX_FRAME
 from traffic3d.core.formats.homography_yaml import HomographyFile, Obtained
-
-MAX_FRAME = 10_000_000  # about 12 days at 10 fps: anything larger in a file is damage, not data
 
 Box = tuple[float, float, float, float]
 

@@ -23,6 +23,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from traffic3d.core.errors import ConfigError, PluginError
+from traffic3d.core.formats.text_file import read_text
 from traffic3d.core.runtime.config_paths import ConfigPath
 from traffic3d.core.runtime.loader import PluginSpec, resolve_for_stage
 from traffic3d.core.runtime.stages import STAGES, Stage
@@ -127,10 +128,9 @@ def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
-    if not path.is_file():
-        raise ConfigError(f"config file {path} does not exist")
+    text = read_text(path, "config", ConfigError)
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark else ""

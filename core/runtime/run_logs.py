@@ -152,21 +152,34 @@ class RunLogs:
         write_manifest(self.run_dir, self.manifest)
 
     def close(self, status: RunStatus) -> None:
-        for writer in self.writers.values():
-            writer.close()
-        self._flush_latency()
-        if self.latency is not None:
-            self.latency.close()
-        if self.sinks is not None:
-            self.sinks.close(read_records(self.writers[EVENTS.log].path, EVENTS.record))
+        """Close every log and write the final manifest. A write that fails (a full disk) still
+        leaves the manifest saying the run failed and why, at the last commit that held."""
+        failure: OSError | None = None
+        try:
+            for writer in self.writers.values():
+                writer.close()
+            self._flush_latency()
+            if self.latency is not None:
+                self.latency.close()
+            if self.sinks is not None:
+                self.sinks.close(read_records(self.writers[EVENTS.log].path, EVENTS.record))
+        except OSError as exc:
+            failure = exc
+            status = RunStatus.FAILED
+            self.manifest.runtime["error"] = f"writing the logs failed: {exc}"
         if self.sketch.count:
             self.manifest.runtime.update(
                 latency_p50_s=round(self.sketch.percentile(50), 4),
                 latency_p95_s=round(self.sketch.percentile(95), 4),
                 latency_max_s=round(self.sketch.max_s, 4),
             )
-        if self._since_commit:
+        if self._since_commit and failure is None:
             self._flushed_through = self._last
         self._since_commit = 0
         self.manifest.finish(status)
         self._write_manifest()
+        if failure is not None:
+            raise FormatError(
+                f"{self.run_dir}: writing the logs failed ({failure}); the batches committed through "
+                f"frame {self._flushed_through} are kept"
+            ) from None

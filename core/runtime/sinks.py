@@ -16,19 +16,17 @@ class EventSinks:
     def __init__(self, run_dir: Path, file_name: str):
         self.run_dir = run_dir
         self.file_name = file_name
-        self.events: list[Event] = []
-        self._jsonl = (run_dir / JSONL).open("w")
+        self._jsonl = (run_dir / JSONL).open("w", encoding="utf-8")
 
     def write(self, events: list[Event]) -> None:
         for event in events:
             self._jsonl.write(json.dumps(event.model_dump(mode="json")) + "\n")
-            self.events.append(event)
         if events:
             self._jsonl.flush()
 
-    def close(self, all_events: list[Event] | None = None) -> None:
+    def close(self, events: list[Event]) -> None:
+        """Close the JSON lines; write the ActEV output of `events`, every event of the run."""
         self._jsonl.close()
-        events = all_events if all_events is not None else self.events
         write_json(
             self.run_dir / ACTEV, system_output(event_instances(events, self.file_name), [self.file_name])
         )

@@ -33,6 +33,7 @@ from scipy.optimize import brentq
 
 from traffic3d.core.errors import CalibrationError, ConfigError, SourceError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
+from traffic3d.core.formats.text_file import read_text
 from traffic3d.core.geometry.calibration import KnownDistance, camera_from_vanishing_points
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.geometry.vanishing import vanishing_point
@@ -93,10 +94,9 @@ class LinesFile(BaseModel):
 
 
 def read_lines(path: Path) -> LinesFile:
-    if not path.is_file():
-        raise ConfigError(f"lines file {path} does not exist")
+    text = read_text(path, "lines", ConfigError)
     try:
-        return LinesFile.model_validate(yaml.safe_load(path.read_text()))
+        return LinesFile.model_validate(yaml.safe_load(text))
     except yaml.YAMLError as exc:
         raise ConfigError(f"lines file {path}: malformed YAML: {str(exc).splitlines()[0]}") from None
     except ValidationError as exc:

@@ -1,0 +1,22 @@
+"""Reading a text input file (a config, a camera, annotations) with the one-line errors users
+get for every kind of file: missing, a directory, unreadable, not UTF-8."""
+
+from pathlib import Path
+
+from traffic3d.core.errors import FormatError, Traffic3dError
+
+
+def read_text(path: Path, what: str, error: type[Traffic3dError] = FormatError) -> str:
+    """The UTF-8 text of the `what` file at `path` (`what` names it in messages: "config",
+    "KPF", "camera"); raises `error` with the path when it cannot be had."""
+    path = Path(path)
+    if path.is_dir():
+        raise error(f"{what} file {path} is a directory, not a file")
+    if not path.is_file():
+        raise error(f"{what} file {path} does not exist")
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(f"{what} file {path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise error(f"{what} file {path} cannot be read ({exc.strerror or exc})") from None
