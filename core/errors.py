@@ -27,3 +27,8 @@ class FormatError(Traffic3dError):
 
 class CalibrationError(Traffic3dError):
     """Camera calibration input cannot give a camera (e.g. non-orthogonal vanishing points)."""
+
+
+class Traffic3dWarning(UserWarning):
+    """Something the user should know that does not stop the run (the CLI prints it as one
+    line): a torn tail left out of a log, a camera that sees no road."""

@@ -15,12 +15,13 @@ For each confirmed track and frame (DESIGN.md section 2):
   from the camera's foot is reported invalid with the reason.
 """
 
+import warnings
 from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from traffic3d.core.errors import ConfigError
+from traffic3d.core.errors import ConfigError, Traffic3dWarning
 from traffic3d.core.formats.camera_yaml import load_camera
 from traffic3d.core.geometry.box3d import fit_box
 from traffic3d.core.geometry.camera import Camera, Invalid, reason_text
@@ -108,6 +109,23 @@ class GroundProjector:
             )
         self.memory: dict[int, PositionHistory] = {}
         self.image_size_px = (stream.width_px, stream.height_px)
+        self._warn_if_blind(stream)
+
+    def _warn_if_blind(self, stream) -> None:
+        """A camera through which no pixel meets the road in range (it looks up, or sits below
+        the road) would run to the end with no ground state: say so at once."""
+        xs, ys = np.meshgrid(np.linspace(0, stream.width_px, 17), np.linspace(0, stream.height_px, 10))
+        pixels = np.column_stack([xs.ravel(), ys.ravel()])
+        points, codes = self.camera.back_project(pixels)
+        ranges = np.hypot(*(points[:, :2] - self.camera.centre_m[:2]).T)
+        if not np.any((codes == Invalid.OK) & (ranges <= self.config.max_range_m)):
+            warnings.warn(
+                f"projector.ground.camera {self.config.camera}: no pixel of the image meets the road "
+                f"within {self.config.max_range_m:g} m (a camera looking up, or below the road?); "
+                "every ground state will be invalid",
+                Traffic3dWarning,
+                stacklevel=2,
+            )
 
     def _cut_by_border(self, box: tuple[float, float, float, float]) -> bool:
         return bottom_cut_by_border(

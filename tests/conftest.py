@@ -68,3 +68,50 @@ def serve_folder(folder: Path):
     finally:
         server.shutdown()
         server.server_close()
+
+
+@contextmanager
+def serve_mjpeg(connections: list[int], fps: float = 30.0):
+    """A live MJPEG camera over HTTP on 127.0.0.1: the k-th connection gets `connections[k]`
+    frames and is then cut (a network drop); once the list is used up, every request is
+    refused with 503 (the camera stays away). Yields the stream's URL."""
+    import time
+
+    import cv2
+    import numpy as np
+
+    served = {"count": 0}
+    lock = threading.Lock()
+
+    class Camera(http.server.BaseHTTPRequestHandler):
+        def log_message(self, *args):
+            pass
+
+        def do_GET(self):
+            with lock:
+                k = served["count"]
+                served["count"] += 1
+            if k >= len(connections):
+                self.send_error(503)
+                return
+            self.send_response(200)
+            self.send_header("Content-Type", "multipart/x-mixed-replace; boundary=frame")
+            self.end_headers()
+            for i in range(connections[k]):
+                _, jpeg = cv2.imencode(".jpg", np.full((48, 64, 3), (i * 7) % 250, np.uint8))
+                data = jpeg.tobytes()
+                head = b"--frame\r\nContent-Type: image/jpeg\r\nContent-Length: %d\r\n\r\n" % len(data)
+                try:
+                    self.wfile.write(head + data + b"\r\n")
+                    self.wfile.flush()
+                except OSError:
+                    return
+                time.sleep(1 / fps)
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Camera)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}/camera.mjpg"
+    finally:
+        server.shutdown()
+        server.server_close()

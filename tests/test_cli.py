@@ -7,7 +7,7 @@ import sys
 import pytest
 import yaml
 
-from .conftest import chain_config, write_yaml
+from .conftest import PLUGINS, chain_config, write_yaml
 
 
 def cli(*args, cwd=None):
@@ -47,8 +47,49 @@ BAD_INPUT = [
     ),
     pytest.param(
         lambda t: ["run", _config(t, detector={"plugin": "nope"})],
-        "unknown plugin 'nope'",
-        id="an unknown plugin",
+        "run.yaml: detector: unknown plugin 'nope'",
+        id="an unknown plugin, with its file and key",
+    ),
+    pytest.param(
+        lambda t: ["run", write_bytes(t / "latin.yaml", b"source: {kind: synthetic}\n# caf\xe9\n")],
+        "config file",
+        id="a config that is not UTF-8",
+    ),
+    pytest.param(lambda t: ["run", t], "is a directory, not a file", id="a directory given as the config"),
+    pytest.param(
+        lambda t: ["run", _config(t), "-o", write_text(t / "taken", "")],
+        "is a file, not a directory",
+        id="-o naming a file",
+    ),
+    pytest.param(
+        lambda t: ["run", _config(t), "-o", write_text(t / "folder" / "notes.txt", "mine").parent],
+        "holds other files",
+        id="-o naming a folder of other files",
+    ),
+    pytest.param(
+        lambda t: ["run", _config(t), "-o", write_text(t / "file", "") / "sub"],
+        "cannot write there",
+        id="-o under a file",
+    ),
+    pytest.param(
+        lambda t: ["run", _config(t, events={"plugins": [str(PLUGINS / "dwell_events.py")] * 2})],
+        "plugin 'dwell' is named twice",
+        id="an event plugin named twice",
+    ),
+    pytest.param(
+        lambda t: ["run", _config(t), "--set", "projector.pixel_scale.metres_per_px=inf"],
+        "projector.pixel_scale.metres_per_px: inf is not a finite number",
+        id="an infinite setting",
+    ),
+    pytest.param(
+        lambda t: ["run", _config(t, detector={"plugin": str(_no_settings_plugin(t))})],
+        "cannot be constructed from its settings",
+        id="a plugin class that takes no settings",
+    ),
+    pytest.param(
+        lambda t: ["models", "fetch", "yolox-nano", "--url", "notaurl", "--dir", t / "models"],
+        "not an http, https or file URL",
+        id="a download from something that is not a URL",
     ),
     pytest.param(
         lambda t: ["run", _config(t, source={"kind": "video", "path": str(t / "none.mp4")})],
@@ -80,8 +121,24 @@ BAD_INPUT = [
 
 
 def write_text(path, text):
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
     return path
+
+
+def write_bytes(path, data):
+    path.write_bytes(data)
+    return path
+
+
+def _no_settings_plugin(tmp_path):
+    return write_text(
+        tmp_path / "odd.py",
+        "from traffic3d.core.hooks import hookimpl\n\n"
+        "class Odd:\n    name = 'odd'\n\n    def __init__(self):\n        pass\n\n"
+        "    @hookimpl\n    def traffic3d_detect(self, frame, image):\n        return []\n\n"
+        "traffic3d_plugin = Odd\n",
+    )
 
 
 @pytest.mark.parametrize(("make_args", "expected"), BAD_INPUT)
@@ -130,3 +187,59 @@ def test_the_readme_demo_config_runs(tmp_path):
     assert code == 0, stderr
     manifest = yaml.safe_load((tmp_path / "demo" / "manifest.json").read_text())
     assert manifest["status"] == "completed" and manifest["counts"]["events"] > 0
+
+
+def test_a_download_that_fails_leaves_no_partial_file(tmp_path):
+    code, _, stderr = cli("models", "fetch", "yolox-nano", "--url", "http://127.0.0.1:9/x.onnx", "--dir", tmp_path)
+    assert code == 2 and "download from" in stderr and "Traceback" not in stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_inspect_into_a_closed_pipe_exits_quietly(tmp_path):
+    import os
+
+    assert cli("run", _config(tmp_path))[0] == 0
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # as `| head` after it has read enough
+    result = subprocess.run(
+        [sys.executable, "-m", "traffic3d.core.cli", "inspect", "--json", str(tmp_path / "run")],
+        stdout=write_end,
+        stderr=subprocess.PIPE,
+        text=True,
+        timeout=60,
+    )
+    os.close(write_end)
+    assert result.returncode == 0 and result.stderr == ""
+
+
+def test_a_full_disk_is_one_line_and_the_manifest_says_failed(tmp_path):
+    import resource
+    import signal
+
+    config = chain_config(tmp_path / "run", frames=4000)
+    path = write_yaml(tmp_path / "run.yaml", config)
+
+    def small_disk():  # files may not grow past 300 kB: writes beyond fail as on a full disk
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
+
+    result = subprocess.run(
+        [sys.executable, "-m", "traffic3d.core.cli", "run", str(path), "-q"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        preexec_fn=small_disk,
+    )
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.startswith("traffic3d: error: ") and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and "writing the logs failed" in manifest["runtime"]["error"]
+    code, stdout, stderr = cli("inspect", tmp_path / "run")  # the torn tail is left out, and said so
+    assert code == 0 and "failed" in stdout and "warning" in stderr
+    code, _, stderr = cli("run", "--resume", tmp_path / "run", "-q")  # with room again
+    assert code == 0, stderr
+    assert cli("run", path, "-o", tmp_path / "whole", "-q")[0] == 0
+    from .test_runner import logs_of
+
+    assert logs_of(tmp_path / "run") == logs_of(tmp_path / "whole")

@@ -10,11 +10,12 @@ import os
 import sys
 import tempfile
 import urllib.error
+import urllib.parse
 import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
-from traffic3d.core.errors import FormatError, SourceError
+from traffic3d.core.errors import ConfigError, FormatError, SourceError
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,9 @@ def fetch(name: str, directory: Path | None = None, url: str | None = None, quie
     if target.is_file() and sha256_of(target) == model.sha256:
         return target
     source = url or model.url
+    scheme = urllib.parse.urlsplit(source).scheme
+    if scheme not in ("http", "https", "file"):
+        raise ConfigError(f"--url {source}: not an http, https or file URL")
     with tempfile.NamedTemporaryFile(dir=directory, prefix=".download-", delete=False) as tmp:
         partial = Path(tmp.name)
         try:
@@ -90,7 +94,7 @@ def fetch(name: str, directory: Path | None = None, url: str | None = None, quie
                     done += len(block)
                     if not quiet:
                         _progress(name, done, total)
-        except (urllib.error.URLError, OSError) as exc:
+        except (urllib.error.URLError, OSError, ValueError) as exc:
             partial.unlink(missing_ok=True)
             raise SourceError(f"model {name}: download from {source} failed: {exc}") from None
     if not quiet:

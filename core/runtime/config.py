@@ -15,6 +15,7 @@ Unknown keys anywhere are errors that name the key path and the file.
 
 import hashlib
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -191,6 +192,21 @@ class LoadedConfig:
         return hashes
 
 
+def _require_finite(value: Any, where: str) -> None:
+    """Settings are physical quantities: infinity or NaN is a typo, never a setting."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{where}: {value} is not a finite number")
+    items = (
+        value.items()
+        if isinstance(value, dict)
+        else enumerate(value)
+        if isinstance(value, list | tuple)
+        else ()
+    )
+    for key, item in items:
+        _require_finite(item, f"{where}.{key}")
+
+
 def validate_config(raw: dict[str, Any], origin: str, base_dir: Path) -> LoadedConfig:
     """Validate a raw config dict; resolve every plugin and validate its settings."""
     context = {"base_dir": base_dir}
@@ -222,6 +238,7 @@ def validate_config(raw: dict[str, Any], origin: str, base_dir: Path) -> LoadedC
                 model = spec.config_model.model_validate(own, context=context)
             except ValidationError as exc:
                 raise ConfigError(f"{origin}: {_error_lines(exc, f'{stage.name}.{spec.name}')}") from None
+            _require_finite(model.model_dump(), f"{origin}: {stage.name}.{spec.name}")
             chosen.append(ChosenPlugin(stage, spec, model))
         for key in settings:
             if key not in used:

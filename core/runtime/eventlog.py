@@ -20,14 +20,14 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from traffic3d.core.errors import FormatError
+from traffic3d.core.errors import FormatError, Traffic3dWarning
 from traffic3d.schemas import SCHEMA_VERSION, Record
 from traffic3d.schemas.arrow import arrow_schema, from_table, to_batch
 
 CHECKSUM_KEY = "traffic3d.crc32"
 
 
-class LogWarning(UserWarning):
+class LogWarning(Traffic3dWarning):
     """Something in a log was left out, and why: the CLI prints it as one line."""
 
 
@@ -124,7 +124,7 @@ def read_batches(
             except (pa.ArrowInvalid, OSError) as exc:
                 if committed_rows is not None and rows >= committed_rows:
                     warnings.warn(
-                        f"{path}: left out a torn batch after the {rows} committed rows (a killed run)",
+                        f"{path}: left out a torn batch after the {rows} committed rows (the run stopped while writing it)",
                         LogWarning,
                         stacklevel=2,
                     )

@@ -5,8 +5,8 @@ from typing import Any
 
 import pyarrow as pa
 
-from traffic3d.core.runtime.eventlog import read_table
 from traffic3d.core.runtime.manifest import read_manifest
+from traffic3d.core.runtime.run_logs import read_log
 from traffic3d.core.runtime.stages import FRAME_RECORD, FRAMES_LOG, STAGES
 
 
@@ -19,7 +19,7 @@ def inspect_run(run_dir: Path) -> dict[str, Any]:
         path = run_dir / f"{log}.arrow"
         if not path.exists():
             continue
-        table = read_table(path, model)
+        table = read_log(run_dir, log, model, manifest)
         logs[log] = {
             "stage": stage_name,
             "records": table.num_rows,

@@ -271,10 +271,10 @@ def _replay(chain: Chain, carried: dict[str, pa.Table] | None, through: int, fir
 
 
 def _record_gaps(source, manifest: Manifest, run_dir: Path) -> None:
-    """A live source's reconnections, into the manifest."""
-    gaps = getattr(source, "gaps", None)
-    if gaps:
-        manifest.runtime["stream_gaps"] = gaps[:100]
+    """Frames the source did not give (outages, damage), into the manifest."""
+    if source.gap_count:
+        manifest.runtime["stream_gaps"] = list(source.gaps)
+        manifest.runtime["stream_gap_count"] = source.gap_count
     write_manifest(run_dir, manifest)
 
 

@@ -5,6 +5,14 @@ Each yields `(FrameMeta, image)` in frame order. `SourceConfig` is the `source:`
 config, told apart by its `kind`.
 """
 
+import os
+
+# FFmpeg's and OpenCV's own complaints ("moov atom not found", "can't open by name") would
+# precede our one-line errors; ours say what failed. Set before the first capture opens; a
+# user's own setting wins.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+os.environ.setdefault("OPENCV_LOG_LEVEL", "ERROR")
+
 from pathlib import Path
 from typing import Annotated
 

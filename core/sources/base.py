@@ -16,6 +16,17 @@ class Source(ABC):
     frames_total: int | None = None  # how many frames, when known (for progress)
     description: str
     info: StreamInfo
+    MAX_GAPS = 100
+
+    def __init__(self) -> None:
+        self.gaps: list[dict] = []  # the first MAX_GAPS frames missing or streams lost, for the manifest
+        self.gap_count = 0
+
+    def record_gap(self, gap: dict) -> None:
+        """Note frames that did not come (a stream outage, a damaged stretch of a file)."""
+        self.gap_count += 1
+        if len(self.gaps) < self.MAX_GAPS:
+            self.gaps.append(gap)
 
     @abstractmethod
     def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:

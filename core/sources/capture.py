@@ -3,10 +3,14 @@
 Frames are stamped with the time since the stream opened, and numbered from that time
 (`round(t * fps)`), so a stall or a reconnection leaves a gap in the indices instead of
 squeezing time. A URL stream that drops is reopened with exponential backoff (0.5 s doubling to
-`backoff_max_s`) until `reconnect_for_s` have passed without a frame; each gap is recorded.
+`backoff_max_s`) until `reconnect_for_s` have passed without a frame; each gap is recorded, and
+a stream that does not come back ends the source with a warning. Opening and reading give up
+after `timeout_s` (FFmpeg's own default is 30 s), so the deadline holds. A URL of a finite file
+(HTTP of an MP4) that reaches its last frame has ended; that is not a drop.
 """
 
 import time
+import warnings
 from collections.abc import Iterator
 from typing import Literal
 
@@ -14,7 +18,7 @@ import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from traffic3d.core.errors import SourceError
+from traffic3d.core.errors import SourceError, Traffic3dWarning
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.sources.base import Source
 from traffic3d.schemas import FrameMeta
@@ -34,12 +38,14 @@ class UrlSourceConfig(BaseModel):
     fps: float | None = Field(None, gt=0, description="frame rate, when the stream does not report one")
     reconnect_for_s: float = Field(60.0, ge=0, description="keep trying to reopen a dropped stream this long")
     backoff_max_s: float = Field(10.0, gt=0, description="longest wait between two tries")
+    timeout_s: float = Field(10.0, gt=0, description="give up opening or reading the stream after this long")
 
 
 class LiveCaptureSource(Source):
     live = True
 
     def __init__(self, config: CameraSourceConfig | UrlSourceConfig):
+        super().__init__()
         self.config = config
         if isinstance(config, CameraSourceConfig):
             self.target: int | str = config.index
@@ -47,7 +53,7 @@ class LiveCaptureSource(Source):
         else:
             self.target = config.url
             self.description = f"url:{config.url}"
-        self._capture = cv2.VideoCapture(self.target)
+        self._capture = self._open(getattr(config, "timeout_s", None))
         if not self._capture.isOpened():
             raise SourceError(f"{self.description} cannot be opened")
         fps = config.fps or self._capture.get(cv2.CAP_PROP_FPS) or 30.0
@@ -56,26 +62,43 @@ class LiveCaptureSource(Source):
         if width <= 0 or height <= 0:
             raise SourceError(f"{self.description} reports no frame size")
         self.info = StreamInfo(self.description, float(fps), width, height)
-        self.gaps: list[dict] = []  # {"after_frame", "seconds", "reconnects"}
 
-    def _reconnect(self) -> bool:
-        """Reopen the stream with exponential backoff; False when the time allowed runs out."""
+    def _open(self, timeout_s: float | None) -> cv2.VideoCapture:
+        if isinstance(self.target, int) or timeout_s is None:
+            return cv2.VideoCapture(self.target)
+        ms = max(1, round(timeout_s * 1000))
+        return cv2.VideoCapture(
+            self.target,
+            cv2.CAP_FFMPEG,
+            [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv2.CAP_PROP_READ_TIMEOUT_MSEC, ms],
+        )
+
+    def _reconnect(self) -> int | None:
+        """Reopen the stream with exponential backoff, within `reconnect_for_s`; the number of
+        tries it took, or None when the time allowed ran out."""
         c = self.config
         if not isinstance(c, UrlSourceConfig) or c.reconnect_for_s == 0:
-            return False
+            return None
         deadline = time.monotonic() + c.reconnect_for_s
         wait = 0.5
         tries = 0
         while time.monotonic() < deadline:
             self._capture.release()
             time.sleep(min(wait, max(0.0, deadline - time.monotonic())))
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
             tries += 1
-            self._capture = cv2.VideoCapture(self.target)
+            self._capture = self._open(min(c.timeout_s, left))
             if self._capture.isOpened():
-                self.reconnects = tries
-                return True
+                return tries
             wait = min(wait * 2, c.backoff_max_s)
-        return False
+        return None
+
+    def _at_end(self) -> bool:
+        """A finite stream (a file over HTTP) read to its last frame."""
+        total = self._capture.get(cv2.CAP_PROP_FRAME_COUNT)
+        return 0 < total < 1e12 and self._capture.get(cv2.CAP_PROP_POS_FRAMES) >= total - 1
 
     def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         start = time.monotonic()
@@ -84,16 +107,21 @@ class LiveCaptureSource(Source):
         while True:
             ok, image = self._capture.read()
             if not ok:
+                if previous >= 0 and self._at_end():
+                    return  # the stream's last frame: an end, not a drop
                 lost_at = time.monotonic()
-                if not self._reconnect():
+                tries = self._reconnect()
+                gap = {"after_frame": previous, "seconds": round(time.monotonic() - lost_at, 3)}
+                if tries is None:
+                    self.record_gap({**gap, "reopened": False})
+                    warnings.warn(
+                        f"{self.description}: the stream dropped after frame {previous} and did not "
+                        f"come back within {getattr(self.config, 'reconnect_for_s', 0):g} s; the source ends",
+                        Traffic3dWarning,
+                        stacklevel=2,
+                    )
                     return
-                self.gaps.append(
-                    {
-                        "after_frame": previous,
-                        "seconds": round(time.monotonic() - lost_at, 3),
-                        "reconnects": getattr(self, "reconnects", 1),
-                    }
-                )
+                self.record_gap({**gap, "reopened": True, "reconnects": tries})
                 continue
             t = time.monotonic() - start
             index = max(previous + 1, round(t * fps))

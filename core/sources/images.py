@@ -1,5 +1,6 @@
 """A folder of images, read in name order, at a configured frame rate."""
 
+import warnings
 from collections.abc import Iterator
 from typing import Literal
 
@@ -7,10 +8,11 @@ import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from traffic3d.core.errors import SourceError
+from traffic3d.core.errors import SourceError, Traffic3dWarning
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.config_paths import ConfigPath
 from traffic3d.core.sources.base import Source
+from traffic3d.core.sources.native_stderr import captured_stderr
 from traffic3d.schemas import FrameMeta
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
@@ -26,6 +28,7 @@ class ImagesSourceConfig(BaseModel):
 
 class ImageFolderSource(Source):
     def __init__(self, config: ImagesSourceConfig):
+        super().__init__()
         self.folder = config.path
         self.description = f"images:{self.folder}"
         if not self.folder.is_dir():
@@ -40,9 +43,16 @@ class ImageFolderSource(Source):
 
     def _read(self, index: int) -> np.ndarray:
         path = self.files[index]
-        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        with captured_stderr() as complaints:
+            image = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if image is None:
             raise SourceError(f"image {path} (frame {index}) cannot be decoded")
+        if complaints:
+            warnings.warn(
+                f"image {path} (frame {index}) is damaged, decoded in part: {complaints[0]}",
+                Traffic3dWarning,
+                stacklevel=2,
+            )
         return image
 
     def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:

@@ -40,6 +40,7 @@ def draw_pattern(config: SyntheticSourceConfig, index: int) -> np.ndarray:
 
 class SyntheticSource(Source):
     def __init__(self, config: SyntheticSourceConfig):
+        super().__init__()
         self.config = config
         self.description = f"synthetic:{config.width_px}x{config.height_px}x{config.frames}"
         self.info = StreamInfo(self.description, config.fps, config.width_px, config.height_px)

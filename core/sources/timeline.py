@@ -23,6 +23,7 @@ class TimelineSourceConfig(BaseModel):
 
 class TimelineSource(Source):
     def __init__(self, config: TimelineSourceConfig):
+        super().__init__()
         self.config = config
         self.description = f"timeline:{config.name}"
         self.info = StreamInfo(self.description, config.fps, config.width_px, config.height_px)

@@ -4,25 +4,30 @@ Some containers (MEVA's AVI files among them) make the decoder skip frames now a
 Counting decoded frames would then shift every later index; the index is instead read off the
 frame's presentation time, `round((t - t0) * fps)` with t0 the first frame's time (AVI files
 often start at a decoder delay of a few frames), whenever the container gives increasing times.
+
+Damage is reported, never hidden: a jump in the times is recorded as a gap (the frames it
+skips), and a file that ends well short of the frame count its container lists (cut, or with
+garbage inside, after which the demuxer's times may run behind the pictures) ends with a
+warning naming both counts and the last frame read.
 """
 
-import os
+import warnings
 from collections.abc import Iterator
 from typing import Literal
-
-# FFmpeg's own complaints ("moov atom not found") would precede our one-line error; our errors
-# say what failed. Set before the first capture opens; a user's own setting wins.
-os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 
 import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from traffic3d.core.errors import SourceError
+from traffic3d.core.errors import SourceError, Traffic3dWarning
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.config_paths import ConfigPath
 from traffic3d.core.sources.base import Source
 from traffic3d.schemas import FrameMeta
+
+COUNT_SLACK_FRAMES = 3
+"""Frames a decoder may hold back at the end of a sound file (AVI decoder delay) before the
+shortfall against the container's count is damage."""
 
 
 class VideoSourceConfig(BaseModel):
@@ -48,6 +53,7 @@ def frame_index_from_time(timestamp_s: float, fps: float, previous: int | None) 
 
 class VideoFileSource(Source):
     def __init__(self, config: VideoSourceConfig):
+        super().__init__()
         self.path = config.path
         self.description = f"video:{self.path}"
         if not self.path.is_file():
@@ -69,16 +75,21 @@ class VideoFileSource(Source):
         previous: int | None = None
         first_time_s: float | None = None
         tagged, fps = self.tagged_fps, self.info.fps
+        decoded = 0
         while True:
             ok, image = self._capture.read()
             if not ok:
                 if previous is None:
                     raise SourceError(f"video file {self.path}: no frame could be decoded")
+                self._check_complete(decoded, previous)
                 return
+            decoded += 1
             timestamp_s = max(self._capture.get(cv2.CAP_PROP_POS_MSEC) / 1000.0, 0.0)
             if first_time_s is None:
                 first_time_s = timestamp_s
             index = frame_index_from_time(timestamp_s - first_time_s, tagged, previous)
+            if previous is not None and index > previous + 1:
+                self.record_gap({"after_frame": previous, "frames_missing": index - previous - 1})
             previous = index
             height, width = image.shape[:2]
             meta = FrameMeta(
@@ -89,6 +100,19 @@ class VideoFileSource(Source):
                 height_px=height,
             )
             yield meta, image
+
+    def _check_complete(self, decoded: int, last_frame: int) -> None:
+        listed = self.frames_total
+        missing = 0 if listed is None else listed - decoded - sum(g["frames_missing"] for g in self.gaps)
+        if missing > max(COUNT_SLACK_FRAMES, 0.01 * (listed or 0)):
+            self.record_gap({"after_frame": last_frame, "frames_missing": missing, "end": True})
+            warnings.warn(
+                f"video file {self.path}: its container lists {listed} frames, {decoded} could be "
+                f"decoded (the last is frame {last_frame}); the file is cut or damaged, and frame "
+                "numbers after a damaged stretch may run behind",
+                Traffic3dWarning,
+                stacklevel=2,
+            )
 
     def close(self) -> None:
         self._capture.release()

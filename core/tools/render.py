@@ -18,9 +18,11 @@ import numpy as np
 from traffic3d.core.errors import ConfigError, SourceError
 from traffic3d.core.formats.camera_yaml import load_camera
 from traffic3d.core.geometry.camera import Camera
-from traffic3d.core.runtime.eventlog import read_records
 from traffic3d.core.runtime.manifest import read_manifest
+from traffic3d.core.runtime.run_logs import read_log
+from traffic3d.core.runtime.stages import EVENTS, PROJECTOR, TRACKER
 from traffic3d.schemas import Event, GroundState, Track, TrackState
+from traffic3d.schemas.arrow import from_table
 
 BEV_PX = 480
 NOMINAL_HEIGHT_M = 1.5
@@ -117,10 +119,10 @@ def render_run(
     if source.get("kind") not in ("video", "images") or manifest.source is None:
         raise ConfigError(f"{run_dir}: render needs a run over a video file or image folder")
     camera = _camera(manifest)
-    tracks = _by_frame(read_records(run_dir / "tracks.arrow", Track))
-    ground_list = read_records(run_dir / "ground.arrow", GroundState)
+    tracks = _by_frame(from_table(Track, read_log(run_dir, TRACKER.log, Track, manifest)))
+    ground_list = from_table(GroundState, read_log(run_dir, PROJECTOR.log, GroundState, manifest))
     ground = _by_frame(ground_list)
-    events = read_records(run_dir / "events.arrow", Event)
+    events = from_table(Event, read_log(run_dir, EVENTS.log, Event, manifest))
     fps = manifest.source.fps
     capture = cv2.VideoCapture(source["path"]) if source["kind"] == "video" else None
     if capture is not None and not capture.isOpened():
@@ -135,6 +137,8 @@ def render_run(
     writer = cv2.VideoWriter(
         str(out), cv2.VideoWriter_fourcc(*"mp4v"), fps, (width + round(BEV_PX / scale), height)
     )
+    if not writer.isOpened():
+        raise SourceError(f"-o {out}: cannot be written as an MP4 video (no such folder, or not writable)")
     trails: dict[int, deque] = defaultdict(lambda: deque(maxlen=round(trail_s * fps)))
     written = 0
     for f in range(start, end):
@@ -153,6 +157,10 @@ def render_run(
         writer.write(np.hstack([image, panel]))
         written += 1
     writer.release()
+    if written == 0:
+        raise SourceError(f"{run_dir}: no frame of {source['path']} in {start}:{end} could be read to draw")
+    if not out.is_file() or out.stat().st_size == 0:
+        raise SourceError(f"-o {out}: the video was not written (a full disk?)")
     return written
 
 
