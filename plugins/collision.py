@@ -25,7 +25,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.actev.names import COLLISION
-from traffic3d.core.geometry.polygons import box_footprint, polygon_distance
+from traffic3d.core.geometry.polygons import box_footprint, polygon_distance, polygon_distances
 from traffic3d.core.hooks import hookimpl
 from traffic3d.schemas import Event, FrameMeta, GroundState
 
@@ -67,10 +67,11 @@ def time_to_contact(
     relative = np.linalg.norm(va - vb)
     if reach > relative * config.horizon_s + config.contact_margin_m:
         return None  # cannot meet within the horizon
-    for tau in np.arange(0.0, config.horizon_s + 1e-9, config.step_s):
-        if polygon_distance(a + va * tau, b + vb * tau) <= config.contact_margin_m:
-            return float(tau)
-    return None
+    taus = np.arange(0.0, config.horizon_s + 1e-9, config.step_s)
+    shift = (vb - va)[None, None, :] * taus[:, None, None]  # b as seen from a, at every step
+    near = polygon_distances(np.broadcast_to(a, (len(taus), *a.shape)), b[None] + shift)
+    hits = np.flatnonzero(near <= config.contact_margin_m)
+    return float(taus[hits[0]]) if len(hits) else None
 
 
 def _extent(footprint: np.ndarray) -> tuple[float, float]:
@@ -151,10 +152,13 @@ class CollisionEvents:
                 shape = self._shape(s, frame.timestamp_s)
                 if shape is not None:
                     shapes[s.track_id] = shape
-        for track_id in [
-            k for k, h in self.velocities.items() if frame.timestamp_s - h[-1][0] > self.config.horizon_s
-        ]:
-            del self.velocities[track_id]  # a track gone for a while
+        gone = [k for k, h in self.velocities.items() if frame.timestamp_s - h[-1][0] > self.config.horizon_s]
+        if gone:
+            for track_id in gone:
+                del self.velocities[track_id]  # a track gone for a while, and its pairs with it
+            alive = self.velocities.keys()
+            self.first_gap = {k: g for k, g in self.first_gap.items() if k[0] in alive and k[1] in alive}
+            self.pairs = {k: p for k, p in self.pairs.items() if k[0] in alive and k[1] in alive}
         ids = sorted(shapes)
         seen = set()
         events = []

@@ -190,7 +190,9 @@ def test_the_readme_demo_config_runs(tmp_path):
 
 
 def test_a_download_that_fails_leaves_no_partial_file(tmp_path):
-    code, _, stderr = cli("models", "fetch", "yolox-nano", "--url", "http://127.0.0.1:9/x.onnx", "--dir", tmp_path)
+    code, _, stderr = cli(
+        "models", "fetch", "yolox-nano", "--url", "http://127.0.0.1:9/x.onnx", "--dir", tmp_path
+    )
     assert code == 2 and "download from" in stderr and "Traceback" not in stderr
     assert list(tmp_path.iterdir()) == []
 

@@ -21,7 +21,9 @@ from .conftest import chain_config, serve_folder, serve_mjpeg
 
 def test_a_dropped_camera_is_reopened_and_the_gap_recorded_then_its_loss_warned():
     with serve_mjpeg([25, 25]) as url:
-        source = LiveCaptureSource(UrlSourceConfig(kind="url", url=url, reconnect_for_s=1.5, backoff_max_s=0.5))
+        source = LiveCaptureSource(
+            UrlSourceConfig(kind="url", url=url, reconnect_for_s=1.5, backoff_max_s=0.5)
+        )
         with pytest.warns(Traffic3dWarning, match="did not come back within 1.5 s"):
             frames = [meta.frame for meta, _ in source.frames()]
         source.close()

@@ -7,46 +7,53 @@ from a corner of one to the other, which is the smallest corner-to-edge distance
 import numpy as np
 
 
-def point_segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance from each point (N, 2) to each segment a_k b_k (K, 2): (N, K)."""
+def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from each point (T, N, 2) to each segment a_k b_k (T, K, 2): (T, N, K)."""
     ab = b - a
-    ap = points[:, None, :] - a[None, :, :]
-    length2 = np.maximum(np.sum(ab * ab, axis=1), 1e-18)
-    t = np.clip(np.sum(ap * ab[None], axis=2) / length2[None], 0.0, 1.0)
-    closest = a[None] + t[..., None] * ab[None]
-    return np.linalg.norm(points[:, None, :] - closest, axis=2)
+    ap = points[:, :, None, :] - a[:, None, :, :]
+    length2 = np.maximum(np.sum(ab * ab, axis=-1), 1e-18)[:, None, :]
+    t = np.clip(np.sum(ap * ab[:, None], axis=-1) / length2, 0.0, 1.0)
+    closest = a[:, None] + t[..., None] * ab[:, None]
+    return np.linalg.norm(points[:, :, None, :] - closest, axis=-1)
 
 
-def inside_convex(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """Whether each point (N, 2) lies inside (or on) a convex polygon (K, 2) of either winding."""
-    edges = np.roll(polygon, -1, axis=0) - polygon
-    rel = points[:, None, :] - polygon[None]
-    cross = edges[None, :, 0] * rel[..., 1] - edges[None, :, 1] * rel[..., 0]
-    return np.all(cross >= -1e-12, axis=1) | np.all(cross <= 1e-12, axis=1)
+def _inside(points: np.ndarray, polygons: np.ndarray) -> np.ndarray:
+    """Whether any point (T, N, 2) lies inside (or on) its convex polygon (T, K, 2), of either
+    winding: (T,)."""
+    edges = np.roll(polygons, -1, axis=1) - polygons
+    rel = points[:, :, None, :] - polygons[:, None]
+    cross = edges[:, None, :, 0] * rel[..., 1] - edges[:, None, :, 1] * rel[..., 0]
+    inside = np.all(cross >= -1e-12, axis=2) | np.all(cross <= 1e-12, axis=2)
+    return inside.any(axis=1)
 
 
-def polygon_distance(p: np.ndarray, q: np.ndarray) -> float:
-    """Distance between two convex polygons; 0 when they touch or overlap."""
-    if inside_convex(p, q).any() or inside_convex(q, p).any() or _edges_cross(p, q):
-        return 0.0
-    pq = point_segment_distance(p, q, np.roll(q, -1, axis=0)).min()
-    qp = point_segment_distance(q, p, np.roll(p, -1, axis=0)).min()
-    return float(min(pq, qp))
-
-
-def _edges_cross(p: np.ndarray, q: np.ndarray) -> bool:
-    a, b = p, np.roll(p, -1, axis=0)
-    c, d = q, np.roll(q, -1, axis=0)
+def _edges_cross(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Whether any edge of p (T, N, 2) properly crosses an edge of q (T, K, 2): (T,)."""
+    A, B = p[:, :, None], np.roll(p, -1, axis=1)[:, :, None]
+    C, D = q[:, None], np.roll(q, -1, axis=1)[:, None]
 
     def orient(o, x, y):
         return (x[..., 0] - o[..., 0]) * (y[..., 1] - o[..., 1]) - (x[..., 1] - o[..., 1]) * (
             y[..., 0] - o[..., 0]
         )
 
-    A, B, C, D = a[:, None], b[:, None], c[None], d[None]
     d1, d2 = orient(C, D, A), orient(C, D, B)
     d3, d4 = orient(A, B, C), orient(A, B, D)
-    return bool(np.any((d1 * d2 < 0) & (d3 * d4 < 0)))
+    return np.any((d1 * d2 < 0) & (d3 * d4 < 0), axis=(1, 2))
+
+
+def polygon_distances(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Distances between convex polygons p[t] (T, N, 2) and q[t] (T, K, 2), all at once: (T,),
+    0 where they touch or overlap (a pair at T moments of a prediction, say)."""
+    touching = _inside(p, q) | _inside(q, p) | _edges_cross(p, q)
+    pq = _segment_distances(p, q, np.roll(q, -1, axis=1)).min(axis=(1, 2))
+    qp = _segment_distances(q, p, np.roll(p, -1, axis=1)).min(axis=(1, 2))
+    return np.where(touching, 0.0, np.minimum(pq, qp))
+
+
+def polygon_distance(p: np.ndarray, q: np.ndarray) -> float:
+    """Distance between two convex polygons (N, 2) and (K, 2); 0 when they touch or overlap."""
+    return float(polygon_distances(p[None], q[None])[0])
 
 
 def box_footprint(centre: np.ndarray, heading_rad: float, length_m: float, width_m: float) -> np.ndarray:
