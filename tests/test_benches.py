@@ -105,3 +105,27 @@ def test_the_straight_road_clips_give_no_turn_or_collision_and_speeds_their_mark
         calibrated, marking = clip["speed_kmh"]["median"], clip["marking_speed_kmh"]["median_at_tagged_fps"]
         assert clip["marking_speed_kmh"]["vehicles"] >= 10, name
         assert 0.7 < calibrated / marking < 1.3, name
+
+
+def test_bench_meva_with_no_reference_in_range_is_a_one_line_error(meva_slice, tmp_path):
+    import re
+    import shutil
+
+    from traffic3d.core.errors import FormatError
+
+    data = tmp_path / "meva"
+    data.mkdir()
+    shutil.copy(meva_slice / "clips.csv", data / "clips.csv")
+    for name in PAIR:
+        shutil.copytree((meva_slice / name).resolve(), data / name)
+        (data / name).chmod(0o755)
+        activities = data / name / "activities.yml"
+        activities.chmod(0o644)
+        shifted = re.sub(
+            r"tsr0['\"]?: \[(\d+), (\d+)\]",
+            lambda m: f"tsr0': [{int(m[1]) + 90000}, {int(m[2]) + 90000}]",
+            activities.read_text(),
+        )
+        activities.write_text(shifted)
+    with pytest.raises(FormatError, match="no reference activity of .* lies within its clip's frames"):
+        bench_meva(data, tmp_path / "out", REPO / "configs" / "meva.yaml", [], workers=1)

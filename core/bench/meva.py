@@ -153,16 +153,22 @@ def bench_meva(
     names = set(TARGET_ACTIVITIES)
     refs, systems, index = [], [], {}
     run_seconds = vehicle_frames = 0.0
+    in_range = 0
     for clip, (events, seconds, ground_count) in zip(clips, results, strict=True):
-        refs += activity_instances(
-            read_activities(clip.folder / "activities.yml"), clip.name, names, len(refs) + 1
-        )
+        activities = read_activities(clip.folder / "activities.yml")
+        in_range += sum(a.name in names and a.start_frame < clip.frames for a in activities)
+        refs += activity_instances(activities, clip.name, names, len(refs) + 1)
         systems += event_instances(
             [Event.model_validate(e) for e in events], clip.name, len(systems) + 1, names
         )
         index[clip.name] = FileEntry(FPS, selected_all(clip.frames))
         run_seconds += seconds
         vehicle_frames += ground_count
+    if not in_range:
+        raise FormatError(
+            f"{data}: no reference activity of {', '.join(sorted(names))} lies within its clip's "
+            "frames; nothing to score"
+        )
     files = list(index)
     write_json(out / "ref.json", reference(refs, files))
     write_json(out / "sys.json", system_output(systems, files))
