@@ -140,6 +140,24 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--config", type=Path, default=Path("configs/roadtrack.yaml"), help="the run template")
     b.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     b.add_argument("--workers", type=int, default=2, help="sequences run in this many processes")
+    b = benches.add_parser("fuzz", help="every input parser on thousands of damaged files: zero tracebacks")
+    b.add_argument(
+        "--shared", type=Path, default=Path("../shared"), help="the shared data folder (the seeds)"
+    )
+    b.add_argument("-o", "--output", type=Path, help="keep the cases and fuzz.json here")
+    b.add_argument("--cases", type=int, default=1000, help="damaged files per parser")
+    b.add_argument("--seed", type=int, default=0)
+    b = benches.add_parser("kill", help="SIGKILL runs at random points, resume: identical logs, nothing left")
+    b.add_argument(
+        "--shared", type=Path, default=Path("../shared"), help="the shared data folder (the clips)"
+    )
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--kills", type=int, default=6, help="kills per detector and worker count")
+    b.add_argument("--seed", type=int, default=0)
+    b = benches.add_parser("soak", help="hours of synthetic stream at full speed: memory per hour of video")
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--hours", type=float, default=2.0, help="hours of video (at --fps)")
+    b.add_argument("--fps", type=float, default=10.0)
     return parser
 
 
@@ -150,6 +168,8 @@ def _summary(manifest: Manifest, run_dir: Path) -> str:
     r = manifest.runtime
     if "latency_p50_s" in r:
         text += f"; latency p50 {r['latency_p50_s']:.3f} s, p95 {r['latency_p95_s']:.3f} s, max {r['latency_max_s']:.3f} s"
+    if r.get("stream_gap_count"):
+        text += f"; {r['stream_gap_count']} gaps in the source (see the manifest)"
     if r.get("dropped_frames") or r.get("failed_frames"):
         text += f"; dropped {r.get('dropped_frames', 0)}, failed {r.get('failed_frames', 0)} frames"
     return text
@@ -343,6 +363,18 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
         result = bench_roadtrack(args.data, args.output, args.config, args.overrides, args.workers)
         print(json.dumps(result, indent=2))
+    elif args.bench == "fuzz":
+        from traffic3d.core.bench.fuzz import bench_fuzz
+
+        print(json.dumps(bench_fuzz(args.shared, args.output, args.cases, args.seed), indent=2))
+    elif args.bench == "kill":
+        from traffic3d.core.bench.kill import bench_kill
+
+        print(json.dumps(bench_kill(args.shared, args.output, args.kills, args.seed), indent=2))
+    elif args.bench == "soak":
+        from traffic3d.core.bench.soak import bench_soak
+
+        print(json.dumps(bench_soak(args.output, args.hours, args.fps), indent=2))
     return 0
 
 

@@ -5,6 +5,17 @@ and still ends in a traceback.
 """
 
 
+def validation_line(error: Exception) -> str:
+    """The first problem of a pydantic ValidationError as `where: what` on one line (any other
+    error: its first line)."""
+    problems = getattr(error, "errors", None)
+    if callable(problems):
+        first = problems()[0]
+        where = ".".join(map(str, first["loc"])) or "the file"
+        return f"{where}: {first['msg']}"
+    return str(error).splitlines()[0] if str(error) else type(error).__name__
+
+
 class Traffic3dError(Exception):
     """Base of every user-facing error."""
 

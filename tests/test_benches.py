@@ -127,5 +127,5 @@ def test_bench_meva_with_no_reference_in_range_is_a_one_line_error(meva_slice, t
             activities.read_text(),
         )
         activities.write_text(shifted)
-    with pytest.raises(FormatError, match="no reference activity of .* lies within its clip's frames"):
+    with pytest.raises(FormatError, match=r"no reference activity of .* lies within its clip's frames"):
         bench_meva(data, tmp_path / "out", REPO / "configs" / "meva.yaml", [], workers=1)

@@ -12,7 +12,7 @@ from typing import Any
 
 from traffic3d.core.actev.signals import Segments, format_signal, parse_signal
 from traffic3d.core.errors import FormatError
-from traffic3d.core.formats.text_file import read_text
+from traffic3d.core.formats.text_file import read_json
 
 
 @dataclass
@@ -31,11 +31,7 @@ class FileEntry:
 
 
 def _load(path: Path) -> Any:
-    text = read_text(path, "ActEV")
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise FormatError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
+    return read_json(path, "ActEV")
 
 
 def read_instances(path: Path, system: bool) -> tuple[list[Instance], list[str]]:

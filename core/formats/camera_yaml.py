@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from traffic3d.core.errors import CalibrationError, FormatError
+from traffic3d.core.errors import CalibrationError, FormatError, validation_line
 from traffic3d.core.formats.krtd import read_krtd
 from traffic3d.core.formats.text_file import read_text
 from traffic3d.core.geometry.camera import Camera
@@ -86,8 +86,7 @@ def read_camera_yaml(path: Path) -> tuple[Camera, CameraFile]:
     except yaml.YAMLError as exc:
         raise FormatError(f"camera file {path}: malformed YAML: {str(exc).splitlines()[0]}") from None
     except ValidationError as exc:
-        first = exc.errors()[0]
-        raise FormatError(f"camera file {path}: {'.'.join(map(str, first['loc']))}: {first['msg']}") from None
+        raise FormatError(f"camera file {path}: {validation_line(exc)}") from None
     size = data.image
     try:
         camera = Camera(

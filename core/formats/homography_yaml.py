@@ -14,7 +14,7 @@ from pathlib import Path
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from traffic3d.core.errors import CalibrationError, FormatError
+from traffic3d.core.errors import CalibrationError, FormatError, validation_line
 from traffic3d.core.formats.camera_yaml import ImageSize
 from traffic3d.core.geometry.homography import Homography
 
@@ -58,9 +58,7 @@ def read_homography_file(path: Path) -> HomographyFile:
     try:
         return HomographyFile.model_validate(raw)
     except ValidationError as error:
-        first = error.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "(top)"
-        raise FormatError(f"{path}: {where}: {first['msg']}") from None
+        raise FormatError(f"{path}: {validation_line(error)}") from None
 
 
 def write_homography_file(path: Path, content: HomographyFile) -> None:

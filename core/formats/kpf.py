@@ -75,7 +75,10 @@ def read_geom(path: Path) -> dict[int, BoxTrack]:
         where = f"{path} line {number}"
         ids.append(int(id1.group(1)))
         frames.append(frame_number(int(ts0.group(1)), f"{where} ts0"))
-        box = [float(g) for g in g0.groups()]
+        try:
+            box = [float(g) for g in g0.groups()]
+        except ValueError:
+            box = [math.nan]
         if not all(math.isfinite(v) for v in box):
             raise FormatError(f"{where}: g0 is not four finite numbers")
         boxes.append(box)
@@ -114,7 +117,7 @@ def read_types(path: Path) -> dict[int, str]:
         try:
             cset = record["cset3"]
             types[int(record["id1"])] = max(cset, key=cset.get)
-        except (KeyError, TypeError, ValueError):
+        except (KeyError, TypeError, ValueError, OverflowError):
             raise FormatError(f"{path} line {number}: types record without id1 and cset3") from None
     return types
 
@@ -138,7 +141,7 @@ def read_activities(path: Path) -> list[Activity]:
             names = record["act2"]
             name = canonical(max(names, key=names.get))
             activity_id = int(record["id2"])
-        except (KeyError, TypeError, ValueError):
+        except (KeyError, TypeError, ValueError, OverflowError):
             raise FormatError(f"{where}: activity without act2 and id2") from None
         start, end = _span(record.get("timespan"), where)
         actors = []

@@ -1,7 +1,9 @@
-"""Reading a text input file (a config, a camera, annotations) with the one-line errors users
-get for every kind of file: missing, a directory, unreadable, not UTF-8."""
+"""Reading a text input file (a config, a camera, annotations, JSON) with the one-line errors
+users get for every kind of file: missing, a directory, unreadable, not UTF-8, malformed."""
 
+import json
 from pathlib import Path
+from typing import Any
 
 from traffic3d.core.errors import FormatError, Traffic3dError
 
@@ -20,3 +22,19 @@ def read_text(path: Path, what: str, error: type[Traffic3dError] = FormatError) 
         raise error(f"{what} file {path}: not UTF-8 text (byte {exc.start})") from None
     except OSError as exc:
         raise error(f"{what} file {path} cannot be read ({exc.strerror or exc})") from None
+
+
+def _no_constant(name: str) -> None:
+    raise ValueError(f"{name} is not a JSON number")
+
+
+def read_json(path: Path, what: str, error: type[Traffic3dError] = FormatError) -> Any:
+    """The JSON of the `what` file at `path`, strictly: NaN and Infinity (which Python's json
+    module accepts) are errors too, with the line."""
+    text = read_text(path, what, error)
+    try:
+        return json.loads(text, parse_constant=_no_constant)
+    except json.JSONDecodeError as exc:
+        raise error(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
+    except ValueError as exc:
+        raise error(f"{path}: {exc}") from None

@@ -78,7 +78,11 @@ class Camera:
                 raise CalibrationError(f"camera {name} holds a non-finite value")
         if K[2, 2] == 0 or K[0, 0] <= 0 or K[1, 1] <= 0 or K[1, 0] or K[2, 0] or K[2, 1]:
             raise CalibrationError("K must be upper triangular with positive focal lengths")
-        if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+        if (
+            np.abs(R).max() > 1 + 1e-6
+            or not np.allclose(R @ R.T, np.eye(3), atol=1e-6)
+            or np.linalg.det(R) < 0
+        ):
             raise CalibrationError("R is not a rotation (orthonormal with determinant +1)")
         object.__setattr__(self, "K", K / K[2, 2])
         object.__setattr__(self, "R", R)

@@ -34,7 +34,8 @@ class Homography:
         matrix = np.asarray(self.matrix, dtype=np.float64)
         if matrix.shape != (3, 3) or not np.isfinite(matrix).all():
             raise CalibrationError(f"a homography is a finite 3x3 matrix, not {matrix.tolist()}")
-        if abs(np.linalg.det(matrix)) < 1e-12 * np.abs(matrix).max() ** 3:
+        largest = np.abs(matrix).max()
+        if largest == 0 or abs(np.linalg.det(matrix / largest)) < 1e-12:
             raise CalibrationError("the homography is singular: it maps the image onto a line")
         if not (self.units_per_m > 0 and np.isfinite(self.units_per_m)):
             raise CalibrationError(f"units_per_m must be a positive number, not {self.units_per_m}")

@@ -72,12 +72,12 @@ def slope_velocity(samples: deque, window_s: float) -> tuple[float, float] | Non
 
 
 def spectral_norms(matrices: np.ndarray) -> np.ndarray:
-    """The largest singular value of each 2x2 matrix (N x 2 x 2), in closed form."""
+    """The largest singular value of each 2x2 matrix (N x 2 x 2), in closed form: the mean of
+    the norms of its conformal and anti-conformal parts (no cancellation, unlike the
+    eigenvalues of M^T M)."""
     a, b = matrices[:, 0, 0], matrices[:, 0, 1]
     c, d = matrices[:, 1, 0], matrices[:, 1, 1]
-    half = (a * a + b * b + c * c + d * d) / 2
-    det = a * d - b * c
-    return np.sqrt(half + np.sqrt(np.maximum(half * half - det * det, 0.0)))
+    return (np.hypot(a + d, b - c) + np.hypot(a - d, b + c)) / 2
 
 
 def forget_stale(memory: dict[int, PositionHistory], now_s: float, horizon_s: float) -> None:

@@ -7,15 +7,15 @@
 Frames are converted to the project's 0-based frames here and nowhere else.
 """
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from traffic3d.core.errors import FormatError
+from traffic3d.core.errors import FormatError, validation_line
 from traffic3d.core.formats.camera_yaml import ImageSize
 from traffic3d.core.formats.frame_numbers import MAX_FRAME
 from traffic3d.core.formats.homography_yaml import HomographyFile, Obtained
+from traffic3d.core.formats.text_file import read_json, read_text
 
 Box = tuple[float, float, float, float]
 
@@ -75,10 +75,7 @@ def _number(path: Path, line_no: int, text: str, value: str) -> float:
 def read_ground_truth(path: Path) -> dict[int, dict[int, Box]]:
     """gt.txt as {vehicle id: {frame (0-based): (x1, y1, x2, y2)}}."""
     out: dict[int, dict[int, Box]] = {}
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise FormatError(f"{path}: cannot read the ground truth: {error}") from None
+    text = read_text(path, "ground-truth")
     for line_no, line in enumerate(text.splitlines(), 1):
         if not line.strip():
             continue
@@ -97,7 +94,7 @@ def read_ground_truth(path: Path) -> dict[int, dict[int, Box]]:
 def last_frame(path: Path) -> int:
     """The largest 0-based frame named in a MOT-columns file (det.txt or gt.txt), -1 if empty."""
     last = 0
-    for line_no, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+    for line_no, line in enumerate(read_text(path, "MOT").splitlines(), 1):
         if line.strip():
             frame = _number(path, line_no, line, line.replace(",", " ").split()[0])
             if not (1 <= frame <= MAX_FRAME):
@@ -108,10 +105,7 @@ def last_frame(path: Path) -> int:
 
 def read_cameras(path: Path, width_px: int, height_px: int) -> dict[str, HomographyFile]:
     """cameras.json as one homography file per camera (an image of width_px x height_px)."""
-    try:
-        raw = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise FormatError(f"{path}: cannot read the cameras: {error}") from None
+    raw = read_json(path, "cameras")
     if not isinstance(raw, dict):
         raise FormatError(f"{path}: expected a mapping from camera id to its homography")
     out = {}
@@ -125,5 +119,5 @@ def read_cameras(path: Path, width_px: int, height_px: int) -> dict[str, Homogra
                 obtained=Obtained(method="homography", source=f"{path} ({camera})"),
             )
         except (KeyError, TypeError, ValueError) as error:
-            raise FormatError(f"{path}: camera {camera}: {str(error).splitlines()[0]}") from None
+            raise FormatError(f"{path}: camera {camera}: {validation_line(error)}") from None
     return out

@@ -14,7 +14,8 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from traffic3d.core import __version__
-from traffic3d.core.errors import FormatError
+from traffic3d.core.errors import FormatError, validation_line
+from traffic3d.core.formats.text_file import read_json
 from traffic3d.schemas import SCHEMA_VERSION
 
 MANIFEST = "manifest.json"
@@ -36,6 +37,7 @@ class PluginEntry(BaseModel):
 
 
 class SourceEntry(BaseModel):
+    model_config = ConfigDict(allow_inf_nan=False)
     description: str
     fps: float
     width_px: int
@@ -44,7 +46,7 @@ class SourceEntry(BaseModel):
 
 
 class Manifest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     traffic3d_version: str = __version__
     schema_version: int = SCHEMA_VERSION
     config: dict[str, Any]
@@ -87,14 +89,7 @@ def read_manifest(run_dir: Path) -> Manifest:
     path = run_dir / MANIFEST
     if not path.is_file():
         raise FormatError(f"{run_dir} is not a run directory (no {MANIFEST})")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise FormatError(f"{path}: malformed JSON at line {exc.lineno}") from None
-    except UnicodeDecodeError as exc:
-        raise FormatError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    except OSError as exc:
-        raise FormatError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    data = read_json(path, "manifest")
     if not isinstance(data, dict):
         raise FormatError(f"{path}: expected a JSON object")
     version = data.get("schema_version")
@@ -111,5 +106,4 @@ def read_manifest(run_dir: Path) -> Manifest:
     try:
         return Manifest.model_validate(data)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        raise FormatError(f"{path}: {'.'.join(map(str, first['loc']))}: {first['msg']}") from None
+        raise FormatError(f"{path}: {validation_line(exc)}") from None

@@ -23,7 +23,7 @@ road grid and the segments over a frame.
 """
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import cv2
 import numpy as np
@@ -31,28 +31,32 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from scipy.optimize import brentq
 
-from traffic3d.core.errors import CalibrationError, ConfigError, SourceError
+from traffic3d.core.errors import CalibrationError, ConfigError, SourceError, validation_line
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.formats.text_file import read_text
 from traffic3d.core.geometry.calibration import KnownDistance, camera_from_vanishing_points
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.geometry.vanishing import vanishing_point
 
-Segment = tuple[float, float, float, float]
-Point = tuple[float, float]
+Pixel = Annotated[
+    float, Field(ge=-1e6, le=1e6, description="a pixel coordinate (beyond a million is damage)")
+]
+Segment = tuple[Pixel, Pixel, Pixel, Pixel]
+Point = tuple[Pixel, Pixel]
+Metres = Annotated[float, Field(gt=0, le=1e5)]
 
 
 class ImageSize(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    width_px: int = Field(gt=0)
-    height_px: int = Field(gt=0)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    width_px: int = Field(gt=0, le=100_000)
+    height_px: int = Field(gt=0, le=100_000)
 
 
 class Scale(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    distance_m: float | None = Field(None, gt=0)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    distance_m: Metres | None = None
     points_px: tuple[Point, Point] | None = None
-    camera_height_m: float | None = Field(None, gt=0)
+    camera_height_m: Metres | None = None
     note: str = ""
 
     @model_validator(mode="after")
@@ -64,9 +68,9 @@ class Scale(BaseModel):
 
 
 class Check(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     name: str
-    distance_m: float = Field(gt=0)
+    distance_m: Metres
     points_px: tuple[Point, Point]
 
 
@@ -74,14 +78,14 @@ class KnownAcross(BaseModel):
     """A known distance across the road: fixes the focal length when the across lines are too
     close to parallel in the image for their vanishing point to be found."""
 
-    model_config = ConfigDict(extra="forbid")
-    distance_m: float = Field(gt=0)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    distance_m: Metres
     points_px: tuple[Point, Point]
     note: str = ""
 
 
 class LinesFile(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     image: ImageSize
     principal_point_px: Point | None = None
     along: list[Segment] = Field(min_length=2)
@@ -100,8 +104,7 @@ def read_lines(path: Path) -> LinesFile:
     except yaml.YAMLError as exc:
         raise ConfigError(f"lines file {path}: malformed YAML: {str(exc).splitlines()[0]}") from None
     except ValidationError as exc:
-        first = exc.errors()[0]
-        raise ConfigError(f"lines file {path}: {'.'.join(map(str, first['loc']))}: {first['msg']}") from None
+        raise ConfigError(f"lines file {path}: {validation_line(exc)}") from None
 
 
 def _across_on_horizon(u: np.ndarray, direction: np.ndarray, p: np.ndarray, focal: float) -> np.ndarray:
@@ -119,6 +122,19 @@ def _across_on_horizon(u: np.ndarray, direction: np.ndarray, p: np.ndarray, foca
 
 
 def calibrate(lines: LinesFile) -> tuple[Camera, dict]:
+    """The camera the labelled lines give, and the report of residuals; CalibrationError when
+    they give none (parallel vanishing points, degenerate segments)."""
+    try:
+        camera, report = _calibrate(lines)
+    except np.linalg.LinAlgError as exc:
+        raise CalibrationError(f"the labelled lines are degenerate ({exc})") from None
+    values = [camera.K, camera.R, camera.t, camera.distortion]
+    if not all(np.all(np.isfinite(v)) for v in values):
+        raise CalibrationError("the labelled lines give no finite camera (degenerate segments?)")
+    return camera, report
+
+
+def _calibrate(lines: LinesFile) -> tuple[Camera, dict]:
     u = vanishing_point(np.array(lines.along))
     v = vanishing_point(np.array(lines.across))
     scale = lines.scale
