@@ -68,7 +68,14 @@ class Yolox:
                 f"detector.yolox.model {path} does not exist; fetch one with: traffic3d models fetch yolox-nano"
             )
         self.session = open_session(path, config.threads)
-        self.input_name = self.session.get_inputs()[0].name
+        model_input = self.session.get_inputs()[0]
+        self.input_name = model_input.name
+        side = [d for d in model_input.shape[2:] if isinstance(d, int)]
+        if side and any(d != config.input_size for d in side):
+            raise ConfigError(
+                f"detector.yolox.input_size {config.input_size}: the model {path} takes "
+                f"{'x'.join(map(str, model_input.shape[2:]))} inputs; set input_size to {side[0]}"
+            )
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
