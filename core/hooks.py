@@ -41,13 +41,16 @@ class StreamInfo:
 
 @hookspec
 def traffic3d_stream_start(stream: StreamInfo) -> None:
-    """Called once for every plugin of the run, before its stage sees the first frame.
+    """Called once for every plugin of the run, before its stage sees the first frame; returns
+    nothing. A plugin that cannot work on this stream (a camera of another image size) raises
+    ConfigError here, before any frame is read.
 
     Stateful plugins reset here. A resumed run starts each stage again: the tracker and later
     stages are replayed from the logged frames. The detector starts fresh, and is shown again the
     frames before the resume point that its class attribute `resume_warmup_frames` asks for
     (absent: none; None: every frame from the stream's start, for a model such as a background
-    that remembers all it saw), in the worker layout of the first part, its output dropped.
+    that remembers all it saw; or a function of the plugin's settings giving either), in the
+    worker layout of the first part, its output dropped.
     """
 
 

@@ -60,6 +60,12 @@ class Yolox:
     name = "yolox"
     config_model = YoloxConfig
 
+    @staticmethod
+    def resume_warmup_frames(config: YoloxConfig) -> int | None:
+        """Boxes alone remember nothing; foreground outlines come from a background model that
+        remembers every frame it saw, so a resume shows it the whole stream again."""
+        return None if config.outlines == "foreground" else 0
+
     def __init__(self, config: YoloxConfig):
         self.config = config
         path = config.model or model_path(config.model_name)

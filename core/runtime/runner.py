@@ -252,7 +252,10 @@ def _run_source(
 
 def warmup_frames(loaded: LoadedConfig) -> int | None:
     """How many frames before a resume point the run's detector must see again (None: all)."""
-    counts = [getattr(c.spec.cls, "resume_warmup_frames", 0) for c in loaded.for_stage(DETECTOR)]
+    counts = []
+    for chosen in loaded.for_stage(DETECTOR):
+        value = getattr(chosen.spec.cls, "resume_warmup_frames", 0)
+        counts.append(value(chosen.settings) if callable(value) else value)
     if any(n is None for n in counts):
         return None
     return max((int(n) for n in counts), default=0)

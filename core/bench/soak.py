@@ -1,0 +1,111 @@
+"""`traffic3d bench soak`: hours of synthetic stream through a full chain at full speed, and how
+the process's memory grows per hour of video.
+
+The stream is the synthetic pattern (squares that cross the frame and come round again, so
+tracks are born and die all the time), run as a user runs it, a `traffic3d run` process, through
+bgsub, the IoU tracker, the homography projector and the kinematic, stationary and collision
+event detectors, with every log written. The process's resident memory is sampled with the
+frame it has reached; the slope of a least-squares line through the samples of the second half
+(after the first half has warmed every cache and buffer) is the growth per hour of video.
+The target is flat: under 1 MB per hour.
+"""
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+
+def _rss_mb(pid: int) -> float | None:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
+def _committed(run_dir: Path) -> int | None:
+    try:
+        return json.loads((run_dir / "manifest.json").read_text()).get("committed_frame")
+    except (OSError, ValueError):
+        return None
+
+
+def soak_config(run_dir: Path, frames: int, fps: float, homography: Path) -> dict:
+    return {
+        "source": {
+            "kind": "synthetic",
+            "frames": frames,
+            "fps": fps,
+            "width_px": 320,
+            "height_px": 240,
+            "objects": 4,
+        },
+        "detector": {"plugin": "bgsub", "bgsub": {"warmup_frames": 20, "min_area_px": 60}},
+        "tracker": {"plugin": "iou"},
+        "projector": {
+            "plugin": "homography",
+            "homography": {"homography": str(homography), "velocity": "positions"},
+        },
+        "events": {"plugins": ["kinematic", "stationary", "collision"]},
+        "output": {"dir": str(run_dir), "batch_frames": 64},
+    }
+
+
+def bench_soak(out: Path, hours: float = 2.0, fps: float = 10.0, sample_s: float = 0.5) -> dict:
+    out = out.resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    homography = out / "homography.yaml"
+    homography.write_text(
+        "image_to_road: [[0.1, 0, 0], [0, -0.1, 24], [0, 0, 1]]\nimage: {width_px: 320, height_px: 240}\n"
+    )
+    frames = round(hours * 3600 * fps)
+    config = out / "soak.yaml"
+    run_dir = out / "run"
+    config.write_text(yaml.safe_dump(soak_config(run_dir, frames, fps, homography)))
+    started = time.perf_counter()
+    process = subprocess.Popen(
+        [sys.executable, "-m", "traffic3d.core.cli", "run", str(config), "-q", "--force"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    samples: list[tuple[float, float]] = []  # (video hours reached, RSS MB)
+    while process.poll() is None:
+        time.sleep(sample_s)
+        rss, frame = _rss_mb(process.pid), _committed(run_dir)
+        if rss is not None and frame is not None:
+            samples.append(((frame + 1) / fps / 3600.0, rss))
+    _, stderr = process.communicate()
+    seconds = time.perf_counter() - started
+    if process.returncode != 0:
+        raise RuntimeError(f"bench soak: the run failed: {stderr.strip()[-300:]}")
+    hours_at, rss_at = np.array(samples).T
+    second_half = hours_at >= hours_at.max() / 2
+    slope, _ = np.polyfit(hours_at[second_half], rss_at[second_half], 1)
+    residual = rss_at[second_half] - np.polyval(
+        np.polyfit(hours_at[second_half], rss_at[second_half], 1), hours_at[second_half]
+    )
+    report = {
+        "video_hours": hours,
+        "frames": frames,
+        "fps_of_video": fps,
+        "wall_s": round(seconds, 1),
+        "frames_per_s": round(frames / seconds, 1),
+        "samples": len(samples),
+        "rss_mb_first": round(float(rss_at[0]), 1),
+        "rss_mb_at_half": round(float(rss_at[second_half][0]), 1),
+        "rss_mb_last": round(float(rss_at[-1]), 1),
+        "rss_mb_peak": round(float(rss_at.max()), 1),
+        "rss_slope_mb_per_video_hour": round(float(slope), 3),
+        "rss_noise_mb": round(float(residual.std()), 3),
+        "target_mb_per_hour": 1.0,
+    }
+    (out / "soak.json").write_text(json.dumps(report, indent=2))
+    return report
