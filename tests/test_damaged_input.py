@@ -41,7 +41,9 @@ def test_a_video_cut_in_half_warns_with_both_counts_and_records_the_gap(shared, 
 def test_garbage_inside_a_video_warns_and_its_frames_never_repeat(shared, tmp_path):
     data = bytearray((shared / MOTORWAY).read_bytes())
     middle = len(data) // 2
-    data[middle : middle + 20_000] = np.random.default_rng(1).integers(0, 256, 20_000, dtype=np.uint8).tobytes()
+    data[middle : middle + 20_000] = (
+        np.random.default_rng(1).integers(0, 256, 20_000, dtype=np.uint8).tobytes()
+    )
     damaged = tmp_path / "damaged.avi"
     damaged.write_bytes(bytes(data))
     with pytest.warns(Traffic3dWarning, match="cut or damaged"):
@@ -57,9 +59,11 @@ def test_a_damaged_jpeg_is_named_with_its_frame(tmp_path):
         cv2.imwrite(str(tmp_path / f"{i:03d}.jpg"), image)
     data = (tmp_path / "001.jpg").read_bytes()
     (tmp_path / "001.jpg").write_bytes(data[: len(data) // 2])
-    with open_source(ImagesSourceConfig(kind="images", path=tmp_path)) as source:
-        with pytest.warns(Traffic3dWarning, match=r"001\.jpg \(frame 1\) is damaged"):
-            assert len(list(source.frames())) == 2
+    with (
+        open_source(ImagesSourceConfig(kind="images", path=tmp_path)) as source,
+        pytest.warns(Traffic3dWarning, match=r"001\.jpg \(frame 1\) is damaged"),
+    ):
+        assert len(list(source.frames())) == 2
 
 
 @pytest.mark.parametrize(
