@@ -146,15 +146,11 @@ def bench_kill(shared: Path, out: Path, kills: int = 6, seed: int = 0) -> dict:
         slug = name.replace(" ", "-")
         path = out / f"{slug}.yaml"
         path.write_text(yaml.safe_dump(config))
-        t0 = time.perf_counter()
-        reference_run = _cli("run", path, "-o", out / f"{slug}-reference", "-q", "--force")
-        _, stderr = reference_run.communicate()
-        if reference_run.returncode != 0:
-            raise RuntimeError(f"bench kill: the reference run of {name} failed: {stderr.strip()}")
-        reference_s = time.perf_counter() - t0
+        begun_s, reference_s = _reference_run(path, out / f"{slug}-reference", name)
         reference = _logs(out / f"{slug}-reference")
         case = {
             "reference_s": round(reference_s, 2),
+            "begun_s": round(begun_s, 2),
             "kills": 0,
             "resumes": 0,
             "identical": 0,
@@ -163,13 +159,14 @@ def bench_kill(shared: Path, out: Path, kills: int = 6, seed: int = 0) -> dict:
         }
         for k in range(kills):
             run_dir = out / f"{slug}-killed-{k}"
-            killed, children = _kill_after(
-                _cli("run", path, "-o", run_dir, "-q", "--force"), float(rng.uniform(0.2, 0.95)) * reference_s
-            )
+            # most kills land while frames flow, one in eight while the run is still starting
+            early = rng.random() < 0.125
+            delay_s = rng.uniform(0.1, begun_s) if early else rng.uniform(begun_s, 0.97 * reference_s)
+            killed, children = _kill_after(_cli("run", path, "-o", run_dir, "-q", "--force"), float(delay_s))
             case["kills"] += killed
             if rng.random() < 0.5 and (run_dir / "manifest.json").exists() and killed:
                 again, more = _kill_after(
-                    _cli("run", "--resume", run_dir, "-q"), float(rng.uniform(0.3, 0.9)) * reference_s
+                    _cli("run", "--resume", run_dir, "-q"), float(rng.uniform(begun_s, 0.97 * reference_s))
                 )
                 case["kills"] += again
                 children |= more
@@ -206,6 +203,23 @@ def bench_kill(shared: Path, out: Path, kills: int = 6, seed: int = 0) -> dict:
     report["seconds"] = round(time.perf_counter() - started, 1)
     (out / "kill.json").write_text(json.dumps(report, indent=2))
     return report
+
+
+def _reference_run(config: Path, run_dir: Path, name: str) -> tuple[float, float]:
+    """Run once uninterrupted; the seconds until its manifest appeared (the run has begun) and
+    until it ended."""
+    t0 = time.perf_counter()
+    process = _cli("run", config, "-o", run_dir, "-q", "--force")
+    begun_s = None
+    while process.poll() is None:
+        if begun_s is None and (run_dir / "manifest.json").exists():
+            begun_s = time.perf_counter() - t0
+        time.sleep(0.01)
+    _, stderr = process.communicate()
+    if process.returncode != 0:
+        raise RuntimeError(f"bench kill: the reference run of {name} failed: {stderr.strip()}")
+    ended_s = time.perf_counter() - t0
+    return begun_s or 0.5 * ended_s, ended_s
 
 
 def _orphans(children: set[int], wait_s: float = 10.0) -> set[int]:
