@@ -1,220 +1,525 @@
-"""`collision`: predicted collisions between vehicles on the road plane (Yu et al., DESIGN.md §3).
+"""`collision`: near misses warned before contact, and collisions decided on evidence of contact.
 
-Every frame, each vehicle's footprint quadrangle is moved along its ground velocity at constant
-speed, shape kept, over `horizon_s`; for each pair that is closing in, the first predicted time
-at which the two quadrangles come within `contact_margin_m` is its time to contact. A pair whose
-contact is predicted on `confirm_frames` consecutive frames, within `ttc_max_s`, becomes one
-`vehicle_collision` event naming both tracks, from the first warning to the predicted contact,
-with the time to contact and a score that rises as contact nears. A vehicle without a fitted
-footprint gets a default-sized rectangle along its heading.
+Two event types, each on its own evidence (DESIGN.md §3 for the paper's rule):
 
-Only states that describe one vehicle whose motion is measured are predicted; the others are
-left out of the frame's pairs (they say nothing about a collision either way):
-* no ground velocity yet (a new track): unknown motion, not a vehicle at rest;
-* faster than `max_speed_mps`;
-* a footprint longer or wider than any road vehicle (`max_length_m`, `max_width_m`): two
-  vehicles merged into one blob, or a segmentation artefact;
-* a velocity that moved, within the last `accel_span_s`, further than tyres allow over that
-  span (`max_accel_mps2`, about 1 g): the box is jumping, and its velocity is not the vehicle's.
+* `vehicle_near_miss`, a warning. Either the two footprints, each moved along its velocity at
+  constant speed, come within `contact_margin_m` in under `ttc_max_s` (time to contact) while
+  closing faster than `near_miss_closing_mps`, on `confirm_frames` frames running; or one vehicle
+  enters the road area the other left less than `pet_max_s` ago, their paths crossing at
+  `crossing_angle_min_deg` or more (post-encroachment time: crossing traffic that passes just
+  behind, which no constant-velocity prediction sees). 1.5 s is the threshold of serious
+  conflicts in both measures' literature (Hayward 1972; Allen et al. 1978; FHWA's SSAM).
+  Closing slower than 2.5 m/s (9 km/h) is below the speeds bumpers are built to take undamaged
+  (4-8 km/h: ECE R42, 49 CFR 581) plus speed noise: a queue closing up, not a conflict.
+* `vehicle_collision`, contact, then evidence of it. Contact is the current footprints (not
+  predicted ones) within `contact_margin_m` plus twice their combined position uncertainty,
+  both velocities measured and closing faster than `impact_closing_mps`; or, since boxes merge
+  before footprints touch, a contact predicted within `merge_ttc_s` on a prediction that has
+  held, followed by one track ending where the other goes on. The evidence, within
+  `impulse_window_s`: both vehicles come to rest; or the velocity of either changes by more than
+  `impulse_dv_mps` faster than tyres allow (`max_accel_mps2`, about 1 g: only an impact does
+  that) and stays changed; or, when the boxes merged (whose velocity jumps as the box grows over
+  both), the one that goes on has left its velocity before the contact by `impulse_dv_mps` for
+  good. A change is measured only from a velocity that had held steady (a young track's is still
+  converging). The event runs from the pair's first warning, or the prediction horizon before
+  the contact, to the contact; it is reported when the evidence arrives, with that latency.
+
+`rule: paper` keeps the paper's rule instead, which the paper evaluated: a predicted contact
+within `ttc_max_s`, closing faster than `min_closing_speed_mps`, is a `vehicle_collision`.
+
+A vehicle at rest takes part with its footprint: the fitted one, else a default rectangle along
+the heading of its last motion, else a default square (the box alone says no more). Left out of
+the frame: states faster than `max_speed_mps` and footprints no single road vehicle has
+(`max_length_m`, `max_width_m`: merged blobs); left out of predictions and contacts: velocities
+not measured yet, and velocities that swing further than tyres allow within `accel_span_s` (a
+jumping box). Pairs are found with one vectorised distance test per frame; only pairs within
+reach of each other are examined.
 """
 
 import math
 from collections import deque
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from traffic3d.core.actev.names import COLLISION
-from traffic3d.core.geometry.polygons import box_footprint, polygon_distance, polygon_distances
+from traffic3d.core.actev.names import COLLISION, NEAR_MISS
+from traffic3d.core.geometry.polygons import box_footprint, polygon_distance
 from traffic3d.core.hooks import hookimpl
+from traffic3d.core.kinematics.conflicts import crossing_angle_rad, post_encroachment_time, time_to_contact
 from traffic3d.schemas import Event, FrameMeta, GroundState
+
+REST, IMPULSE, MERGE = 1.0, 2.0, 3.0  # the evidence of contact, in the event's attributes
+IMPULSE_FRAMES = 3  # frames a velocity change must hold to be an impulse
+SETTLED_S = 0.5  # how long a velocity must have held to be the one a change is measured from
 
 
 class CollisionConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    horizon_s: float = Field(2.0, gt=0, description="how far ahead motion is predicted")
-    step_s: float = Field(0.05, gt=0, description="time step of the prediction")
-    ttc_max_s: float = Field(1.5, gt=0, description="warn when contact is predicted sooner than this")
-    contact_margin_m: float = Field(0.1, ge=0, description="footprints closer than this are in contact")
-    confirm_frames: int = Field(3, ge=1, description="consecutive frames a prediction must hold")
-    min_closing_speed_mps: float = Field(
-        0.5, ge=0, description="pairs closing slower than this are not warned"
+    rule: Literal["contact", "paper"] = Field(
+        "contact",
+        description="contact: near misses and collisions apart; paper: a predicted contact is a collision",
     )
+    horizon_s: float = Field(2.0, gt=0, le=30, description="how far ahead motion is predicted")
+    step_s: float = Field(0.05, gt=0, description="time step of the prediction")
+    ttc_max_s: float = Field(1.5, gt=0, description="a predicted contact sooner than this is a conflict")
+    pet_max_s: float = Field(
+        1.5, ge=0, description="entering where another vehicle was this recently is a conflict"
+    )
+    crossing_angle_min_deg: float = Field(
+        30.0, ge=0, le=90, description="paths crossing at less are following or passing"
+    )
+    contact_margin_m: float = Field(0.1, ge=0, description="footprints closer than this are in contact")
+    confirm_frames: int = Field(3, ge=1, description="consecutive frames a predicted contact must hold")
+    min_closing_speed_mps: float = Field(
+        0.5, ge=0, description="rule paper: pairs closing slower are not warned"
+    )
+    near_miss_closing_mps: float = Field(
+        2.5, ge=0, description="a conflict closing slower is not a near miss"
+    )
+    impact_closing_mps: float = Field(
+        2.5, ge=0, description="a contact closing slower is a touch, not a collision"
+    )
+    merge_ttc_s: float = Field(
+        0.5,
+        ge=0,
+        description="a contact predicted this soon, then one box swallowing the other, is a contact",
+    )
+    merge_wait_s: float = Field(
+        0.5, ge=0, description="how long after the predicted contact the merge may come"
+    )
+    impulse_window_s: float = Field(3.0, gt=0, description="how long after contact its evidence may come")
+    impulse_dv_mps: float = Field(2.0, gt=0, description="the least velocity change an impact gives")
+    rest_speed_mps: float = Field(0.5, ge=0, description="slower than this is at rest")
     max_speed_mps: float = Field(
         60.0, gt=0, description="faster than 216 km/h is a tracking artefact, not a vehicle"
     )
     max_length_m: float = Field(
-        25.0, gt=0, description="longer footprints are not one vehicle (the longest road trains: 25.25 m)"
+        25.0, gt=0, description="longer footprints are not one vehicle (road trains: 25.25 m)"
     )
     max_width_m: float = Field(
         3.0, gt=0, description="wider footprints are not one vehicle (legal width 2.55-2.6 m)"
     )
     max_accel_mps2: float = Field(
-        9.81, gt=0, description="tyre friction (about 1 g) bounds a vehicle's acceleration before impact"
+        9.81, gt=0, description="tyre friction (about 1 g) bounds a vehicle's acceleration"
     )
     accel_span_s: float = Field(
         0.25, gt=0, description="span the acceleration check compares velocities over"
     )
+    heading_min_speed_mps: float = Field(1.0, ge=0, description="slower, the direction of motion is not kept")
     default_length_m: float = Field(4.5, gt=0, description="footprint length when none was fitted")
     default_width_m: float = Field(1.8, gt=0, description="footprint width when none was fitted")
 
 
-def time_to_contact(
-    a: np.ndarray, va: np.ndarray, b: np.ndarray, vb: np.ndarray, config: CollisionConfig
-) -> float | None:
-    """First predicted time two moving footprints come within the contact margin, or None."""
-    reach = np.linalg.norm(a.mean(0) - b.mean(0)) - (_radius(a) + _radius(b))
-    relative = np.linalg.norm(va - vb)
-    if reach > relative * config.horizon_s + config.contact_margin_m:
-        return None  # cannot meet within the horizon
-    taus = np.arange(0.0, config.horizon_s + 1e-9, config.step_s)
-    shift = (vb - va)[None, None, :] * taus[:, None, None]  # b as seen from a, at every step
-    near = polygon_distances(np.broadcast_to(a, (len(taus), *a.shape)), b[None] + shift)
-    hits = np.flatnonzero(near <= config.contact_margin_m)
-    return float(taus[hits[0]]) if len(hits) else None
+class _Vehicle:
+    """What the plugin remembers of one track: its recent footprints and velocities."""
+
+    __slots__ = ("heading_rad", "history", "last_s", "velocities")
+
+    def __init__(self) -> None:
+        self.history: deque[tuple[float, np.ndarray]] = deque()  # (time, footprint)
+        self.velocities: deque[tuple[float, np.ndarray]] = deque()  # (time, measured velocity)
+        self.heading_rad: float | None = None
+        self.last_s = -math.inf
 
 
-def _extent(footprint: np.ndarray) -> tuple[float, float]:
-    """(length, width) of a footprint quadrangle: its longer and shorter side."""
-    sides = np.linalg.norm(np.roll(footprint, -1, axis=0) - footprint, axis=1)
-    return float(sides.max()), float(sides.min())
+class _Shape:
+    """One vehicle in this frame: footprint, velocity (None: not measured), and whether its
+    velocity may be used for a prediction."""
 
+    __slots__ = ("footprint", "heading_rad", "predictable", "sigma_m", "velocity")
 
-def _radius(footprint: np.ndarray) -> float:
-    return float(np.linalg.norm(footprint - footprint.mean(0), axis=1).max())
+    def __init__(self, footprint, velocity, predictable, heading_rad, sigma_m) -> None:
+        self.footprint, self.velocity, self.predictable = footprint, velocity, predictable
+        self.heading_rad, self.sigma_m = heading_rad, sigma_m
 
 
 class _Pair:
-    __slots__ = ("closing_mps", "first_frame", "last_frame", "reported", "streak", "ttc_s")
+    __slots__ = (
+        "closing_mps",
+        "contact",
+        "first_frame",
+        "imminent",
+        "merged",
+        "near_miss",
+        "reported",
+        "streak",
+        "ttc_s",
+    )
 
     def __init__(self, frame: int):
-        self.first_frame = frame
-        self.last_frame = frame
+        self.first_frame = frame  # of the first warning
         self.streak = 0
         self.ttc_s = math.inf
         self.closing_mps = 0.0
-        self.reported = False
+        self.near_miss = False  # a near miss reported
+        self.reported = False  # a collision reported
+        self.contact: tuple[int, float, float, np.ndarray | None, np.ndarray | None] | None = None
+        # (frame, time, closing speed, velocity of each at contact)
+        self.imminent: tuple[int, float, float, np.ndarray | None, np.ndarray | None] | None = None
+        # the same, of a contact predicted within merge_ttc_s
+        self.merged = False  # the contact is inferred from the boxes merging
 
 
 class CollisionEvents:
-    """Pairs of vehicles predicted to collide, warned before contact."""
+    """Near misses and collisions between pairs of vehicles."""
 
     name = "collision"
     config_model = CollisionConfig
 
     def __init__(self, config: CollisionConfig):
         self.config = config
-        self.pairs: dict[tuple[int, int], _Pair] = {}
         self.fps = 30.0
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
-        self.pairs = {}
-        self.first_gap: dict[tuple[int, int], float] = {}
-        self.velocities: dict[int, deque[tuple[float, np.ndarray]]] = {}
         self.fps = stream.fps
-
-    def _shape(self, s: GroundState, now_s: float) -> tuple[np.ndarray, np.ndarray] | None:
-        """The state's footprint and velocity, or None when it cannot be predicted (see above)."""
-        c = self.config
-        if s.vx_mps is None or s.vy_mps is None:
-            return None
-        velocity = np.array([s.vx_mps, s.vy_mps])
-        if float(np.hypot(*velocity)) > c.max_speed_mps or not self._accel_plausible(
-            s.track_id, now_s, velocity
-        ):
-            return None
-        if s.footprint_m is not None:
-            footprint = np.array(s.footprint_m)
-            length, width = _extent(footprint)
-            return (footprint, velocity) if length <= c.max_length_m and width <= c.max_width_m else None
-        if s.heading_rad is None:
-            return None
-        centre = np.array([s.x_m, s.y_m])
-        return box_footprint(centre, s.heading_rad, c.default_length_m, c.default_width_m), velocity
-
-    def _accel_plausible(self, track_id: int, now_s: float, velocity: np.ndarray) -> bool:
-        """Whether every velocity of the last `accel_span_s` is within reach of this one at
-        `max_accel_mps2` (a jumping box swings its velocity faster than any vehicle can)."""
-        c = self.config
-        history = self.velocities.setdefault(track_id, deque())
-        history.append((now_s, velocity))
-        while now_s - history[0][0] > c.accel_span_s:
-            history.popleft()
-        change = max(float(np.linalg.norm(velocity - v)) for _, v in history)
-        return change <= c.max_accel_mps2 * c.accel_span_s
+        self.vehicles: dict[int, _Vehicle] = {}
+        self.pairs: dict[tuple[int, int], _Pair] = {}
+        self.first_gap: dict[tuple[int, int], float] = {}
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
-        shapes = {}
-        for s in states:
-            if s.valid:
-                shape = self._shape(s, frame.timestamp_s)
-                if shape is not None:
-                    shapes[s.track_id] = shape
-        gone = [k for k, h in self.velocities.items() if frame.timestamp_s - h[-1][0] > self.config.horizon_s]
-        if gone:
-            for track_id in gone:
-                del self.velocities[track_id]  # a track gone for a while, and its pairs with it
-            alive = self.velocities.keys()
-            self.first_gap = {k: g for k, g in self.first_gap.items() if k[0] in alive and k[1] in alive}
-            self.pairs = {k: p for k, p in self.pairs.items() if k[0] in alive and k[1] in alive}
-        ids = sorted(shapes)
-        seen = set()
+        now = frame.timestamp_s
+        shapes = {s.track_id: shape for s in states if s.valid and (shape := self._shape(s, now)) is not None}
         events = []
-        for i, a_id in enumerate(ids):
-            for b_id in ids[i + 1 :]:
-                (a, va), (b, vb) = shapes[a_id], shapes[b_id]
-                direction = b.mean(0) - a.mean(0)
-                gap = np.linalg.norm(direction)
-                closing = (
-                    float(-(vb - va) @ direction / gap) if gap > 1e-9 else float(np.linalg.norm(vb - va))
-                )
-                key = (a_id, b_id)
-                if key not in self.first_gap:
-                    # two tracks that overlap the first time they are seen together are one vehicle
-                    # seen twice (a split or merged blob), not two vehicles that can collide
-                    self.first_gap[key] = polygon_distance(a, b)
-                if self.first_gap[key] <= self.config.contact_margin_m:
-                    continue
-                ttc = time_to_contact(a, va, b, vb, self.config)
-                if (
-                    ttc is None
-                    or ttc > self.config.ttc_max_s
-                    or (closing < self.config.min_closing_speed_mps and ttc > 0)
-                ):
-                    continue
-                seen.add(key)
-                pair = self.pairs.get(key) or self.pairs.setdefault(key, _Pair(frame.frame))
-                pair.streak += 1
-                pair.last_frame = frame.frame
-                pair.ttc_s = min(pair.ttc_s, ttc)
-                pair.closing_mps = max(pair.closing_mps, closing)
-                if pair.streak >= self.config.confirm_frames and not pair.reported:
-                    pair.reported = True
-                    events.append(self._event(frame.frame, key, pair, ttc))
-        for key in [k for k, p in self.pairs.items() if k not in seen and not p.reported]:
-            del self.pairs[key]  # a warning that did not hold
+        for a_id, b_id in self._near_pairs(shapes):
+            events += self._pair(frame, a_id, b_id, shapes[a_id], shapes[b_id])
+        events += self._decide_contacts(frame, shapes)
+        self._forget(now)
         return events
 
-    def _event(self, frame: int, key: tuple[int, int], pair: _Pair, ttc: float) -> Event:
-        contact = frame + math.ceil(ttc * self.fps)
-        score = max(0.0, min(1.0, 1.0 - ttc / self.config.horizon_s))
-        return Event(
-            frame=frame,
-            event_type=COLLISION,
-            start_frame=pair.first_frame,
-            end_frame=contact,
-            track_ids=list(key),
-            score=score,
-            attributes={"time_to_contact_s": ttc, "closing_speed_mps": pair.closing_mps},
+    # -- the vehicles of a frame ------------------------------------------------------------
+
+    def _shape(self, s: GroundState, now_s: float) -> _Shape | None:
+        c = self.config
+        vehicle = self.vehicles.setdefault(s.track_id, _Vehicle())
+        velocity = None if s.vx_mps is None or s.vy_mps is None else np.array([s.vx_mps, s.vy_mps])
+        if velocity is not None and float(np.hypot(*velocity)) > c.max_speed_mps:
+            return None
+        predictable = velocity is not None and self._accel_plausible(vehicle, now_s, velocity)
+        if velocity is not None and float(np.hypot(*velocity)) >= c.heading_min_speed_mps:
+            vehicle.heading_rad = float(np.arctan2(velocity[1], velocity[0]))
+        heading = s.heading_rad if s.heading_rad is not None else vehicle.heading_rad
+        if s.footprint_m is not None:
+            footprint = np.array(s.footprint_m)
+            length, width = _extent(footprint)
+            if length > c.max_length_m or width > c.max_width_m:
+                return None
+        elif heading is not None:
+            footprint = box_footprint(
+                np.array([s.x_m, s.y_m]), heading, c.default_length_m, c.default_width_m
+            )
+        else:
+            footprint = box_footprint(np.array([s.x_m, s.y_m]), 0.0, c.default_width_m, c.default_width_m)
+        vehicle.last_s = now_s
+        vehicle.history.append((now_s, footprint))
+        while now_s - vehicle.history[0][0] > c.pet_max_s:
+            vehicle.history.popleft()
+        return _Shape(footprint, velocity, predictable, heading, s.position_sigma_m or 0.0)
+
+    def _accel_plausible(self, vehicle: _Vehicle, now_s: float, velocity: np.ndarray) -> bool:
+        """Whether every velocity of the last `accel_span_s` is within reach of this one at
+        `max_accel_mps2` (a jumping box swings its velocity faster than any vehicle can)."""
+        c = self.config
+        history = vehicle.velocities
+        history.append((now_s, velocity))
+        while now_s - history[0][0] > max(c.accel_span_s, c.impulse_window_s):
+            history.popleft()
+        recent = [v for t, v in history if now_s - t <= c.accel_span_s]
+        change = max(float(np.linalg.norm(velocity - v)) for v in recent)
+        return change <= c.max_accel_mps2 * c.accel_span_s
+
+    def _near_pairs(self, shapes: dict[int, _Shape]) -> list[tuple[int, int]]:
+        """The pairs that could touch now, within the prediction horizon or the encroachment
+        time: one vectorised test over all pairs, so a busy junction costs no Python per pair."""
+        ids = sorted(shapes)
+        if len(ids) < 2:
+            return []
+        c = self.config
+        centres = np.array([shapes[i].footprint.mean(0) for i in ids])
+        radii = np.array(
+            [np.linalg.norm(shapes[i].footprint - centres[k], axis=1).max() for k, i in enumerate(ids)]
         )
+        speeds = np.array(
+            [0.0 if shapes[i].velocity is None else float(np.hypot(*shapes[i].velocity)) for i in ids]
+        )
+        gaps = np.linalg.norm(centres[:, None] - centres[None], axis=2) - radii[:, None] - radii[None]
+        reach = (speeds[:, None] + speeds[None]) * max(c.horizon_s, c.pet_max_s) + c.contact_margin_m + 1.0
+        rows, cols = np.nonzero(np.triu(gaps <= reach, k=1))
+        return [(ids[r], ids[k]) for r, k in zip(rows.tolist(), cols.tolist(), strict=True)]
+
+    # -- one pair ---------------------------------------------------------------------------
+
+    def _pair(self, frame: FrameMeta, a_id: int, b_id: int, a: _Shape, b: _Shape) -> list[Event]:
+        c = self.config
+        key = (a_id, b_id)
+        gap = polygon_distance(a.footprint, b.footprint)
+        if key not in self.first_gap:
+            # two tracks that overlap the first time they are seen together are one vehicle
+            # seen twice (a split or merged blob), not two vehicles that can collide
+            self.first_gap[key] = gap
+        if self.first_gap[key] <= c.contact_margin_m:
+            return []
+        pair = self.pairs.get(key)
+        closing = _closing_speed(a, b)
+        events = []
+        ttc = None
+        if a.predictable and b.predictable:
+            ttc = time_to_contact(
+                a.footprint, a.velocity, b.footprint, b.velocity, c.horizon_s, c.step_s, c.contact_margin_m
+            )
+        least_closing = c.min_closing_speed_mps if c.rule == "paper" else c.near_miss_closing_mps
+        if ttc is not None and ttc <= c.ttc_max_s and (closing >= least_closing or ttc == 0):
+            pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
+            pair.streak += 1
+            pair.ttc_s = min(pair.ttc_s, ttc)
+            pair.closing_mps = max(pair.closing_mps, closing)
+            if pair.streak >= c.confirm_frames:
+                events += self._warned(frame, key, pair, ttc, closing)
+        elif pair is not None:
+            pair.streak = 0
+        if c.rule == "paper":
+            return events
+        pet = self._post_encroachment(a_id, b_id, a, b)
+        if pet is not None:
+            pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
+            if not pair.near_miss:
+                pair.near_miss = True
+                events.append(self._near_miss(frame, key, pair, {"post_encroachment_s": pet}))
+        held = pair is not None and pair.streak >= c.confirm_frames  # a prediction that has held
+        soon = held and ttc is not None and ttc <= c.merge_ttc_s and closing >= c.impact_closing_mps
+        if soon and pair.contact is None and not pair.reported:
+            when = (frame.frame + round(ttc * self.fps), frame.timestamp_s + ttc)
+            pair.imminent = (*when, closing, *self._settled_velocities(key, frame.timestamp_s))
+        tolerance = c.contact_margin_m + 2.0 * math.hypot(a.sigma_m, b.sigma_m)
+        measured = a.predictable and b.predictable  # both velocities known, neither a jumping box
+        if gap <= tolerance and closing >= c.impact_closing_mps and measured:
+            pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
+            if pair.contact is None and not pair.reported:
+                pair.contact = (
+                    frame.frame,
+                    frame.timestamp_s,
+                    closing,
+                    *self._settled_velocities(key, frame.timestamp_s),
+                )
+        return events
+
+    def _warned(self, frame: FrameMeta, key, pair: _Pair, ttc: float, closing: float) -> list[Event]:
+        """A predicted contact that has held: the paper's collision, or our near miss."""
+        if self.config.rule == "paper":
+            if pair.reported:
+                return []
+            pair.reported = True
+            contact = frame.frame + math.ceil(ttc * self.fps)
+            score = max(0.0, min(1.0, 1.0 - ttc / self.config.horizon_s))
+            attributes = {"time_to_contact_s": ttc, "closing_speed_mps": pair.closing_mps}
+            return [
+                Event(
+                    frame=frame.frame,
+                    event_type=COLLISION,
+                    start_frame=pair.first_frame,
+                    end_frame=contact,
+                    track_ids=list(key),
+                    score=score,
+                    attributes=attributes,
+                )
+            ]
+        if pair.near_miss:
+            return []
+        pair.near_miss = True
+        return [self._near_miss(frame, key, pair, {"time_to_contact_s": ttc, "closing_speed_mps": closing})]
+
+    def _near_miss(self, frame: FrameMeta, key, pair: _Pair, measures: dict[str, float]) -> Event:
+        time_s = min(
+            measures.get("time_to_contact_s", math.inf), measures.get("post_encroachment_s", math.inf)
+        )
+        limit = self.config.ttc_max_s if "time_to_contact_s" in measures else self.config.pet_max_s
+        return Event(
+            frame=frame.frame,
+            event_type=NEAR_MISS,
+            start_frame=min(pair.first_frame, frame.frame),
+            end_frame=frame.frame,
+            track_ids=list(key),
+            score=max(0.0, min(1.0, 1.0 - time_s / max(limit, 1e-9))),
+            attributes=measures,
+        )
+
+    def _post_encroachment(self, a_id: int, b_id: int, a: _Shape, b: _Shape) -> float | None:
+        """The post-encroachment time of a crossing pair under `pet_max_s`, else None."""
+        c = self.config
+        if c.pet_max_s == 0 or a.heading_rad is None or b.heading_rad is None:
+            return None
+        if crossing_angle_rad(a.heading_rad, b.heading_rad) < math.radians(c.crossing_angle_min_deg):
+            return None
+        times = []
+        for now, other_id in ((a, b_id), (b, a_id)):
+            history = self.vehicles[other_id].history
+            if len(history) < 2:
+                continue
+            stamps = np.array([t for t, _ in history])
+            pet = post_encroachment_time(
+                now.footprint, np.array([f for _, f in history]), stamps[-1] - stamps, c.contact_margin_m
+            )
+            if pet is not None:
+                times.append(pet)
+        return min(times) if times else None
+
+    # -- contact and its evidence -------------------------------------------------------------
+
+    def _decide_contacts(self, frame: FrameMeta, shapes: dict[int, _Shape]) -> list[Event]:
+        c = self.config
+        now = frame.timestamp_s
+        events = []
+        for key, pair in self.pairs.items():
+            if pair.contact is None and pair.imminent is not None and not pair.reported:
+                if self._merged(key, now, pair.imminent[1]):
+                    # the boxes merged as the contact came: a contact, if what follows says so
+                    pair.contact, pair.imminent, pair.merged = pair.imminent, None, True
+                elif now > pair.imminent[1] + c.merge_wait_s:
+                    pair.imminent = None
+            if pair.contact is None:
+                continue
+            contact_frame, contact_s, closing, va, vb = pair.contact
+            if not pair.merged and self._merged(key, now, contact_s):
+                pair.merged = True
+            evidence = None
+            if all(self._at_rest(i, shapes) for i in key) and now > contact_s:
+                evidence = REST
+            elif pair.merged:
+                # a merged box's velocity jumps as it grows over both, so no impulse rate can be
+                # read from it; and boxes merge whenever vehicles pass close in the image: the
+                # one that goes on must have changed its velocity for good
+                evidence = MERGE if self._changed(key, contact_s, (va, vb)) else None
+            elif any(self._impulse(i, shapes, contact_s, v) for i, v in zip(key, (va, vb), strict=True)):
+                evidence = IMPULSE
+            if evidence is not None:
+                pair.reported = True
+                pair.contact = None
+                events.append(self._collision(frame, key, pair, contact_frame, contact_s, closing, evidence))
+            elif now - contact_s > c.impulse_window_s:
+                pair.contact = None  # a touch with nothing after it: no collision
+        return events
+
+    def _collision(
+        self, frame, key, pair: _Pair, contact_frame: int, contact_s: float, closing: float, evidence: float
+    ) -> Event:
+        return Event(
+            frame=frame.frame,
+            event_type=COLLISION,
+            # from the first warning, or the prediction horizon before the contact: the span
+            # over which the conflict could be seen coming
+            start_frame=max(
+                0, min(pair.first_frame, contact_frame - round(self.config.horizon_s * self.fps))
+            ),
+            end_frame=max(contact_frame, 0),
+            track_ids=list(key),
+            score=max(0.0, min(1.0, closing / (2 * self.config.impact_closing_mps))),
+            attributes={
+                "closing_speed_mps": closing,
+                "evidence": evidence,
+                "decision_latency_s": round(frame.timestamp_s - contact_s, 3),
+            },
+        )
+
+    def _at_rest(self, track_id: int, shapes: dict[int, _Shape]) -> bool:
+        shape = shapes.get(track_id)
+        return (
+            shape is not None
+            and shape.velocity is not None
+            and float(np.hypot(*shape.velocity)) <= self.config.rest_speed_mps
+        )
+
+    def _impulse(self, track_id: int, shapes: dict[int, _Shape], contact_s: float, before) -> bool:
+        """Whether the vehicle's velocity changed since the contact by more than `impulse_dv_mps`,
+        faster than tyres allow, and stayed changed for `IMPULSE_FRAMES` frames (a box that
+        jumps for a frame changes nothing)."""
+        shape = shapes.get(track_id)
+        if shape is None or shape.velocity is None or before is None:
+            return False
+        after = [(t, v) for t, v in self.vehicles[track_id].velocities if t > contact_s][-IMPULSE_FRAMES:]
+        if len(after) < IMPULSE_FRAMES:
+            return False
+        c = self.config
+        changes = [float(np.linalg.norm(v - before)) for _, v in after]
+        elapsed = after[0][0] - contact_s
+        return min(changes) >= c.impulse_dv_mps and changes[0] / max(elapsed, 1e-9) > c.max_accel_mps2
+
+    def _settled_velocities(self, key: tuple[int, int], now_s: float) -> list[np.ndarray | None]:
+        """Each vehicle's velocity if it has held steady for `SETTLED_S` (within half of
+        `impulse_dv_mps`), else None: a change can only be measured from a velocity that was
+        known (a young track's is still converging)."""
+        out = []
+        for track_id in key:
+            recent = [(t, v) for t, v in self.vehicles[track_id].velocities if now_s - t <= SETTLED_S]
+            steady = len(recent) >= 2 and recent[-1][0] - recent[0][0] >= 0.8 * SETTLED_S
+            if steady:
+                mean = np.mean([v for _, v in recent], axis=0)
+                steady = (
+                    max(float(np.linalg.norm(v - mean)) for _, v in recent) <= self.config.impulse_dv_mps / 2
+                )
+            out.append(recent[-1][1] if steady else None)
+        return out
+
+    def _changed(self, key: tuple[int, int], contact_s: float, before) -> bool:
+        """Whether a vehicle of the pair still seen has moved off its velocity before the contact
+        by `impulse_dv_mps` or more, and stayed off it `IMPULSE_FRAMES` frames (a merged box
+        that drives on at its speed was two vehicles passing close)."""
+        for track_id, velocity in zip(key, before, strict=True):
+            vehicle = self.vehicles.get(track_id)
+            if vehicle is None or velocity is None:
+                continue
+            after = [v for t, v in vehicle.velocities if t > contact_s][-IMPULSE_FRAMES:]
+            changes = [float(np.linalg.norm(v - velocity)) for v in after]
+            if len(changes) == IMPULSE_FRAMES and min(changes) >= self.config.impulse_dv_mps:
+                return True
+        return False
+
+    def _merged(self, key: tuple[int, int], now_s: float, contact_s: float) -> bool:
+        """One of the pair unseen for a few frames while the other goes on over the place the
+        lost one had reached by the contact: their boxes merged into one."""
+        gone = [now_s - self.vehicles[i].last_s > 3.0 / self.fps for i in key]
+        if gone[0] == gone[1]:
+            return False
+        lost, kept = (self.vehicles[i] for i in (key if gone[0] else key[::-1]))
+        if not lost.history or not kept.history or kept.last_s < now_s:
+            return False
+        footprint = lost.history[-1][1]
+        if lost.velocities:
+            footprint = footprint + lost.velocities[-1][1] * max(0.0, min(now_s, contact_s) - lost.last_s)
+        return polygon_distance(footprint, kept.history[-1][1]) <= self.config.contact_margin_m + 1.0
+
+    def _forget(self, now_s: float) -> None:
+        keep_s = max(self.config.horizon_s, self.config.pet_max_s, self.config.impulse_window_s) + 1.0
+        gone = [k for k, v in self.vehicles.items() if now_s - v.last_s > keep_s]
+        if not gone:
+            return
+        for track_id in gone:
+            del self.vehicles[track_id]
+        alive = self.vehicles.keys()
+        self.first_gap = {k: g for k, g in self.first_gap.items() if k[0] in alive and k[1] in alive}
+        self.pairs = {k: p for k, p in self.pairs.items() if k[0] in alive and k[1] in alive}
 
     @hookimpl
     def traffic3d_stream_end(self, last_frame):
-        self.pairs = {}
-        self.velocities = {}
+        self.vehicles, self.pairs, self.first_gap = {}, {}, {}
         return []
+
+
+def _closing_speed(a: _Shape, b: _Shape) -> float:
+    """How fast the two close in along the line between them (an unmeasured velocity counts as
+    none)."""
+    va = a.velocity if a.velocity is not None else np.zeros(2)
+    vb = b.velocity if b.velocity is not None else np.zeros(2)
+    direction = b.footprint.mean(0) - a.footprint.mean(0)
+    gap = float(np.linalg.norm(direction))
+    return float(-(vb - va) @ direction / gap) if gap > 1e-9 else float(np.linalg.norm(vb - va))
+
+
+def _extent(footprint: np.ndarray) -> tuple[float, float]:
+    """(length, width) of a footprint quadrangle: its longer and shorter side."""
+    sides = np.linalg.norm(np.roll(footprint, -1, axis=0) - footprint, axis=1)
+    return float(sides.max()), float(sides.min())
 
 
 traffic3d_plugin = CollisionEvents

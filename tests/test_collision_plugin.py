@@ -1,50 +1,62 @@
-"""The `collision` plugin on hand-made ground states: what it predicts, and which states it must
-leave out because they do not describe one vehicle with measured motion."""
+"""The `collision` plugin on hand-made ground states: near misses from predictions, collisions
+only from contact with evidence (both at rest, an impulse, two boxes merging), the states it
+must leave out, and the paper's rule as a setting."""
 
 import math
 
 import numpy as np
 import pytest
 
+from traffic3d.core.actev.names import COLLISION, NEAR_MISS
 from traffic3d.core.geometry.polygons import box_footprint
 from traffic3d.core.hooks import StreamInfo
-from traffic3d.plugins.collision import CollisionConfig, CollisionEvents
+from traffic3d.plugins.collision import IMPULSE, MERGE, REST, CollisionConfig, CollisionEvents
 from traffic3d.schemas import FrameMeta, GroundState
 
 FPS = 30.0
 
 
-def _state(track_id, f, x, vx, length=4.5, footprint=True, velocity=True, vx_jump=0.0):
-    """A vehicle on the x axis at frame f: x and vx at frame 0, constant velocity (plus `vx_jump`
+def _state(track_id, f, x, vx, length=4.5, footprint=True, velocity=True, vx_jump=0.0, y=0.0):
+    """A vehicle on a line y at frame f: x and vx at frame 0, constant velocity (plus `vx_jump`
     added to the reported velocity on odd frames)."""
     vx_reported = vx + (vx_jump if f % 2 else 0.0)
-    centre = np.array([x + vx * f / FPS, 0.0])
+    centre = np.array([x + vx * f / FPS, y])
     heading = 0.0 if vx >= 0 else math.pi
+    return _at(
+        track_id, f, centre, np.array([vx_reported, 0.0]) if velocity else None, heading, length, footprint
+    )
+
+
+def _at(track_id, f, centre, velocity, heading, length=4.5, footprint=True):
     return GroundState(
         frame=f,
         track_id=track_id,
         valid=True,
         x_m=float(centre[0]),
-        y_m=0.0,
-        vx_mps=vx_reported if velocity else None,
-        vy_mps=0.0 if velocity else None,
-        speed_mps=abs(vx_reported) if velocity else None,
+        y_m=float(centre[1]),
+        vx_mps=None if velocity is None else float(velocity[0]),
+        vy_mps=None if velocity is None else float(velocity[1]),
+        speed_mps=None if velocity is None else float(np.hypot(*velocity)),
         heading_rad=heading,
-        position_sigma_m=0.1,
+        position_sigma_m=0.05,
         footprint_m=[tuple(p) for p in box_footprint(centre, heading, length, 1.8).tolist()]
-        if footprint
+        if footprint and heading is not None
         else None,
     )
 
 
-def _events(make_a, make_b, frames=60):
-    plugin = CollisionEvents(CollisionConfig())
+def _events(make_states, frames=90, **settings):
+    plugin = CollisionEvents(CollisionConfig(**settings))
     plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
     events = []
     for f in range(frames):
         meta = FrameMeta(frame=f, source="t", timestamp_s=f / FPS, width_px=1280, height_px=720)
-        events += plugin.traffic3d_detect_events(meta, [make_a(f), make_b(f)])
+        events += plugin.traffic3d_detect_events(meta, [s for s in make_states(f) if s is not None])
     return events
+
+
+def _of(events, kind):
+    return [e for e in events if e.event_type == kind]
 
 
 # two cars 40 m apart driving at each other at 10 m/s each: contact after about 1.8 s
@@ -52,7 +64,7 @@ HEAD_ON = {"a": {"x": 0.0, "vx": 10.0}, "b": {"x": 40.0, "vx": -10.0}}
 
 
 @pytest.mark.parametrize(
-    ("case", "b_extra", "expected"),
+    ("case", "b_extra", "warned"),
     [
         ("both measured", {}, 1),
         ("b has no velocity yet: unknown motion, not at rest", {"velocity": False}, 0),
@@ -61,17 +73,135 @@ HEAD_ON = {"a": {"x": 0.0, "vx": 10.0}, "b": {"x": 40.0, "vx": -10.0}}
         ("b is a 16 m articulated truck", {"length": 16.0}, 1),
     ],
 )
-def test_only_measured_single_vehicles_are_predicted(case, b_extra, expected):
+def test_only_measured_single_vehicles_are_predicted(case, b_extra, warned):
     events = _events(
-        lambda f: _state(1, f, **HEAD_ON["a"]),
-        lambda f: _state(2, f, **HEAD_ON["b"], **b_extra),
+        lambda f: [_state(1, f, **HEAD_ON["a"]), _state(2, f, **HEAD_ON["b"], **b_extra)], frames=60
     )
-    assert len(events) == expected, case
-    if expected:
-        (event,) = events
-        assert event.track_ids == [1, 2] and event.attributes["time_to_contact_s"] <= 1.5
+    near = _of(events, NEAR_MISS)
+    assert len(near) == warned, case
+    if warned:
+        assert near[0].track_ids == [1, 2] and near[0].attributes["time_to_contact_s"] <= 1.5
+    # the boxes drive through each other unchanged: no impulse, no rest, no merge: no collision
+    assert _of(events, COLLISION) == [], case
 
 
-def test_a_car_following_another_at_the_same_speed_is_not_a_collision():
-    events = _events(lambda f: _state(1, f, 0.0, 25.0), lambda f: _state(2, f, 12.0, 25.0))
-    assert events == []
+def test_the_papers_rule_reports_the_prediction_as_a_collision():
+    events = _events(
+        lambda f: [_state(1, f, **HEAD_ON["a"]), _state(2, f, **HEAD_ON["b"])], frames=60, rule="paper"
+    )
+    (event,) = events
+    assert event.event_type == COLLISION and event.attributes["time_to_contact_s"] <= 1.5
+
+
+def test_a_car_following_another_at_the_same_speed_is_nothing():
+    assert _events(lambda f: [_state(1, f, 0.0, 25.0), _state(2, f, 12.0, 25.0)]) == []
+
+
+def _rear_end(follower_after, leader_after=None, contact_frame=30):
+    """A follower at 10 m/s reaching a car at rest 9 m ahead; after contact each vehicle moves
+    as `*_after(frames since contact)` says: (x, vx)."""
+
+    def states(f):
+        if f <= contact_frame:
+            follower = (-5.0 + 10.0 * (f - contact_frame) / FPS, 10.0)
+            leader = (-0.5, 0.0)  # its rear at -2.75: the follower's front (x + 2.25) meets it at f = 30
+        else:
+            follower = follower_after(f - contact_frame)
+            leader = leader_after(f - contact_frame) if leader_after else (-0.5, 0.0)
+        out = []
+        if follower is not None:
+            out.append(_at(1, f, np.array([follower[0], 0.0]), np.array([follower[1], 0.0]), 0.0))
+        if leader is not None:
+            out.append(_at(2, f, np.array([leader[0], 0.0]), np.array([leader[1], 0.0]), 0.0))
+        return out
+
+    return states
+
+
+def test_a_car_at_rest_struck_and_both_at_rest_is_a_collision():
+    stopped = _rear_end(lambda k: (-5.0, 0.0))
+    (event,) = _of(_events(stopped), COLLISION)
+    assert event.track_ids == [1, 2] and event.attributes["evidence"] in (REST, IMPULSE)
+    assert event.end_frame == 30 - 1 or event.end_frame == 30
+
+
+def test_an_impulse_is_a_collision_although_both_drive_on():
+    # the follower loses 6 m/s at once and the struck car is pushed to 5 m/s: both drive on
+    events = _events(_rear_end(lambda k: (-5.0 + 4.0 * k / FPS, 4.0), lambda k: (-0.5 + 5.0 * k / FPS, 5.0)))
+    (event,) = _of(events, COLLISION)
+    assert event.attributes["evidence"] == IMPULSE and event.attributes["decision_latency_s"] <= 0.2
+
+
+def test_two_boxes_merging_at_the_contact_is_a_collision():
+    # after contact the follower's track ends (its box merged into the struck car's), and the
+    # struck car is pushed off at 3 m/s
+    events = _events(_rear_end(lambda k: None, lambda k: (-0.5 + 3.0 * k / FPS, 3.0)))
+    (event,) = _of(events, COLLISION)
+    assert event.attributes["evidence"] == MERGE
+
+
+def test_a_touch_in_a_queue_is_not_a_collision():
+    # closing at 1 m/s onto a car at rest, footprints touch, both at rest: a queue closing up
+    def states(f):
+        x = min(-5.6 + 1.0 * f / FPS, -5.0)
+        v = 1.0 if x < -5.0 else 0.0
+        return [
+            _at(1, f, np.array([x, 0.0]), np.array([v, 0.0]), 0.0),
+            _at(2, f, np.array([-0.5, 0.0]), np.zeros(2), 0.0),
+        ]
+
+    assert _of(_events(states), COLLISION) == []
+
+
+def test_boxes_merging_as_vehicles_pass_close_is_not_a_collision():
+    # the follower's box is swallowed by the other's at contact, and that one drives on unchanged
+    events = _events(_rear_end(lambda k: None, lambda k: (-0.5 + 0.0 * k, 0.0)))
+    assert _of(events, COLLISION) == []
+
+
+def test_a_contact_with_nothing_after_it_is_not_a_collision():
+    # two boxes touch while passing (a footprint error), both drive on unchanged
+    def states(f):
+        return [_state(1, f, 0.0, 10.0, y=0.0), _state(2, f, 10.0, 6.0, y=1.7)]
+
+    assert _of(_events(states), COLLISION) == []
+
+
+def test_a_parked_car_without_heading_takes_part_with_a_default_square():
+    def states(f):
+        x = -12.0 + 10.0 * f / FPS
+        follower = (x, 10.0) if x < -3.2 else (-3.2, 0.0)  # its front stops at the square's edge
+        parked = GroundState(
+            frame=f, track_id=2, valid=True, x_m=0.0, y_m=0.0, vx_mps=0.0, vy_mps=0.0, speed_mps=0.0
+        )
+        return [_at(1, f, np.array([follower[0], 0.0]), np.array([follower[1], 0.0]), 0.0), parked]
+
+    events = _events(states)
+    assert _of(events, NEAR_MISS) and _of(events, COLLISION)
+
+
+def test_crossing_just_behind_another_vehicle_is_a_near_miss_by_post_encroachment_time():
+    # A drives east through the origin at 10 m/s; B drives north to reach A's path 1 s after
+    # A's rear has left B's lane: (0.9 + 2.25 + 20) / 10 = 2.315 s, (36 - 0.9 - 2.25) / 10 = 3.285 s
+    def states(f):
+        t = f / FPS
+        a = _at(1, f, np.array([-20.0 + 10.0 * t, 0.0]), np.array([10.0, 0.0]), 0.0)
+        b = _at(2, f, np.array([0.0, -36.0 + 10.0 * t]), np.array([0.0, 10.0]), math.pi / 2)
+        return [a, b]
+
+    events = _events(states, frames=120)
+    (near,) = _of(events, NEAR_MISS)
+    assert 0.9 <= near.attributes["post_encroachment_s"] <= 1.05
+    assert _of(events, COLLISION) == []
+
+
+def test_pair_state_is_forgotten_with_its_tracks():
+    plugin = CollisionEvents(CollisionConfig())
+    plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
+    for f in range(30 * 60):
+        k = f // 60  # a new pair every 2 s
+        meta = FrameMeta(frame=f, source="t", timestamp_s=f / FPS, width_px=1280, height_px=720)
+        plugin.traffic3d_detect_events(
+            meta, [_state(2 * k, f % 60, 0.0, 10.0), _state(2 * k + 1, f % 60, 8.0, 10.0)]
+        )
+    assert len(plugin.vehicles) <= 6 and len(plugin.first_gap) <= 3 and len(plugin.pairs) <= 3

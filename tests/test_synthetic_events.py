@@ -1,9 +1,10 @@
 """The event plugins on the synthetic world's true ground states: every scripted event found
-with the right type, collisions warned before contact, no event where there is none."""
+with the right type, collisions warned before contact as near misses and reported at contact,
+the near miss warned and never a collision, no event where there is none."""
 
 import pytest
 
-from traffic3d.core.actev.names import COLLISION, STOPS
+from traffic3d.core.actev.names import COLLISION, NEAR_MISS, STOPS
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.config import read_yaml
 from traffic3d.core.synth.scenarios import SCENARIOS
@@ -61,25 +62,33 @@ def test_every_scripted_event_is_found_with_its_type(scenario):
 )
 def test_no_event_is_reported_that_did_not_happen(scenario):
     found, truth = detect(scenario)
-    extra = [f for f in found if not any(_overlaps(f, t) and f.event_type == t.event_type for t in truth)]
+    scored = [f for f in found if f.event_type != NEAR_MISS]  # warnings: tested on their own below
+    extra = [f for f in scored if not any(_overlaps(f, t) and f.event_type == t.event_type for t in truth)]
     assert not extra
 
 
 @pytest.mark.parametrize("scenario", ["rear_end", "t_bone"])
-def test_a_collision_is_flagged_at_least_half_a_second_before_contact(scenario):
+def test_a_collision_is_warned_half_a_second_ahead_and_reported_at_contact(scenario):
     found, truth = detect(scenario)
     (contact,) = [t for t in truth if t.event_type == COLLISION]
-    (warning,) = [f for f in found if f.event_type == COLLISION]
-    assert set(warning.track_ids) == set(contact.track_ids)
+    (warning,) = [f for f in found if f.event_type == NEAR_MISS]
+    (collision,) = [f for f in found if f.event_type == COLLISION]
+    assert set(warning.track_ids) == set(contact.track_ids) == set(collision.track_ids)
     assert contact.end_frame - warning.frame >= 0.5 * FPS
+    assert abs(collision.end_frame - contact.end_frame) <= 2  # the contact, to within two frames
+    assert collision.start_frame <= warning.frame  # the event runs from the first warning
 
 
-@pytest.mark.parametrize(
-    "scenario", ["straight", "near_miss"], ids=["side by side in adjacent lanes", "a near miss"]
-)
-def test_no_collision_where_vehicles_do_not_touch(scenario):
-    found, _ = detect(scenario)
+def test_a_near_miss_is_warned_and_is_no_collision():
+    found, _ = detect("near_miss")
+    (warning,) = [f for f in found if f.event_type == NEAR_MISS]
+    assert warning.attributes.get("post_encroachment_s", warning.attributes.get("time_to_contact_s")) <= 1.5
     assert not [f for f in found if f.event_type == COLLISION]
+
+
+def test_vehicles_side_by_side_in_adjacent_lanes_are_nothing():
+    found, _ = detect("straight")
+    assert not [f for f in found if f.event_type in (COLLISION, NEAR_MISS)]
 
 
 def test_the_papers_literal_rules_still_find_clean_turns():
