@@ -44,9 +44,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.actev.names import COLLISION, NEAR_MISS
-from traffic3d.core.geometry.polygons import box_footprint, polygon_distance
+from traffic3d.core.geometry.polygons import box_footprint, polygon_distance, polygon_distances
 from traffic3d.core.hooks import hookimpl
-from traffic3d.core.kinematics.conflicts import crossing_angle_rad, post_encroachment_time, time_to_contact
+from traffic3d.core.kinematics.conflicts import crossing_angle_rad, post_encroachment_time, times_to_contact
 from traffic3d.schemas import Event, FrameMeta, GroundState
 
 REST, IMPULSE, MERGE = 1.0, 2.0, 3.0  # the evidence of contact, in the event's attributes
@@ -114,13 +114,14 @@ class CollisionConfig(BaseModel):
 class _Vehicle:
     """What the plugin remembers of one track: its recent footprints and velocities."""
 
-    __slots__ = ("heading_rad", "history", "last_s", "velocities")
+    __slots__ = ("heading_rad", "history", "last_s", "past", "velocities")
 
     def __init__(self) -> None:
         self.history: deque[tuple[float, np.ndarray]] = deque()  # (time, footprint)
         self.velocities: deque[tuple[float, np.ndarray]] = deque()  # (time, measured velocity)
         self.heading_rad: float | None = None
         self.last_s = -math.inf
+        self.past: tuple | None = None  # (time built, arrays of the history): see _past
 
 
 class _Shape:
@@ -183,8 +184,12 @@ class CollisionEvents:
         now = frame.timestamp_s
         shapes = {s.track_id: shape for s in states if s.valid and (shape := self._shape(s, now)) is not None}
         events = []
-        for a_id, b_id in self._near_pairs(shapes):
-            events += self._pair(frame, a_id, b_id, shapes[a_id], shapes[b_id])
+        pairs = self._near_pairs(shapes)
+        if pairs:
+            gaps, ttcs = self._measure(pairs, shapes)
+            for (a_id, b_id), gap, ttc in zip(pairs, gaps.tolist(), ttcs.tolist(), strict=True):
+                ttc = None if math.isnan(ttc) else ttc
+                events += self._pair(frame, a_id, b_id, shapes[a_id], shapes[b_id], gap, ttc)
         events += self._decide_contacts(frame, shapes)
         self._forget(now)
         return events
@@ -231,30 +236,53 @@ class CollisionEvents:
         return change <= c.max_accel_mps2 * c.accel_span_s
 
     def _near_pairs(self, shapes: dict[int, _Shape]) -> list[tuple[int, int]]:
-        """The pairs that could touch now, within the prediction horizon or the encroachment
-        time: one vectorised test over all pairs, so a busy junction costs no Python per pair."""
+        """The pairs that could be in contact, or in conflict by time to contact or by
+        post-encroachment time: one vectorised test over all pairs (two footprints a gap apart
+        meet within the horizon only if their relative speed covers the gap; one enters where
+        the other was within `pet_max_s` only if the other has moved that far since), so a busy
+        junction costs Python only for the pairs close enough to matter."""
         ids = sorted(shapes)
         if len(ids) < 2:
             return []
         c = self.config
-        centres = np.array([shapes[i].footprint.mean(0) for i in ids])
-        radii = np.array(
-            [np.linalg.norm(shapes[i].footprint - centres[k], axis=1).max() for k, i in enumerate(ids)]
+        footprints = np.array([shapes[i].footprint for i in ids])
+        centres = footprints.mean(axis=1)
+        radii = np.linalg.norm(footprints - centres[:, None], axis=2).max(axis=1)
+        velocities = np.array(
+            [np.zeros(2) if shapes[i].velocity is None else shapes[i].velocity for i in ids]
         )
-        speeds = np.array(
-            [0.0 if shapes[i].velocity is None else float(np.hypot(*shapes[i].velocity)) for i in ids]
-        )
+        speeds = np.hypot(velocities[:, 0], velocities[:, 1])
         gaps = np.linalg.norm(centres[:, None] - centres[None], axis=2) - radii[:, None] - radii[None]
-        reach = (speeds[:, None] + speeds[None]) * max(c.horizon_s, c.pet_max_s) + c.contact_margin_m + 1.0
-        rows, cols = np.nonzero(np.triu(gaps <= reach, k=1))
+        relative = np.linalg.norm(velocities[:, None] - velocities[None], axis=2)
+        reach = np.maximum(relative * c.horizon_s, np.maximum(speeds[:, None], speeds[None]) * c.pet_max_s)
+        near = gaps <= reach + c.contact_margin_m + 2.0 * max(s.sigma_m for s in shapes.values()) + 0.5
+        rows, cols = np.nonzero(np.triu(near, k=1))
         return [(ids[r], ids[k]) for r, k in zip(rows.tolist(), cols.tolist(), strict=True)]
 
     # -- one pair ---------------------------------------------------------------------------
 
-    def _pair(self, frame: FrameMeta, a_id: int, b_id: int, a: _Shape, b: _Shape) -> list[Event]:
+    def _measure(
+        self, pairs: list[tuple[int, int]], shapes: dict[int, _Shape]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """For every pair at once: the gap between the footprints now, and the time to contact
+        (NaN where there is none, or where a velocity cannot be predicted from)."""
+        c = self.config
+        a = np.array([shapes[i].footprint for i, _ in pairs])
+        b = np.array([shapes[j].footprint for _, j in pairs])
+        gaps = polygon_distances(a, b)
+        ttcs = np.full(len(pairs), np.nan)
+        both = [k for k, (i, j) in enumerate(pairs) if shapes[i].predictable and shapes[j].predictable]
+        if both:
+            va = np.array([shapes[pairs[k][0]].velocity for k in both])
+            vb = np.array([shapes[pairs[k][1]].velocity for k in both])
+            ttcs[both] = times_to_contact(a[both], va, b[both], vb, c.horizon_s, c.step_s, c.contact_margin_m)
+        return gaps, ttcs
+
+    def _pair(
+        self, frame: FrameMeta, a_id: int, b_id: int, a: _Shape, b: _Shape, gap: float, ttc: float | None
+    ) -> list[Event]:
         c = self.config
         key = (a_id, b_id)
-        gap = polygon_distance(a.footprint, b.footprint)
         if key not in self.first_gap:
             # two tracks that overlap the first time they are seen together are one vehicle
             # seen twice (a split or merged blob), not two vehicles that can collide
@@ -264,11 +292,6 @@ class CollisionEvents:
         pair = self.pairs.get(key)
         closing = _closing_speed(a, b)
         events = []
-        ttc = None
-        if a.predictable and b.predictable:
-            ttc = time_to_contact(
-                a.footprint, a.velocity, b.footprint, b.velocity, c.horizon_s, c.step_s, c.contact_margin_m
-            )
         least_closing = c.min_closing_speed_mps if c.rule == "paper" else c.near_miss_closing_mps
         if ttc is not None and ttc <= c.ttc_max_s and (closing >= least_closing or ttc == 0):
             pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
@@ -281,7 +304,7 @@ class CollisionEvents:
             pair.streak = 0
         if c.rule == "paper":
             return events
-        pet = self._post_encroachment(a_id, b_id, a, b)
+        pet = None if pair is not None and pair.near_miss else self._post_encroachment(a_id, b_id, a, b)
         if pet is not None:
             pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
             if not pair.near_miss:
@@ -354,16 +377,35 @@ class CollisionEvents:
             return None
         times = []
         for now, other_id in ((a, b_id), (b, a_id)):
-            history = self.vehicles[other_id].history
-            if len(history) < 2:
+            past = self._past(other_id)
+            if past is None:
                 continue
-            stamps = np.array([t for t, _ in history])
-            pet = post_encroachment_time(
-                now.footprint, np.array([f for _, f in history]), stamps[-1] - stamps, c.contact_margin_m
+            footprints, ages, centres, radius = past
+            # only the past footprints whose circles reach this one's can touch it
+            reach = (
+                np.linalg.norm(centres - now.footprint.mean(0), axis=1)
+                <= radius + _radius(now.footprint) + c.contact_margin_m
             )
+            if not reach.any():
+                continue
+            pet = post_encroachment_time(now.footprint, footprints[reach], ages[reach], c.contact_margin_m)
             if pet is not None:
                 times.append(pet)
         return min(times) if times else None
+
+    def _past(self, track_id: int):
+        """A vehicle's footprints of the last `pet_max_s` as arrays (built once a frame): the
+        footprints, their ages, their centres and the largest circumradius; None under two."""
+        vehicle = self.vehicles[track_id]
+        if len(vehicle.history) < 2:
+            return None
+        if vehicle.past is None or vehicle.past[0] != vehicle.last_s:
+            footprints = np.array([f for _, f in vehicle.history])
+            stamps = np.array([t for t, _ in vehicle.history])
+            centres = footprints.mean(axis=1)
+            radius = float(np.linalg.norm(footprints - centres[:, None], axis=2).max())
+            vehicle.past = (vehicle.last_s, (footprints, stamps[-1] - stamps, centres, radius))
+        return vehicle.past[1]
 
     # -- contact and its evidence -------------------------------------------------------------
 
@@ -514,6 +556,10 @@ def _closing_speed(a: _Shape, b: _Shape) -> float:
     direction = b.footprint.mean(0) - a.footprint.mean(0)
     gap = float(np.linalg.norm(direction))
     return float(-(vb - va) @ direction / gap) if gap > 1e-9 else float(np.linalg.norm(vb - va))
+
+
+def _radius(footprint: np.ndarray) -> float:
+    return float(np.linalg.norm(footprint - footprint.mean(0), axis=1).max())
 
 
 def _extent(footprint: np.ndarray) -> tuple[float, float]:

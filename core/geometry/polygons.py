@@ -7,6 +7,11 @@ from a corner of one to the other, which is the smallest corner-to-edge distance
 import numpy as np
 
 
+def _next(polygons: np.ndarray) -> np.ndarray:
+    """Each corner's successor around its polygon (T, K, 2)."""
+    return np.concatenate([polygons[:, 1:], polygons[:, :1]], axis=1)
+
+
 def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from each point (T, N, 2) to each segment a_k b_k (T, K, 2): (T, N, K)."""
     ab = b - a
@@ -20,7 +25,7 @@ def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
 def _inside(points: np.ndarray, polygons: np.ndarray) -> np.ndarray:
     """Whether any point (T, N, 2) lies inside (or on) its convex polygon (T, K, 2), of either
     winding: (T,)."""
-    edges = np.roll(polygons, -1, axis=1) - polygons
+    edges = _next(polygons) - polygons
     rel = points[:, :, None, :] - polygons[:, None]
     cross = edges[:, None, :, 0] * rel[..., 1] - edges[:, None, :, 1] * rel[..., 0]
     inside = np.all(cross >= -1e-12, axis=2) | np.all(cross <= 1e-12, axis=2)
@@ -29,8 +34,8 @@ def _inside(points: np.ndarray, polygons: np.ndarray) -> np.ndarray:
 
 def _edges_cross(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Whether any edge of p (T, N, 2) properly crosses an edge of q (T, K, 2): (T,)."""
-    A, B = p[:, :, None], np.roll(p, -1, axis=1)[:, :, None]
-    C, D = q[:, None], np.roll(q, -1, axis=1)[:, None]
+    A, B = p[:, :, None], _next(p)[:, :, None]
+    C, D = q[:, None], _next(q)[:, None]
 
     def orient(o, x, y):
         return (x[..., 0] - o[..., 0]) * (y[..., 1] - o[..., 1]) - (x[..., 1] - o[..., 1]) * (
@@ -46,8 +51,8 @@ def polygon_distances(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Distances between convex polygons p[t] (T, N, 2) and q[t] (T, K, 2), all at once: (T,),
     0 where they touch or overlap (a pair at T moments of a prediction, say)."""
     touching = _inside(p, q) | _inside(q, p) | _edges_cross(p, q)
-    pq = _segment_distances(p, q, np.roll(q, -1, axis=1)).min(axis=(1, 2))
-    qp = _segment_distances(q, p, np.roll(p, -1, axis=1)).min(axis=(1, 2))
+    pq = _segment_distances(p, q, _next(q)).min(axis=(1, 2))
+    qp = _segment_distances(q, p, _next(p)).min(axis=(1, 2))
     return np.where(touching, 0.0, np.minimum(pq, qp))
 
 

@@ -24,14 +24,36 @@ def time_to_contact(
 ) -> float | None:
     """The first time (s) in 0..horizon_s, on a `step_s` grid, at which footprint `a` (4, 2)
     moving at `va` and `b` moving at `vb` come within `margin_m`; None when they do not."""
-    reach = np.linalg.norm(a.mean(0) - b.mean(0)) - (_radius(a) + _radius(b))
-    if reach > np.linalg.norm(va - vb) * horizon_s + margin_m:
-        return None  # they cannot meet within the horizon
+    ttc = times_to_contact(a[None], va[None], b[None], vb[None], horizon_s, step_s, margin_m)[0]
+    return None if np.isnan(ttc) else float(ttc)
+
+
+def times_to_contact(
+    a: np.ndarray,
+    va: np.ndarray,
+    b: np.ndarray,
+    vb: np.ndarray,
+    horizon_s: float,
+    step_s: float,
+    margin_m: float,
+) -> np.ndarray:
+    """`time_to_contact` of P pairs at once: footprints (P, 4, 2), velocities (P, 2); NaN where
+    a pair does not come into contact within the horizon."""
+    out = np.full(len(a), np.nan)
+    if not len(a):
+        return out
+    reach = np.linalg.norm(a.mean(1) - b.mean(1), axis=1) - _radii(a) - _radii(b)
+    can = np.flatnonzero(reach <= np.linalg.norm(va - vb, axis=1) * horizon_s + margin_m)
+    if not len(can):
+        return out
     taus = np.arange(0.0, horizon_s + 1e-9, step_s)
-    shift = (vb - va)[None, None, :] * taus[:, None, None]  # b as seen from a, at every step
-    near = polygon_distances(np.broadcast_to(a, (len(taus), *a.shape)), b[None] + shift)
-    hits = np.flatnonzero(near <= margin_m)
-    return float(taus[hits[0]]) if len(hits) else None
+    shift = (vb - va)[can][:, None, None, :] * taus[None, :, None, None]  # b as seen from a
+    moved = (b[can][:, None] + shift).reshape(-1, *b.shape[1:])
+    fixed = np.repeat(a[can], len(taus), axis=0)
+    near = (polygon_distances(fixed, moved) <= margin_m).reshape(len(can), len(taus))
+    hit = near.any(axis=1)
+    out[can[hit]] = taus[near[hit].argmax(axis=1)]
+    return out
 
 
 def post_encroachment_time(
@@ -55,5 +77,6 @@ def crossing_angle_rad(heading_a: float, heading_b: float) -> float:
     return float(d)
 
 
-def _radius(footprint: np.ndarray) -> float:
-    return float(np.linalg.norm(footprint - footprint.mean(0), axis=1).max())
+def _radii(footprints: np.ndarray) -> np.ndarray:
+    """The circumradius about the centroid of each footprint (P, 4, 2)."""
+    return np.linalg.norm(footprints - footprints.mean(1)[:, None], axis=2).max(axis=1)
