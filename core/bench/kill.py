@@ -181,7 +181,9 @@ def bench_kill(shared: Path, out: Path, kills: int = 6, seed: int = 0) -> dict:
                 finish = _cli("run", "--resume", run_dir, "-q")
                 case["resumes"] += 1
             _, stderr = finish.communicate()
-            if finish.returncode != 0 and "nothing to resume" not in stderr:
+            if "nothing to resume" in stderr:  # the run had ended before the kill came
+                case["resumes"] -= 1
+            elif finish.returncode != 0:
                 failures.append(f"{name} kill {k}: finishing the run failed: {stderr.strip()[:200]}")
                 continue
             differing = [log for log, rows in _logs(run_dir).items() if rows != reference[log]]
