@@ -168,9 +168,9 @@ class _Track:
             out += linear(sample)
         return out
 
-    def close(self) -> list:
+    def close(self, ends_with_stream: bool = False) -> list:
         out = self.feed(self.kinematics.finish())
-        return out + self.turn.finish() + self.linear.finish()
+        return out + self.turn.finish() + self.linear.finish(ends_with_stream)
 
 
 class KinematicEvents:
@@ -184,23 +184,29 @@ class KinematicEvents:
         self.fps = 30.0
         self.tracks: dict[int, _Track] = {}
         self.last_sweep_s = float("-inf")
+        self.stream_first_s: float | None = None
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
         self.fps = stream.fps
         self.tracks = {}
         self.last_sweep_s = float("-inf")
+        self.stream_first_s: float | None = None
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
         found = []
         tracks, now = self.tracks, frame.timestamp_s
+        if self.stream_first_s is None:
+            self.stream_first_s = now
         for state in states:
             if not state.valid:
                 continue
             track = tracks.get(state.track_id)
             if track is None:
                 track = tracks[state.track_id] = _Track(self.config, self.fps)
+                # a track there from the stream's first moments began before the stream did
+                track.linear.begins_with_stream = now - self.stream_first_s <= self.config.track_gap_s
             track.last_seen_s = now
             samples = track.kinematics.add(state.frame, now, state.x_m, state.y_m, state.position_sigma_m)
             if samples:
@@ -218,7 +224,8 @@ class KinematicEvents:
 
     @hookimpl
     def traffic3d_stream_end(self, last_frame: FrameMeta | None) -> list[Event]:
-        found = [(k, c) for k, t in sorted(self.tracks.items()) for c in t.close()]
+        # tracks still there when the stream ends did not end: the video did
+        found = [(k, c) for k, t in sorted(self.tracks.items()) for c in t.close(ends_with_stream=True)]
         self.tracks = {}
         if last_frame is None:
             return []

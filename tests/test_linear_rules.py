@@ -25,18 +25,43 @@ def _profile(*phases: tuple[float, float], v0: float = 0.0) -> np.ndarray:
     return np.array(speeds)
 
 
-def _events(speeds: np.ndarray, **settings) -> list:
+LEAD = round(2 * FPS)  # the stream runs 2 s before the track begins and after it ends
+
+
+def _events(speeds: np.ndarray, within_stream: bool = True, **settings) -> list:
+    """The events of one track with these speeds, frames numbered from the track's first. The
+    track begins and ends inside the stream, unless `within_stream` is False: then the stream
+    begins and ends with it (its ends are the video's, not the track's)."""
     config = shipped_kinematic().model_copy(update=settings)
     plugin = KinematicEvents(config)
     plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
     x = np.cumsum(speeds) / FPS
+    lead = LEAD if within_stream else 0
     events = []
     meta = None
-    for f, xf in enumerate(x):
-        meta = FrameMeta(frame=f, source="t", timestamp_s=f / FPS, width_px=1280, height_px=720)
-        state = GroundState(frame=f, track_id=3, valid=True, x_m=float(xf), y_m=0.0, position_sigma_m=0.02)
-        events += plugin.traffic3d_detect_events(meta, [state])
-    return events + plugin.traffic3d_stream_end(meta)
+    for f in range(-lead, len(x) + lead):
+        meta = FrameMeta(
+            frame=f + lead, source="t", timestamp_s=(f + lead) / FPS, width_px=1280, height_px=720
+        )
+        states = []
+        if 0 <= f < len(x):
+            states = [
+                GroundState(
+                    frame=f + lead, track_id=3, valid=True, x_m=float(x[f]), y_m=0.0, position_sigma_m=0.02
+                )
+            ]
+        events += plugin.traffic3d_detect_events(meta, states)
+    events += plugin.traffic3d_stream_end(meta)
+    return [
+        e.model_copy(
+            update={
+                "start_frame": e.start_frame - lead,
+                "end_frame": e.end_frame - lead,
+                "frame": e.frame - lead,
+            }
+        )
+        for e in events
+    ]
 
 
 REST, PULL_AWAY = (1.5, 0.0), (1.5, 1.0)  # 1.5 s at rest; 1.5 s at 1 m/s^2, to 1.5 m/s
@@ -86,6 +111,25 @@ def test_a_track_that_begins_under_way_and_brakes_to_rest_is_a_stop(case, v0, ph
         (stop,) = found
         assert stop.start_frame == 0 and stop.attributes["inferred_from_track_end"] == 1.0
         assert _events(_profile(*phases, v0=v0), track_ends="missing") == []  # the paper's rule
+
+
+@pytest.mark.parametrize(
+    ("case", "v0", "phases", "kind"),
+    [
+        ("pulling away to 1.5 m/s when the video ends", 0.0, [REST, PULL_AWAY, (1.0, 0.0)], STARTS),
+        (
+            "braking from 1.5 m/s to rest when the video begins",
+            1.5,
+            [(0.5, 0.0), (1.5, -1.0), (1.5, 0.0)],
+            STOPS,
+        ),
+    ],
+)
+def test_the_videos_first_and_last_frames_are_not_track_ends(case, v0, phases, kind):
+    inside = [e for e in _events(_profile(*phases, v0=v0)) if e.event_type == kind]
+    assert len(inside) == 1 and inside[0].attributes["inferred_from_track_end"] == 1.0, case
+    # the same track, there from the stream's first frame to its last: nothing to infer from
+    assert [e for e in _events(_profile(*phases, v0=v0), within_stream=False) if e.event_type == kind] == []
 
 
 def test_a_braking_straight_into_a_pull_away_is_a_stop_then_a_start():

@@ -274,6 +274,8 @@ class LinearDetector:
         )
         self.first: Sample | None = None
         self.last: Sample | None = None
+        # the track was already there when the stream began: its start says nothing of rest
+        self.begins_with_stream = False
         self.slow_so_far = True  # every speed since the track began was below move_speed_min
         self.moving_so_far = True  # every speed since the track began was above stop_speed_max
         self.held: list[tuple[_Run, tuple[float, float, float, float]]] = []  # stops awaiting the track's end
@@ -329,7 +331,14 @@ class LinearDetector:
         self.held_starts = keep
         return out
 
-    def finish(self) -> list[Candidate]:
+    def finish(self, ends_with_stream: bool = False) -> list[Candidate]:
+        """The events still open when the track ends. A track that was still there when the
+        stream ended (`ends_with_stream`) did not end: its end says nothing of rest, and what
+        waited on it is dropped."""
+        if ends_with_stream:
+            out = self._classify(self.runs.finish(), at_end=False)
+            self.held, self.held_starts = [], []
+            return out
         out = self._classify(self.runs.finish(), at_end=True)
         for run, speeds in self.held:  # the track ended without the vehicle moving off again
             out.append(self._stop(run, speeds[1], 0.0, self.last.frame, inferred=True))
@@ -362,7 +371,9 @@ class LinearDetector:
                 continue
             start_low, start_high, end_low, end_high = speeds
             long_enough = run.last.t - run.start.t >= p.duration_min_s
-            near_track_start = run.start.t - self.first.t <= p.track_end_reach_s
+            near_track_start = (
+                not self.begins_with_stream and run.start.t - self.first.t <= p.track_end_reach_s
+            )
             began_at_rest = (
                 evidence and start_low > p.stop_speed_max_mps and run.slow_before and near_track_start
             )
