@@ -47,12 +47,19 @@ def times_to_contact(
     if not len(can):
         return out
     taus = np.arange(0.0, horizon_s + 1e-9, step_s)
-    shift = (vb - va)[can][:, None, None, :] * taus[None, :, None, None]  # b as seen from a
-    moved = (b[can][:, None] + shift).reshape(-1, *b.shape[1:])
-    fixed = np.repeat(a[can], len(taus), axis=0)
-    near = (polygon_distances(fixed, moved) <= margin_m).reshape(len(can), len(taus))
-    hit = near.any(axis=1)
-    out[can[hit]] = taus[near[hit].argmax(axis=1)]
+    relative = (vb - va)[can]  # b as seen from a
+    # the footprints can touch only where their circumcircles do: test polygons only there
+    centres = (b.mean(1) - a.mean(1))[can][:, None] + relative[:, None] * taus[None, :, None]
+    circles = np.linalg.norm(centres, axis=2) <= (_radii(a) + _radii(b))[can][:, None] + margin_m
+    pairs, steps = np.nonzero(circles)
+    if not len(pairs):
+        return out
+    moved = b[can][pairs] + (relative[pairs] * taus[steps][:, None])[:, None, :]
+    touching = polygon_distances(a[can][pairs], moved) <= margin_m
+    first = np.full(len(can), np.inf)
+    np.minimum.at(first, pairs[touching], taus[steps[touching]])
+    hit = np.isfinite(first)
+    out[can[hit]] = first[hit]
     return out
 
 
