@@ -154,6 +154,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--kills", type=int, default=6, help="kills per detector and worker count")
     b.add_argument("--seed", type=int, default=0)
+    b = benches.add_parser("junction", help="the collision plugin's cost with 10 to 80 vehicles in view")
+    b.add_argument("-o", "--output", type=Path, help="write junction.json here")
     b = benches.add_parser("soak", help="hours of synthetic stream at full speed: memory per hour of video")
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--hours", type=float, default=2.0, help="hours of video (at --fps)")
@@ -371,6 +373,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from traffic3d.core.bench.kill import bench_kill
 
         print(json.dumps(bench_kill(args.shared, args.output, args.kills, args.seed), indent=2))
+    elif args.bench == "junction":
+        from traffic3d.core.bench.junction import bench_junction
+
+        print(json.dumps(bench_junction(args.output), indent=2))
     elif args.bench == "soak":
         from traffic3d.core.bench.soak import bench_soak
 
