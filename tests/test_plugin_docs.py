@@ -57,3 +57,36 @@ def test_the_plugin_face_exports_what_it_lists():
     for name in plugin.__all__:
         assert getattr(plugin, name) is not None, name
     assert isinstance(plugin.hookimpl, pluggy.HookimplMarker)
+
+
+def test_every_builtin_plugin_satisfies_its_stages_protocol():
+    from traffic3d.core.runtime.loader import builtin_names, resolve
+    from traffic3d.core.runtime.stages import BY_NAME
+
+    for name in builtin_names():
+        spec = resolve(name)
+        stages = [s for s in BY_NAME if spec.implements(BY_NAME[s])]
+        assert stages, name
+        for stage in stages:
+            assert isinstance(spec.cls.__new__(spec.cls), plugin.STAGE_PROTOCOLS[stage]), (name, stage)
+
+
+def test_a_hook_asking_for_an_argument_its_stage_does_not_give_is_refused_naming_the_file(tmp_path):
+    import pytest
+
+    from traffic3d.core.errors import PluginError
+
+    path = tmp_path / "odd.py"
+    path.write_text(
+        "from traffic3d.core.plugin import hookimpl\n\n"
+        "class Odd:\n    name = 'odd'\n\n"
+        "    @hookimpl\n    def traffic3d_track(self, frame, boxes):\n        return []\n\n"
+        "traffic3d_plugin = Odd\n"
+    )
+    config = chain_config(tmp_path / "run", frames=5)
+    config["tracker"] = {"plugin": str(path)}
+    with pytest.raises(
+        PluginError,
+        match=r"odd\.py\): its traffic3d_track asks for boxes; the tracker stage gives frame, detections",
+    ):
+        validate_config(config, "test", tmp_path)

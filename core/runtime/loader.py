@@ -15,6 +15,7 @@ import importlib
 import importlib.metadata
 import importlib.resources
 import importlib.util
+import inspect
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -175,4 +176,22 @@ def resolve_for_stage(ref: str, stage: Stage, base_dir: Path | None = None) -> P
         raise PluginError(
             f"plugin '{ref}' is named for the {stage.name} stage but implements no {stage.hook} hook"
         )
+    _check_protocol(spec, stage)
     return spec
+
+
+def _check_protocol(spec: PluginSpec, stage: Stage) -> None:
+    """The plugin's hook asks only for arguments its stage's Protocol gives."""
+    from traffic3d.core.plugin import STAGE_PROTOCOLS
+
+    def arguments(function) -> list[str]:
+        return [p for p in inspect.signature(function).parameters if p != "self"]
+
+    given = arguments(getattr(STAGE_PROTOCOLS[stage.name], stage.hook))
+    asked = arguments(getattr(spec.cls, stage.hook))
+    unknown = [a for a in asked if a not in given]
+    if unknown:
+        raise PluginError(
+            f"plugin '{spec.name}' ({spec.origin}): its {stage.hook} asks for {', '.join(unknown)}; "
+            f"the {stage.name} stage gives {', '.join(given)}"
+        )
