@@ -30,7 +30,12 @@ from traffic3d.core.runtime.runner import rerun, resume, run
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="traffic3d", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="traffic3d",
+        description="Traffic events (turns, U-turns, starts, stops, stopped vehicles, near misses, "
+        "collisions) from fixed-camera video, by kinematic rules on the road plane: run a config, "
+        "resume or rerun a run, inspect it, render it, score it, calibrate a camera, benchmark.",
+    )
     parser.add_argument("--version", action="version", version=f"traffic3d {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
 
