@@ -15,6 +15,7 @@ run:
       velocity_window_s: 0.5
       max_range_m: 250         # beyond this a pixel of box noise is metres on the road
       pixel_sigma_px: 0.5      # boxes are drawn by hand in whole pixels: about half a pixel of noise per edge
+      side_cuts: keep          # MEVA's activities run to the image border, and so do its boxes
   events:
     plugins: [kinematic]
     kinematic:

@@ -60,6 +60,11 @@ class GroundConfig(BaseModel):
         ge=0,
         description="a box edge this close to the image border is cut by it; a cut bottom edge is not where the vehicle meets the road (0: keep)",
     )
+    side_cuts: Literal["invalid", "keep"] = Field(
+        "invalid",
+        description="a box cut at a side of the image: invalid (its bottom centre slides with the cut, a "
+        "vehicle leaving seems to turn), or keep (annotated boxes whose activities run to the border)",
+    )
     max_position_sigma_m: float | None = Field(
         None,
         gt=0,
@@ -129,7 +134,11 @@ class GroundProjector:
 
     def _cut_by_border(self, box: tuple[float, float, float, float]) -> bool:
         return bottom_cut_by_border(
-            box, self.image_size_px, self.config.border_margin_px, self.config.box_point == "centre"
+            box,
+            self.image_size_px,
+            self.config.border_margin_px,
+            self.config.box_point == "centre",
+            sides=self.config.side_cuts == "invalid",
         )
 
     @hookimpl

@@ -57,6 +57,11 @@ class HomographyConfig(BaseModel):
     border_margin_px: float = Field(
         2.0, ge=0, description="a bottom edge this close to the image border is cut by it (0: keep)"
     )
+    side_cuts: Literal["invalid", "keep"] = Field(
+        "invalid",
+        description="a box cut at a side of the image: invalid (its bottom centre slides with the cut, a "
+        "vehicle leaving seems to turn), or keep (annotated boxes whose activities run to the border)",
+    )
     pixel_sigma_px: float = Field(
         0.5, gt=0, description="image noise of a box edge; scaled by the Jacobian into position_sigma_m"
     )
@@ -134,7 +139,10 @@ class HomographyProjector:
             return "at or above the horizon"
         if ignored:
             return "in an ignore region"
-        if bottom_cut_by_border(track.box_px, self.image_size_px, c.border_margin_px, any_edge=False):
+        sides = c.side_cuts == "invalid"
+        if bottom_cut_by_border(
+            track.box_px, self.image_size_px, c.border_margin_px, any_edge=False, sides=sides
+        ):
             return "box cut by the image border"
         if c.max_range_m is not None and range_m > c.max_range_m:
             return f"farther than {c.max_range_m:g} m"

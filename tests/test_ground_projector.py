@@ -134,10 +134,13 @@ def test_points_above_the_horizon_or_too_far_are_invalid_with_a_reason(tmp_path)
     assert states[0].invalid_reason == "at or above the horizon"
     assert states[1].invalid_reason == "farther than 60 m"
     # the image border cuts box 4's bottom edge: its bottom centre is not where it meets the road;
-    # box 5 is cut at the side, and still shows that row
+    # box 5 is cut at the side: its bottom centre slides along the visible part
     assert states[2].invalid_reason == "box cut by the image border"
-    assert states[3].valid
-    assert all(s.x_m is None for s in states[:3])
+    assert states[3].invalid_reason == "box cut by the image border"
+    assert all(s.x_m is None for s in states)
+    # annotated boxes (side_cuts: keep) keep a box cut at the side: it still shows the road row
+    keep = _projector(tmp_path / "low.yaml", max_range_m=60, border_margin_px=2.0, side_cuts="keep")
+    assert keep.traffic3d_project(frame, tracks)[3].valid
 
 
 @pytest.mark.parametrize("heading", [0.0, 0.8, math.pi / 2, 2.5, -2.0], ids=lambda h: f"heading {h:.1f} rad")

@@ -138,8 +138,14 @@ def test_a_vehicle_driving_at_20_mps_along_the_road_reads_20_mps(tmp_path):
         ((300, 100, 320, 120), {"ignore_regions_px": [[290, 90, 330, 130]]}, "in an ignore region"),
         ((300, 520, 320, 539.5), {}, "box cut by the image border"),
         ((300, 0, 320, 10), {}, "at or above the horizon"),
+        ((0.5, 300, 40, 330), {}, "box cut by the image border"),
     ],
-    ids=["a box centred in an ignore region", "a box cut by the bottom border", "a box above the horizon"],
+    ids=[
+        "a box centred in an ignore region",
+        "a box cut by the bottom border",
+        "a box above the horizon",
+        "a box cut at the side (its bottom centre slides with the cut)",
+    ],
 )
 def test_states_that_cannot_be_placed_on_the_road_are_invalid_with_the_reason(tmp_path, box, file, reason):
     projector = _projector(tmp_path, file=file)

@@ -87,15 +87,21 @@ def forget_stale(memory: dict[int, PositionHistory], now_s: float, horizon_s: fl
 
 
 def bottom_cut_by_border(
-    box: tuple[float, float, float, float], size_px: tuple[int, int], margin_px: float, any_edge: bool
+    box: tuple[float, float, float, float],
+    size_px: tuple[int, int],
+    margin_px: float,
+    any_edge: bool,
+    sides: bool = False,
 ) -> bool:
-    """Whether the image border cuts the edge a ground point is read from: the bottom edge (where
-    the vehicle meets the road), or any edge when `any_edge` (a box centre). A box cut at a side
-    still shows the row where the vehicle meets the road."""
+    """Whether the image border cuts the box where its ground point is read: the bottom edge
+    (where the vehicle meets the road); a side too with `sides` (the bottom centre then slides
+    along the visible part, not with the vehicle, so a vehicle leaving at the side seems to
+    turn); any edge when `any_edge` (a box centre)."""
     if margin_px <= 0:
         return False
     width, height = size_px
     x1, y1, x2, y2 = box
     if y2 > height - margin_px:
         return True
-    return any_edge and (x1 < margin_px or y1 < margin_px or x2 > width - margin_px)
+    side = x1 < margin_px or x2 > width - margin_px
+    return (sides and side) or (any_edge and (side or y1 < margin_px))
