@@ -71,7 +71,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--size", default="1280x720")
     p.add_argument("--no-render", action="store_true", help="skip the rendered video")
 
-    p = commands.add_parser("models", help="model files: list them, fetch one")
+    p = commands.add_parser(
+        "models",
+        help="model files: list them, fetch one",
+        description="Model files live in $TRAFFIC3D_MODELS, else ~/.cache/traffic3d/models "
+        "($XDG_CACHE_HOME/traffic3d/models); a plugin's model setting names any other file.",
+    )
     models = p.add_subparsers(dest="models_command", required=True)
     models.add_parser("list", help="the known models and where they are looked for")
     m = models.add_parser("fetch", help="download a known model with its SHA-256 checked")
@@ -231,6 +236,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     data = run_demo(args.output, args.scenario, parse_size(args.size), render=not args.no_render)
     print(format_summary(data))
+    activities = data["activities"].values()
+    true = sum(int(a.get("n_ref") or 0) for a in activities)
+    found = sum(round(int(a.get("n_ref") or 0) * (1 - (a.get("p_miss") or 0))) for a in activities)
+    reported = sum(int(a.get("n_sys") or 0) for a in activities)
+    print(f"demo: {found} of the {true} true events found; {reported} events reported in all")
     print(
         f"demo: {data['scenario']}, {data['frames']} frames, chain at {data['chain_fps']} fps, {data['seconds']} s in all"
     )

@@ -71,7 +71,8 @@ class Yolox:
         path = config.model or model_path(config.model_name)
         if not path.is_file():
             raise ConfigError(
-                f"detector.yolox.model {path} does not exist; fetch one with: traffic3d models fetch yolox-nano"
+                f"detector.yolox.model {path} does not exist; fetch one with: traffic3d models fetch "
+                f"yolox-nano (into $TRAFFIC3D_MODELS or ~/.cache/traffic3d/models), or give its path"
             )
         self.session = open_session(path, config.threads)
         model_input = self.session.get_inputs()[0]

@@ -58,9 +58,43 @@ def test_the_vehicle_is_drawn_where_the_truth_says(left_turn):
 
 def test_the_reference_holds_the_scripted_event(left_turn):
     refs, files = read_instances(left_turn / "truth" / "ref.json", system=False)
-    assert files == ["left_turn.mp4"] and [r.activity for r in refs] == ["vehicle_turns_left"]
+    assert files == ["video.mp4"] and [r.activity for r in refs] == ["vehicle_turns_left"]
 
 
 def test_an_unknown_scenario_lists_the_known_ones(tmp_path):
     with pytest.raises(ConfigError, match="known: straight, left_turn"):
         synthesize("crash", tmp_path)
+
+
+def test_synth_then_run_then_score_in_a_row(left_turn, tmp_path):
+    """What a user does with a synthetic scene: the run's ActEV output names the file the
+    truth names, so the scorer takes both as they are."""
+    import subprocess
+    import sys
+
+    from traffic3d.core.tools.demo import demo_config
+
+    from .conftest import write_yaml
+
+    config = write_yaml(tmp_path / "run.yaml", demo_config(left_turn, tmp_path / "run"))
+    truth = left_turn / "truth"
+
+    def cli(*args):
+        return subprocess.run(
+            [sys.executable, "-m", "traffic3d.core.cli", *map(str, args)],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+
+    assert cli("run", config, "-q").returncode == 0
+    scored = cli(
+        "score",
+        "--ref", truth / "ref.json",
+        "--sys", tmp_path / "run" / "actev-sys.json",
+        "--file-index", truth / "file-index.json",
+        "--activity-index", truth / "activity-index.json",
+        "-o", tmp_path / "scores",
+    )  # fmt: skip
+    assert scored.returncode == 0, scored.stderr
+    assert "vehicle_turns_left" in scored.stdout

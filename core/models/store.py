@@ -57,7 +57,10 @@ def model_path(name: str) -> Path:
     """The local file of a known model; a one-line error that says how to fetch it if absent."""
     path = models_dir() / entry(name).filename
     if not path.is_file():
-        raise SourceError(f"model {name} not found at {path}; fetch it with: traffic3d models fetch {name}")
+        raise SourceError(
+            f"model {name} not found at {path}; fetch it with: traffic3d models fetch {name}, or put the "
+            f"file in $TRAFFIC3D_MODELS, or name the file in the plugin's settings (model: PATH)"
+        )
     return path
 
 
@@ -78,6 +81,7 @@ def fetch(name: str, directory: Path | None = None, url: str | None = None, quie
     if target.is_file() and sha256_of(target) == model.sha256:
         return target
     source = url or model.url
+    show = not quiet and sys.stderr.isatty()  # a progress bar, not hundreds of lines in a log
     scheme = urllib.parse.urlsplit(source).scheme
     if scheme not in ("http", "https", "file"):
         raise ConfigError(f"--url {source}: not an http, https or file URL")
@@ -92,12 +96,12 @@ def fetch(name: str, directory: Path | None = None, url: str | None = None, quie
                     tmp.write(block)
                     digest.update(block)
                     done += len(block)
-                    if not quiet:
+                    if show:
                         _progress(name, done, total)
         except (urllib.error.URLError, OSError, ValueError) as exc:
             partial.unlink(missing_ok=True)
             raise SourceError(f"model {name}: download from {source} failed: {exc}") from None
-    if not quiet:
+    if show:
         sys.stderr.write("\n")
     if digest.hexdigest() != model.sha256:
         partial.unlink(missing_ok=True)

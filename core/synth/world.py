@@ -28,6 +28,8 @@ from traffic3d.core.synth.render import draw_vehicle, render_background
 from traffic3d.core.synth.scenarios import FPS, SCENARIOS, VAN, Scene
 from traffic3d.schemas import Detection, Event, FrameMeta, GroundState, Track, TrackState
 
+VIDEO = "video.mp4"
+
 
 def world_camera(width_px: int = 1280, height_px: int = 720) -> Camera:
     """The synthetic world's camera: 11 m up on a pole at a corner, looking at the crossing."""
@@ -76,8 +78,8 @@ def synthesize(scenario: str, out_dir: Path, size: tuple[int, int] = (1280, 720)
     )
     background = render_background(camera)
     n_frames = round(scene.duration_s * FPS)
-    file_name = f"{scenario}.mp4"
-    writer = cv2.VideoWriter(str(out_dir / "video.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), FPS, size)
+    file_name = VIDEO  # the truth names the file a run over it names: synth, run, score in a row
+    writer = cv2.VideoWriter(str(out_dir / VIDEO), cv2.VideoWriter_fourcc(*"mp4v"), FPS, size)
     logs = {
         name: LogWriter(truth / f"{name}.arrow", model)
         for name, model in [

@@ -7,6 +7,7 @@ the score and the rendered video with its bird's-eye view in the output director
 network, no weights and no data.
 """
 
+import sys
 import time
 from pathlib import Path
 
@@ -60,16 +61,24 @@ def demo_config(world: Path, run_dir: Path) -> dict:
     }
 
 
+def _say(step: str) -> None:
+    """What the demo is doing, on stderr: it takes a minute, and may not run on a terminal."""
+    print(f"demo: {step}", file=sys.stderr, flush=True)
+
+
 def run_demo(
     out: Path, scenario: str = "intersection", size: tuple[int, int] = (1280, 720), render: bool = True
 ) -> dict:
     start = time.perf_counter()
     out = out.resolve()
     world = out / "world"
+    _say(f"rendering the synthetic {scenario} at {size[0]}x{size[1]} into {world}")
     synthesize(scenario, world, size)
     run_dir = out / "run"
     loaded = validate_config(demo_config(world, run_dir), "traffic3d demo", out)
+    _say(f"running bgsub, Deep SORT, ground, kinematic and collision over it into {run_dir}")
     manifest = run(loaded, run_dir, force=True)
+    _say("scoring the events against the scene's truth" + (", then drawing demo.mp4" if render else ""))
     events = read_records(run_dir / "events.arrow", Event)
     truth = world / "truth"
     refs, files = read_instances(truth / "ref.json", system=False)
