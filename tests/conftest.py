@@ -8,6 +8,11 @@ from pathlib import Path
 
 import pytest
 import yaml
+from hypothesis import settings
+
+# shared machines are noisy: a property test is judged on its answers, never on its speed
+settings.register_profile("traffic3d", deadline=None)
+settings.load_profile("traffic3d")
 
 REPO = Path(__file__).resolve().parents[1]
 PLUGINS = Path(__file__).resolve().parent / "plugins"

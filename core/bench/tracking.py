@@ -17,11 +17,11 @@ import tempfile
 import time
 from pathlib import Path
 
-import motmetrics as mm
 import numpy as np
 
 from traffic3d.core.bench.meva import discover
 from traffic3d.core.bench.one_core import on_one_core
+from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.kpf import read_geom, read_types
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.eventlog import read_records
@@ -40,10 +40,20 @@ def _trackers():
     return {"deepsort": lambda: DeepSort(DeepSortConfig()), "iou": lambda: IouTracker(IouTrackerConfig())}
 
 
+def _motmetrics():
+    """py-motmetrics, a benchmark-only dependency (the `bench` extra)."""
+    try:
+        import motmetrics
+    except ImportError:
+        raise ConfigError("bench tracking needs motmetrics: pip install -e '.[bench]'") from None
+    return motmetrics
+
+
 def evaluate(
     frames: list[tuple[list[int], np.ndarray, list[Detection]]], make, fps: float, size=(1920, 1080)
 ) -> dict:
     """frames: (true ids, true boxes xyxy, detections) per frame; returns the metrics and fps."""
+    mm = _motmetrics()
     tracker = make()
     tracker.traffic3d_stream_start(StreamInfo("bench", fps, *size))
     acc = mm.MOTAccumulator(auto_id=True)

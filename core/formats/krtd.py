@@ -60,7 +60,3 @@ def format_krtd(camera: Camera) -> str:
         row(camera.distortion),
     ]
     return "\n\n".join(blocks) + "\n"
-
-
-def write_krtd(path: Path, camera: Camera) -> None:
-    path.write_text(format_krtd(camera))

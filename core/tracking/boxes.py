@@ -11,13 +11,6 @@ def xyxy_to_xyah(boxes: np.ndarray) -> np.ndarray:
     return np.column_stack([b[:, 0] + w / 2, b[:, 1] + h / 2, w / h, h])
 
 
-def xyah_to_xyxy(state: np.ndarray) -> np.ndarray:
-    s = np.asarray(state, np.float64).reshape(-1, 4)
-    h = s[:, 3]
-    w = s[:, 2] * h
-    return np.column_stack([s[:, 0] - w / 2, s[:, 1] - h / 2, s[:, 0] + w / 2, s[:, 1] + h / 2])
-
-
 def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """IoU of every box of a (N, 4) with every box of b (M, 4): (N, M)."""
     a = np.asarray(a, np.float64).reshape(-1, 4)
