@@ -95,7 +95,8 @@ def test_render_to_a_place_it_cannot_write_is_an_error(shared, tmp_path):
 
     from .conftest import REPO
 
-    run(load_config(REPO / "configs" / "motorway-cctv.yaml"), tmp_path / "run", quiet=True)
+    config = load_config(REPO / "configs" / "motorway-cctv.yaml", [f"source.path={shared / MOTORWAY}"])
+    run(config, tmp_path / "run", quiet=True)
     with pytest.raises(SourceError, match="cannot be written as an MP4 video"):
         render_run(tmp_path / "run", tmp_path / "no-such-folder" / "out.mp4", "0:20")
     assert render_run(tmp_path / "run", tmp_path / "out.mp4", "0:20") == 20
