@@ -62,6 +62,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--frame", type=Path, help="an image, or a video (with --frame-index), to draw over")
     p.add_argument("--frame-index", type=int, default=0)
     p.add_argument("--show", type=Path, help="write the grid and the segments over the frame to this PNG")
+    p.add_argument(
+        "--range",
+        dest="show_range_m",
+        type=float,
+        default=60.0,
+        help="metres of road the grid covers, from the nearest road in view",
+    )
 
     p = commands.add_parser(
         "demo", help="the whole chain on the synthetic intersection, scored (no network, weights or data)"
@@ -225,7 +232,9 @@ def _cmd_plugins(_args: argparse.Namespace) -> int:
 def _cmd_calibrate(args: argparse.Namespace) -> int:
     from traffic3d.core.tools.calibrate import run_calibrate
 
-    report = run_calibrate(args.lines, args.output, args.frame, args.frame_index, args.show)
+    report = run_calibrate(
+        args.lines, args.output, args.frame, args.frame_index, args.show, args.show_range_m
+    )
     print(json.dumps(report, indent=1))
     return 0
 

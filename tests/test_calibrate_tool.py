@@ -83,3 +83,26 @@ def test_the_motorway_calibration_meets_its_checks():
     _, report = calibrate(read_lines(REPO / "configs" / "cameras" / "motorway-cctv-lines.yaml"))
     for check in report["checks"]:
         assert check["measured_m"] == pytest.approx(check["expected_m"], rel=0.1), check["name"]
+
+
+def test_the_show_grid_covers_the_near_road_when_the_horizon_is_in_view(tmp_path):
+    """A camera that sees far up the road: the grid starts at the nearest road in view (not the
+    far field) and the horizon line is drawn."""
+    import cv2
+
+    from traffic3d.core.tools.calibrate import draw_overlay
+
+    camera = look_at_camera(np.array([0, 0, 9.0]), 0.0, 0.12, 1000, 640, 360)  # horizon near the top
+    a, b, c = camera.horizon()
+    assert 0 < -(a * 320 + c) / b < 180
+    lines = read_lines(LINES)
+    blank = np.zeros((360, 640, 3), np.uint8)
+    drawn = draw_overlay(camera, blank, lines, None, range_m=40.0)
+    scale = drawn.shape[1] // 640
+    grid = (drawn[..., 2] > 100) & (drawn[..., 1] > 100) & (drawn[..., 0] < 50)  # the yellow lines
+    bottom, top = grid[drawn.shape[0] * 3 // 4 :], grid[: drawn.shape[0] // 4]
+    assert bottom.mean() > 0.01, "the near road has its grid"
+    horizon_row = round(-(a * 320 + c) / b * scale)
+    assert (drawn[horizon_row - 1 : horizon_row + 2, :, 0] > 150).any(), "the horizon is drawn"
+    assert bottom.mean() > top.mean()
+    cv2.imwrite(str(tmp_path / "grid.png"), drawn)
