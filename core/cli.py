@@ -220,6 +220,10 @@ def _cmd_rerun(args: argparse.Namespace) -> int:
 
 
 def _cmd_plugins(_args: argparse.Namespace) -> int:
+    from traffic3d.core.runtime.config import StageConfig
+
+    workers = StageConfig.model_fields["workers"]
+    print(f"detector.workers: int = {workers.default}  {workers.description} (any detector plugin)")
     for entry in describe_plugins():
         print(f"{entry['name']}  [{', '.join(entry['stages']) or 'no stage'}]  ({entry['origin']})")
         if entry.get("error"):

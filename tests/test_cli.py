@@ -178,6 +178,9 @@ def test_plugins_lists_each_builtin_with_its_stage_and_settings():
     code, stdout, stderr = cli("plugins")
     assert code == 0, stderr
     assert "cannot load" not in stdout
+    assert "detector.workers: int = 1" in stdout  # the stage's own setting is listed too
+    assert "roi_mask: path | None = None" in stdout and "method: 'mog2' | 'knn'" in stdout
+    assert "Annotated" not in stdout and "AfterValidator" not in stdout and "typing." not in stdout
 
 
 def test_the_readme_demo_config_runs(tmp_path):

@@ -1,5 +1,8 @@
 """Describe every known plugin: its stage(s) and its settings with defaults."""
 
+import types
+import typing
+from pathlib import Path
 from typing import Any
 
 from traffic3d.core.errors import PluginError
@@ -30,6 +33,19 @@ def describe_plugins() -> list[dict[str, Any]]:
 
 
 def _type_name(annotation: object) -> str:
+    """A settings type as a user reads it: `path | None`, `'mog2' | 'knn'`, `list[float]`."""
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin is typing.Annotated:
+        return _type_name(args[0])
+    if origin is typing.Literal:
+        return " | ".join(repr(a) for a in args)
+    if origin in (typing.Union, types.UnionType):
+        return " | ".join("None" if a is type(None) else _type_name(a) for a in args)
+    if origin is not None:
+        name = getattr(origin, "__name__", str(origin))
+        return f"{name}[{', '.join(_type_name(a) for a in args)}]" if args else name
+    if annotation is Path or (isinstance(annotation, type) and issubclass(annotation, Path)):
+        return "path"
     if isinstance(annotation, type):
         return annotation.__name__
     return str(annotation).replace("typing.", "").replace("pathlib.", "")
