@@ -12,12 +12,12 @@ from typing import Literal
 
 import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.detection.background import Background
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.hooks import hookimpl
-from traffic3d.core.runtime.config_paths import ConfigPath
+from traffic3d.core.runtime.config_paths import ConfigFile
 from traffic3d.schemas import Detection
 
 
@@ -36,20 +36,13 @@ class BgSubConfig(BaseModel):
     min_area_px: float = Field(150.0, ge=1, description="smallest blob, in full-frame pixels")
     open_px: int = Field(3, ge=1, description="opening kernel, in processed pixels")
     close_px: int = Field(7, ge=1, description="closing kernel, in processed pixels")
-    roi_mask: ConfigPath | None = Field(
+    roi_mask: ConfigFile | None = Field(
         None, description="image whose white pixels are the region of interest"
     )
     appearance_bins: int = Field(
         8, ge=0, description="hue and saturation bins of the appearance histogram (0: none)"
     )
     class_name: str = Field("car", description="class given to every blob")
-
-    @field_validator("roi_mask")
-    @classmethod
-    def _exists(cls, path):
-        if path is not None and not path.is_file():
-            raise ValueError(f"ROI mask {path} does not exist")
-        return path
 
 
 class BackgroundSubtraction:

@@ -19,7 +19,7 @@ import warnings
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.errors import ConfigError, Traffic3dWarning
 from traffic3d.core.formats.camera_yaml import load_camera
@@ -32,13 +32,13 @@ from traffic3d.core.kinematics.position_history import (
     forget_stale,
     slope_velocity,
 )
-from traffic3d.core.runtime.config_paths import ConfigPath
+from traffic3d.core.runtime.config_paths import ConfigFile
 from traffic3d.schemas import GroundState, Track, TrackState
 
 
 class GroundConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    camera: ConfigPath = Field(description="camera file: our YAML format or a KRTD file (.krtd)")
+    camera: ConfigFile = Field(description="camera file: our YAML format or a KRTD file (.krtd)")
     quarter_turns: int = Field(
         0, ge=0, le=3, description="the video is the camera's image turned clockwise this many quarter turns"
     )
@@ -81,13 +81,6 @@ class GroundConfig(BaseModel):
     pixel_sigma_px: float = Field(
         0.5, gt=0, description="image noise of a box edge; scaled by the Jacobian into position_sigma_m"
     )
-
-    @field_validator("camera")
-    @classmethod
-    def _exists(cls, path):
-        if not path.is_file():
-            raise ValueError(f"camera file {path} does not exist")
-        return path
 
 
 class GroundProjector:

@@ -18,7 +18,7 @@ the 3D box (a homography knows the road plane and nothing above it):
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.homography_yaml import load_homography
@@ -30,13 +30,13 @@ from traffic3d.core.kinematics.position_history import (
     slope_velocity,
     spectral_norms,
 )
-from traffic3d.core.runtime.config_paths import ConfigPath
+from traffic3d.core.runtime.config_paths import ConfigFile
 from traffic3d.schemas import GroundState, Track, TrackState
 
 
 class HomographyConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    homography: ConfigPath = Field(
+    homography: ConfigFile = Field(
         description="homography file (YAML or JSON): image_to_road, units_per_m, image"
     )
     velocity: Literal["tracker", "positions"] = Field(
@@ -65,13 +65,6 @@ class HomographyConfig(BaseModel):
     pixel_sigma_px: float = Field(
         0.5, gt=0, description="image noise of a box edge; scaled by the Jacobian into position_sigma_m"
     )
-
-    @field_validator("homography")
-    @classmethod
-    def _exists(cls, path):
-        if not path.is_file():
-            raise ValueError(f"homography file {path} does not exist")
-        return path
 
 
 def in_regions(points_px: np.ndarray, regions: list[tuple[float, float, float, float]]) -> np.ndarray:

@@ -10,30 +10,23 @@ import math
 from collections import defaultdict
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.errors import FormatError
 from traffic3d.core.formats.frame_numbers import frame_number
 from traffic3d.core.formats.text_file import read_text
 from traffic3d.core.hooks import hookimpl
-from traffic3d.core.runtime.config_paths import ConfigPath
+from traffic3d.core.runtime.config_paths import ConfigFile
 from traffic3d.core.runtime.eventlog import read_records
 from traffic3d.schemas import Detection
 
 
 class ReplayConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    path: ConfigPath = Field(description="a detections.arrow log or a MOTChallenge det.txt")
+    path: ConfigFile = Field(description="a detections.arrow log or a MOTChallenge det.txt")
     format: Literal["auto", "arrow", "mot"] = Field("auto", description="auto: by the file's suffix")
     class_name: str = Field("car", description="class of MOTChallenge detections")
     score_min: float = Field(0.0, ge=0, description="drop detections scoring less")
-
-    @field_validator("path")
-    @classmethod
-    def _exists(cls, path):
-        if not path.is_file():
-            raise ValueError(f"detections file {path} does not exist")
-        return path
 
 
 def read_mot(path, class_name: str) -> list[Detection]:

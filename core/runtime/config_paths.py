@@ -1,7 +1,9 @@
-"""A path type for config models: relative paths resolve against the config file's folder.
+"""Path types for config models: relative paths resolve against the config file's folder.
 
 Validate with `context={"base_dir": folder}`; without a context, relative paths resolve against
 the working directory. Resolved paths are absolute, so a manifest's config works from anywhere.
+`ConfigFile` is a `ConfigPath` that must name an existing file (the settings error then names
+the key and the path).
 """
 
 from pathlib import Path
@@ -19,3 +21,12 @@ def _resolve(path: Path, info: ValidationInfo) -> Path:
 
 
 ConfigPath = Annotated[Path, AfterValidator(_resolve)]
+
+
+def _is_file(path: Path) -> Path:
+    if not path.is_file():
+        raise ValueError(f"file {path} does not exist")
+    return path
+
+
+ConfigFile = Annotated[Path, AfterValidator(_resolve), AfterValidator(_is_file)]
