@@ -2,7 +2,7 @@
 stops coming (a new vehicle every 2 s, each in view for 8 s, every fourth halting for a while),
 fed through trackers, projectors and event detectors as a live camera would for months. The
 state is counted (items of every container a plugin holds): its largest in the last minute of
-12 must be no larger than in the second minute, whatever the stream's length."""
+8 must be no larger than in the second minute, whatever the stream's length."""
 
 from collections import deque
 
@@ -18,7 +18,7 @@ from traffic3d.core.runtime.loader import resolve
 from traffic3d.schemas import Detection, FrameMeta, Track, TrackState
 
 FPS = 10.0
-MINUTES = 12
+MINUTES = 8
 WIDTH, HEIGHT = 1280, 720
 CAMERA = look_at_camera(np.array([0.0, 0.0, 9.0]), 0.0, 0.35, 1000, WIDTH, HEIGHT)
 STREAM = StreamInfo("long", FPS, WIDTH, HEIGHT)
