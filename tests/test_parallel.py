@@ -7,6 +7,7 @@ from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.manifest import read_manifest
 from traffic3d.core.runtime.parallel import ParallelDetector
+from traffic3d.core.runtime.process_tree import alive, descendants, shared_memory_segments
 from traffic3d.core.runtime.runner import run
 from traffic3d.schemas import FrameMeta
 
@@ -99,37 +100,11 @@ def test_ctrl_c_to_the_process_group_stops_a_parallel_run_cleanly(tmp_path):
     assert len(logs_of(tmp_path / "run")["frames"]) == manifest.committed_frame + 1
 
 
-def _descendants(pid: int) -> set[int]:
-    from pathlib import Path
-
-    found, todo = set(), [pid]
-    while todo:
-        p = todo.pop()
-        try:
-            children = Path(f"/proc/{p}/task/{p}/children").read_text().split()
-        except OSError:
-            continue
-        for c in map(int, children):
-            found.add(c)
-            todo.append(c)
-    return found
-
-
-def _alive(pid: int) -> bool:
-    from pathlib import Path
-
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except OSError:
-        return False
-
-
 def test_after_sigkill_of_a_parallel_run_no_worker_nor_shared_memory_is_left(tmp_path):
     import signal
     import subprocess
     import sys
     import time
-    from pathlib import Path
 
     from .conftest import write_yaml
 
@@ -138,10 +113,7 @@ def test_after_sigkill_of_a_parallel_run_no_worker_nor_shared_memory_is_left(tmp
     config["detector"]["workers"] = 2
     path = write_yaml(tmp_path / "run.yaml", config)
 
-    def segments() -> set[Path]:  # frame slots and the queues' semaphores
-        return {*Path("/dev/shm").glob("psm_*"), *Path("/dev/shm").glob("sem.mp-*")}
-
-    segments_before = segments()
+    segments_before = shared_memory_segments()
     process = subprocess.Popen(
         [sys.executable, "-m", "traffic3d.core.cli", "run", str(path)],
         stderr=subprocess.DEVNULL,
@@ -150,18 +122,18 @@ def test_after_sigkill_of_a_parallel_run_no_worker_nor_shared_memory_is_left(tmp
     deadline = time.monotonic() + 60
     children: set[int] = set()
     while time.monotonic() < deadline and len(children) < 3:  # two workers and the resource tracker
-        children = _descendants(process.pid)
+        children = descendants(process.pid)
         time.sleep(0.1)
     time.sleep(1.0)
-    children = _descendants(process.pid)
+    children = descendants(process.pid)
     assert len(children) >= 2
     process.send_signal(signal.SIGKILL)
     process.wait()
     deadline = time.monotonic() + 15
-    while time.monotonic() < deadline and any(_alive(c) for c in children):
+    while time.monotonic() < deadline and any(alive(c) for c in children):
         time.sleep(0.1)
-    assert not [c for c in children if _alive(c)], "processes outlived the killed run"
+    assert not [c for c in children if alive(c)], "processes outlived the killed run"
     deadline = time.monotonic() + 5
-    while time.monotonic() < deadline and segments() - segments_before:
+    while time.monotonic() < deadline and shared_memory_segments() - segments_before:
         time.sleep(0.1)
-    assert segments() - segments_before == set()
+    assert shared_memory_segments() - segments_before == set()

@@ -90,11 +90,16 @@ def test_synth_then_run_then_score_in_a_row(left_turn, tmp_path):
     assert cli("run", config, "-q").returncode == 0
     scored = cli(
         "score",
-        "--ref", truth / "ref.json",
-        "--sys", tmp_path / "run" / "actev-sys.json",
-        "--file-index", truth / "file-index.json",
-        "--activity-index", truth / "activity-index.json",
-        "-o", tmp_path / "scores",
-    )  # fmt: skip
+        "--ref",
+        truth / "ref.json",
+        "--sys",
+        tmp_path / "run" / "actev-sys.json",
+        "--file-index",
+        truth / "file-index.json",
+        "--activity-index",
+        truth / "activity-index.json",
+        "-o",
+        tmp_path / "scores",
+    )
     assert scored.returncode == 0, scored.stderr
     assert "vehicle_turns_left" in scored.stdout

@@ -25,6 +25,7 @@ import numpy as np
 import yaml
 
 from traffic3d.core.runtime.eventlog import read_table
+from traffic3d.core.runtime.process_tree import alive, descendants, shared_memory_segments
 from traffic3d.core.runtime.run_logs import LATENCY_LOG, LATENCY_RECORD
 from traffic3d.core.runtime.stages import FRAME_RECORD, FRAMES_LOG, STAGES
 
@@ -73,44 +74,18 @@ def _cli(*args: object) -> subprocess.Popen:
     )
 
 
-def _descendants(pid: int) -> set[int]:
-    found, todo = set(), [pid]
-    while todo:
-        p = todo.pop()
-        try:
-            children = Path(f"/proc/{p}/task/{p}/children").read_text().split()
-        except OSError:
-            continue
-        for c in map(int, children):
-            found.add(c)
-            todo.append(c)
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except OSError:
-        return False
-
-
-def _segments() -> set[Path]:
-    shm = Path("/dev/shm")
-    return {*shm.glob("psm_*"), *shm.glob("sem.mp-*")} if shm.is_dir() else set()
-
-
 def _kill_after(process: subprocess.Popen, delay_s: float) -> tuple[bool, set[int]]:
     """SIGKILL the process after `delay_s` unless it ended first; whether it was killed, and
     the processes it had started."""
     deadline = time.monotonic() + delay_s
     children: set[int] = set()
     while time.monotonic() < deadline and process.poll() is None:
-        children |= _descendants(process.pid)
+        children |= descendants(process.pid)
         time.sleep(0.02)
     if process.poll() is not None:
         process.communicate()
         return False, children
-    children |= _descendants(process.pid)
+    children |= descendants(process.pid)
     process.send_signal(signal.SIGKILL)
     process.communicate()
     return True, children
@@ -131,7 +106,7 @@ def bench_kill(shared: Path, out: Path, kills: int = 6, seed: int = 0) -> dict:
     rng = np.random.default_rng(seed)
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    segments_before = _segments()
+    segments_before = shared_memory_segments()
     report: dict = {"kills_per_case": kills, "seed": seed, "cases": {}}
     # the replay detector reads the detections of a bgsub run
     seed_config = _config(
@@ -193,7 +168,7 @@ def bench_kill(shared: Path, out: Path, kills: int = 6, seed: int = 0) -> dict:
                 case["identical"] += 1
         report["cases"][name] = case
     time.sleep(1.0)
-    left = _segments() - segments_before
+    left = shared_memory_segments() - segments_before
     if left:
         failures.append(f"shared-memory segments left behind: {sorted(p.name for p in left)}")
     report["kills"] = sum(c["kills"] for c in report["cases"].values())
@@ -226,9 +201,9 @@ def _reference_run(config: Path, run_dir: Path, name: str) -> tuple[float, float
 
 def _orphans(children: set[int], wait_s: float = 10.0) -> set[int]:
     deadline = time.monotonic() + wait_s
-    while time.monotonic() < deadline and any(_alive(c) for c in children):
+    while time.monotonic() < deadline and any(alive(c) for c in children):
         time.sleep(0.05)
-    left = {c for c in children if _alive(c)}
+    left = {c for c in children if alive(c)}
     for pid in left:  # leave the machine clean for what runs next
         with contextlib.suppress(OSError):
             os.kill(pid, signal.SIGKILL)

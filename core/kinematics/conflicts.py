@@ -13,21 +13,6 @@ import numpy as np
 from traffic3d.core.geometry.polygons import polygon_distances
 
 
-def time_to_contact(
-    a: np.ndarray,
-    va: np.ndarray,
-    b: np.ndarray,
-    vb: np.ndarray,
-    horizon_s: float,
-    step_s: float,
-    margin_m: float,
-) -> float | None:
-    """The first time (s) in 0..horizon_s, on a `step_s` grid, at which footprint `a` (4, 2)
-    moving at `va` and `b` moving at `vb` come within `margin_m`; None when they do not."""
-    ttc = times_to_contact(a[None], va[None], b[None], vb[None], horizon_s, step_s, margin_m)[0]
-    return None if np.isnan(ttc) else float(ttc)
-
-
 def times_to_contact(
     a: np.ndarray,
     va: np.ndarray,
@@ -37,8 +22,9 @@ def times_to_contact(
     step_s: float,
     margin_m: float,
 ) -> np.ndarray:
-    """`time_to_contact` of P pairs at once: footprints (P, 4, 2), velocities (P, 2); NaN where
-    a pair does not come into contact within the horizon."""
+    """For P pairs at once (footprints (P, 4, 2), velocities (P, 2)): the first time (s) in
+    0..horizon_s, on a `step_s` grid, at which footprint a moving at va and b moving at vb come
+    within `margin_m`; NaN where a pair does not come into contact within the horizon."""
     out = np.full(len(a), np.nan)
     if not len(a):
         return out

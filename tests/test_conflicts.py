@@ -1,0 +1,63 @@
+"""Time to contact and post-encroachment time on footprints with known answers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from traffic3d.core.geometry.polygons import box_footprint
+from traffic3d.core.kinematics.conflicts import crossing_angle_rad, post_encroachment_time, times_to_contact
+
+
+def _car(x, y=0.0, heading=0.0):
+    return box_footprint(np.array([x, y]), heading, 4.0, 2.0)
+
+
+@pytest.mark.parametrize(
+    ("b_x", "va", "vb", "expected"),
+    [
+        (20.0, 10.0, -10.0, 0.8),  # 16 m of gap closed at 20 m/s
+        (20.0, 10.0, 10.0, None),  # same speed: never
+        (20.0, 0.0, 10.0, None),  # driving away
+        (3.0, 0.0, 0.0, 0.0),  # already touching
+        (60.0, 10.0, -10.0, None),  # 56 m apart: beyond a 2 s horizon
+    ],
+    ids=["head on", "following", "opening", "in contact", "out of reach"],
+)
+def test_times_to_contact(b_x, va, vb, expected):
+    a, b = _car(0.0)[None], _car(b_x)[None]
+    (ttc,) = times_to_contact(a, np.array([[va, 0.0]]), b, np.array([[vb, 0.0]]), 2.0, 0.05, 0.0)
+    if expected is None:
+        assert math.isnan(ttc)
+    else:
+        assert ttc == pytest.approx(expected, abs=0.05)
+
+
+def test_many_pairs_at_once_give_what_each_gives_alone():
+    rng = np.random.default_rng(0)
+    a = np.array([_car(x) for x in rng.uniform(-5, 5, 12)])
+    b = np.array([_car(x, y) for x, y in rng.uniform(5, 30, (12, 2))])
+    va, vb = rng.uniform(-15, 15, (12, 2)), rng.uniform(-15, 15, (12, 2))
+    together = times_to_contact(a, va, b, vb, 2.0, 0.05, 0.1)
+    alone = [
+        times_to_contact(a[k : k + 1], va[k : k + 1], b[k : k + 1], vb[k : k + 1], 2.0, 0.05, 0.1)[0]
+        for k in range(12)
+    ]
+    assert np.array_equal(np.isnan(together), np.isnan(alone))
+    assert np.allclose(together[~np.isnan(together)], np.array(alone)[~np.isnan(together)])
+
+
+def test_post_encroachment_time_is_the_age_of_the_youngest_touched_footprint():
+    now = _car(0.0, 0.0, math.pi / 2)
+    past = np.array([_car(x) for x in (0.0, 5.0, 10.0)])  # the other car 1.0, 0.5 and 0 s ago
+    ages = np.array([1.0, 0.5, 0.0])
+    assert post_encroachment_time(now, past, ages, 0.0) == pytest.approx(1.0)
+    assert post_encroachment_time(_car(40.0), past, ages, 0.0) is None
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "expected_deg"),
+    [(0, 90, 90), (0, 180, 0), (10, 200, 10), (45, -45, 90), (0, 30, 30)],
+)
+def test_crossing_angle_treats_paths_as_lines(a, b, expected_deg):
+    assert math.degrees(crossing_angle_rad(math.radians(a), math.radians(b))) == pytest.approx(expected_deg)
