@@ -1,7 +1,10 @@
 """Reading a text input file (a config, a camera, annotations, JSON) with the one-line errors
-users get for every kind of file: missing, a directory, unreadable, not UTF-8, malformed."""
+users get for every kind of file: missing, a directory, unreadable, not UTF-8, malformed. A
+name ending in `.gz` is read through gzip."""
 
+import gzip
 import json
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +20,12 @@ def read_text(path: Path, what: str, error: type[Traffic3dError] = FormatError) 
     if not path.is_file():
         raise error(f"{what} file {path} does not exist")
     try:
-        return path.read_text(encoding="utf-8")
+        data = path.read_bytes()
+        if path.suffix == ".gz":
+            data = gzip.decompress(data)
+        return data.decode("utf-8")
+    except (gzip.BadGzipFile, EOFError, zlib.error) as exc:
+        raise error(f"{what} file {path}: damaged gzip data ({exc})") from None
     except UnicodeDecodeError as exc:
         raise error(f"{what} file {path}: not UTF-8 text (byte {exc.start})") from None
     except OSError as exc:
