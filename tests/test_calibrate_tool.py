@@ -4,10 +4,12 @@ import numpy as np
 import pytest
 import yaml
 
+from traffic3d.core.calibration.from_lines import calibrate
+from traffic3d.core.calibration.lines_file import read_lines
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.geometry.synthetic_camera import look_at_camera
-from traffic3d.core.tools.calibrate import calibrate, read_lines, run_calibrate
+from traffic3d.core.tools.calibrate import run_calibrate
 
 from .conftest import REPO
 
@@ -90,7 +92,7 @@ def test_the_show_grid_covers_the_near_road_when_the_horizon_is_in_view(tmp_path
     far field) and the horizon line is drawn."""
     import cv2
 
-    from traffic3d.core.tools.calibrate import draw_overlay
+    from traffic3d.core.calibration.overlay import draw_overlay
 
     camera = look_at_camera(np.array([0, 0, 9.0]), 0.0, 0.12, 1000, 640, 360)  # horizon near the top
     a, b, c = camera.horizon()

@@ -27,6 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from traffic3d.core.actev.files import read_activity_index, read_file_index, read_instances
+from traffic3d.core.calibration.from_lines import calibrate
+from traffic3d.core.calibration.lines_file import read_lines
 from traffic3d.core.errors import Traffic3dError, Traffic3dWarning
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.formats.homography_yaml import load_homography
@@ -35,7 +37,6 @@ from traffic3d.core.formats.krtd import read_krtd
 from traffic3d.core.roadtrack.files import read_cameras, read_ground_truth
 from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.manifest import MANIFEST, read_manifest
-from traffic3d.core.tools.calibrate import calibrate, read_lines
 from traffic3d.plugins.replay import read_mot
 
 SPECIAL = [

@@ -34,9 +34,9 @@ def _focal_and_normal(calibration: BrnoCalibration) -> tuple[float, np.ndarray]:
 
 def road_points_m(calibration: BrnoCalibration, pixels: np.ndarray) -> np.ndarray:
     """Pixels (N, 2) to points (N, 3) on the dataset's road plane, in metres, exactly as its
-    evaluation computes them. As there, no side of the camera is checked: where n.C + 10 > 0 the
-plane lies behind the camera and every point is the mirror image through C of the true one,
-which leaves every distance as it is; a ray parallel to the plane gives a non-finite point."""
+        evaluation computes them. As there, no side of the camera is checked: where n.C + 10 > 0 the
+    plane lies behind the camera and every point is the mirror image through C of the true one,
+    which leaves every distance as it is; a ray parallel to the plane gives a non-finite point."""
     f, n = _focal_and_normal(calibration)
     centre = np.array([calibration.pp[0], calibration.pp[1], 0.0])
     uv = np.asarray(pixels, np.float64).reshape(-1, 2)

@@ -164,7 +164,9 @@ def score_video(
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     times = [c.videoTime for car in gt.cars for c in car.intersections]
     line0_times = [car.intersections[-1].videoTime for car in gt.cars]
-    results = [r for car in cars if (r := score_track(car, gt, to_road_m, size, mode, max(times))) is not None]
+    results = [
+        r for car in cars if (r := score_track(car, gt, to_road_m, size, mode, max(times))) is not None
+    ]
     good = [r for r in results if not r.failed]
     matched_tracks: set[int] = set()
     matches: dict[int, int | None] = {}
@@ -183,9 +185,7 @@ def score_video(
             errors.append(best.speed_kmh - car.speed)
             truths.append(car.speed)
     span = (min(line0_times), max(line0_times))
-    unmatched = sum(
-        1 for r in good if r.car_id not in matched_tracks and span[0] <= r.time_s <= span[1]
-    )
+    unmatched = sum(1 for r in good if r.car_id not in matched_tracks and span[0] <= r.time_s <= span[1])
     return VideoScore(
         errors_kmh=np.array(errors),
         true_kmh=np.array(truths),
@@ -206,10 +206,15 @@ def statistics(scores: Sequence[VideoScore]) -> dict:
     def summary(values: np.ndarray) -> list[float] | None:
         if not len(values):
             return None
-        return [float(np.mean(values)), float(np.median(values)), float(np.percentile(values, 95)), float(values.max())]
+        return [
+            float(np.mean(values)),
+            float(np.median(values)),
+            float(np.percentile(values, 95)),
+            float(values.max()),
+        ]
 
     return {
-        "n": int(len(errors)),
+        "n": len(errors),
         "abs_kmh": summary(errors),
         "rel_percent": summary(relative),
         "recall": float(np.mean([s.recall for s in scores])),

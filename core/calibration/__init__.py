@@ -1,0 +1,1 @@
+"""Cameras from what a user can label or a run can see: lines, known distances, traffic."""

@@ -1,0 +1,104 @@
+"""`calibrate --show`: the road grid from the camera's foot, the horizon and the labelled
+segments with their residuals, drawn over a frame."""
+
+import cv2
+import numpy as np
+
+from traffic3d.core.calibration.lines_file import LinesFile
+from traffic3d.core.geometry.camera import Camera
+
+
+def draw_overlay(
+    camera: Camera, image: np.ndarray, lines: LinesFile, report: dict | None = None, range_m: float = 60.0
+) -> np.ndarray:
+    """The road grid over the visible road, from its nearest point to `range_m` beyond it (the
+    near road, however far the view reaches), its lines counted from the camera's foot: one-metre
+    lines, every fifth brighter and labelled with its distance from the foot (five-metre lines
+    for a range past 100 m); the horizon; the segments, each with its angular residual against
+    its vanishing point (from `report`); and the points of the scale and known distances."""
+    out = image.copy()
+    h, w = out.shape[:2]
+    scale = max(1, round(960 / w))
+    out = cv2.resize(out, (w * scale, h * scale), interpolation=cv2.INTER_CUBIC)
+    foot = camera.centre_m[:2]
+    probe = np.stack(np.meshgrid(np.linspace(0, w - 1, 48), np.linspace(0, h - 1, 48)), -1).reshape(-1, 2)
+    ground, codes = camera.back_project(probe)
+    ground = ground[codes == 0][:, :2]
+    distance = np.linalg.norm(ground - foot, axis=1)
+    seen = ground[distance <= distance.min() + range_m] if len(ground) else ground
+    step = 1.0 if range_m <= 100 else 5.0
+    if len(seen):
+        lo, hi = seen.min(axis=0), seen.max(axis=0)
+        _draw_grid(out, camera, foot, lo, hi, step, scale, (w, h))
+    _draw_horizon(out, camera, scale)
+    residuals = (report or {}).get("residuals_deg", {})
+    sets = (
+        ("along", lines.along, (255, 80, 0)),
+        ("across", lines.across, (60, 60, 255)),
+        ("vertical", lines.vertical, (0, 200, 0)),
+    )
+    for name, segs, colour in sets:
+        for k, (x1, y1, x2, y2) in enumerate(segs):
+            a, b = (round(x1 * scale), round(y1 * scale)), (round(x2 * scale), round(y2 * scale))
+            cv2.line(out, a, b, colour, 2, cv2.LINE_AA)
+            values = residuals.get(name) or []
+            if k < len(values):
+                _label(out, f"{values[k]:.2f} deg", ((a[0] + b[0]) // 2 + 4, (a[1] + b[1]) // 2 - 4), colour)
+    points = [p for d in lines.distances for p in d.points_px]
+    if lines.scale is not None and lines.scale.points_px:
+        points += list(lines.scale.points_px)
+    for u, v in points:
+        cv2.circle(out, (round(u * scale), round(v * scale)), 5, (0, 255, 0), 2)
+    return out
+
+
+def _draw_grid(out, camera: Camera, foot, lo, hi, step: float, scale: int, size: tuple[int, int]) -> None:
+    """Road lines of constant x and of constant y, from `lo` to `hi`, every `step` metres
+    counted from the camera's foot; every fifth labelled with its distance from the foot."""
+    w, h = size
+    for axis in (0, 1):
+        first = foot[axis] + np.floor((lo[axis] - foot[axis]) / step) * step
+        for k in np.arange(first, hi[axis] + step / 2, step):
+            t = np.linspace(lo[1 - axis], hi[1 - axis], 400)
+            pts = np.zeros((400, 3))
+            pts[:, axis], pts[:, 1 - axis] = k, t
+            pix, ok = camera.project(pts)
+            keep = ok & (pix[:, 0] > -w) & (pix[:, 0] < 2 * w) & (pix[:, 1] > -h) & (pix[:, 1] < 2 * h)
+            if keep.sum() < 2:
+                continue
+            offset = round((k - foot[axis]) / step)
+            major = offset % 5 == 0
+            colour = (0, 220, 255) if major else (0, 140, 160)
+            line = np.round(pix[keep] * scale).astype(np.int32)
+            cv2.polylines(out, [line], False, colour, 1, cv2.LINE_AA)
+            inside = line[
+                (line[:, 0] >= 0) & (line[:, 0] < w * scale) & (line[:, 1] >= 0) & (line[:, 1] < h * scale)
+            ]
+            if major and len(inside):
+                label = f"{'xy'[axis]} {offset * step:+.0f} m"
+                _label(out, label, tuple(int(v) for v in inside[len(inside) // 2]), colour)
+
+
+def _draw_horizon(out, camera: Camera, scale: int) -> None:
+    """The horizon line (where the road plane vanishes), when it crosses the image."""
+    a, b, c = camera.horizon()
+    h, w = out.shape[0] / scale, out.shape[1] / scale
+    if abs(b) < 1e-12:
+        return
+    left, right = -c / b, -(a * (w - 1) + c) / b
+    if max(left, right) < 0 or min(left, right) > h - 1:
+        return
+    cv2.line(
+        out,
+        (0, round(left * scale)),
+        (round((w - 1) * scale), round(right * scale)),
+        (200, 0, 200),
+        1,
+        cv2.LINE_AA,
+    )
+    _label(out, "horizon", (6, round(left * scale) - 4), (200, 0, 200))
+
+
+def _label(out, text: str, at: tuple[int, int], colour) -> None:
+    cv2.putText(out, text, at, cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3, cv2.LINE_AA)
+    cv2.putText(out, text, at, cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv2.LINE_AA)
