@@ -1,0 +1,297 @@
+"""A camera from traffic alone (after Dubská et al. 2014, "Automatic camera calibration for
+traffic understanding"): no labelled line, no known distance needed.
+
+1. **The road's vanishing point u** from vehicle motion: each straight trajectory (its
+   road-contact image points, e.g. box bottom centres) is fitted by a line, and the lines meet
+   at u (RANSAC, then least squares; `robust_vanishing.py`).
+2. **The focal length and the horizon**, with the principal point at the image centre (or
+   given): from a second direction of motion (crossing traffic meets at v, and
+   (u - p).(v - p) = -f^2), else from the vertical edges of a frame (poles, posts, building and
+   vehicle edges meet at the vertical vanishing point z: f^2 = -(u - p).(z - p), and the
+   horizon is the line through u at right angles to p -> z).
+3. **The scale**: from known distances if the user gives any, else from the lanes: the
+   trajectories' lateral positions on the road cluster at the lane centres, whose spacing is a
+   lane width. `LANE_WIDTH_M` is 3.5 m, the usual lane of European motorways and main roads (EU
+   TEN-T and most national standards give 3.5 to 3.75 m): the scale is as good as that figure,
+   so give the local one when it is known.
+
+It refuses, with a one-line reason, when the evidence is not enough: too few usable tracks,
+one direction of motion and no frame with vertical edges, fewer than two lanes.
+"""
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from traffic3d.core.calibration.from_lines import across_on_horizon
+from traffic3d.core.calibration.known_distances import Distance, at_height, fit_height, residuals
+from traffic3d.core.calibration.robust_vanishing import RobustVanishingPoint, robust_vanishing_point
+from traffic3d.core.errors import CalibrationError
+from traffic3d.core.geometry.calibration import camera_from_vanishing_points
+from traffic3d.core.geometry.camera import Camera
+from traffic3d.core.geometry.vanishing import segment_residuals_deg
+
+MIN_TRACKS = 20  # usable trajectories needed
+MIN_EXTENT = 0.04  # a trajectory must span this fraction of the image diagonal
+MAX_BEND = 0.02  # rms distance off its line, as a fraction of its extent (straight driving)
+MOTION_INLIER_DEG = 1.0  # a trajectory agrees with a vanishing point within this angle
+SECOND_DIRECTION_MIN = 8  # trajectories a second direction of motion needs
+SECOND_DIRECTION_MIN_DEG = 30.0  # and its angle on the image to the first
+ROAD_LINE_SEARCH_DEG = 4.0  # frame lines this close to the motion's point may run along the road
+ROAD_LINE_INLIER_DEG = 0.5
+ROAD_LINE_MIN_LENGTH = 0.02  # of the image diagonal
+ROAD_LINE_MIN_SEGMENTS = 5
+VERTICAL_MAX_TILT_DEG = 30.0  # image segments this close to vertical may be vertical edges
+VERTICAL_MIN_LENGTH = 0.015  # of the image diagonal
+VERTICAL_MIN_SEGMENTS = 8
+VERTICAL_MAX_SPREAD = 0.2  # bootstrap spread of the vertical point, as a fraction of its distance
+LANE_WIDTH_M = 3.5
+LANE_PEAK_SHARE = 0.12
+FOCAL_RANGE_IMAGE_WIDTHS = (0.3, 10.0)  # focal lengths a vertical vanishing point may give
+ASSUMED_FOCAL_IMAGE_WIDTHS = 1.0  # the focal length taken when nothing fixes it (level: true)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One vehicle's road-contact image points, in frame order."""
+
+    track_id: int
+    frames: np.ndarray  # (N,)
+    points_px: np.ndarray  # (N, 2)
+
+
+def motion_segment(trajectory: Trajectory, diagonal_px: float) -> np.ndarray | None:
+    """The trajectory's fitted line as a segment (x1, y1, x2, y2) from its first to its last
+    point, or None when it is too short or bends (a turn, a lane change, a tracking error)."""
+    points = np.asarray(trajectory.points_px, np.float64)
+    if len(points) < 5:
+        return None
+    centre = points.mean(axis=0)
+    _, sv, vt = np.linalg.svd(points - centre, full_matrices=False)
+    direction = vt[0]
+    along = (points - centre) @ direction
+    extent = float(along.max() - along.min())
+    if extent < MIN_EXTENT * diagonal_px:
+        return None
+    if sv[1] / np.sqrt(len(points)) > MAX_BEND * extent:
+        return None
+    a, b = centre + along[0] * direction, centre + along[-1] * direction
+    return np.concatenate([a, b])
+
+
+def frame_segments(frame: np.ndarray) -> np.ndarray:
+    """The line segments of a frame (OpenCV's LSD), (N, 4)."""
+    grey = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if frame.ndim == 3 else frame
+    found = cv2.createLineSegmentDetector().detect(grey)[0]
+    return np.zeros((0, 4)) if found is None else found.reshape(-1, 4).astype(np.float64)
+
+
+def refined_by_road_lines(segs: np.ndarray, motion: RobustVanishingPoint, diagonal_px: float) -> RobustVanishingPoint | None:
+    """The road's vanishing point from the frame's own lines along the road (lane markings,
+    kerbs, barriers), taken among those within ROAD_LINE_SEARCH_DEG of the motion's point:
+    straight painted lines locate it better than trajectories, whose tracked point slides over
+    the vehicle as its view changes."""
+    length = np.linalg.norm(segs[:, 2:] - segs[:, :2], axis=1)
+    near = (segment_residuals_deg(segs, motion.point.point) < ROAD_LINE_SEARCH_DEG) & (
+        length > ROAD_LINE_MIN_LENGTH * diagonal_px
+    )
+    if near.sum() < ROAD_LINE_MIN_SEGMENTS:
+        return None
+    try:
+        found = robust_vanishing_point(segs[near], ROAD_LINE_INLIER_DEG, ROAD_LINE_MIN_SEGMENTS, seed=3)
+    except CalibrationError:
+        return None
+    return found if found.point.finite else None
+
+
+def vertical_segments(segs: np.ndarray, road: RobustVanishingPoint, diagonal: float) -> np.ndarray:
+    """The near-vertical ones of a frame's segments, less those that point at the road's
+    vanishing point (lane markings and kerbs seen end-on)."""
+    d = segs[:, 2:] - segs[:, :2]
+    length = np.hypot(d[:, 0], d[:, 1])
+    tilt = np.degrees(np.arctan2(np.abs(d[:, 0]), np.abs(d[:, 1])))
+    keep = (tilt < VERTICAL_MAX_TILT_DEG) & (length > VERTICAL_MIN_LENGTH * diagonal)
+    keep &= segment_residuals_deg(segs, road.point.point) > ROAD_LINE_SEARCH_DEG
+    return segs[keep]
+
+
+def lane_spacing(unit: Camera, segments: np.ndarray) -> tuple[float, int]:
+    """The spacing of the lane centres at the camera's height (road units) and the lanes seen:
+    the trajectories' lateral road positions (world y) are smoothed into a density whose peaks
+    are the lanes; the spacing is the one that makes every gap between peaks a whole number of
+    lanes (an empty lane leaves a double gap); peaks below LANE_PEAK_SHARE of the highest are
+    stray vehicles, not lanes."""
+    ends, codes = unit.back_project(segments.reshape(-1, 2))
+    ok = (codes.reshape(-1, 2) == 0).all(axis=1)
+    lateral = ends[:, 1].reshape(-1, 2).mean(axis=1)[ok]
+    if len(lateral) < MIN_TRACKS // 2:
+        raise CalibrationError(f"only {len(lateral)} trajectories lie on the road below the horizon")
+    lo, hi = np.percentile(lateral, [2, 98])
+    peaks = _density_peaks(lateral, lo, hi, (hi - lo) / 25)
+    if len(peaks) < 2:
+        raise CalibrationError(
+            "the trajectories show fewer than two lanes, so no lane width can fix the scale: "
+            "give a known distance"
+        )
+    gaps = np.diff(peaks)
+    lanes = np.maximum(np.round(gaps / np.median(gaps)), 1)
+    return float(np.sum(gaps) / np.sum(lanes)), len(peaks)
+
+
+def _density_peaks(values: np.ndarray, lo: float, hi: float, bandwidth: float) -> np.ndarray:
+    grid = np.linspace(lo - 3 * bandwidth, hi + 3 * bandwidth, 600)
+    density = np.exp(-0.5 * ((grid[:, None] - values[None, :]) / bandwidth) ** 2).sum(axis=1)
+    interior = (density[1:-1] > density[:-2]) & (density[1:-1] >= density[2:])
+    index = np.flatnonzero(interior) + 1
+    return grid[index[density[index] > LANE_PEAK_SHARE * density.max()]]
+
+
+def calibrate_from_traffic(
+    trajectories: Sequence[Trajectory],
+    width_px: int,
+    height_px: int,
+    frame: np.ndarray | None = None,
+    known_distances: Sequence[Distance] = (),
+    lane_width_m: float = LANE_WIDTH_M,
+    principal_point_px: tuple[float, float] | None = None,
+    level: bool = False,
+) -> tuple[Camera, dict]:
+    """The camera the traffic gives, and a report of the evidence and its uncertainty.
+
+    `level` takes the horizon as level (the camera has no roll) and, when neither a second
+    direction of motion nor vertical edges fix the focal length, assumes one: with the horizon
+    fixed, road lengths along the direction of travel do not depend on the focal length (so
+    speeds do not), but lengths across it do, so the scale must then come from a known
+    distance."""
+    diagonal = float(np.hypot(width_px, height_px))
+    segs = [s for t in trajectories if (s := motion_segment(t, diagonal)) is not None]
+    if len(segs) < MIN_TRACKS:
+        raise CalibrationError(
+            f"only {len(segs)} of {len(trajectories)} trajectories are straight and long enough "
+            f"(at least {MIN_TRACKS} needed): use a longer stretch of traffic"
+        )
+    segs = np.array(segs)
+    p = np.array(principal_point_px or ((width_px - 1) / 2, (height_px - 1) / 2), np.float64)
+    road = robust_vanishing_point(segs, MOTION_INLIER_DEG, min_inliers=MIN_TRACKS // 2)
+    if not road.point.finite:
+        raise CalibrationError("the trajectories are parallel in the image: the road's vanishing point is at infinity")
+    motion_u = road.point.pixel
+    lines = frame_segments(frame) if frame is not None else np.zeros((0, 4))
+    refined = refined_by_road_lines(lines, road, diagonal) if len(lines) else None
+    if refined is not None:
+        road = RobustVanishingPoint(refined.point, road.inliers, refined.spread_px)
+    u = road.point.pixel
+    report: dict = {
+        "trajectories": len(trajectories),
+        "usable_trajectories": len(segs),
+        "principal_point_px": p.tolist(),
+        "principal_point_from": "given" if principal_point_px else "the image centre (assumed)",
+        "road_vanishing_point_px": u.tolist(),
+        "road_vanishing_point_from": "motion, refined by the frame's road lines" if refined else "motion",
+        "motion_vanishing_point_px": motion_u.tolist(),
+        "road_vanishing_point_inliers": road.count,
+        "road_vanishing_point_spread_px": round(road.spread_px, 2),
+    }
+    reasons: list[str] = []
+    v = _second_direction(segs[~road.inliers], u, p, report, reasons)
+    if v is None:
+        v = _from_vertical_edges(lines, frame is not None, road, u, p, width_px, report, reasons)
+    focal_known = v is not None
+    if level:
+        focal = float(np.sqrt(-(u - p) @ (v - p))) if focal_known else ASSUMED_FOCAL_IMAGE_WIDTHS * width_px
+        v = across_on_horizon(u, np.array([1.0, 0.0]), p, focal)
+        report["horizon"] = "level (given)"
+        if not focal_known:
+            report["focal_from"] = f"assumed ({ASSUMED_FOCAL_IMAGE_WIDTHS:g} image width)"
+    if v is None:
+        raise CalibrationError(f"the focal length is unknown: {'; '.join(reasons)} (or allow a level horizon)")
+    unit = camera_from_vanishing_points(u, v, width_px, height_px, p, camera_height_m=1.0)
+    report["focal_px"] = float(unit.K[0, 0])
+    if known_distances:
+        camera = fit_height(unit, known_distances)
+        report["scale_from"] = f"{len(known_distances)} known distance(s)"
+        report["distances"] = residuals(camera, known_distances)
+    elif not focal_known:
+        raise CalibrationError(
+            "the focal length is assumed, so lane widths cannot give the scale: give a known distance along the road"
+        )
+    else:
+        spacing, lanes = lane_spacing(unit, segs[road.inliers])
+        camera = at_height(unit, lane_width_m / spacing)
+        report["scale_from"] = f"{lanes} lanes taken as {lane_width_m} m wide"
+    report["camera_height_m"] = float(camera.centre_m[2])
+    return camera, report
+
+
+def _second_direction(
+    rest: np.ndarray, u: np.ndarray, p: np.ndarray, report: dict, reasons: list[str]
+) -> np.ndarray | None:
+    """The vanishing point of a second direction of motion at right angles to the road, if the
+    trajectories that miss u hold one."""
+    reasons.append(f"{len(rest)} trajectories move in other directions")
+    if len(rest) < SECOND_DIRECTION_MIN:
+        return None
+    try:
+        second = robust_vanishing_point(rest, MOTION_INLIER_DEG, min_inliers=SECOND_DIRECTION_MIN, seed=1)
+    except CalibrationError:
+        return None
+    if not second.point.finite:
+        return None
+    v = second.point.pixel
+    a, b = u - p, v - p
+    angle = np.degrees(np.arccos(np.clip(abs(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b)), 0, 1)))
+    if a @ b >= 0 or angle < SECOND_DIRECTION_MIN_DEG:
+        reasons.append("they meet at no point at right angles to the road")
+        return None
+    reasons.clear()
+    report["focal_from"] = f"a second direction of motion ({second.count} trajectories)"
+    report["second_vanishing_point_px"] = v.tolist()
+    return v
+
+
+def _from_vertical_edges(
+    lines: np.ndarray,
+    have_frame: bool,
+    road: RobustVanishingPoint,
+    u: np.ndarray,
+    p: np.ndarray,
+    width_px: int,
+    report: dict,
+    reasons: list[str],
+) -> np.ndarray | None:
+    if not have_frame:
+        reasons.append("no frame was given for vertical edges")
+        return None
+    segs = vertical_segments(lines, road, float(np.hypot(*(2 * p + 1))))
+    lo, hi = (k * width_px for k in FOCAL_RANGE_IMAGE_WIDTHS)
+
+    def plausible(z: np.ndarray) -> bool:
+        if abs(z[2]) < 1e-12:
+            return False
+        focal_sq = -float((u - p) @ (z[:2] / z[2] - p))
+        return lo * lo <= focal_sq <= hi * hi
+
+    try:
+        vertical = robust_vanishing_point(segs, 1.0, VERTICAL_MIN_SEGMENTS, seed=2, accept=plausible)
+    except CalibrationError:
+        reasons.append(
+            f"the frame's {len(segs)} near-vertical edges meet at no point that gives a focal length "
+            f"of {lo:.0f}-{hi:.0f} px"
+        )
+        return None
+    z = vertical.point.pixel
+    if vertical.spread_px > VERTICAL_MAX_SPREAD * np.linalg.norm(z - p):
+        reasons.append(
+            f"the frame's vertical edges ({vertical.count}) place their vanishing point too loosely "
+            f"(spread {vertical.spread_px:.0f} px at {np.linalg.norm(z - p):.0f} px)"
+        )
+        return None
+    focal = float(np.sqrt(-float((u - p) @ (z - p))))
+    down = (z - p) / np.linalg.norm(z - p)
+    reasons.clear()
+    report["focal_from"] = f"the frame's vertical edges ({vertical.count} segments)"
+    report["vertical_vanishing_point_px"] = z.tolist()
+    report["vertical_vanishing_point_spread_px"] = round(vertical.spread_px, 2)
+    return across_on_horizon(u, np.array([-down[1], down[0]]), p, focal)
