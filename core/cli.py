@@ -139,6 +139,17 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--shared", type=Path, default=Path("../shared"))
     b.add_argument("--frames", type=int, default=300, help="frames of the real clip")
+    b = benches.add_parser(
+        "speed-accuracy",
+        help="BrnoCompSpeed: speeds against LiDAR with published, assisted and automatic calibrations",
+    )
+    b.add_argument(
+        "--brno", type=Path, required=True, help="a folder laid out like shared/data/brnocompspeed"
+    )
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument(
+        "--minutes", type=float, default=5.0, help="minutes of tracks the automatic calibration uses"
+    )
     b = benches.add_parser("clips", help="the real straight-road clips end to end: false alarms and speeds")
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--shared", type=Path, default=Path("../shared"))
@@ -372,6 +383,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from traffic3d.core.bench.speed import bench_speed
 
         bench_speed(args.shared, args.output, frames=args.frames)
+    elif args.bench == "speed-accuracy":
+        from traffic3d.core.bench.speed_accuracy import bench_speed_accuracy
+
+        bench_speed_accuracy(args.brno, args.output, args.minutes)
     elif args.bench == "clips":
         from traffic3d.core.bench.clips import bench_clips
 

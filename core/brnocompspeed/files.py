@@ -4,6 +4,7 @@ and the official evaluation's anchors.
     <data>/<video>/gt_data.json                    fps, measurement and lane lines, LiDAR speeds
     <data>/<video>/screen.png                      one frame (gives the image size)
     <data>/<video>/system_<name>.json[.gz]         {"camera_calibration": ..., "cars": [...]}
+    <data>/<video>/calibration_<name>.json         {"camera_calibration": ...} of the same
     <data>/anchors.json                            the official eval.py's figures
 
 Image coordinates are pixels of the frame, origin top-left; speeds are km/h as in the files.
@@ -107,6 +108,15 @@ def read_ground_truth(video_dir: Path) -> GroundTruth:
 
 def read_system(path: Path) -> SystemResult:
     return _read(path, SystemResult, "BrnoCompSpeed system result")
+
+
+class CalibrationFile(_Record):
+    camera_calibration: BrnoCalibration
+
+
+def read_calibration(path: Path) -> BrnoCalibration:
+    """A `calibration_<name>.json` file: just the camera of a published system."""
+    return _read(path, CalibrationFile, "BrnoCompSpeed calibration").camera_calibration
 
 
 def write_system(path: Path, result: SystemResult) -> None:

@@ -88,7 +88,9 @@ def frame_segments(frame: np.ndarray) -> np.ndarray:
     return np.zeros((0, 4)) if found is None else found.reshape(-1, 4).astype(np.float64)
 
 
-def refined_by_road_lines(segs: np.ndarray, motion: RobustVanishingPoint, diagonal_px: float) -> RobustVanishingPoint | None:
+def refined_by_road_lines(
+    segs: np.ndarray, motion: RobustVanishingPoint, diagonal_px: float
+) -> RobustVanishingPoint | None:
     """The road's vanishing point from the frame's own lines along the road (lane markings,
     kerbs, barriers), taken among those within ROAD_LINE_SEARCH_DEG of the motion's point:
     straight painted lines locate it better than trajectories, whose tracked point slides over
@@ -176,7 +178,9 @@ def calibrate_from_traffic(
     p = np.array(principal_point_px or ((width_px - 1) / 2, (height_px - 1) / 2), np.float64)
     road = robust_vanishing_point(segs, MOTION_INLIER_DEG, min_inliers=MIN_TRACKS // 2)
     if not road.point.finite:
-        raise CalibrationError("the trajectories are parallel in the image: the road's vanishing point is at infinity")
+        raise CalibrationError(
+            "the trajectories are parallel in the image: the road's vanishing point is at infinity"
+        )
     motion_u = road.point.pixel
     lines = frame_segments(frame) if frame is not None else np.zeros((0, 4))
     refined = refined_by_road_lines(lines, road, diagonal) if len(lines) else None
@@ -206,7 +210,9 @@ def calibrate_from_traffic(
         if not focal_known:
             report["focal_from"] = f"assumed ({ASSUMED_FOCAL_IMAGE_WIDTHS:g} image width)"
     if v is None:
-        raise CalibrationError(f"the focal length is unknown: {'; '.join(reasons)} (or allow a level horizon)")
+        raise CalibrationError(
+            f"the focal length is unknown: {'; '.join(reasons)} (or allow a level horizon)"
+        )
     unit = camera_from_vanishing_points(u, v, width_px, height_px, p, camera_height_m=1.0)
     report["focal_px"] = float(unit.K[0, 0])
     if known_distances:

@@ -41,7 +41,9 @@ def robust_vanishing_point(
     rule proposals out (a vertical point that gives no real focal length, say)."""
     segs = np.asarray(segments, np.float64).reshape(-1, 4)
     if len(segs) < max(2, min_inliers):
-        raise CalibrationError(f"a vanishing point needs at least {max(2, min_inliers)} segments, got {len(segs)}")
+        raise CalibrationError(
+            f"a vanishing point needs at least {max(2, min_inliers)} segments, got {len(segs)}"
+        )
     rng = np.random.default_rng(seed)
     lengths = np.linalg.norm(segs[:, 2:] - segs[:, :2], axis=1)
     h1 = np.column_stack([segs[:, :2], np.ones(len(segs))])
