@@ -36,8 +36,8 @@ def anchors(brno):
 
 @pytest.mark.parametrize("video", SESSION0)
 def test_the_official_figures_are_reproduced_for_both_published_systems(brno, anchors, video):
-    for (name, path), mode in itertools.product(published_systems(brno / video).items(), ["median", "full"]):
-        system = read_system(path)
+    systems = {name: read_system(path) for name, path in published_systems(brno / video).items()}
+    for (name, system), mode in itertools.product(systems.items(), ["median", "full"]):
         score = score_video(
             read_ground_truth(brno / video),
             system.cars,

@@ -108,3 +108,126 @@ def test_the_show_grid_covers_the_near_road_when_the_horizon_is_in_view(tmp_path
     assert (drawn[horizon_row - 1 : horizon_row + 2, :, 0] > 150).any(), "the horizon is drawn"
     assert bottom.mean() > top.mean()
     cv2.imwrite(str(tmp_path / "grid.png"), drawn)
+
+
+# -- known distances, level, vertical segments: synthetic cameras with exact answers --------
+
+
+def _pose(camera):
+    """Tilt below the horizon, roll of the horizon in the image (degrees), height (m), focal."""
+    forward = camera.R[2]
+    tilt = np.degrees(np.arcsin(-forward[2]))
+    a, b, _ = camera.horizon()
+    roll = np.degrees(np.arctan2(-a, b))
+    return tilt, roll, camera.centre_m[2], camera.K[0, 0]
+
+
+def _road_lines(truth, lanes=(-3.5, 0.0, 3.5)):
+    along_axis = np.array([1.0, 0.0, 0.0])
+    across_axis = np.array([-along_axis[1], along_axis[0], 0.0])
+    starts = [20 * along_axis + s * across_axis for s in lanes]
+    along = _segments(truth, starts, along_axis, 30.0)
+
+    def points(a, b):
+        pix, _ = truth.project(np.array([a, b]))
+        return [pix[0].tolist(), pix[1].tolist()]
+
+    distances = [
+        {"name": "12 m along", "distance_m": 12.0, "points_px": points(22 * along_axis, 34 * along_axis)},
+        {
+            "name": "20 m along",
+            "distance_m": 20.0,
+            "points_px": points(25 * along_axis + 3.5 * across_axis, 45 * along_axis + 3.5 * across_axis),
+        },
+        {
+            "name": "lane width near",
+            "distance_m": 3.5,
+            "points_px": points(22 * along_axis, 22 * along_axis + 3.5 * across_axis),
+        },
+        {
+            "name": "two lanes far",
+            "distance_m": 7.0,
+            "points_px": points(40 * along_axis - 3.5 * across_axis, 40 * along_axis + 3.5 * across_axis),
+        },
+    ]
+    return along, distances
+
+
+@pytest.mark.parametrize("roll_deg, level", [(2.0, False), (0.0, True)])
+def test_known_distances_fix_focal_horizon_and_height(tmp_path, roll_deg, level):
+    truth = look_at_camera(np.array([0, -6, 9.0]), 0.25, 0.3, 1500, 1920, 1080, roll_rad=np.radians(roll_deg))
+    along, distances = _road_lines(truth)
+    data = {
+        "image": {"width_px": 1920, "height_px": 1080},
+        "along": along,
+        "level": level,
+        "distances": distances,
+        "focal_from": "distances",
+    }
+    path = tmp_path / "lines.yaml"
+    path.write_text(yaml.safe_dump(data))
+    camera, report = calibrate(read_lines(path))
+    got, want = _pose(camera), _pose(truth)
+    assert got[0] == pytest.approx(want[0], abs=0.01) and got[1] == pytest.approx(want[1], abs=0.01)
+    assert got[2] == pytest.approx(want[2], rel=1e-3) and got[3] == pytest.approx(want[3], rel=1e-3)
+    assert all(abs(d["residual_percent"]) < 0.05 for d in report["distances"])
+    assert report["focal_from"] == "4 known distances (least squares)"
+
+
+def test_vertical_segments_give_the_principal_point():
+    from traffic3d.core.geometry.camera import Camera
+
+    posed = look_at_camera(np.array([0, -6, 9.0]), 0.6, 0.35, 1200, 1280, 720, roll_rad=0.03)
+    K = posed.K.copy()
+    K[0, 2], K[1, 2] = 700.0, 330.0  # a cropped view: the principal point is off the centre
+    truth = Camera(K, posed.R, posed.t, np.zeros(5), 1280, 720)
+    along = _segments(truth, [np.array([20.0, s, 0]) for s in (-3, 0, 3)], np.array([1.0, 0, 0]), 20.0)
+    across = _segments(truth, [np.array([a, -4.0, 0]) for a in (18, 25, 32)], np.array([0, 1.0, 0]), 8.0)
+    vertical = _segments(
+        truth, [np.array([a, s, 0]) for a, s in ((20, -6), (30, 6), (25, 9))], np.array([0, 0, 1.0]), 5.0
+    )
+    a, b = truth.project(np.array([[20.0, 0, 0], [40.0, 0, 0]]))[0]
+    lines = read_lines_from(
+        {
+            "image": {"width_px": 1280, "height_px": 720},
+            "along": along,
+            "across": across,
+            "vertical": vertical,
+            "scale": {"distance_m": 20.0, "points_px": [a.tolist(), b.tolist()]},
+        }
+    )
+    camera, report = calibrate(lines)
+    assert report["principal_point_from"] == "the three vanishing points"
+    assert report["principal_point_px"] == pytest.approx([700.0, 330.0], abs=1e-4)
+    assert camera.K[0, 0] == pytest.approx(1200, rel=1e-6) and camera.centre_m[2] == pytest.approx(
+        9.0, rel=1e-6
+    )
+
+
+def read_lines_from(data: dict):
+    from traffic3d.core.calibration.lines_file import LinesFile
+
+    return LinesFile.model_validate(data)
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        ({"level": True}, "level: true needs the focal length from distances"),
+        ({"scale": None}, "give the scale as one fact"),
+        ({"focal_from": "distances"}, "focal_from: distances needs at least 2 distances"),
+        ({"across": [[0, 0, 1, 0]]}, "across needs at least 2 segments"),
+    ],
+)
+def test_inconsistent_lines_files_are_one_line_errors(tmp_path, extra, message):
+    data = {
+        "image": {"width_px": 10, "height_px": 10},
+        "along": [[0, 0, 1, 1], [0, 1, 1, 2]],
+        "across": [[0, 0, 1, 0], [0, 1, 1, 1]],
+        "scale": {"camera_height_m": 5.0},
+        **extra,
+    }
+    path = tmp_path / "lines.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=message):
+        read_lines(path)

@@ -46,9 +46,10 @@ ROAD_LINE_MIN_SEGMENTS = 5
 VERTICAL_MAX_TILT_DEG = 30.0  # image segments this close to vertical may be vertical edges
 VERTICAL_MIN_LENGTH = 0.015  # of the image diagonal
 VERTICAL_MIN_SEGMENTS = 8
-VERTICAL_MAX_SPREAD = 0.2  # bootstrap spread of the vertical point, as a fraction of its distance
+MAX_SPREAD = 0.2  # bootstrap spread of a vanishing point, as a fraction of its distance from p
 LANE_WIDTH_M = 3.5
 LANE_PEAK_SHARE = 0.12
+LANE_VALLEY_SHARE = 0.5
 FOCAL_RANGE_IMAGE_WIDTHS = (0.3, 10.0)  # focal lengths a vertical vanishing point may give
 ASSUMED_FOCAL_IMAGE_WIDTHS = 1.0  # the focal length taken when nothing fixes it (level: true)
 
@@ -143,11 +144,22 @@ def lane_spacing(unit: Camera, segments: np.ndarray) -> tuple[float, int]:
 
 
 def _density_peaks(values: np.ndarray, lo: float, hi: float, bandwidth: float) -> np.ndarray:
+    """The peaks of the smoothed density of `values` that stand out: above LANE_PEAK_SHARE of
+    the highest, and parted from their neighbour by a valley below LANE_VALLEY_SHARE of the
+    lower of the two (else the two are one lane, spread out)."""
     grid = np.linspace(lo - 3 * bandwidth, hi + 3 * bandwidth, 600)
     density = np.exp(-0.5 * ((grid[:, None] - values[None, :]) / bandwidth) ** 2).sum(axis=1)
     interior = (density[1:-1] > density[:-2]) & (density[1:-1] >= density[2:])
     index = np.flatnonzero(interior) + 1
-    return grid[index[density[index] > LANE_PEAK_SHARE * density.max()]]
+    index = index[density[index] > LANE_PEAK_SHARE * density.max()]
+    kept: list[int] = []
+    for i in index:
+        if kept and density[kept[-1] : i + 1].min() > LANE_VALLEY_SHARE * min(density[kept[-1]], density[i]):
+            if density[i] > density[kept[-1]]:
+                kept[-1] = i
+            continue
+        kept.append(i)
+    return grid[kept]
 
 
 def calibrate_from_traffic(
@@ -182,6 +194,12 @@ def calibrate_from_traffic(
             "the trajectories are parallel in the image: the road's vanishing point is at infinity"
         )
     motion_u = road.point.pixel
+    if road.spread_px > MAX_SPREAD * np.linalg.norm(motion_u - p):
+        raise CalibrationError(
+            f"the trajectories meet too loosely to place the road's vanishing point (spread "
+            f"{road.spread_px:.0f} px at {np.linalg.norm(motion_u - p):.0f} px from the centre): "
+            "traffic in one lane only?"
+        )
     lines = frame_segments(frame) if frame is not None else np.zeros((0, 4))
     refined = refined_by_road_lines(lines, road, diagonal) if len(lines) else None
     if refined is not None:
@@ -288,7 +306,7 @@ def _from_vertical_edges(
         )
         return None
     z = vertical.point.pixel
-    if vertical.spread_px > VERTICAL_MAX_SPREAD * np.linalg.norm(z - p):
+    if vertical.spread_px > MAX_SPREAD * np.linalg.norm(z - p):
         reasons.append(
             f"the frame's vertical edges ({vertical.count}) place their vanishing point too loosely "
             f"(spread {vertical.spread_px:.0f} px at {np.linalg.norm(z - p):.0f} px)"

@@ -1,0 +1,125 @@
+"""Calibration from traffic alone, on synthetic traffic seen by known cameras (exact answers),
+and its refusals."""
+
+import numpy as np
+import pytest
+
+from traffic3d.core.calibration.from_traffic import Trajectory, calibrate_from_traffic, lane_spacing
+from traffic3d.core.calibration.known_distances import Distance
+from traffic3d.core.errors import CalibrationError
+from traffic3d.core.geometry.synthetic_camera import look_at_camera
+
+TRUTH = look_at_camera(np.array([-12.0, -15.0, 8.0]), 0.55, 0.33, 1000, 1280, 720, roll_rad=np.radians(1.5))
+LANE_M = 3.5
+
+
+def _traffic(
+    rng, along_lanes=(0.0, 3.5, 7.0), across_lanes=(30.0, 33.5), per_lane=12, across_per_lane=None
+) -> list[Trajectory]:
+    """Vehicles driving down lanes along x (and across, along y), at lane centres with 0.25 m of
+    lateral wander, seen with 0.3 px of noise."""
+    out = []
+    for axis, lanes in ((0, along_lanes), (1, across_lanes)):
+        for lane in lanes:
+            for _ in range(per_lane if axis == 0 or across_per_lane is None else across_per_lane):
+                t = np.linspace(rng.uniform(5, 15), rng.uniform(45, 60), 40)
+                points = np.zeros((len(t), 3))
+                points[:, axis] = t
+                points[:, 1 - axis] = lane + rng.normal(0, 0.25)
+                pixels, ok = TRUTH.project(points)
+                inside = (
+                    ok
+                    & (pixels[:, 0] > 0)
+                    & (pixels[:, 0] < 1280)
+                    & (pixels[:, 1] > 0)
+                    & (pixels[:, 1] < 720)
+                )
+                if inside.sum() >= 5:
+                    noisy = pixels[inside] + rng.normal(0, 0.3, (inside.sum(), 2))
+                    out.append(Trajectory(len(out), np.flatnonzero(inside), noisy))
+    return out
+
+
+def _random_lines(rng) -> list[Trajectory]:
+    """Straight image trajectories in random directions: no vanishing point."""
+    out = []
+    for k in range(40):
+        start = rng.uniform([100, 100], [1180, 620])
+        step = rng.normal(0, 1, 2)
+        step *= 8 / np.linalg.norm(step)
+        out.append(Trajectory(k, np.arange(30), start + np.arange(30)[:, None] * step))
+    return out
+
+
+def _pose(camera):
+    forward = camera.R[2]
+    a, b, _ = camera.horizon()
+    return (
+        np.degrees(np.arcsin(-forward[2])),
+        np.degrees(np.arctan2(-a, b)),
+        camera.centre_m[2],
+        camera.K[0, 0],
+    )
+
+
+def test_two_directions_of_motion_and_lanes_give_the_camera():
+    camera, report = calibrate_from_traffic(_traffic(np.random.default_rng(0)), 1280, 720)
+    tilt, roll, height, focal = _pose(camera)
+    want = _pose(TRUTH)
+    assert focal == pytest.approx(want[3], rel=0.01), report
+    assert tilt == pytest.approx(want[0], abs=0.5) and roll == pytest.approx(want[1], abs=0.5)
+    assert height == pytest.approx(want[2], rel=0.03)
+    assert report["focal_from"].startswith("a second direction of motion")
+    assert report["scale_from"] == "3 lanes taken as 3.5 m wide"
+
+
+def test_one_direction_with_a_level_horizon_and_one_distance_measures_along_the_road():
+    level = look_at_camera(np.array([-12.0, -15.0, 8.0]), 0.55, 0.33, 1000, 1280, 720)
+    global TRUTH
+    saved, TRUTH = TRUTH, level
+    try:
+        trajectories = _traffic(np.random.default_rng(1), across_lanes=())
+    finally:
+        TRUTH = saved
+    a, b = level.project(np.array([[20.0, 3.5, 0], [40.0, 3.5, 0]]))[0]
+    known = [Distance("20 m of lane", tuple(a), tuple(b), 20.0)]
+    camera, report = calibrate_from_traffic(trajectories, 1280, 720, known_distances=known, level=True)
+    assert report["focal_from"].startswith("assumed")
+    # along the road every length is right, whatever the assumed focal length
+    for y in (0.0, 3.5, 7.0):
+        pixels = level.project(np.array([[15.0, y, 0], [45.0, y, 0]]))[0]
+        ground, codes = camera.back_project(pixels)
+        assert not codes.any()
+        assert np.linalg.norm(ground[1] - ground[0]) == pytest.approx(30.0, rel=0.01)
+
+
+@pytest.mark.parametrize(
+    "traffic, kwargs, message",
+    [
+        (
+            lambda rng: _traffic(rng, per_lane=2),
+            {},
+            r"only \d+ of \d+ trajectories are straight and long enough",
+        ),
+        (lambda rng: _traffic(rng, across_lanes=()), {}, "the focal length is unknown: .*no frame was given"),
+        (_random_lines, {}, "meet"),
+        (
+            lambda rng: _traffic(rng, across_lanes=()),
+            {"level": True},
+            "the focal length is assumed, so lane widths cannot give the scale",
+        ),
+    ],
+)
+def test_too_little_evidence_is_refused_with_the_reason(traffic, kwargs, message):
+    with pytest.raises(CalibrationError, match=message):
+        calibrate_from_traffic(traffic(np.random.default_rng(2)), 1280, 720, **kwargs)
+
+
+def test_traffic_in_one_lane_gives_no_lane_width():
+    unit = look_at_camera(np.array([-12.0, -15.0, 1.0]), 0.55, 0.33, 1000, 1280, 720)
+    starts = np.array([[10.0, 0.1 * k, 0] for k in range(20)])
+    ends = starts + np.array([30.0, 0, 0])
+    pixels = unit.project(np.vstack([starts, ends]))[0]
+    segments = np.hstack([pixels[:20], pixels[20:]])
+    with pytest.raises(CalibrationError, match="fewer than two lanes"):
+        lane_spacing(unit, segments)
