@@ -56,8 +56,26 @@ def _parser() -> argparse.ArgumentParser:
 
     commands.add_parser("plugins", help="list the plugins, their stage and settings")
 
-    p = commands.add_parser("calibrate", help="a camera from hand-labelled lines along and across the road")
-    p.add_argument("lines", type=Path, help="the labelled lines (YAML)")
+    p = commands.add_parser(
+        "calibrate", help="a camera from hand-labelled lines, or from a run's traffic (--auto RUN_DIR)"
+    )
+    p.add_argument("lines", type=Path, nargs="?", help="the labelled lines (YAML)")
+    p.add_argument("--auto", type=Path, metavar="RUN_DIR", help="calibrate from this run's tracks instead")
+    p.add_argument("--minutes", type=float, default=5.0, help="--auto: minutes of the run's traffic to use")
+    p.add_argument("--level", action="store_true", help="--auto: the camera has no roll (horizon level)")
+    p.add_argument(
+        "--known",
+        action="append",
+        default=[],
+        metavar="X1,Y1,X2,Y2=METRES",
+        help="--auto: two road points of the frame and their distance, for the scale (repeatable)",
+    )
+    p.add_argument(
+        "--lane-width-m",
+        type=float,
+        default=3.5,
+        help="--auto: the lane width that fixes the scale without --known",
+    )
     p.add_argument("-o", "--output", type=Path, required=True, help="the camera file to write (YAML)")
     p.add_argument("--frame", type=Path, help="an image, or a video (with --frame-index), to draw over")
     p.add_argument("--frame-index", type=int, default=0)
@@ -245,11 +263,27 @@ def _cmd_plugins(_args: argparse.Namespace) -> int:
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    from traffic3d.core.tools.calibrate import run_calibrate
+    from traffic3d.core.tools.calibrate import run_calibrate, run_calibrate_auto
 
-    report = run_calibrate(
-        args.lines, args.output, args.frame, args.frame_index, args.show, args.show_range_m
-    )
+    if (args.lines is None) == (args.auto is None):
+        raise ConfigError("calibrate needs either a lines file or --auto RUN_DIR")
+    if args.auto is not None:
+        report = run_calibrate_auto(
+            args.auto,
+            args.output,
+            args.frame,
+            args.frame_index,
+            args.show,
+            args.minutes,
+            args.level,
+            args.known,
+            args.lane_width_m,
+            args.show_range_m,
+        )
+    else:
+        report = run_calibrate(
+            args.lines, args.output, args.frame, args.frame_index, args.show, args.show_range_m
+        )
     print(json.dumps(report, indent=1))
     return 0
 

@@ -92,14 +92,14 @@ def test_the_show_grid_covers_the_near_road_when_the_horizon_is_in_view(tmp_path
     far field) and the horizon line is drawn."""
     import cv2
 
-    from traffic3d.core.calibration.overlay import draw_overlay
+    from traffic3d.core.calibration.overlay import draw_overlay, lines_marks
 
     camera = look_at_camera(np.array([0, 0, 9.0]), 0.0, 0.12, 1000, 640, 360)  # horizon near the top
     a, b, c = camera.horizon()
     assert 0 < -(a * 320 + c) / b < 180
     lines = read_lines(LINES)
     blank = np.zeros((360, 640, 3), np.uint8)
-    drawn = draw_overlay(camera, blank, lines, None, range_m=40.0)
+    drawn = draw_overlay(camera, blank, *lines_marks(lines), None, range_m=40.0)
     scale = drawn.shape[1] // 640
     grid = (drawn[..., 2] > 100) & (drawn[..., 1] > 100) & (drawn[..., 0] < 50)  # the yellow lines
     bottom, top = grid[drawn.shape[0] * 3 // 4 :], grid[: drawn.shape[0] // 4]

@@ -1,6 +1,8 @@
 """Calibration from traffic alone, on synthetic traffic seen by known cameras (exact answers),
 and its refusals."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -8,6 +10,8 @@ from traffic3d.core.calibration.from_traffic import Trajectory, calibrate_from_t
 from traffic3d.core.calibration.known_distances import Distance
 from traffic3d.core.errors import CalibrationError
 from traffic3d.core.geometry.synthetic_camera import look_at_camera
+
+from .conftest import PLUGINS, write_yaml
 
 TRUTH = look_at_camera(np.array([-12.0, -15.0, 8.0]), 0.55, 0.33, 1000, 1280, 720, roll_rad=np.radians(1.5))
 LANE_M = 3.5
@@ -123,3 +127,48 @@ def test_traffic_in_one_lane_gives_no_lane_width():
     segments = np.hstack([pixels[:20], pixels[20:]])
     with pytest.raises(CalibrationError, match="fewer than two lanes"):
         lane_spacing(unit, segments)
+
+
+def test_calibrate_auto_reads_a_runs_tracks_and_writes_the_camera(tmp_path):
+    """A run over synthetic detections (vehicles in three lanes and two crossing ones, boxes
+    standing on their road points), then `traffic3d calibrate --auto RUN_DIR`."""
+    from traffic3d.core.formats.camera_yaml import read_camera_yaml
+    from traffic3d.core.runtime.config import load_config
+    from traffic3d.core.runtime.runner import run
+
+    from .test_cli import cli
+
+    rng = np.random.default_rng(4)
+    rows, frame = [], 0
+    for trajectory in _traffic(rng, per_lane=25):
+        for k, (u, v) in zip(trajectory.frames, trajectory.points_px, strict=True):
+            rows.append(f"{frame + k + 1},-1,{u - 50:.2f},{v - 60:.2f},100,60,0.9")
+        frame += 45  # one vehicle after another, so the tracker keeps them apart
+    (tmp_path / "det.txt").write_text("\n".join(rows))
+    config = {
+        "source": {
+            "kind": "timeline",
+            "name": "traffic",
+            "frames": frame + 60,
+            "fps": 10.0,
+            "width_px": 1280,
+            "height_px": 720,
+        },
+        "detector": {"plugin": "replay", "replay": {"path": str(tmp_path / "det.txt"), "format": "mot"}},
+        "tracker": {"plugin": "iou", "iou": {"iou_min": 0.1, "n_init": 2, "max_age": 3}},
+        "projector": {"plugin": str(PLUGINS / "pixel_scale_projector.py")},
+        "output": {"dir": str(tmp_path / "run")},
+    }
+    write_yaml(tmp_path / "run.yaml", config)
+    run(load_config(tmp_path / "run.yaml"), tmp_path / "run", quiet=True)
+    code, out, err = cli(
+        "calibrate", "--auto", tmp_path / "run", "--minutes", 60, "-o", tmp_path / "cam.yaml"
+    )
+    assert code == 0, err
+    report = json.loads(out)
+    assert report["focal_from"].startswith("a second direction of motion")
+    camera, _ = read_camera_yaml(tmp_path / "cam.yaml")
+    assert camera.K[0, 0] == pytest.approx(TRUTH.K[0, 0], rel=0.02)
+    assert camera.centre_m[2] == pytest.approx(TRUTH.centre_m[2], rel=0.05)
+    code, _, err = cli("calibrate", "--auto", tmp_path / "run", "--minutes", 0.2, "-o", tmp_path / "c2.yaml")
+    assert code == 2 and err.count("\n") == 1 and "trajectories are straight and long enough" in err

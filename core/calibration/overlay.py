@@ -7,15 +7,36 @@ import numpy as np
 from traffic3d.core.calibration.lines_file import LinesFile
 from traffic3d.core.geometry.camera import Camera
 
+COLOURS = {
+    "along": (255, 80, 0),
+    "across": (60, 60, 255),
+    "vertical": (0, 200, 0),
+    "trajectories": (0, 200, 255),
+}
+
+
+def lines_marks(lines: LinesFile) -> tuple[dict[str, list], list]:
+    """A lines file's segments by set, and its scale and distance points, for `draw_overlay`."""
+    points = [p for d in lines.distances for p in d.points_px]
+    if lines.scale is not None and lines.scale.points_px:
+        points += list(lines.scale.points_px)
+    return {"along": lines.along, "across": lines.across, "vertical": lines.vertical}, points
+
 
 def draw_overlay(
-    camera: Camera, image: np.ndarray, lines: LinesFile, report: dict | None = None, range_m: float = 60.0
+    camera: Camera,
+    image: np.ndarray,
+    segments: dict[str, list],
+    points: list,
+    report: dict | None = None,
+    range_m: float = 60.0,
 ) -> np.ndarray:
     """The road grid over the visible road, from its nearest point to `range_m` beyond it (the
     near road, however far the view reaches), its lines counted from the camera's foot: one-metre
     lines, every fifth brighter and labelled with its distance from the foot (five-metre lines
-    for a range past 100 m); the horizon; the segments, each with its angular residual against
-    its vanishing point (from `report`); and the points of the scale and known distances."""
+    for a range past 100 m); the horizon; the segments by set ("along", "across", "vertical",
+    "trajectories"), each with its angular residual against its vanishing point where `report`
+    has one; and the points of the scale and known distances."""
     out = image.copy()
     h, w = out.shape[:2]
     scale = max(1, round(960 / w))
@@ -32,21 +53,14 @@ def draw_overlay(
         _draw_grid(out, camera, foot, lo, hi, step, scale, (w, h))
     _draw_horizon(out, camera, scale)
     residuals = (report or {}).get("residuals_deg", {})
-    sets = (
-        ("along", lines.along, (255, 80, 0)),
-        ("across", lines.across, (60, 60, 255)),
-        ("vertical", lines.vertical, (0, 200, 0)),
-    )
-    for name, segs, colour in sets:
+    for name, segs in segments.items():
+        colour = COLOURS.get(name, (255, 255, 255))
         for k, (x1, y1, x2, y2) in enumerate(segs):
             a, b = (round(x1 * scale), round(y1 * scale)), (round(x2 * scale), round(y2 * scale))
             cv2.line(out, a, b, colour, 2, cv2.LINE_AA)
             values = residuals.get(name) or []
             if k < len(values):
                 _label(out, f"{values[k]:.2f} deg", ((a[0] + b[0]) // 2 + 4, (a[1] + b[1]) // 2 - 4), colour)
-    points = [p for d in lines.distances for p in d.points_px]
-    if lines.scale is not None and lines.scale.points_px:
-        points += list(lines.scale.points_px)
     for u, v in points:
         cv2.circle(out, (round(u * scale), round(v * scale)), 5, (0, 255, 0), 2)
     return out

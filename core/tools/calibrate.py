@@ -4,6 +4,9 @@
 segment makes on the road with its axis once back-projected (a horizontal line keeps its
 direction whatever its height), each known distance's residual and the checks.
 `--frame IMG --show OUT.png` draws the road grid and the segments over a frame.
+
+`traffic3d calibrate --auto RUN_DIR -o CAMERA.yaml` calibrates from the run's tracks instead
+(`core/calibration/from_traffic.py`), with the edges of a frame when there is one.
 """
 
 from pathlib import Path
@@ -12,8 +15,11 @@ import cv2
 import numpy as np
 
 from traffic3d.core.calibration.from_lines import calibrate
+from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M, calibrate_from_traffic, motion_segment
+from traffic3d.core.calibration.known_distances import Distance
 from traffic3d.core.calibration.lines_file import read_lines
-from traffic3d.core.calibration.overlay import draw_overlay
+from traffic3d.core.calibration.overlay import draw_overlay, lines_marks
+from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
 from traffic3d.core.errors import ConfigError, SourceError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 
@@ -46,7 +52,63 @@ def run_calibrate(
     if show is not None:
         if frame is None:
             raise ConfigError("--show needs --frame (an image, or a video with --frame-index)")
-        cv2.imwrite(
-            str(show), draw_overlay(camera, read_frame(frame, frame_index), lines, report, show_range_m)
-        )
+        segments, points = lines_marks(lines)
+        image = draw_overlay(camera, read_frame(frame, frame_index), segments, points, report, show_range_m)
+        _write_image(show, image)
+    return report
+
+
+def _write_image(path: Path, image: np.ndarray) -> None:
+    if not cv2.imwrite(str(path), image):
+        raise ConfigError(f"--show: {path} cannot be written (folder missing, or not .png/.jpg?)")
+
+
+def parse_known(text: str) -> Distance:
+    """A `--known X1,Y1,X2,Y2=METRES` argument: two road points of the frame and their distance."""
+    try:
+        points, metres = text.split("=")
+        x1, y1, x2, y2 = (float(v) for v in points.split(","))
+        distance = float(metres)
+    except ValueError:
+        raise ConfigError(f"--known {text!r}: expected X1,Y1,X2,Y2=METRES") from None
+    if not (np.isfinite([x1, y1, x2, y2, distance]).all() and distance > 0):
+        raise ConfigError(f"--known {text!r}: the points must be finite and the distance positive")
+    return Distance(f"known {distance:g} m", (x1, y1), (x2, y2), distance)
+
+
+def run_calibrate_auto(
+    run_dir: Path,
+    out: Path,
+    frame: Path | None,
+    frame_index: int,
+    show: Path | None,
+    minutes: float = 5.0,
+    level: bool = False,
+    known: list[str] = (),
+    lane_width_m: float = LANE_WIDTH_M,
+    show_range_m: float = 60.0,
+) -> dict:
+    """`calibrate --auto RUN_DIR`: a camera from the run's tracks (and a frame's edges: the
+    given one, else the run video's first)."""
+    trajectories, width, height, seconds = run_trajectories(run_dir, minutes)
+    image = read_frame(frame, frame_index) if frame is not None else run_first_frame(run_dir)
+    distances = [parse_known(k) for k in known]
+    camera, report = calibrate_from_traffic(
+        trajectories, width, height, image, distances, lane_width_m, level=level
+    )
+    report["seconds_of_traffic"] = round(seconds, 1)
+    write_camera_yaml(
+        out,
+        camera,
+        "vanishing_points",
+        source=str(run_dir),
+        notes=f"calibrated from traffic: {report['scale_from']}",
+    )
+    if show is not None:
+        if image is None:
+            raise ConfigError("--show needs --frame (the run's source is not a readable video file)")
+        diagonal = float(np.hypot(width, height))
+        segs = [s.tolist() for t in trajectories if (s := motion_segment(t, diagonal)) is not None]
+        points = [p for d in distances for p in (d.a_px, d.b_px)]
+        _write_image(show, draw_overlay(camera, image, {"trajectories": segs}, points, report, show_range_m))
     return report

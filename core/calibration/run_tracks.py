@@ -1,0 +1,48 @@
+"""The trajectories of a run directory's tracks, for `traffic3d calibrate --auto RUN_DIR`: each
+confirmed track's box bottom centre (where the vehicle meets the road) per frame, over the
+first minutes of the run, and the frame the run's video shows first (for its edges)."""
+
+from collections import defaultdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from traffic3d.core.calibration.from_traffic import Trajectory
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.runtime.manifest import read_manifest
+from traffic3d.core.runtime.run_logs import read_log
+from traffic3d.core.runtime.stages import TRACKER
+from traffic3d.schemas import Track, TrackState
+from traffic3d.schemas.arrow import from_table
+
+
+def run_trajectories(run_dir: Path, minutes: float) -> tuple[list[Trajectory], int, int, float]:
+    """(trajectories, width, height, seconds covered) of the run's first `minutes`."""
+    manifest = read_manifest(run_dir)
+    if manifest.source is None:
+        raise ConfigError(f"{run_dir}: the run records no source (its image size and frame rate are unknown)")
+    last = int(minutes * 60 * manifest.source.fps)
+    points: dict[int, list[tuple[int, float, float]]] = defaultdict(list)
+    for track in from_table(Track, read_log(run_dir, TRACKER.log, Track, manifest)):
+        if track.frame <= last and track.state == TrackState.CONFIRMED:
+            x1, _, x2, y2 = track.box_px
+            points[track.track_id].append((track.frame, (x1 + x2) / 2, y2))
+    trajectories = []
+    for track_id, rows in sorted(points.items()):
+        rows.sort()
+        array = np.array(rows)
+        trajectories.append(Trajectory(track_id, array[:, 0].astype(np.int64), array[:, 1:]))
+    seconds = min(manifest.frames, last + 1) / manifest.source.fps
+    return trajectories, manifest.source.width_px, manifest.source.height_px, seconds
+
+
+def run_first_frame(run_dir: Path) -> np.ndarray | None:
+    """The first frame of the run's video file, or None when its source is not a readable file."""
+    source = read_manifest(run_dir).config.get("source", {})
+    if source.get("kind") != "video" or not Path(source.get("path", "")).is_file():
+        return None
+    capture = cv2.VideoCapture(source["path"])
+    ok, frame = capture.read()
+    capture.release()
+    return frame if ok else None
