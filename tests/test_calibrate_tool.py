@@ -231,3 +231,73 @@ def test_inconsistent_lines_files_are_one_line_errors(tmp_path, extra, message):
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match=message):
         read_lines(path)
+
+
+# -- the four-point mode ----------------------------------------------------------------------
+
+
+def _points_file(tmp_path, truth, road, write="homography"):
+    pixels = truth.project(np.column_stack([road, np.zeros(len(road))]))[0]
+    data = {
+        "image": {"width_px": truth.width_px, "height_px": truth.height_px},
+        "road_points": [
+            {"image_px": p.tolist(), "road_m": r.tolist()} for p, r in zip(pixels, road, strict=True)
+        ],
+        "write": write,
+    }
+    return write_yaml_file(tmp_path / "points.yaml", data)
+
+
+def write_yaml_file(path, data):
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+RECTANGLE = np.array([[10.0, -2.0], [25.0, -2.0], [25.0, 5.0], [10.0, 5.0]])  # 15 m x 7 m
+
+
+def test_four_points_of_a_rectangle_give_the_homography(tmp_path):
+    from traffic3d.core.formats.homography_yaml import load_homography
+
+    truth = look_at_camera(np.array([0, 0, 8.0]), 0.2, 0.35, 1100, 1280, 720)
+    path = _points_file(tmp_path, truth, RECTANGLE)
+    report = run_calibrate(path, tmp_path / "h.yaml", None, 0, None)
+    assert all(p["residual_m"] < 1e-6 for p in report["points"])
+    homography, _ = load_homography(tmp_path / "h.yaml")
+    inside = truth.project(np.array([[18.0, 1.0, 0.0], [12.0, 4.0, 0.0]]))[0]
+    road, ok = homography.to_road(inside)
+    assert ok.all() and road == pytest.approx(np.array([[18.0, 1.0], [12.0, 4.0]]), abs=1e-5)
+
+
+def test_four_points_give_a_camera_when_asked(tmp_path):
+    truth = look_at_camera(np.array([-3.0, -4.0, 9.0]), 0.3, 0.4, 1300, 1920, 1080, roll_rad=0.02)
+    path = _points_file(tmp_path, truth, RECTANGLE, write="camera")
+    report = run_calibrate(path, tmp_path / "cam.yaml", None, 0, None)
+    camera, data = read_camera_yaml(tmp_path / "cam.yaml")
+    assert data.obtained.method == "four_points"
+    assert camera.K[0, 0] == pytest.approx(1300, rel=1e-5) and camera.centre_m == pytest.approx(
+        truth.centre_m, abs=1e-4
+    )
+    assert max(report["camera_residuals_m"]) < 1e-4
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda road: [[5.0 * k, 0.0] for k in range(len(road))], "the road points lie on one line"),
+        (lambda road: [r[::-1] for r in road], "the road coordinates are mirrored"),
+    ],
+)
+def test_points_that_fix_no_camera_are_refused(tmp_path, change, message):
+    from traffic3d.core.errors import CalibrationError
+
+    truth = look_at_camera(np.array([0, 0, 8.0]), 0.2, 0.35, 1100, 1280, 720)
+    path = _points_file(tmp_path, truth, RECTANGLE, write="camera")
+    data = yaml.safe_load(path.read_text())
+    for point, road in zip(
+        data["road_points"], change([p["road_m"] for p in data["road_points"]]), strict=True
+    ):
+        point["road_m"] = list(road)
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(CalibrationError, match=message):
+        run_calibrate(path, tmp_path / "out.yaml", None, 0, None)

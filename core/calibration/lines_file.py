@@ -111,11 +111,20 @@ class LinesFile(BaseModel):
         return note + (f"; {self.notes}" if self.notes else "")
 
 
-def read_lines(path: Path) -> LinesFile:
-    text = read_text(path, "lines", ConfigError)
+def read_calibration_yaml(path: Path) -> Any:
+    """The YAML of a lines or points file, with the one-line errors of a config."""
     try:
-        return LinesFile.model_validate(yaml.safe_load(text))
+        return yaml.safe_load(read_text(path, "lines", ConfigError))
     except yaml.YAMLError as exc:
         raise ConfigError(f"lines file {path}: malformed YAML: {str(exc).splitlines()[0]}") from None
+
+
+def parse_lines(raw: Any, path: Path) -> LinesFile:
+    try:
+        return LinesFile.model_validate(raw)
     except ValidationError as exc:
         raise ConfigError(f"lines file {path}: {validation_line(exc)}") from None
+
+
+def read_lines(path: Path) -> LinesFile:
+    return parse_lines(read_calibration_yaml(path), path)

@@ -5,6 +5,9 @@ segment makes on the road with its axis once back-projected (a horizontal line k
 direction whatever its height), each known distance's residual and the checks.
 `--frame IMG --show OUT.png` draws the road grid and the segments over a frame.
 
+A file with `road_points` (image points with known road coordinates) is the four-point mode
+(`core/calibration/road_points.py`): it writes a homography file, or a camera.
+
 `traffic3d calibrate --auto RUN_DIR -o CAMERA.yaml` calibrates from the run's tracks instead
 (`core/calibration/from_traffic.py`), with the edges of a frame when there is one.
 """
@@ -17,11 +20,14 @@ import numpy as np
 from traffic3d.core.calibration.from_lines import calibrate
 from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M, calibrate_from_traffic, motion_segment
 from traffic3d.core.calibration.known_distances import Distance
-from traffic3d.core.calibration.lines_file import read_lines
+from traffic3d.core.calibration.lines_file import parse_lines, read_calibration_yaml
 from traffic3d.core.calibration.overlay import draw_overlay, lines_marks
+from traffic3d.core.calibration.road_points import PointsFile, calibrate_points, is_points_file, parse_points
 from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
 from traffic3d.core.errors import ConfigError, SourceError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
+from traffic3d.core.formats.homography_yaml import HomographyFile, Obtained, write_homography_file
+from traffic3d.core.geometry.camera import Camera
 
 
 def read_frame(path: Path, index: int) -> np.ndarray:
@@ -46,7 +52,10 @@ def run_calibrate(
     show: Path | None,
     show_range_m: float = 60.0,
 ) -> dict:
-    lines = read_lines(lines_path)
+    raw = read_calibration_yaml(lines_path)
+    if is_points_file(raw):
+        return _run_points(parse_points(raw, lines_path), lines_path, out)
+    lines = parse_lines(raw, lines_path)
     camera, report = calibrate(lines)
     write_camera_yaml(out, camera, "vanishing_points", source=str(lines_path), notes=lines.note)
     if show is not None:
@@ -55,6 +64,22 @@ def run_calibrate(
         segments, points = lines_marks(lines)
         image = draw_overlay(camera, read_frame(frame, frame_index), segments, points, report, show_range_m)
         _write_image(show, image)
+    return report
+
+
+def _run_points(points: PointsFile, path: Path, out: Path) -> dict:
+    """The four-point mode: a homography file, or a camera when the file asks for one."""
+    result, report = calibrate_points(points)
+    if isinstance(result, Camera):
+        write_camera_yaml(out, result, "four_points", source=str(path), notes=points.notes or None)
+        return report
+    content = HomographyFile(
+        image_to_road=result.matrix.tolist(),
+        units_per_m=1.0,
+        image={"width_px": points.image.width_px, "height_px": points.image.height_px},
+        obtained=Obtained(method="four_points", source=str(path), notes=points.notes or None),
+    )
+    write_homography_file(out, content)
     return report
 
 
