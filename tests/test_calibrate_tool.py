@@ -301,3 +301,42 @@ def test_points_that_fix_no_camera_are_refused(tmp_path, change, message):
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(CalibrationError, match=message):
         run_calibrate(path, tmp_path / "out.yaml", None, 0, None)
+
+
+def test_straight_lines_give_the_lens_distortion_and_the_camera_under_it():
+    """A barrel lens (k1 = -0.2): lane lines and kerbs bend in the image; straightening them
+    recovers k1, and the camera solved on the undistorted lines is the true one."""
+    truth = look_at_camera(
+        np.array([0, -5, 8.0]), 0.3, 0.4, 900, 1280, 720, distortion=np.array([-0.2, 0, 0, 0, 0])
+    )
+    along_axis, across_axis = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+
+    def polyline(start, axis, length, n=12):
+        pts = np.array([start + t * axis for t in np.linspace(0, length, n)])
+        return truth.project(pts)[0].tolist()
+
+    straight = [polyline(np.array([12.0, y, 0]), along_axis, 30) for y in (-6, -2, 2, 6)]
+    straight += [polyline(np.array([x, -8.0, 0]), across_axis, 16) for x in (12, 18)]
+    along = [[*p[0], *p[-1]] for p in straight[:4]]
+    across = [[*p[0], *p[-1]] for p in straight[4:]] + [
+        [*q[0], *q[-1]] for q in [polyline(np.array([24.0, -8.0, 0]), across_axis, 16)]
+    ]
+    a, b = truth.project(np.array([[12.0, -2, 0], [42.0, -2, 0]]))[0]
+    lines = read_lines_from(
+        {
+            "image": {"width_px": 1280, "height_px": 720},
+            "along": along,
+            "across": across,
+            "straight": straight,
+            "scale": {"distance_m": 30.0, "points_px": [a.tolist(), b.tolist()]},
+        }
+    )
+    camera, report = calibrate(lines)
+    assert report["distortion"]["k1"] == pytest.approx(-0.2, rel=0.02)
+    assert report["distortion"]["straight_lines_rms_px"]["undistorted"] < 0.05
+    assert report["distortion"]["straight_lines_rms_px"]["as_seen"] > 1.0
+    assert camera.K[0, 0] == pytest.approx(900, rel=0.01) and camera.centre_m[2] == pytest.approx(
+        8.0, rel=0.01
+    )
+    ground, codes = camera.back_project(truth.project(np.array([[20.0, 4.0, 0.0]]))[0])
+    assert not codes.any() and np.linalg.norm(ground[0, :2] - [20.0, 9.0]) < 0.2  # from the foot

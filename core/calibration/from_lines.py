@@ -9,7 +9,8 @@ holds the horizon level), or one `across_distance` fixes the focal length with t
 lines giving the horizon's direction. `vertical` segments give a third vanishing point and, with u and v,
 the principal point (the orthocentre of the three; else the image centre, as reported). The
 scale is one fact (`scale`) or any number of known distances combined by least squares, each
-reported with its residual.
+reported with its residual. `straight` polylines give the lens's radial distortion first
+(`lens_distortion.py`); everything else is then solved on undistorted pixels.
 """
 
 import numpy as np
@@ -23,6 +24,7 @@ from traffic3d.core.calibration.known_distances import (
     fit_parameters,
     residuals,
 )
+from traffic3d.core.calibration.lens_distortion import RadialDistortion, fit_radial_distortion
 from traffic3d.core.calibration.lines_file import Check, LinesFile, Segment
 from traffic3d.core.errors import CalibrationError
 from traffic3d.core.geometry.calibration import camera_from_vanishing_points
@@ -37,7 +39,7 @@ def calibrate(lines: LinesFile) -> tuple[Camera, dict]:
     """The camera the labelled lines give, and the report of residuals; CalibrationError when
     they give none (parallel vanishing points, degenerate segments)."""
     try:
-        camera, report = _calibrate(lines)
+        camera, report = _with_distortion(lines) if lines.straight else _calibrate(lines)
     except np.linalg.LinAlgError as exc:
         raise CalibrationError(f"the labelled lines are degenerate ({exc})") from None
     values = [camera.K, camera.R, camera.t, camera.distortion]
@@ -105,6 +107,58 @@ def _horizon_direction(lines: LinesFile) -> np.ndarray:
         return np.array([1.0, 0.0])
     segs = np.array(lines.across, np.float64)
     return np.sum([(s[2:] - s[:2]) * np.sign((s[2] - s[0]) or 1) for s in segs], axis=0)
+
+
+def _undistorted(lines: LinesFile, distortion: RadialDistortion) -> LinesFile:
+    """The lines file with every pixel moved to where a lens without distortion puts it."""
+
+    def points(values) -> list:
+        return [tuple(p) for p in distortion.undistort(np.array(values, np.float64).reshape(-1, 2))]
+
+    def segments(values) -> list:
+        return [(*a, *b) for a, b in zip(*[iter(points(values))] * 2, strict=True)] if values else []
+
+    def moved(block):
+        return (
+            None if block is None else block.model_copy(update={"points_px": tuple(points(block.points_px))})
+        )
+
+    scale = lines.scale
+    if scale is not None and scale.points_px is not None:
+        scale = moved(scale)
+    return lines.model_copy(
+        update={
+            "along": segments(lines.along),
+            "across": segments(lines.across),
+            "vertical": segments(lines.vertical),
+            "scale": scale,
+            "distances": [moved(d) for d in lines.distances],
+            "checks": [moved(c) for c in lines.checks],
+            "across_distance": moved(lines.across_distance),
+            "straight": [],
+        }
+    )
+
+
+def _with_distortion(lines: LinesFile) -> tuple[Camera, dict]:
+    """Radial distortion from the straight polylines first, then the camera from the
+    undistorted lines, given the distortion for its focal length."""
+    w, h = lines.image.width_px, lines.image.height_px
+    centre = lines.principal_point_px or ((w - 1) / 2, (h - 1) / 2)
+    distortion = fit_radial_distortion([np.array(p) for p in lines.straight], np.array(centre), w, h)
+    camera, report = _calibrate(_undistorted(lines, distortion))
+    k1 = distortion.k1_for_focal(camera.K[0, 0])
+    camera = Camera(
+        camera.K, camera.R, camera.t, np.array([k1, 0, 0, 0, 0.0]), camera.width_px, camera.height_px
+    )
+    report["distortion"] = {
+        "k1": k1,
+        "straight_lines_rms_px": {
+            "as_seen": round(distortion.rms_before_px, 3),
+            "undistorted": round(distortion.rms_after_px, 3),
+        },
+    }
+    return camera, report
 
 
 def _fit_to_distances(lines: LinesFile, u: VanishingPoint, p: np.ndarray, unit) -> Camera:

@@ -6,6 +6,8 @@
     along:  [[x1, y1, x2, y2], ...]           # segments along the road
     across: [[x1, y1, x2, y2], ...]           # horizontal segments at right angles to it
     vertical: [[x1, y1, x2, y2], ...]         # optional: poles, building edges
+    straight: [[[x, y], [x, y], [x, y], ...], ...]   # optional: points along straight edges the
+                                              # lens bends, for its radial distortion
     level: false                              # true: the camera has no roll (horizon level)
     scale: {distance_m: 12.19, points_px: [[u1, v1], [u2, v2]], note: "why this distance"}
     #  or  {camera_height_m: 8.0, note: ...}
@@ -78,6 +80,9 @@ class LinesFile(BaseModel):
     along: list[Segment] = Field(min_length=2)
     across: list[Segment] = Field(default_factory=list)
     vertical: list[Segment] = Field(default_factory=list)
+    straight: list[list[Point]] = Field(
+        default_factory=list, description="polylines along straight world edges, for the lens distortion"
+    )
     level: bool = False
     scale: Scale | None = None
     distances: list[Check] = Field(default_factory=list)
@@ -96,6 +101,8 @@ class LinesFile(BaseModel):
             raise ValueError(
                 "across needs at least 2 segments (or level: true, or 3 distances and focal_from: distances)"
             )
+        if any(len(line) < 3 for line in self.straight):
+            raise ValueError("each straight line needs at least 3 points")
         if self.vertical and len(self.vertical) < 2:
             raise ValueError("vertical needs at least 2 segments")
         fitted = self.focal_from == "distances" or self.across_distance is not None

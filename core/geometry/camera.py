@@ -37,7 +37,7 @@ REASONS = {
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-14)
 
 
-def _undistort_normalised(distorted: np.ndarray, distortion: np.ndarray) -> np.ndarray:
+def undistort_normalised(distorted: np.ndarray, distortion: np.ndarray) -> np.ndarray:
     """OpenCV's iterative undistortion, run to convergence (OpenCV 4 names it ...Iter)."""
     src = distorted.reshape(-1, 1, 2)
     iterate = getattr(cv2, "undistortPointsIter", None)
@@ -125,7 +125,7 @@ class Camera:
         distorted = homogeneous[:, :2]
         if not self.has_distortion:
             return distorted, np.ones(len(uv), bool)
-        ideal = _undistort_normalised(distorted, self.distortion)
+        ideal = undistort_normalised(distorted, self.distortion)
         # the iteration can settle on a wrong root far from the image centre: check by redistorting
         error = np.linalg.norm(self.distort(ideal) - distorted, axis=1) * max(self.K[0, 0], self.K[1, 1])
         return ideal, np.isfinite(ideal).all(axis=1) & (error < 1e-6)
