@@ -168,6 +168,12 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--minutes", type=float, default=5.0, help="minutes of tracks the automatic calibration uses"
     )
+    b = benches.add_parser(
+        "calibration", help="calibration from traffic against synthetic, MEVA and hand cameras"
+    )
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--shared", type=Path, default=Path("../shared"), help="the shared data folder")
+    b.add_argument("--configs", type=Path, default=Path("configs"), help="the repository's configs folder")
     b = benches.add_parser("clips", help="the real straight-road clips end to end: false alarms and speeds")
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--shared", type=Path, default=Path("../shared"))
@@ -421,6 +427,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from traffic3d.core.bench.speed_accuracy import bench_speed_accuracy
 
         bench_speed_accuracy(args.brno, args.output, args.minutes)
+    elif args.bench == "calibration":
+        from traffic3d.core.bench.calibration import bench_calibration
+
+        bench_calibration(args.output, args.shared, args.configs)
     elif args.bench == "clips":
         from traffic3d.core.bench.clips import bench_clips
 

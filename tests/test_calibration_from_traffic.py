@@ -10,6 +10,7 @@ from traffic3d.core.calibration.from_traffic import Trajectory, calibrate_from_t
 from traffic3d.core.calibration.known_distances import Distance
 from traffic3d.core.errors import CalibrationError
 from traffic3d.core.geometry.synthetic_camera import look_at_camera
+from traffic3d.core.synth.lane_traffic import lane_traffic
 
 from .conftest import PLUGINS, write_yaml
 
@@ -17,31 +18,10 @@ TRUTH = look_at_camera(np.array([-12.0, -15.0, 8.0]), 0.55, 0.33, 1000, 1280, 72
 LANE_M = 3.5
 
 
-def _traffic(
-    rng, along_lanes=(0.0, 3.5, 7.0), across_lanes=(30.0, 33.5), per_lane=12, across_per_lane=None
-) -> list[Trajectory]:
-    """Vehicles driving down lanes along x (and across, along y), at lane centres with 0.25 m of
-    lateral wander, seen with 0.3 px of noise."""
-    out = []
-    for axis, lanes in ((0, along_lanes), (1, across_lanes)):
-        for lane in lanes:
-            for _ in range(per_lane if axis == 0 or across_per_lane is None else across_per_lane):
-                t = np.linspace(rng.uniform(5, 15), rng.uniform(45, 60), 40)
-                points = np.zeros((len(t), 3))
-                points[:, axis] = t
-                points[:, 1 - axis] = lane + rng.normal(0, 0.25)
-                pixels, ok = TRUTH.project(points)
-                inside = (
-                    ok
-                    & (pixels[:, 0] > 0)
-                    & (pixels[:, 0] < 1280)
-                    & (pixels[:, 1] > 0)
-                    & (pixels[:, 1] < 720)
-                )
-                if inside.sum() >= 5:
-                    noisy = pixels[inside] + rng.normal(0, 0.3, (inside.sum(), 2))
-                    out.append(Trajectory(len(out), np.flatnonzero(inside), noisy))
-    return out
+def _traffic(rng, along_lanes=(0.0, 3.5, 7.0), across_lanes=(30.0, 33.5), per_lane=12, camera=None):
+    return lane_traffic(
+        camera or TRUTH, rng, along_lanes, across_lanes, along_per_lane=per_lane, across_per_lane=per_lane
+    )
 
 
 def _random_lines(rng) -> list[Trajectory]:
@@ -79,12 +59,7 @@ def test_two_directions_of_motion_and_lanes_give_the_camera():
 
 def test_one_direction_with_a_level_horizon_and_one_distance_measures_along_the_road():
     level = look_at_camera(np.array([-12.0, -15.0, 8.0]), 0.55, 0.33, 1000, 1280, 720)
-    global TRUTH
-    saved, TRUTH = TRUTH, level
-    try:
-        trajectories = _traffic(np.random.default_rng(1), across_lanes=())
-    finally:
-        TRUTH = saved
+    trajectories = _traffic(np.random.default_rng(1), across_lanes=(), camera=level)
     a, b = level.project(np.array([[20.0, 3.5, 0], [40.0, 3.5, 0]]))[0]
     known = [Distance("20 m of lane", tuple(a), tuple(b), 20.0)]
     camera, report = calibrate_from_traffic(trajectories, 1280, 720, known_distances=known, level=True)

@@ -1,0 +1,181 @@
+"""`traffic3d bench calibration -o OUT`: calibration from traffic against known cameras.
+
+(a) **synthetic**: the synthetic world's camera seeing lane traffic on two roads at right
+    angles (`core/synth/lane_traffic.py`), at 0 to 2 px of noise, three seeds each; and one road
+    with a level horizon and one known distance;
+(b) **MEVA DEV**: each camera's annotated vehicle tracks (all its clips pooled, no frame: the
+    videos are not in the set) against its KRTD model;
+(c) **real clips**: each clip run as a user runs it (its config: bgsub, deepsort), then
+    `calibrate --auto` on the run with its first frame, against the hand calibration.
+
+Each comparison gives the focal length's relative error, tilt and roll errors in degrees, the
+camera height's relative error, and the ground distance error at 10, 30 and 50 m (a point that
+far from the camera's foot along its view, seen by the true camera, measured by the estimate).
+Refusals are reported with their reason. Writes `OUT/calibration.json`.
+"""
+
+import json
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from traffic3d.core.bench.clips import CLIPS
+from traffic3d.core.calibration.from_traffic import Trajectory, calibrate_from_traffic
+from traffic3d.core.calibration.known_distances import Distance
+from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
+from traffic3d.core.errors import CalibrationError
+from traffic3d.core.formats.camera_yaml import read_camera_yaml
+from traffic3d.core.formats.kpf import read_geom, read_types
+from traffic3d.core.formats.krtd import read_krtd
+from traffic3d.core.geometry.camera import Camera
+from traffic3d.core.runtime.config import load_config
+from traffic3d.core.runtime.runner import run
+from traffic3d.core.synth.lane_traffic import lane_traffic
+from traffic3d.core.synth.world import world_camera
+
+NOISE_PX = (0.0, 0.5, 1.0, 2.0)
+SEEDS = 3
+GROUND_DISTANCES_M = (10.0, 30.0, 50.0)
+
+
+def _pose(camera: Camera) -> tuple[float, float]:
+    """Tilt below the horizon and roll of the horizon in the image, degrees."""
+    forward = camera.R[2]
+    a, b, _ = camera.horizon()
+    return float(np.degrees(np.arcsin(-forward[2]))), float(np.degrees(np.arctan2(-a, b)))
+
+
+def compare(truth: Camera, estimate: Camera) -> dict:
+    (tilt_t, roll_t), (tilt_e, roll_e) = _pose(truth), _pose(estimate)
+    forward = truth.R[2, :2] / np.linalg.norm(truth.R[2, :2])
+    ground = {}
+    for d in GROUND_DISTANCES_M:
+        point = np.append(truth.centre_m[:2] + d * forward, 0.0)
+        pixel, seen = truth.project(point[None])
+        measured, codes = estimate.back_project(pixel)
+        ok = seen[0] and not codes[0]
+        ground[f"{d:g}"] = (
+            round(abs(np.linalg.norm(measured[0, :2] - estimate.centre_m[:2]) - d), 3) if ok else None
+        )
+    return {
+        "focal_rel_error": round(abs(estimate.K[0, 0] / truth.K[0, 0] - 1), 4),
+        "tilt_error_deg": round(abs(tilt_e - tilt_t), 3),
+        "roll_error_deg": round(abs(roll_e - roll_t), 3),
+        "height_rel_error": round(abs(estimate.centre_m[2] / truth.centre_m[2] - 1), 4),
+        "ground_distance_error_m": ground,
+    }
+
+
+def _attempt(truth: Camera | None, calibrate) -> dict:
+    started = time.perf_counter()
+    try:
+        camera, report = calibrate()
+    except CalibrationError as exc:
+        return {"refused": str(exc)}
+    entry = {
+        "seconds": round(time.perf_counter() - started, 3),
+        "focal_from": report.get("focal_from"),
+        "scale_from": report.get("scale_from"),
+        "usable_trajectories": report.get("usable_trajectories"),
+    }
+    if truth is not None:
+        entry.update(compare(truth, camera))
+    return entry
+
+
+def synthetic() -> dict:
+    truth = world_camera()
+    w, h = truth.width_px, truth.height_px
+    out: dict = {}
+    for noise in NOISE_PX:
+        runs = [
+            _attempt(
+                truth,
+                lambda s=seed, noise=noise: calibrate_from_traffic(
+                    lane_traffic(
+                        truth, np.random.default_rng(s), noise_px=noise, along_per_lane=20, across_per_lane=20
+                    ),
+                    w,
+                    h,
+                ),
+            )
+            for seed in range(SEEDS)
+        ]
+        out[f"{noise:g}px"] = _worst(runs)
+    rng = np.random.default_rng(100)
+    one_road = lane_traffic(truth, rng, across_lanes_m=(), along_per_lane=20, noise_px=0.5)
+    a, b = truth.project(np.array([[10.0, 3.5, 0.0], [40.0, 3.5, 0.0]]))[0]
+    known = [Distance("30 m of lane", tuple(a), tuple(b), 30.0)]
+    out["one_road_level_one_distance"] = _attempt(
+        truth, lambda: calibrate_from_traffic(one_road, w, h, known_distances=known, level=True)
+    )
+    return out
+
+
+def _worst(runs: list[dict]) -> dict:
+    """The worst of each figure over the seeds, and how many were refused."""
+    done = [r for r in runs if "refused" not in r]
+    worst: dict = {"seeds": len(runs), "refused": len(runs) - len(done)}
+    for key in ("focal_rel_error", "tilt_error_deg", "roll_error_deg", "height_rel_error", "seconds"):
+        worst[key] = max(r[key] for r in done) if done else None
+    worst["ground_distance_error_m"] = {
+        d: max((r["ground_distance_error_m"][d] or np.inf) for r in done) if done else None
+        for d in (f"{g:g}" for g in GROUND_DISTANCES_M)
+    }
+    return worst
+
+
+def meva(data: Path) -> dict:
+    by_camera: dict[str, list[Path]] = defaultdict(list)
+    for folder in sorted(p for p in Path(data).iterdir() if (p / "geom.yml").is_file()):
+        by_camera[folder.name.rsplit(".", 1)[-1]].append(folder)
+    out = {}
+    for name, clips in by_camera.items():
+        trajectories = []
+        for clip in clips:
+            types = read_types(clip / "types.yml")
+            for track_id, track in read_geom(clip / "geom.yml").items():
+                if types.get(track_id) == "vehicle":
+                    b = track.boxes
+                    points = np.column_stack([(b[:, 0] + b[:, 2]) / 2, b[:, 3]])
+                    trajectories.append(Trajectory(len(trajectories), track.frames, points))
+        truth = read_krtd(clips[0] / "camera.krtd", 1920, 1072)
+        entry = _attempt(truth, lambda t=trajectories: calibrate_from_traffic(t, 1920, 1072))
+        entry.update({"clips": len(clips), "vehicle_tracks": len(trajectories)})
+        out[name] = entry
+    return out
+
+
+def real_clips(configs: Path, shared: Path, out: Path) -> dict:
+    result = {}
+    for clip in CLIPS:
+        run_dir = out / "runs" / clip.name
+        loaded = load_config(
+            configs / clip.config,
+            [
+                f"source.path={(shared / 'data' / 'videos' / clip.video).resolve()}",
+                f"output.dir={run_dir.resolve()}",
+            ],
+        )
+        run(loaded, run_dir, force=True, quiet=True)
+        hand, _ = read_camera_yaml(configs / clip.lines.replace("-lines.yaml", ".yaml"))
+        trajectories, w, h, seconds = run_trajectories(run_dir, 60.0)
+        frame = run_first_frame(run_dir)
+        entry = _attempt(hand, lambda t=trajectories, w=w, h=h, f=frame: calibrate_from_traffic(t, w, h, f))
+        entry.update({"seconds_of_video": round(seconds, 1), "tracks": len(trajectories)})
+        result[clip.name] = entry
+    return result
+
+
+def bench_calibration(out: Path, shared: Path, configs: Path) -> dict:
+    result = {
+        "synthetic": synthetic(),
+        "meva": meva(shared / "data" / "meva"),
+        "real_clips": real_clips(configs, shared, out),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "calibration.json").write_text(json.dumps(result, indent=2))
+    print(json.dumps(result, indent=2))
+    return result

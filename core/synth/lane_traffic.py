@@ -1,0 +1,41 @@
+"""Synthetic traffic for calibration: vehicles driving straight down the lanes of one or two
+roads at right angles, each one's road-contact point seen by a known camera with pixel noise.
+The answers (the camera) are exact, so calibration from traffic can be measured against them."""
+
+import numpy as np
+
+from traffic3d.core.calibration.from_traffic import Trajectory
+from traffic3d.core.geometry.camera import Camera
+
+
+def lane_traffic(
+    camera: Camera,
+    rng: np.random.Generator,
+    along_lanes_m: tuple[float, ...] = (0.0, 3.5, 7.0),
+    across_lanes_m: tuple[float, ...] = (30.0, 33.5),
+    along_per_lane: int = 12,
+    across_per_lane: int = 12,
+    wander_m: float = 0.25,
+    noise_px: float = 0.3,
+    points: int = 40,
+) -> list[Trajectory]:
+    """Vehicles along x at lateral offsets `along_lanes_m` and along y at `across_lanes_m`, each
+    off its lane centre by N(0, wander_m), from 5-15 m to 45-60 m, seen with N(0, noise_px); a
+    vehicle is kept while at least 5 of its points are in the image."""
+    w, h = camera.width_px, camera.height_px
+    out = []
+    for axis, lanes, count in ((0, along_lanes_m, along_per_lane), (1, across_lanes_m, across_per_lane)):
+        for lane in lanes:
+            for _ in range(count):
+                t = np.linspace(rng.uniform(5, 15), rng.uniform(45, 60), points)
+                road = np.zeros((points, 3))
+                road[:, axis] = t
+                road[:, 1 - axis] = lane + rng.normal(0, wander_m)
+                pixels, ok = camera.project(road)
+                inside = (
+                    ok & (pixels[:, 0] > 0) & (pixels[:, 0] < w) & (pixels[:, 1] > 0) & (pixels[:, 1] < h)
+                )
+                if inside.sum() >= 5:
+                    noisy = pixels[inside] + rng.normal(0, noise_px, (int(inside.sum()), 2))
+                    out.append(Trajectory(len(out), np.flatnonzero(inside), noisy))
+    return out
