@@ -13,16 +13,22 @@ For each confirmed track and frame (DESIGN.md section 2):
   `heading_min_speed_mps`, else the last heading it had (a stopped vehicle keeps its heading);
 * validity: a point at or above the horizon, behind the camera, or farther than `max_range_m`
   from the camera's foot is reported invalid with the reason.
+
+`camera: auto` calibrates the camera from the stream's own traffic over its first
+`auto_minutes` (`core/calibration/traffic_calibrator.py`), then fixes it and writes it to
+`auto_write` if given; until then the projector reports no ground state.
 """
 
 import warnings
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from traffic3d.core.calibration.known_distance_argument import parse_known
+from traffic3d.core.calibration.traffic_calibrator import TrafficCalibrator
 from traffic3d.core.errors import ConfigError, Traffic3dWarning
-from traffic3d.core.formats.camera_yaml import load_camera
+from traffic3d.core.formats.camera_yaml import load_camera, write_camera_yaml
 from traffic3d.core.geometry.box3d import fit_box
 from traffic3d.core.geometry.camera import Camera, Invalid, reason_text
 from traffic3d.core.hooks import hookimpl
@@ -32,13 +38,35 @@ from traffic3d.core.kinematics.position_history import (
     forget_stale,
     slope_velocity,
 )
-from traffic3d.core.runtime.config_paths import ConfigFile
+from traffic3d.core.runtime.config_paths import ConfigFile, ConfigPath
 from traffic3d.schemas import GroundState, Track, TrackState
 
 
 class GroundConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    camera: ConfigFile = Field(description="camera file: our YAML format or a KRTD file (.krtd)")
+    camera: Literal["auto"] | ConfigFile = Field(
+        description="camera file: our YAML format or a KRTD file (.krtd); auto: calibrated from the traffic"
+    )
+    auto_minutes: float = Field(5.0, gt=0, description="camera: auto: minutes of traffic to calibrate from")
+    auto_known: list[str] = Field(
+        default_factory=list, description="camera: auto: known road distances, each X1,Y1,X2,Y2=METRES"
+    )
+    auto_level: bool = Field(False, description="camera: auto: the camera has no roll (horizon level)")
+    auto_lane_width_m: float = Field(
+        3.5, gt=0, description="camera: auto: the lane width that fixes the scale"
+    )
+    auto_write: ConfigPath | None = Field(None, description="camera: auto: write the calibrated camera here")
+
+    @field_validator("auto_known")
+    @classmethod
+    def _known(cls, values: list[str]) -> list[str]:
+        for value in values:
+            try:
+                parse_known(value)
+            except ConfigError as exc:
+                raise ValueError(str(exc)) from None
+        return values
+
     quarter_turns: int = Field(
         0, ge=0, le=3, description="the video is the camera's image turned clockwise this many quarter turns"
     )
@@ -95,6 +123,25 @@ class GroundProjector:
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
+        self.memory: dict[int, PositionHistory] = {}
+        self.image_size_px = (stream.width_px, stream.height_px)
+        self.calibrator = None
+        if self.config.camera == "auto":
+            if self.config.quarter_turns:
+                raise ConfigError(
+                    "projector.ground.quarter_turns: camera: auto calibrates the image as it comes"
+                )
+            known = [parse_known(k) for k in self.config.auto_known]
+            self.calibrator = TrafficCalibrator(
+                stream.width_px,
+                stream.height_px,
+                self.config.auto_minutes,
+                known,
+                self.config.auto_level,
+                self.config.auto_lane_width_m,
+            )
+            self.camera = None
+            return
         turns = self.config.quarter_turns
         width, height = (
             (stream.width_px, stream.height_px) if turns % 2 == 0 else (stream.height_px, stream.width_px)
@@ -105,8 +152,6 @@ class GroundProjector:
                 f"projector.ground.camera {self.config.camera}: camera image is {self.camera.width_px}x{self.camera.height_px} "
                 f"after {turns} quarter turns, the stream is {stream.width_px}x{stream.height_px}"
             )
-        self.memory: dict[int, PositionHistory] = {}
-        self.image_size_px = (stream.width_px, stream.height_px)
         self._warn_if_blind(stream)
 
     def _warn_if_blind(self, stream) -> None:
@@ -136,6 +181,14 @@ class GroundProjector:
 
     @hookimpl
     def traffic3d_project(self, frame, tracks: list[Track]) -> list[GroundState]:
+        if self.camera is None:
+            self.camera = self.calibrator.add(frame.frame, frame.timestamp_s, tracks)
+            if self.camera is None:
+                return []
+            if self.config.auto_write is not None:
+                write_camera_yaml(
+                    self.config.auto_write, self.camera, "traffic", notes="projector.ground camera: auto"
+                )
         confirmed = [t for t in tracks if t.state is TrackState.CONFIRMED]
         self._forget_stale(frame.timestamp_s)
         if not confirmed:

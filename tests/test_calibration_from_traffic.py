@@ -104,46 +104,83 @@ def test_traffic_in_one_lane_gives_no_lane_width():
         lane_spacing(unit, segments)
 
 
-def test_calibrate_auto_reads_a_runs_tracks_and_writes_the_camera(tmp_path):
+def _synthetic_run(tmp_path, projector: dict):
     """A run over synthetic detections (vehicles in three lanes and two crossing ones, boxes
-    standing on their road points), then `traffic3d calibrate --auto RUN_DIR`."""
-    from traffic3d.core.formats.camera_yaml import read_camera_yaml
+    standing on their road points, one vehicle after another)."""
     from traffic3d.core.runtime.config import load_config
     from traffic3d.core.runtime.runner import run
 
-    from .test_cli import cli
-
-    rng = np.random.default_rng(4)
     rows, frame = [], 0
-    for trajectory in _traffic(rng, per_lane=25):
+    for trajectory in _traffic(np.random.default_rng(4), per_lane=25):
         for k, (u, v) in zip(trajectory.frames, trajectory.points_px, strict=True):
             rows.append(f"{frame + k + 1},-1,{u - 50:.2f},{v - 60:.2f},100,60,0.9")
-        frame += 45  # one vehicle after another, so the tracker keeps them apart
+        frame += 45
     (tmp_path / "det.txt").write_text("\n".join(rows))
+    source = {"kind": "timeline", "name": "traffic", "frames": frame + 60, "fps": 10.0}
     config = {
-        "source": {
-            "kind": "timeline",
-            "name": "traffic",
-            "frames": frame + 60,
-            "fps": 10.0,
-            "width_px": 1280,
-            "height_px": 720,
-        },
+        "source": {**source, "width_px": 1280, "height_px": 720},
         "detector": {"plugin": "replay", "replay": {"path": str(tmp_path / "det.txt"), "format": "mot"}},
         "tracker": {"plugin": "iou", "iou": {"iou_min": 0.1, "n_init": 2, "max_age": 3}},
-        "projector": {"plugin": str(PLUGINS / "pixel_scale_projector.py")},
+        "projector": projector,
         "output": {"dir": str(tmp_path / "run")},
     }
     write_yaml(tmp_path / "run.yaml", config)
     run(load_config(tmp_path / "run.yaml"), tmp_path / "run", quiet=True)
-    code, out, err = cli(
-        "calibrate", "--auto", tmp_path / "run", "--minutes", 60, "-o", tmp_path / "cam.yaml"
-    )
+    return tmp_path / "run"
+
+
+def test_calibrate_auto_reads_a_runs_tracks_and_writes_the_camera(tmp_path):
+    from traffic3d.core.formats.camera_yaml import read_camera_yaml
+
+    from .test_cli import cli
+
+    run_dir = _synthetic_run(tmp_path, {"plugin": str(PLUGINS / "pixel_scale_projector.py")})
+    code, out, err = cli("calibrate", "--auto", run_dir, "--minutes", 60, "-o", tmp_path / "cam.yaml")
     assert code == 0, err
     report = json.loads(out)
     assert report["focal_from"].startswith("a second direction of motion")
     camera, _ = read_camera_yaml(tmp_path / "cam.yaml")
     assert camera.K[0, 0] == pytest.approx(TRUTH.K[0, 0], rel=0.02)
     assert camera.centre_m[2] == pytest.approx(TRUTH.centre_m[2], rel=0.05)
-    code, _, err = cli("calibrate", "--auto", tmp_path / "run", "--minutes", 0.2, "-o", tmp_path / "c2.yaml")
+    code, _, err = cli("calibrate", "--auto", run_dir, "--minutes", 0.2, "-o", tmp_path / "c2.yaml")
     assert code == 2 and err.count("\n") == 1 and "trajectories are straight and long enough" in err
+
+
+def test_a_projector_with_camera_auto_calibrates_then_projects(tmp_path):
+    """`camera: auto`: nothing is projected while the traffic is gathered; the first try (at
+    1 minute) is too early and says so, a later one fixes the camera and writes it."""
+    from traffic3d.core.formats.camera_yaml import read_camera_yaml
+    from traffic3d.core.runtime.eventlog import read_records
+    from traffic3d.schemas import GroundState
+
+    ground = {
+        "camera": "auto",
+        "auto_minutes": 1.0,
+        "auto_write": str(tmp_path / "auto.yaml"),
+        "velocity": "positions",
+    }
+    with pytest.warns(UserWarning) as caught:
+        run_dir = _synthetic_run(tmp_path, {"plugin": "ground", "ground": ground})
+    messages = [str(w.message) for w in caught]
+    assert any("not yet calibrated after 60 s" in m for m in messages)
+    fixed = [m for m in messages if "calibrated from" in m]
+    assert len(fixed) == 1
+    states = read_records(run_dir / "ground.arrow", GroundState)
+    first = min(s.frame for s in states)
+    assert first > 600  # ten frames a second: nothing before the first minute
+    camera, data = read_camera_yaml(tmp_path / "auto.yaml")
+    assert data.obtained.method == "traffic"
+    assert camera.K[0, 0] == pytest.approx(TRUTH.K[0, 0], rel=0.1)  # from the first crossing vehicles only
+    assert sum(s.valid for s in states) > 0.9 * len(states)
+
+
+def test_the_calibration_bench_finds_the_synthetic_world_camera_exactly_without_noise():
+    from traffic3d.core.bench.calibration import synthetic
+
+    result = synthetic()
+    exact = result["0px"]
+    assert exact["refused"] == 0 and exact["focal_rel_error"] < 1e-3
+    assert (
+        exact["tilt_error_deg"] < 0.05 and exact["roll_error_deg"] < 0.05 and exact["height_rel_error"] < 0.03
+    )
+    assert result["2px"]["focal_rel_error"] > exact["focal_rel_error"]  # noise costs, and is measured

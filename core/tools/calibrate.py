@@ -19,7 +19,7 @@ import numpy as np
 
 from traffic3d.core.calibration.from_lines import calibrate
 from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M, calibrate_from_traffic, motion_segment
-from traffic3d.core.calibration.known_distances import Distance
+from traffic3d.core.calibration.known_distance_argument import parse_known
 from traffic3d.core.calibration.lines_file import parse_lines, read_calibration_yaml
 from traffic3d.core.calibration.overlay import draw_overlay, lines_marks
 from traffic3d.core.calibration.road_points import PointsFile, calibrate_points, is_points_file, parse_points
@@ -86,19 +86,6 @@ def _run_points(points: PointsFile, path: Path, out: Path) -> dict:
 def _write_image(path: Path, image: np.ndarray) -> None:
     if not cv2.imwrite(str(path), image):
         raise ConfigError(f"--show: {path} cannot be written (folder missing, or not .png/.jpg?)")
-
-
-def parse_known(text: str) -> Distance:
-    """A `--known X1,Y1,X2,Y2=METRES` argument: two road points of the frame and their distance."""
-    try:
-        points, metres = text.split("=")
-        x1, y1, x2, y2 = (float(v) for v in points.split(","))
-        distance = float(metres)
-    except ValueError:
-        raise ConfigError(f"--known {text!r}: expected X1,Y1,X2,Y2=METRES") from None
-    if not (np.isfinite([x1, y1, x2, y2, distance]).all() and distance > 0):
-        raise ConfigError(f"--known {text!r}: the points must be finite and the distance positive")
-    return Distance(f"known {distance:g} m", (x1, y1), (x2, y2), distance)
 
 
 def run_calibrate_auto(

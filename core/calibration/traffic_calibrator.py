@@ -1,0 +1,79 @@
+"""Calibration from the traffic of a running stream (`projector.ground.camera: auto`): gather
+the confirmed tracks' road-contact points for the first minutes, then calibrate and fix the
+camera; until then there is none, and the projector reports nothing.
+
+A try that fails (too little traffic yet) says why in a warning and is made again after as long
+again, with everything gathered so far. Each try sees only tracks up to its frame, so a resumed
+or rerun stream calibrates at the same frame to the same camera.
+"""
+
+import warnings
+from collections import defaultdict
+from collections.abc import Sequence
+
+import numpy as np
+
+from traffic3d.core.calibration.from_traffic import Trajectory, calibrate_from_traffic
+from traffic3d.core.calibration.known_distances import Distance
+from traffic3d.core.errors import CalibrationError, Traffic3dWarning
+from traffic3d.core.geometry.camera import Camera
+from traffic3d.schemas import Track, TrackState
+
+
+class TrafficCalibrator:
+    def __init__(
+        self,
+        width_px: int,
+        height_px: int,
+        minutes: float,
+        known: Sequence[Distance] = (),
+        level: bool = False,
+        lane_width_m: float = 3.5,
+    ):
+        self.size = (width_px, height_px)
+        self.window_s = minutes * 60.0
+        self.known, self.level, self.lane_width_m = list(known), level, lane_width_m
+        self.points: dict[int, list[tuple[int, float, float]]] = defaultdict(list)
+        self.next_try_s = self.window_s
+        self.camera: Camera | None = None
+        self.report: dict | None = None
+
+    def add(self, frame: int, timestamp_s: float, tracks: Sequence[Track]) -> Camera | None:
+        """Gather this frame's confirmed tracks; the camera once it is fixed (else None)."""
+        if self.camera is not None:
+            return self.camera
+        for track in tracks:
+            if track.state is TrackState.CONFIRMED:
+                x1, _, x2, y2 = track.box_px
+                self.points[track.track_id].append((frame, (x1 + x2) / 2, y2))
+        if timestamp_s >= self.next_try_s:
+            self._try(timestamp_s)
+        return self.camera
+
+    def _try(self, timestamp_s: float) -> None:
+        trajectories = []
+        for track_id, rows in self.points.items():
+            array = np.array(rows)
+            trajectories.append(Trajectory(track_id, array[:, 0].astype(np.int64), array[:, 1:]))
+        try:
+            self.camera, self.report = calibrate_from_traffic(
+                trajectories, *self.size, None, self.known, self.lane_width_m, level=self.level
+            )
+        except CalibrationError as exc:
+            self.next_try_s = timestamp_s + self.window_s
+            warnings.warn(
+                f"camera: auto: not yet calibrated after {timestamp_s:.0f} s of traffic ({exc}); "
+                f"trying again at {self.next_try_s:.0f} s",
+                Traffic3dWarning,
+                stacklevel=3,
+            )
+            return
+        self.points.clear()
+        warnings.warn(
+            f"camera: auto: calibrated from {self.report['usable_trajectories']} trajectories in "
+            f"{timestamp_s:.0f} s (focal length {self.camera.K[0, 0]:.0f} px from "
+            f"{self.report.get('focal_from')}, height {self.camera.centre_m[2]:.2f} m from "
+            f"{self.report['scale_from']}); the camera is fixed from here on",
+            Traffic3dWarning,
+            stacklevel=3,
+        )
