@@ -27,13 +27,18 @@ from pathlib import Path
 import numpy as np
 
 from traffic3d.core.actev.files import read_activity_index, read_file_index, read_instances
+from traffic3d.core.brnocompspeed.assisted import lines_from_ground_truth
+from traffic3d.core.brnocompspeed.files import read_ground_truth as read_ground_truth_brno
+from traffic3d.core.brnocompspeed.files import read_system
 from traffic3d.core.calibration.from_lines import calibrate
-from traffic3d.core.calibration.lines_file import read_lines
+from traffic3d.core.calibration.lines_file import read_calibration_yaml, read_lines
+from traffic3d.core.calibration.road_points import calibrate_points, parse_points
 from traffic3d.core.errors import Traffic3dError, Traffic3dWarning
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.formats.homography_yaml import load_homography
 from traffic3d.core.formats.kpf import read_activities, read_geom, read_types
 from traffic3d.core.formats.krtd import read_krtd
+from traffic3d.core.formats.text_file import read_text
 from traffic3d.core.roadtrack.files import read_cameras, read_ground_truth
 from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.manifest import MANIFEST, read_manifest
@@ -123,6 +128,30 @@ def _absolute_config(path: Path) -> bytes:
     return yaml.safe_dump(walk(yaml.safe_load(path.read_text())), sort_keys=False).encode()
 
 
+FOUR_POINTS = (
+    b"image: {width_px: 1280, height_px: 720}\nwrite: camera\nroad_points:\n"
+    b"  - {image_px: [1014.53, 767.20], road_m: [10.0, -2.0]}\n"
+    b"  - {image_px: [939.65, 326.99], road_m: [25.0, -2.0]}\n"
+    b"  - {image_px: [642.24, 308.93], road_m: [25.0, 5.0]}\n"
+    b"  - {image_px: [390.72, 685.14], road_m: [10.0, 5.0]}\n"
+)
+
+
+def _trimmed_json(path: Path, key: str, keep: int) -> bytes:
+    """A JSON file with only the first `keep` entries of its list `key`, one value a line."""
+    data = json.loads(read_text(path, "seed"))
+    data[key] = data[key][:keep]
+    return json.dumps(data, indent=1).encode()
+
+
+def _trimmed_system(path: Path) -> bytes:
+    data = json.loads(read_text(path, "seed"))
+    data["cars"] = [
+        {k: v[:12] if isinstance(v, list) else v for k, v in car.items()} for car in data["cars"][:3]
+    ]
+    return json.dumps(data, indent=1).encode()
+
+
 def targets(shared: Path, repo: Path, folder: Path) -> list[Target]:
     meva = shared / "data" / "meva"
     clips = sorted(p for p in meva.iterdir() if (p / "geom.yml").is_file())[:3]
@@ -140,6 +169,16 @@ def targets(shared: Path, repo: Path, folder: Path) -> list[Target]:
 
     def lines_to_camera(path: Path) -> object:
         return calibrate(read_lines(path))
+
+    def points_to_camera(path: Path) -> object:
+        return calibrate_points(parse_points(read_calibration_yaml(path), path))
+
+    def brno_assisted(path: Path) -> object:
+        return calibrate(lines_from_ground_truth(read_ground_truth_brno(path.parent), (1920, 1080)))
+
+    brno = sorted((shared / "data" / "brnocompspeed").glob("session0_*"))
+    brno_gt = [_trimmed_json(v / "gt_data.json", "cars", 4) for v in brno]
+    brno_systems = [_trimmed_system(v / "system_dubska_optimal_calib.json.gz") for v in brno[:2]]
 
     def manifest(path: Path) -> object:
         return read_manifest(path.parent)
@@ -160,6 +199,11 @@ def targets(shared: Path, repo: Path, folder: Path) -> list[Target]:
         Target("camera yaml", read_camera_yaml, cameras, "camera.yaml"),
         Target("lines yaml (and calibration)", lines_to_camera, lines, "lines.yaml"),
         Target("homography file", load_homography, [homography], "homography.yaml"),
+        Target("points yaml (and calibration)", points_to_camera, [FOUR_POINTS], "points.yaml"),
+        Target(
+            "brnocompspeed gt_data.json (and assisted calibration)", brno_assisted, brno_gt, "gt_data.json"
+        ),
+        Target("brnocompspeed system result", read_system, brno_systems, "system.json"),
         Target(
             "actev reference",
             lambda p: read_instances(p, False),

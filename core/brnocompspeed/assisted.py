@@ -10,15 +10,19 @@ still, taken from what the dataset's authors labelled there.
 """
 
 import numpy as np
+from pydantic import ValidationError
 
 from traffic3d.core.brnocompspeed.files import GroundTruth
 from traffic3d.core.calibration.lines_file import LinesFile
+from traffic3d.core.errors import CalibrationError, validation_line
 
 
 def _cut(line, a, b) -> list[float]:
     """The segment of `line` between its crossings with lines `a` and `b`."""
     p = np.cross(line, a)
     q = np.cross(line, b)
+    if abs(p[2]) < 1e-12 or abs(q[2]) < 1e-12:
+        raise CalibrationError("a lane divider runs parallel to a measurement line")
     return [float(v) for v in (*p[:2] / p[2], *q[:2] / q[2])]
 
 
@@ -36,17 +40,18 @@ def lines_from_ground_truth(gt: GroundTruth, size: tuple[int, int], level: bool 
         }
         for k, m in enumerate(surveyed)
     ]
-    return LinesFile.model_validate(
-        {
-            "image": {"width_px": size[0], "height_px": size[1]},
-            "along": along,
-            "across": across if len(across) >= 2 else [],
-            "level": level,
-            "distances": distances,
-            "focal_from": "distances",
-            "source": {
-                "dataset": "BrnoCompSpeed",
-                "from": "gt_data.json laneDivLines and distanceMeasurement",
-            },
-        }
-    )
+    data = {
+        "image": {"width_px": size[0], "height_px": size[1]},
+        "along": along,
+        "across": across if len(across) >= 2 else [],
+        "level": level,
+        "distances": distances,
+        "focal_from": "distances",
+        "source": {"dataset": "BrnoCompSpeed", "from": "gt_data.json laneDivLines and distanceMeasurement"},
+    }
+    try:
+        return LinesFile.model_validate(data)
+    except ValidationError as exc:
+        raise CalibrationError(
+            f"the ground truth's lines give no lines file: {validation_line(exc)}"
+        ) from None

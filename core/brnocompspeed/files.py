@@ -11,7 +11,9 @@ Image coordinates are pixels of the frame, origin top-left; speeds are km/h as i
 """
 
 import json
+import math
 from pathlib import Path
+from typing import Annotated
 
 import cv2
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -20,8 +22,9 @@ from traffic3d.core.errors import FormatError, validation_line
 from traffic3d.core.formats.frame_numbers import MAX_FRAME
 from traffic3d.core.formats.text_file import read_json
 
-Line = tuple[float, float, float]  # a x + b y + c = 0, (a, b) of unit length
-Pixel = tuple[float, float]
+Coordinate = Annotated[float, Field(ge=-1e7, le=1e7, description="pixels (beyond 10^7 is damage)")]
+Line = tuple[Coordinate, Coordinate, Coordinate]  # a x + b y + c = 0, (a, b) of unit length
+Pixel = tuple[Coordinate, Coordinate]
 
 
 class _Record(BaseModel):
@@ -42,8 +45,8 @@ class GroundTruthCar(_Record):
 
 
 class MeasuredDistance(_Record):
-    p1: tuple[float, float, float]
-    p2: tuple[float, float, float]
+    p1: tuple[Coordinate, Coordinate, Coordinate]
+    p2: tuple[Coordinate, Coordinate, Coordinate]
     distance: float = Field(gt=0, le=10_000, description="metres, surveyed on the road")
     toVP1: bool
 
@@ -55,6 +58,14 @@ class GroundTruth(_Record):
     invalidLanes: list[int] = Field(default_factory=list)
     distanceMeasurement: list[MeasuredDistance] = Field(default_factory=list)
     cars: list[GroundTruthCar]
+
+    @model_validator(mode="after")
+    def _unit_normals(self) -> "GroundTruth":
+        for name in ("measurementLines", "laneDivLines"):
+            for k, (a, b, _) in enumerate(getattr(self, name)):
+                if abs(math.hypot(a, b) - 1) > 1e-3:
+                    raise ValueError(f"{name}.{k}: (a, b) must be of unit length, not {math.hypot(a, b):.4g}")
+        return self
 
 
 class BrnoCalibration(_Record):
@@ -70,8 +81,8 @@ class BrnoCalibration(_Record):
 class SystemCar(_Record):
     id: int
     frames: list[int]
-    posX: list[float]
-    posY: list[float]
+    posX: list[Coordinate]
+    posY: list[Coordinate]
 
     @model_validator(mode="after")
     def _same_lengths(self) -> "SystemCar":
