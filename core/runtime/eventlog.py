@@ -1,9 +1,12 @@
-"""The event log: one Arrow IPC stream per stage in the run directory.
+"""The event log: one Arrow IPC log per stage in the run directory, `<stage log>.arrow`.
 
 A writer writes the schema as soon as the log opens (an empty log is still a log), then
 appends a stage's records as one record batch per chunk of frames, each straight to the file
 with the CRC-32 of its bytes in the batch's metadata, so a killed run keeps every batch it
-completed and damage is told apart from a torn tail.
+completed and damage is told apart from a torn tail. While a run is live its logs are IPC
+*streams* (appendable, readable up to the last whole batch); when it completes, `finish_log`
+rewrites each as an IPC *file*, the format `.arrow` names for every other tool (polars'
+`read_ipc`/`scan_ipc`, `pyarrow.feather`, DuckDB through pyarrow), batch metadata included.
 
 A reader returns the batches of a log in order. It refuses a log written with another schema
 version or for another record type, and a batch whose bytes do not match their checksum. A
@@ -12,6 +15,7 @@ manifest committed came before it; it is then left out with a `LogWarning`, and 
 naming the file and the batch otherwise.
 """
 
+import os
 import warnings
 import zlib
 from collections.abc import Iterator, Sequence
@@ -108,6 +112,9 @@ def read_batches(
     """
     if not path.is_file():
         raise FormatError(f"log {path} does not exist")
+    if _is_ipc_file(path):
+        yield from _file_batches(path, model)
+        return
     with pa.OSFile(str(path), "rb") as source:
         try:
             reader = pa.ipc.open_stream(source)
@@ -140,6 +147,50 @@ def read_batches(
             rows += batch.num_rows
             index += 1
             yield batch
+
+
+IPC_FILE_MAGIC = b"ARROW1"
+
+
+def _is_ipc_file(path: Path) -> bool:
+    with open(path, "rb") as handle:
+        return handle.read(len(IPC_FILE_MAGIC)) == IPC_FILE_MAGIC
+
+
+def _file_batches(path: Path, model: type[Record]) -> Iterator[pa.RecordBatch]:
+    """The batches of a finished log (an IPC file: whole, or damaged)."""
+    try:
+        reader = pa.ipc.open_file(str(path))
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise FormatError(f"{path}: not a whole Arrow file log ({exc})") from None
+    _check_schema(path, reader.schema, model)
+    rows = 0
+    for index in range(reader.num_record_batches):
+        try:
+            batch, meta = reader.get_batch_with_custom_metadata(index)
+        except (pa.ArrowInvalid, OSError) as exc:
+            raise FormatError(f"{path}: batch {index} (after {rows} rows) cannot be read: {exc}") from None
+        expected = meta.get(CHECKSUM_KEY) if meta is not None else None
+        if expected is None or expected.decode() != _checksum(batch):
+            raise FormatError(f"{path}: batch {index} (after {rows} rows) is damaged: its checksum differs")
+        rows += batch.num_rows
+        yield batch
+
+
+def finish_log(path: Path, model: type[Record]) -> None:
+    """Rewrite a closed stream log as an IPC file with the same batches and checksums, through a
+    temporary file renamed over it (a crash leaves the stream, never half a file)."""
+    if _is_ipc_file(path):
+        return
+    batches = list(read_batches(path, model))
+    temporary = path.with_name(path.name + ".finishing")
+    schema = arrow_schema(model)
+    with pa.OSFile(str(temporary), "wb") as sink, pa.ipc.new_file(sink, schema) as writer:
+        for batch in batches or [_empty(schema)]:
+            writer.write_batch(batch, custom_metadata={CHECKSUM_KEY: _checksum(batch)})
+    with open(temporary, "rb") as handle:
+        os.fsync(handle.fileno())
+    os.replace(temporary, path)
 
 
 def read_table(path: Path, model: type[Record], committed_rows: int | None = None) -> pa.Table:

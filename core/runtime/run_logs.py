@@ -8,7 +8,7 @@ from pathlib import Path
 import pyarrow as pa
 
 from traffic3d.core.errors import FormatError
-from traffic3d.core.runtime.eventlog import LogWriter, read_records, read_table
+from traffic3d.core.runtime.eventlog import LogWriter, finish_log, read_records, read_table
 from traffic3d.core.runtime.latency_sketch import LatencySketch
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, write_manifest
 from traffic3d.core.runtime.sinks import EventSinks
@@ -163,6 +163,9 @@ class RunLogs:
                 self.latency.close()
             if self.sinks is not None:
                 self.sinks.close(read_records(self.writers[EVENTS.log].path, EVENTS.record))
+            if status == RunStatus.COMPLETED:
+                for writer in [*self.writers.values(), *([self.latency] if self.latency is not None else [])]:
+                    finish_log(writer.path, writer.model)
         except OSError as exc:
             failure = exc
             status = RunStatus.FAILED
