@@ -182,11 +182,10 @@ def finish_log(path: Path, model: type[Record]) -> None:
     temporary file renamed over it (a crash leaves the stream, never half a file)."""
     if _is_ipc_file(path):
         return
-    batches = list(read_batches(path, model))
     temporary = path.with_name(path.name + ".finishing")
     schema = arrow_schema(model)
     with pa.OSFile(str(temporary), "wb") as sink, pa.ipc.new_file(sink, schema) as writer:
-        for batch in batches or [_empty(schema)]:
+        for batch in read_batches(path, model):  # one batch in memory at a time
             writer.write_batch(batch, custom_metadata={CHECKSUM_KEY: _checksum(batch)})
     with open(temporary, "rb") as handle:
         os.fsync(handle.fileno())
