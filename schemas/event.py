@@ -23,6 +23,10 @@ class Event(Record):
     attributes: dict[str, float] = Field(
         default_factory=dict, description="measured quantities, e.g. turn_angle_deg"
     )
+    start_s: float | None = Field(
+        None, ge=0, description="media time of start_frame from the stream's start (the run stamps it)"
+    )
+    end_s: float | None = Field(None, ge=0, description="media time of end_frame (the run stamps it)")
 
     @property
     def ongoing(self) -> bool:

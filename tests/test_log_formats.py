@@ -23,8 +23,9 @@ def test_a_finished_runs_logs_are_read_by_polars_feather_and_duckdb(tmp_path):
         assert path.read_bytes()[:6] == IPC_FILE_MAGIC, name
         assert pl.read_ipc(path).height == count, name
         assert feather.read_table(path).num_rows == count, name
-    tracks = ds.dataset(tmp_path / "run" / "tracks.arrow", format="ipc")  # DuckDB scans it lazily
-    per_track = duckdb.sql("SELECT track_id, count(*) AS frames FROM tracks GROUP BY track_id").fetchall()
+    con = duckdb.connect()
+    con.register("tracks", ds.dataset(tmp_path / "run" / "tracks.arrow", format="ipc"))  # scanned lazily
+    per_track = con.sql("SELECT track_id, count(*) AS frames FROM tracks GROUP BY track_id").fetchall()
     assert sum(n for _, n in per_track) == manifest.counts["tracks"] and len(per_track) >= 3
     lazy = pl.scan_ipc(tmp_path / "run" / "ground.arrow").filter(pl.col("valid")).collect()
     assert lazy.height > 0

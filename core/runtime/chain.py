@@ -8,6 +8,7 @@ from traffic3d.core import hooks
 from traffic3d.core.errors import PluginError
 from traffic3d.core.hooks import PROJECT, StreamInfo
 from traffic3d.core.runtime.config import ChosenPlugin, LoadedConfig
+from traffic3d.core.runtime.frame_clock import FrameClock
 from traffic3d.core.runtime.stages import DETECTOR, Stage
 from traffic3d.schemas import Event, FrameMeta, Record
 
@@ -41,14 +42,26 @@ class Chain:
         self.pm.check_pending()
         self._calls = [getattr(self.pm.hook, s.hook) for s in self.stages]
         self._firstresult = [not s.many for s in self.stages]
+        self.clock = FrameClock(0.0)
 
     def start(self, stream: StreamInfo) -> None:
+        self.clock = FrameClock(stream.fps)
         self.pm.hook.traffic3d_stream_start(stream=stream)
+
+    def _stamped(self, events: list[Event]) -> list[Event]:
+        """The events with the media times of their first and last frames."""
+        return [
+            e.model_copy(
+                update={"start_s": self.clock.time_s(e.start_frame), "end_s": self.clock.time_s(e.end_frame)}
+            )
+            for e in events
+        ]
 
     def step(self, frame: FrameMeta, upstream: object, first: int = 0) -> list[list[Record]]:
         """Run the stages from index `first` on; return each stage's records for this frame."""
         outputs: list[list[Record]] = []
         value = upstream
+        self.clock.see(frame.frame, frame.timestamp_s)
         for i in range(first, len(self.stages)):
             stage = self.stages[i]
             result = self._calls[i](**{"frame": frame, stage.argument: value})
@@ -59,6 +72,8 @@ class Chain:
                     f"{stage.name} plugin returned {type(result).__name__} for frame {frame.frame}, "
                     f"expected a list of {stage.record.__name__}"
                 )
+            if stage.record is Event:
+                result = self._stamped(result)
             outputs.append(result)
             value = result
         return outputs
@@ -75,4 +90,4 @@ class Chain:
     def end(self, last_frame: FrameMeta | None) -> list[Event]:
         """Tell every plugin the stream ended; return the events still open."""
         parts = self.pm.hook.traffic3d_stream_end(last_frame=last_frame)
-        return [event for part in parts if part for event in part]
+        return self._stamped([event for part in parts if part for event in part])
