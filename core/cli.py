@@ -131,6 +131,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--protocol", default="ActEV19_AD_V2", choices=["ActEV19_AD_V2", "ActEV_SDL_V2"])
     p.add_argument("-o", "--output", type=Path, required=True)
 
+    p = commands.add_parser(
+        "query",
+        help="SQL (DuckDB) over every run of an archive folder",
+        description="Views: runs, frames, detections, tracks, ground, events (each with run_id and camera).",
+    )
+    p.add_argument("archive", type=Path, help="a folder of run directories, at any depth")
+    p.add_argument("sql", help='e.g. "SELECT camera, event_type, count(*) FROM events GROUP BY ALL"')
+    p.add_argument("--format", choices=["table", "csv", "json"], default="table")
+
     p = commands.add_parser("inspect", help="what a run directory holds")
     p.add_argument("run_dir", type=Path)
     p.add_argument("--json", action="store_true", help="print JSON")
@@ -174,6 +183,12 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--shared", type=Path, default=Path("../shared"), help="the shared data folder")
     b.add_argument("--configs", type=Path, default=Path("configs"), help="the repository's configs folder")
+    b = benches.add_parser(
+        "archive", help="SQL over a synthetic archive of many cameras: open and query times, size"
+    )
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--cameras", type=int, default=100)
+    b.add_argument("--hours", type=float, default=1.0)
     b = benches.add_parser("clips", help="the real straight-road clips end to end: false alarms and speeds")
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--shared", type=Path, default=Path("../shared"))
@@ -291,6 +306,15 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
             args.lines, args.output, args.frame, args.frame_index, args.show, args.show_range_m
         )
     print(json.dumps(report, indent=1))
+    return 0
+
+
+def _cmd_query(args: argparse.Namespace) -> int:
+    from traffic3d.core.archive.printing import print_rows
+    from traffic3d.core.archive.query import query
+
+    columns, rows = query(args.archive, args.sql)
+    print_rows(columns, rows, args.format)
     return 0
 
 
@@ -431,6 +455,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from traffic3d.core.bench.calibration import bench_calibration
 
         bench_calibration(args.output, args.shared, args.configs)
+    elif args.bench == "archive":
+        from traffic3d.core.bench.archive import bench_archive
+
+        bench_archive(args.output, args.cameras, args.hours)
     elif args.bench == "clips":
         from traffic3d.core.bench.clips import bench_clips
 
@@ -483,6 +511,7 @@ COMMANDS = {
     "demo": _cmd_demo,
     "models": _cmd_models,
     "calibrate": _cmd_calibrate,
+    "query": _cmd_query,
 }
 
 

@@ -29,3 +29,45 @@ def test_a_finished_runs_logs_are_read_by_polars_feather_and_duckdb(tmp_path):
     assert sum(n for _, n in per_track) == manifest.counts["tracks"] and len(per_track) >= 3
     lazy = pl.scan_ipc(tmp_path / "run" / "ground.arrow").filter(pl.col("valid")).collect()
     assert lazy.height > 0
+
+
+def test_query_joins_the_runs_of_an_archive_by_camera_and_leaves_unfinished_ones_out(tmp_path):
+    """Two cameras' runs laid out as <camera>/<date>/<run>, one run killed before it ended."""
+    import json
+
+    from traffic3d.core.archive.query import connect, query
+
+    from .test_cli import cli
+
+    for camera in ("north", "south"):
+        run_dir = tmp_path / "archive" / camera / "2026-12-15" / "run"
+        config = write_yaml(tmp_path / f"{camera}.yaml", chain_config(run_dir, frames=60))
+        run(load_config(config), run_dir, quiet=True)
+    killed = tmp_path / "archive" / "north" / "2026-12-16" / "run"
+    config = write_yaml(tmp_path / "killed.yaml", chain_config(killed, frames=60))
+    run(load_config(config), killed, quiet=True)
+    manifest = json.loads((killed / "manifest.json").read_text())
+    manifest["status"] = "running"
+    (killed / "manifest.json").write_text(json.dumps(manifest))
+    _, rows = query(
+        tmp_path / "archive", "SELECT camera, count(*) FROM events GROUP BY camera ORDER BY camera"
+    )
+    single = read_manifest(tmp_path / "archive" / "north" / "2026-12-15" / "run").counts["events"]
+    assert rows == [("north", single), ("south", single)]
+    con, runs = connect(tmp_path / "archive")
+    assert sorted(r.run_id for r in runs if not r.completed) == ["north/2026-12-16/run"]
+    joined = con.sql(
+        "SELECT count(*) FROM events e JOIN frames f ON e.run_id = f.run_id AND e.start_frame = f.frame "
+        "WHERE abs(f.timestamp_s - e.start_s) < 1e-9"
+    ).fetchone()[0]
+    assert joined == 2 * single
+    code, out, err = cli(
+        "query",
+        tmp_path / "archive",
+        "SELECT camera, count(*) AS n FROM tracks GROUP BY ALL",
+        "--format",
+        "csv",
+    )
+    assert code == 0 and out.splitlines()[0] == "camera,n" and len(out.splitlines()) == 3
+    code, _, err = cli("query", tmp_path / "archive", "SELEKT 1")
+    assert code == 2 and err.startswith("traffic3d: error: query: Parser Error") and err.count("\n") == 1

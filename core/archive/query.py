@@ -1,0 +1,92 @@
+"""`traffic3d query ARCHIVE "SQL"`: DuckDB over every completed run's logs.
+
+Views, one row per record with the run's `run_id` and `camera` in front:
+
+    runs        run_id, camera, started_at, status, frames, fps, source
+    frames      frame, source, timestamp_s, width_px, height_px
+    detections  frame, box_px, score, class_name, ...
+    tracks      frame, track_id, box_px, state, class_name, velocity_pxps, ...
+    ground      frame, track_id, valid, x_m, y_m, vx_mps, vy_mps, speed_mps, heading_rad, ...
+    events      event_type, start_frame, end_frame, track_ids, score, attributes, start_s,
+                end_s, and `event_time`: the run's start time plus start_s (UTC)
+
+Each log is scanned lazily through a pyarrow dataset (DuckDB reads Arrow IPC files that way);
+nothing is copied. Join on (run_id, frame) or (run_id, track_id).
+"""
+
+from pathlib import Path
+
+import duckdb
+import pyarrow as pa
+import pyarrow.dataset as ds
+
+from traffic3d.core.archive.catalog import ArchivedRun, find_runs
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.runtime.stages import EVENTS, FRAME_RECORD, FRAMES_LOG, STAGES
+from traffic3d.schemas.arrow import arrow_schema
+
+LOGS = {FRAMES_LOG: FRAME_RECORD, **{stage.log: stage.record for stage in STAGES}}
+
+
+def _quote(text: str) -> str:
+    return "'" + text.replace("'", "''") + "'"
+
+
+def connect(archive: Path) -> tuple[duckdb.DuckDBPyConnection, list[ArchivedRun]]:
+    """A DuckDB connection with the archive's views, and the runs found (completed or not)."""
+    runs = find_runs(archive)
+    con = duckdb.connect()
+    con.register("runs_table", _runs_table(runs))
+    con.execute("CREATE VIEW runs AS SELECT * FROM runs_table")
+    done = [r for r in runs if r.completed]
+    for name, model in LOGS.items():
+        parts = []
+        for k, run in enumerate(done):
+            path = run.directory / f"{name}.arrow"
+            if not path.is_file():
+                continue
+            table = f"{name}_{k}"
+            con.register(table, ds.dataset(path, format="ipc"))
+            extra = (
+                f", TIMESTAMP {_quote(run.started_at.strftime('%Y-%m-%d %H:%M:%S.%f'))}"
+                " + to_microseconds(CAST(round(start_s * 1e6) AS BIGINT)) AS event_time"
+                if name == EVENTS.log
+                else ""
+            )
+            parts.append(
+                f"SELECT {_quote(run.run_id)} AS run_id, {_quote(run.camera)} AS camera, *{extra} FROM {table}"
+            )
+        if not parts:  # an empty view of the right columns
+            con.register(f"{name}_empty", arrow_schema(model).empty_table())
+            extra = ", CAST(NULL AS TIMESTAMP) AS event_time" if name == EVENTS.log else ""
+            parts.append(
+                f"SELECT CAST(NULL AS VARCHAR) AS run_id, CAST(NULL AS VARCHAR) AS camera, *{extra} FROM {name}_empty WHERE false"
+            )
+        con.execute(f"CREATE VIEW {name} AS " + " UNION ALL ".join(parts))
+    return con, runs
+
+
+def _runs_table(runs: list[ArchivedRun]) -> pa.Table:
+    return pa.table(
+        {
+            "run_id": [r.run_id for r in runs],
+            "camera": [r.camera for r in runs],
+            "started_at": pa.array([r.started_at.replace(tzinfo=None) for r in runs], pa.timestamp("us")),
+            "status": [str(r.manifest.status) for r in runs],
+            "frames": [r.manifest.frames for r in runs],
+            "fps": [r.manifest.source.fps if r.manifest.source else None for r in runs],
+            "source": [r.manifest.source.description if r.manifest.source else None for r in runs],
+        }
+    )
+
+
+def query(archive: Path, sql: str) -> tuple[list[str], list[tuple]]:
+    """The column names and rows of `sql` over the archive."""
+    con, _ = connect(archive)
+    try:
+        result = con.sql(sql)
+        if result is None:
+            return [], []
+        return list(result.columns), result.fetchall()
+    except (duckdb.Error, pa.ArrowException) as exc:
+        raise ConfigError(f"query: {str(exc).splitlines()[0]}") from None
