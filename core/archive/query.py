@@ -16,7 +16,6 @@ nothing is copied. Join on (run_id, frame) or (run_id, track_id).
 
 from pathlib import Path
 
-import duckdb
 import pyarrow as pa
 import pyarrow.dataset as ds
 
@@ -32,8 +31,18 @@ def _quote(text: str) -> str:
     return "'" + text.replace("'", "''") + "'"
 
 
-def connect(archive: Path) -> tuple[duckdb.DuckDBPyConnection, list[ArchivedRun]]:
+def _duckdb():
+    """DuckDB, the `query` extra's engine."""
+    try:
+        import duckdb
+    except ImportError:
+        raise ConfigError("traffic3d query needs DuckDB: pip install -e '.[query]'") from None
+    return duckdb
+
+
+def connect(archive: Path):
     """A DuckDB connection with the archive's views, and the runs found (completed or not)."""
+    duckdb = _duckdb()
     runs = find_runs(archive)
     con = duckdb.connect()
     con.register("runs_table", _runs_table(runs))
@@ -83,6 +92,7 @@ def _runs_table(runs: list[ArchivedRun]) -> pa.Table:
 def query(archive: Path, sql: str) -> tuple[list[str], list[tuple]]:
     """The column names and rows of `sql` over the archive."""
     con, _ = connect(archive)
+    duckdb = _duckdb()
     try:
         result = con.sql(sql)
         if result is None:
