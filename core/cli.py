@@ -131,6 +131,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--protocol", default="ActEV19_AD_V2", choices=["ActEV19_AD_V2", "ActEV_SDL_V2"])
     p.add_argument("-o", "--output", type=Path, required=True)
 
+    p = commands.add_parser("fleet", help="many cameras at once, each camera's chain a Ray actor")
+    p.add_argument("fleet", type=Path, help="the fleet file (YAML): archive, base config, cameras, engine")
+    p.add_argument("--address", help="join this Ray cluster instead of starting a local one")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
     p = commands.add_parser(
         "query",
         help="SQL (DuckDB) over every run of an archive folder",
@@ -307,6 +312,20 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
         )
     print(json.dumps(report, indent=1))
     return 0
+
+
+def _cmd_fleet(args: argparse.Namespace) -> int:
+    from traffic3d.core.fleet.runner import run_fleet
+
+    result = run_fleet(args.fleet, args.address, args.quiet)
+    for name, camera in result["cameras"].items():
+        detail = camera.get("error") or f"{camera['frames']} frames at {camera['fps']} fps"
+        print(f"{name}: {camera['status']}, {detail}")
+    print(
+        f"fleet: {len(result['cameras'])} cameras, {result['total_frames']} frames in {result['seconds']} s; {args.fleet}"
+    )
+    failed = [c for c in result["cameras"].values() if c["status"] == "failed"]
+    return 1 if failed else 0
 
 
 def _cmd_query(args: argparse.Namespace) -> int:
@@ -512,6 +531,7 @@ COMMANDS = {
     "models": _cmd_models,
     "calibrate": _cmd_calibrate,
     "query": _cmd_query,
+    "fleet": _cmd_fleet,
 }
 
 

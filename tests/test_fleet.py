@@ -1,0 +1,89 @@
+"""`traffic3d fleet`: cameras as Ray actors; an actor killed mid-run is restarted and its run
+resumes to the logs an uninterrupted run writes; the fleet file's one-line errors."""
+
+import time
+
+import pytest
+import ray
+
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.fleet.fleet_file import read_fleet
+from traffic3d.core.fleet.runner import start_fleet
+from traffic3d.core.runtime.config import load_config
+from traffic3d.core.runtime.eventlog import read_table
+from traffic3d.core.runtime.manifest import read_manifest
+from traffic3d.core.runtime.runner import run
+from traffic3d.core.runtime.stages import FRAME_RECORD, FRAMES_LOG, STAGES
+
+from .conftest import chain_config, write_yaml
+
+LOGS = {FRAMES_LOG: FRAME_RECORD, **{s.log: s.record for s in STAGES}}
+
+
+def _wait_for_frames(run_dir, frames, timeout_s=60.0):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            manifest = read_manifest(run_dir)
+            if (manifest.committed_frame or -1) >= frames:
+                return manifest
+        except Exception:
+            pass
+        time.sleep(0.02)
+    raise AssertionError(f"{run_dir} never reached frame {frames}")
+
+
+def test_a_killed_camera_actor_is_restarted_and_its_run_resumes_to_the_uninterrupted_logs(tmp_path):
+    base = write_yaml(tmp_path / "base.yaml", chain_config(tmp_path / "unused", frames=4000))
+    fleet_path = write_yaml(
+        tmp_path / "fleet.yaml",
+        {
+            "archive": str(tmp_path / "archive"),
+            "base": str(base),
+            "cameras": [{"name": "north"}, {"name": "south", "set": ["source.frames=500"]}],
+            "engine": {"local_cpus": 2, "max_restarts": 2},
+        },
+    )
+    fleet = start_fleet(fleet_path)
+    try:
+        seen = _wait_for_frames(fleet.run_dirs["north"], 300)
+        assert seen.status == "running"
+        ray.kill(fleet.actors["north"], no_restart=False)
+        result = fleet.wait(quiet=True)
+    finally:
+        if ray.is_initialized():
+            ray.shutdown()
+    north = result["cameras"]["north"]
+    assert north["status"] == "completed" and north["frames"] == 4000, north
+    assert result["cameras"]["south"]["frames"] == 500
+    reference = tmp_path / "reference"
+    run(load_config(base, [f"output.dir={reference}"]), reference, quiet=True)
+    for name, model in LOGS.items():
+        ours = read_table(fleet.run_dirs["north"] / f"{name}.arrow", model)
+        theirs = read_table(reference / f"{name}.arrow", model)
+        assert ours.num_rows == theirs.num_rows and ours.equals(theirs), name
+    assert (tmp_path / "archive" / "fleet.json").is_file()
+
+
+@pytest.mark.parametrize(
+    "fleet, message",
+    [
+        ({"archive": "a", "cameras": [{"name": "x"}]}, "a camera without its own config needs a base config"),
+        ({"archive": "a", "base": "base.yaml", "cameras": [{"name": "no/slash"}]}, "camera name 'no/slash'"),
+        (
+            {"archive": "a", "base": "base.yaml", "cameras": [{"name": "x"}, {"name": "x"}]},
+            "camera 'x' is named twice",
+        ),
+        ({"archive": "a", "base": "base.yaml", "inputs": ["*.nothing"]}, "matches no file"),
+        ({"archive": "a", "base": "base.yaml"}, "no camera"),
+        (
+            {"archive": "a", "base": "base.yaml", "cameras": [], "engine": {"gpus": 1}},
+            "engine.gpus: Extra inputs",
+        ),
+    ],
+)
+def test_a_bad_fleet_file_is_one_line_naming_it(tmp_path, fleet, message):
+    write_yaml(tmp_path / "base.yaml", chain_config(tmp_path / "run"))
+    path = write_yaml(tmp_path / "fleet.yaml", fleet)
+    with pytest.raises(ConfigError, match=message):
+        read_fleet(path)
