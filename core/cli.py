@@ -194,6 +194,12 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--cameras", type=int, default=100)
     b.add_argument("--hours", type=float, default=1.0)
+    b = benches.add_parser(
+        "fleet", help="Ray's cost and gain: one camera against run, 2 CPUs against 1, 16 cameras"
+    )
+    b.add_argument("-o", "--output", type=Path, required=True)
+    b.add_argument("--shared", type=Path, default=Path("../shared"), help="the shared data folder")
+    b.add_argument("--configs", type=Path, default=Path("configs"), help="the repository's configs folder")
     b = benches.add_parser("clips", help="the real straight-road clips end to end: false alarms and speeds")
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--shared", type=Path, default=Path("../shared"))
@@ -478,6 +484,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from traffic3d.core.bench.archive import bench_archive
 
         bench_archive(args.output, args.cameras, args.hours)
+    elif args.bench == "fleet":
+        from traffic3d.core.bench.fleet import bench_fleet
+
+        bench_fleet(args.output, args.shared, args.configs)
     elif args.bench == "clips":
         from traffic3d.core.bench.clips import bench_clips
 

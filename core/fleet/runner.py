@@ -63,6 +63,7 @@ class Fleet:
             for ref in done:
                 name = by_ref.pop(ref)
                 self.results[name] = self._result(ray, name, ref)
+                ray.kill(self.actors[name], no_restart=True)  # its CPUs go to the cameras waiting
             if not quiet:
                 print(self.progress_line(), file=sys.stderr, flush=True)
         fleet = {
