@@ -209,7 +209,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", type=Path, required=True)
     b.add_argument("--config", type=Path, default=Path("configs/meva.yaml"), help="the run template")
     b.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    b.add_argument("--workers", type=int, default=2, help="clips run in this many processes")
+    b.add_argument("--workers", type=int, default=2, help="clips run in this many processes (or Ray CPUs)")
+    b.add_argument("--engine", choices=["local", "ray"], default="local", help="ray: each clip a Ray task")
     b = benches.add_parser(
         "roadtrack", help="RoadTrack's stopped-vehicle benchmark on its detections, scored"
     )
@@ -495,7 +496,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     elif args.bench == "meva":
         from traffic3d.core.bench.meva import bench_meva
 
-        result = bench_meva(args.data, args.output, args.config, args.overrides, args.workers)
+        result = bench_meva(
+            args.data, args.output, args.config, args.overrides, args.workers, engine=args.engine
+        )
         print(format_summary(result))
         print(
             f"meva: {result['clips']} clips, {result['minutes']:.1f} min of video, {result['vehicle_frames']} vehicle-frames in {result['seconds']:.1f} s"

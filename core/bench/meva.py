@@ -137,6 +137,7 @@ def bench_meva(
     overrides: list[str],
     workers: int = 2,
     protocol: str = "ActEV19_AD_V2",
+    engine: str = "local",
 ) -> dict:
     start = time.perf_counter()
     data, out = data.resolve(), out.resolve()
@@ -148,8 +149,13 @@ def bench_meva(
     out.mkdir(parents=True, exist_ok=True)
     configs = [clip_config(c, template, out, overrides) for c in clips]
     validate_config(configs[0], str(config_path), config_path.parent)  # fail fast on a bad template
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        results = list(pool.map(_run_clip, configs))
+    if engine == "ray":
+        from traffic3d.core.fleet.tasks import map_on_ray
+
+        results = map_on_ray(_run_clip, configs, local_cpus=workers)
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            results = list(pool.map(_run_clip, configs))
     names = set(TARGET_ACTIVITIES)
     refs, systems, index = [], [], {}
     run_seconds = vehicle_frames = 0.0
@@ -182,6 +188,7 @@ def bench_meva(
     data_summary["vehicle_frames"] = int(vehicle_frames)
     data_summary["run_seconds_summed_over_workers"] = round(run_seconds, 2)
     data_summary["event_stage"] = event_stage_speed(out, clips, configs)
+    data_summary["engine"] = engine
     data_summary["config"] = str(config_path)
     data_summary["overrides"] = overrides
     (out / "scores.json").write_text(json.dumps(data_summary, indent=2))
