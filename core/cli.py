@@ -46,6 +46,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace a run already in the directory")
     p.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a killed run")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress line")
+    p.add_argument("--inputs", nargs="+", metavar="GLOB", help="one run per matching file, in OUTPUT/<stem>")
+    p.add_argument(
+        "--engine", choices=["local", "ray"], default="local", help="--inputs: in turn, or as Ray tasks"
+    )
+    p.add_argument("--workers", type=int, help="--engine ray: the local Ray's CPUs (default: all)")
 
     p = commands.add_parser("rerun", help="recompute the stages from one on, from a run's logs")
     p.add_argument("run_dir", type=Path)
@@ -53,6 +58,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", type=Path, help="the new run directory (default: RUN_DIR-<stage>)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--force", action="store_true")
+    p.add_argument(
+        "--engine",
+        choices=["local", "ray"],
+        default="local",
+        help="an archive's runs: in turn, or as Ray tasks",
+    )
+    p.add_argument("--workers", type=int, help="--engine ray: the local Ray's CPUs (default: all)")
 
     commands.add_parser("plugins", help="list the plugins, their stage and settings")
 
@@ -265,6 +277,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return 0
     if args.config is None:
         raise ConfigError("run needs a CONFIG (or --resume RUN_DIR)")
+    if args.inputs:
+        from traffic3d.core.fleet.batch import run_inputs
+
+        if args.output is None:
+            raise ConfigError("run --inputs needs -o OUTPUT (one run directory per input inside it)")
+        for result in run_inputs(
+            args.config, args.inputs, args.output, args.overrides, args.engine, args.workers
+        ):
+            print(f"{result['run_dir']}: {result['status']}, {result['frames']} frames")
+        return 0
     loaded = load_config(args.config, args.overrides)
     run_dir = args.output or loaded.config.output.dir
     if run_dir is None:
@@ -275,6 +297,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_rerun(args: argparse.Namespace) -> int:
+    if not (args.run_dir / "manifest.json").is_file() and args.run_dir.is_dir():
+        from traffic3d.core.fleet.batch import rerun_archive
+
+        if args.output is None:
+            raise ConfigError("rerun of an archive needs -o OUTPUT (one run directory per run inside it)")
+        results = rerun_archive(
+            args.run_dir, args.from_stage, args.output, args.overrides, args.engine, args.workers
+        )
+        for result in results:
+            print(f"{result['run_dir']}: {result['status']}, {result['frames']} frames")
+        return 0
     out = args.output or args.run_dir.with_name(f"{args.run_dir.name}-{args.from_stage}")
     manifest = rerun(args.run_dir, args.from_stage, out, args.overrides, force=args.force)
     print(_summary(manifest, out))

@@ -87,3 +87,40 @@ def test_a_bad_fleet_file_is_one_line_naming_it(tmp_path, fleet, message):
     path = write_yaml(tmp_path / "fleet.yaml", fleet)
     with pytest.raises(ConfigError, match=message):
         read_fleet(path)
+
+
+def test_run_over_many_inputs_then_rerun_the_archive_from_events(tmp_path):
+    import cv2
+    import numpy as np
+
+    from .test_cli import cli
+
+    for name in ("east", "west"):
+        writer = cv2.VideoWriter(
+            str(tmp_path / f"{name}.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 10, (160, 120)
+        )
+        for k in range(60):
+            frame = np.zeros((120, 160, 3), np.uint8)
+            cv2.circle(frame, (20 + 2 * k, 60), 8, (255, 255, 255), -1)
+            writer.write(frame)
+        writer.release()
+    config = chain_config(tmp_path / "unused")
+    config["source"] = {"kind": "video", "path": str(tmp_path / "east.avi")}
+    write_yaml(tmp_path / "run.yaml", config)
+    code, _, err = cli(
+        "run", tmp_path / "run.yaml", "--inputs", str(tmp_path / "*.avi"), "-o", tmp_path / "out"
+    )
+    assert code == 0, err
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["east", "west"]
+    assert read_manifest(tmp_path / "out" / "west").source.description.endswith("west.avi")
+    code, _, err = cli(
+        "rerun", tmp_path / "out", "--from", "events", "--set", "events.dwell.frames=5", "-o", tmp_path / "re"
+    )
+    assert code == 0, err
+    for name in ("east", "west"):
+        manifest = read_manifest(tmp_path / "re" / name)
+        assert manifest.first_stage == "events" and manifest.config["events"]["dwell"]["frames"] == 5
+    code, _, err = cli(
+        "run", tmp_path / "run.yaml", "--inputs", str(tmp_path / "*.mp4"), "-o", tmp_path / "none"
+    )
+    assert code == 2 and "matches no file" in err

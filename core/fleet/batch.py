@@ -1,0 +1,63 @@
+"""Batch runs over an archive's worth of inputs, one run directory each, locally in turn or as
+Ray tasks (`--engine ray`):
+
+    traffic3d run CONFIG --inputs 'videos/*.mp4' -o OUT      # OUT/<video stem>, source.path set
+    traffic3d rerun ARCHIVE --from events --set ... -o OUT   # OUT/<run id> for every completed run
+"""
+
+import glob
+from pathlib import Path
+
+from traffic3d.core.archive.catalog import find_runs
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.fleet.camera_run import summary
+from traffic3d.core.runtime.config import load_config
+from traffic3d.core.runtime.runner import rerun, run
+
+
+def _run_one(job: tuple[str, list[str], str]) -> dict:
+    config, overrides, out = job
+    loaded = load_config(Path(config), [*overrides, f"output.dir={out}"])
+    return summary(Path(out).name, Path(out), run(loaded, Path(out), quiet=True))
+
+
+def _rerun_one(job: tuple[str, str, str, list[str]]) -> dict:
+    source, from_stage, out, overrides = job
+    return summary(Path(out).name, Path(out), rerun(Path(source), from_stage, Path(out), overrides))
+
+
+def _map(function, jobs: list, engine: str, workers: int | None) -> list[dict]:
+    if engine == "ray":
+        from traffic3d.core.fleet.tasks import map_on_ray
+
+        return map_on_ray(function, jobs, local_cpus=workers)
+    return [function(job) for job in jobs]
+
+
+def run_inputs(
+    config: Path, patterns: list[str], out: Path, overrides: list[str], engine: str, workers: int | None
+) -> list[dict]:
+    inputs = sorted({Path(p).resolve() for pattern in patterns for p in glob.glob(pattern)})
+    if not inputs:
+        raise ConfigError(f"--inputs {' '.join(patterns)}: matches no file")
+    stems = [p.stem for p in inputs]
+    if len(set(stems)) != len(stems):
+        raise ConfigError("--inputs: two inputs share a file name; their run directories would collide")
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [
+        (str(config.resolve()), [*overrides, f"source.path={p}"], str((out / p.stem).resolve()))
+        for p in inputs
+    ]
+    return _map(_run_one, jobs, engine, workers)
+
+
+def rerun_archive(
+    archive: Path, from_stage: str, out: Path, overrides: list[str], engine: str, workers: int | None
+) -> list[dict]:
+    runs = [r for r in find_runs(archive) if r.completed]
+    if not runs:
+        raise ConfigError(f"{archive}: no completed run to rerun")
+    jobs = [
+        (str(r.directory.resolve()), from_stage, str((out / r.run_id).resolve()), overrides) for r in runs
+    ]
+    return _map(_rerun_one, jobs, engine, workers)
