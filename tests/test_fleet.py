@@ -124,3 +124,41 @@ def test_run_over_many_inputs_then_rerun_the_archive_from_events(tmp_path):
         "run", tmp_path / "run.yaml", "--inputs", str(tmp_path / "*.mp4"), "-o", tmp_path / "none"
     )
     assert code == 2 and "matches no file" in err
+
+
+def test_two_cameras_share_one_pooled_detector_and_detect_what_they_detect_alone(tmp_path):
+    from .conftest import PLUGINS
+
+    base_config = chain_config(tmp_path / "unused", frames=150)
+    blobs = base_config["detector"]["plugin"]
+    base_config["detector"] = {
+        "plugin": "ray_pool",
+        "ray_pool": {"detector": blobs, "pool": "shared", "size": 1, "num_cpus": 0.5},
+    }
+    base = write_yaml(tmp_path / "base.yaml", base_config)
+    fleet_path = write_yaml(
+        tmp_path / "fleet.yaml",
+        {
+            "archive": str(tmp_path / "archive"),
+            "base": str(base),
+            "cameras": [{"name": "one"}, {"name": "two", "set": ["source.frames=100"]}],
+            "engine": {"local_cpus": 2, "cpus_per_camera": 0.5},
+        },
+    )
+    ray.init(num_cpus=2, include_dashboard=False, logging_level="ERROR", log_to_driver=False)
+    fleet = start_fleet(fleet_path)  # joins this Ray, so the pool can be asked afterwards
+    try:
+        result = fleet.wait(quiet=True)
+        served = ray.get(ray.get_actor("traffic3d-detector-shared-0").served.remote())
+    finally:
+        if ray.is_initialized():
+            ray.shutdown()
+    assert {c["status"] for c in result["cameras"].values()} == {"completed"}, result
+    assert served == 250
+    alone = tmp_path / "alone"
+    run(load_config(write_yaml(tmp_path / "alone.yaml", chain_config(alone, frames=150))), alone, quiet=True)
+    model = LOGS["detections"]
+    assert read_table(fleet.run_dirs["one"] / "detections.arrow", model).equals(
+        read_table(alone / "detections.arrow", model)
+    )
+    assert str(PLUGINS) in blobs

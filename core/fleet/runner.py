@@ -19,7 +19,9 @@ from pathlib import Path
 from traffic3d.core.errors import ConfigError, Traffic3dError
 from traffic3d.core.fleet.camera_run import CameraRun
 from traffic3d.core.fleet.fleet_file import read_fleet
+from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.manifest import read_manifest
+from traffic3d.core.runtime.stages import DETECTOR
 
 OBJECT_STORE_BYTES = 200 * 1024 * 1024  # summaries only: frames stay in the actors
 
@@ -42,6 +44,7 @@ class Fleet:
     actors: dict[str, object]
     pending: dict[str, object]
     started_ray: bool
+    pools: list = field(default_factory=list)  # shared detector actors, held for the fleet's life
     results: dict[str, dict] = field(default_factory=dict)
     started_s: float = field(default_factory=time.perf_counter)
 
@@ -112,13 +115,29 @@ def start_fleet(path: Path, address: str | None = None) -> Fleet:
     archive = Path(fleet_file.archive)
     archive.mkdir(parents=True, exist_ok=True)
     run_dirs, actors, pending = {}, {}, {}
+    pools = _detector_pools(ray, fleet_file, cameras)
     for camera in cameras:
         config = camera.config or fleet_file.base
         run_dir = archive / camera.name / day / "run"  # an earlier fleet's run of today is continued
         run_dirs[camera.name] = run_dir
         actors[camera.name] = actor_class.remote(camera.name, str(config), camera.set, str(run_dir))
         pending[camera.name] = actors[camera.name].run.remote()
-    return Fleet(archive, run_dirs, actors, pending, started)
+    return Fleet(archive, run_dirs, actors, pending, started, pools=pools)
+
+
+def _detector_pools(ray, fleet_file, cameras) -> list:
+    """Every camera's config, validated before anything starts; the shared detector pools
+    (`ray_pool`) they name, created here so that they outlive any one camera."""
+    from traffic3d.core.fleet.detector_pool import ensure_pool
+
+    pools, seen = [], set()
+    for camera in cameras:
+        loaded = load_config(camera.config or fleet_file.base, camera.set)
+        for chosen in loaded.for_stage(DETECTOR):
+            if chosen.spec.name == "ray_pool" and chosen.settings.pool not in seen:
+                seen.add(chosen.settings.pool)
+                pools += ensure_pool(ray, chosen.settings)
+    return pools
 
 
 def run_fleet(path: Path, address: str | None = None, quiet: bool = False) -> dict:
