@@ -297,7 +297,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_rerun(args: argparse.Namespace) -> int:
-    if not (args.run_dir / "manifest.json").is_file() and args.run_dir.is_dir():
+    holds_runs = args.run_dir.is_dir() and any(args.run_dir.rglob("manifest.json"))
+    if not (args.run_dir / "manifest.json").is_file() and holds_runs:
         from traffic3d.core.fleet.batch import rerun_archive
 
         if args.output is None:

@@ -20,6 +20,14 @@ from .conftest import chain_config, write_yaml
 LOGS = {FRAMES_LOG: FRAME_RECORD, **{s.log: s.record for s in STAGES}}
 
 
+@pytest.fixture(scope="module")
+def local_ray():
+    """One local Ray for the module's fleets (they join it rather than start their own)."""
+    ray.init(num_cpus=2, include_dashboard=False, logging_level="ERROR", log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
 def _wait_for_frames(run_dir, frames, timeout_s=60.0):
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -33,7 +41,9 @@ def _wait_for_frames(run_dir, frames, timeout_s=60.0):
     raise AssertionError(f"{run_dir} never reached frame {frames}")
 
 
-def test_a_killed_camera_actor_is_restarted_and_its_run_resumes_to_the_uninterrupted_logs(tmp_path):
+def test_a_killed_camera_actor_is_restarted_and_its_run_resumes_to_the_uninterrupted_logs(
+    tmp_path, local_ray
+):
     base = write_yaml(tmp_path / "base.yaml", chain_config(tmp_path / "unused", frames=4000))
     fleet_path = write_yaml(
         tmp_path / "fleet.yaml",
@@ -45,14 +55,10 @@ def test_a_killed_camera_actor_is_restarted_and_its_run_resumes_to_the_uninterru
         },
     )
     fleet = start_fleet(fleet_path)
-    try:
-        seen = _wait_for_frames(fleet.run_dirs["north"], 300)
-        assert seen.status == "running"
-        ray.kill(fleet.actors["north"], no_restart=False)
-        result = fleet.wait(quiet=True)
-    finally:
-        if ray.is_initialized():
-            ray.shutdown()
+    seen = _wait_for_frames(fleet.run_dirs["north"], 300)
+    assert seen.status == "running"
+    ray.kill(fleet.actors["north"], no_restart=False)
+    result = fleet.wait(quiet=True)
     north = result["cameras"]["north"]
     assert north["status"] == "completed" and north["frames"] == 4000, north
     assert result["cameras"]["south"]["frames"] == 500
@@ -126,7 +132,7 @@ def test_run_over_many_inputs_then_rerun_the_archive_from_events(tmp_path):
     assert code == 2 and "matches no file" in err
 
 
-def test_two_cameras_share_one_pooled_detector_and_detect_what_they_detect_alone(tmp_path):
+def test_two_cameras_share_one_pooled_detector_and_detect_what_they_detect_alone(tmp_path, local_ray):
     from .conftest import PLUGINS
 
     base_config = chain_config(tmp_path / "unused", frames=150)
@@ -145,14 +151,9 @@ def test_two_cameras_share_one_pooled_detector_and_detect_what_they_detect_alone
             "engine": {"local_cpus": 2, "cpus_per_camera": 0.5},
         },
     )
-    ray.init(num_cpus=2, include_dashboard=False, logging_level="ERROR", log_to_driver=False)
-    fleet = start_fleet(fleet_path)  # joins this Ray, so the pool can be asked afterwards
-    try:
-        result = fleet.wait(quiet=True)
-        served = ray.get(ray.get_actor("traffic3d-detector-shared-0").served.remote())
-    finally:
-        if ray.is_initialized():
-            ray.shutdown()
+    fleet = start_fleet(fleet_path)  # joins the module's Ray, so the pool can be asked afterwards
+    result = fleet.wait(quiet=True)
+    served = ray.get(ray.get_actor("traffic3d-detector-shared-0").served.remote())
     assert {c["status"] for c in result["cameras"].values()} == {"completed"}, result
     assert served == 250
     alone = tmp_path / "alone"
