@@ -13,6 +13,7 @@ with 128 + the signal's number after closing its logs.
 """
 
 import argparse
+import importlib
 import json
 import os
 import sys
@@ -20,6 +21,8 @@ import warnings
 from pathlib import Path
 
 from traffic3d.core import __version__
+from traffic3d.core.actev.report import format_summary
+from traffic3d.core.bench import BENCHES
 from traffic3d.core.errors import ConfigError, Traffic3dError
 from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.inspect import inspect_run
@@ -161,96 +164,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir", type=Path)
     p.add_argument("--json", action="store_true", help="print JSON")
 
-    p = commands.add_parser("bench", help="benchmarks that print their figures")
-    benches = p.add_subparsers(dest="bench", required=True)
-    b = benches.add_parser("overhead", help="frames/s of the spine with four no-op stages")
-    b.add_argument("-o", "--output", type=Path, help="folder for the run and overhead.json")
-    b.add_argument("--frames", type=int, default=20000)
-    b.add_argument("--records", type=int, default=20, help="records per frame and stage")
-    b = benches.add_parser("geometry", help="MEVA cameras, cross-camera agreement, synthetic geometry")
-    b.add_argument("--meva", type=Path, required=True, help="a folder laid out like shared/data/meva")
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--config", type=Path, default=Path("configs/meva.yaml"), help="per-camera settings")
-    b = benches.add_parser("detection", help="bgsub and yolox on the CDnet highway clip against its masks")
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--shared", type=Path, default=Path("../shared"), help="the shared data folder")
-    b.add_argument("--model", type=Path, help="YOLOX ONNX file (default: shared/models/yolox_nano)")
-    b = benches.add_parser("tracking", help="deepsort and iou on synthetic scenes and degraded MEVA boxes")
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--meva", type=Path, default=Path("../shared/data/meva"))
-    b.add_argument("--clips", type=int, default=20, help="MEVA clips to use")
-    b = benches.add_parser("speed", help="the whole chain at 1080p: bgsub and yolox, 1 and 2 workers")
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--shared", type=Path, default=Path("../shared"))
-    b.add_argument("--frames", type=int, default=300, help="frames of the real clip")
-    b = benches.add_parser(
-        "speed-accuracy",
-        help="BrnoCompSpeed: speeds against LiDAR with published, assisted and automatic calibrations",
+    p = commands.add_parser(
+        "bench",
+        help="benchmarks that print their figures",
+        description="Each benchmark has its own options: traffic3d bench NAME --help.",
     )
-    b.add_argument(
-        "--brno", type=Path, required=True, help="a folder laid out like shared/data/brnocompspeed"
-    )
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument(
-        "--minutes", type=float, default=5.0, help="minutes of tracks the automatic calibration uses"
-    )
-    b = benches.add_parser(
-        "calibration", help="calibration from traffic against synthetic, MEVA and hand cameras"
-    )
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--shared", type=Path, default=Path("../shared"), help="the shared data folder")
-    b.add_argument("--configs", type=Path, default=Path("configs"), help="the repository's configs folder")
-    b = benches.add_parser(
-        "archive", help="SQL over a synthetic archive of many cameras: open and query times, size"
-    )
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--cameras", type=int, default=100)
-    b.add_argument("--hours", type=float, default=1.0)
-    b = benches.add_parser(
-        "fleet", help="Ray's cost and gain: one camera against run, 2 CPUs against 1, 16 cameras"
-    )
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--shared", type=Path, default=Path("../shared"), help="the shared data folder")
-    b.add_argument("--configs", type=Path, default=Path("configs"), help="the repository's configs folder")
-    b = benches.add_parser("clips", help="the real straight-road clips end to end: false alarms and speeds")
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--shared", type=Path, default=Path("../shared"))
-    b.add_argument("--configs", type=Path, default=Path("configs"), help="the folder of the shipped configs")
-    b = benches.add_parser("meva", help="annotated MEVA tracks through the projector and event rules, scored")
-    b.add_argument("--data", type=Path, required=True, help="a folder laid out like shared/data/meva")
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--config", type=Path, default=Path("configs/meva.yaml"), help="the run template")
-    b.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    b.add_argument("--workers", type=int, default=2, help="clips run in this many processes (or Ray CPUs)")
-    b.add_argument("--engine", choices=["local", "ray"], default="local", help="ray: each clip a Ray task")
-    b = benches.add_parser(
-        "roadtrack", help="RoadTrack's stopped-vehicle benchmark on its detections, scored"
-    )
-    b.add_argument("--data", type=Path, required=True, help="a folder laid out like shared/data/roadtrack")
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--config", type=Path, default=Path("configs/roadtrack.yaml"), help="the run template")
-    b.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    b.add_argument("--workers", type=int, default=2, help="sequences run in this many processes")
-    b = benches.add_parser("fuzz", help="every input parser on thousands of damaged files: zero tracebacks")
-    b.add_argument(
-        "--shared", type=Path, default=Path("../shared"), help="the shared data folder (the seeds)"
-    )
-    b.add_argument("-o", "--output", type=Path, help="keep the cases and fuzz.json here")
-    b.add_argument("--cases", type=int, default=1000, help="damaged files per parser")
-    b.add_argument("--seed", type=int, default=0)
-    b = benches.add_parser("kill", help="SIGKILL runs at random points, resume: identical logs, nothing left")
-    b.add_argument(
-        "--shared", type=Path, default=Path("../shared"), help="the shared data folder (the clips)"
-    )
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--kills", type=int, default=6, help="kills per detector and worker count")
-    b.add_argument("--seed", type=int, default=0)
-    b = benches.add_parser("junction", help="the collision plugin's cost with 10 to 80 vehicles in view")
-    b.add_argument("-o", "--output", type=Path, help="write junction.json here")
-    b = benches.add_parser("soak", help="hours of synthetic stream at full speed: memory per hour of video")
-    b.add_argument("-o", "--output", type=Path, required=True)
-    b.add_argument("--hours", type=float, default=2.0, help="hours of video (at --fps)")
-    b.add_argument("--fps", type=float, default=10.0)
+    p.add_argument("name", choices=sorted(BENCHES), metavar="NAME", help=", ".join(sorted(BENCHES)))
+    p.add_argument("options", nargs=argparse.REMAINDER, help="the benchmark's own options")
     return parser
 
 
@@ -447,23 +367,6 @@ def _cmd_score(args: argparse.Namespace) -> int:
     return 0
 
 
-def format_summary(data: dict) -> str:
-    lines = [
-        f"{'activity':<24} {'n_ref':>6} {'n_sys':>6} {'p_miss':>7} {'rfa':>7} {'tfa':>7} {'p_miss@0.1rfa':>14} {'nAUDC@0.2tfa':>13}"
-    ]
-    rows = [*data["activities"].items(), ("mean", data["mean"])]
-    for name, a in rows:
-
-        def f(key, a=a):
-            value = a.get(key)
-            return "-" if value is None else f"{value:.3f}"
-
-        lines.append(
-            f"{name:<24} {a.get('n_ref', ''):>6} {a.get('n_sys', ''):>6} {f('p_miss'):>7} {f('rfa'):>7} {f('tfa'):>7} {f('p_miss@0.1rfa'):>14} {f('nAUDC@0.2tfa'):>13}"
-        )
-    return "\n".join(lines)
-
-
 def _cmd_inspect(args: argparse.Namespace) -> int:
     info = inspect_run(args.run_dir)
     if args.json:
@@ -482,87 +385,11 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    if args.bench == "overhead":
-        from traffic3d.core.bench.overhead import bench_overhead
-
-        bench_overhead(args.output, frames=args.frames, records=args.records)
-    elif args.bench == "geometry":
-        from traffic3d.core.bench.geometry import bench_geometry
-
-        print(json.dumps(bench_geometry(args.meva, args.output, args.config), indent=2))
-    elif args.bench == "detection":
-        from traffic3d.core.bench.detection import bench_detection
-
-        videos = args.shared / "data" / "videos"
-        model = args.model or args.shared / "models" / "yolox_nano" / "yolox_nano.onnx"
-        result = bench_detection(
-            videos / "cdnet2014_highway.avi", videos / "cdnet2014_highway_groundtruth", model, args.output
-        )
-        print(json.dumps(result, indent=2))
-    elif args.bench == "tracking":
-        from traffic3d.core.bench.tracking import bench_tracking
-
-        print(json.dumps(bench_tracking(args.meva, args.output, args.clips), indent=2))
-    elif args.bench == "speed":
-        from traffic3d.core.bench.speed import bench_speed
-
-        bench_speed(args.shared, args.output, frames=args.frames)
-    elif args.bench == "speed-accuracy":
-        from traffic3d.core.bench.speed_accuracy import bench_speed_accuracy
-
-        bench_speed_accuracy(args.brno, args.output, args.minutes)
-    elif args.bench == "calibration":
-        from traffic3d.core.bench.calibration import bench_calibration
-
-        bench_calibration(args.output, args.shared, args.configs)
-    elif args.bench == "archive":
-        from traffic3d.core.bench.archive import bench_archive
-
-        bench_archive(args.output, args.cameras, args.hours)
-    elif args.bench == "fleet":
-        from traffic3d.core.bench.fleet import bench_fleet
-
-        bench_fleet(args.output, args.shared, args.configs)
-    elif args.bench == "clips":
-        from traffic3d.core.bench.clips import bench_clips
-
-        print(json.dumps(bench_clips(args.configs, args.shared, args.output), indent=2))
-    elif args.bench == "meva":
-        from traffic3d.core.bench.meva import bench_meva
-
-        result = bench_meva(
-            args.data, args.output, args.config, args.overrides, args.workers, engine=args.engine
-        )
-        print(format_summary(result))
-        print(
-            f"meva: {result['clips']} clips, {result['minutes']:.1f} min of video, {result['vehicle_frames']} vehicle-frames in {result['seconds']:.1f} s"
-        )
-        stage = result["event_stage"]
-        print(
-            f"meva: the event stage alone: {stage['vehicle_frames']} vehicle-frames in {stage['seconds']:.2f} s = {stage['vehicle_frames_per_s']:.0f} vehicle-frames/s"
-        )
-    elif args.bench == "roadtrack":
-        from traffic3d.core.bench.roadtrack import bench_roadtrack
-
-        result = bench_roadtrack(args.data, args.output, args.config, args.overrides, args.workers)
-        print(json.dumps(result, indent=2))
-    elif args.bench == "fuzz":
-        from traffic3d.core.bench.fuzz import bench_fuzz
-
-        print(json.dumps(bench_fuzz(args.shared, args.output, args.cases, args.seed), indent=2))
-    elif args.bench == "kill":
-        from traffic3d.core.bench.kill import bench_kill
-
-        print(json.dumps(bench_kill(args.shared, args.output, args.kills, args.seed), indent=2))
-    elif args.bench == "junction":
-        from traffic3d.core.bench.junction import bench_junction
-
-        print(json.dumps(bench_junction(args.output), indent=2))
-    elif args.bench == "soak":
-        from traffic3d.core.bench.soak import bench_soak
-
-        print(json.dumps(bench_soak(args.output, args.hours, args.fps), indent=2))
-    return 0
+    """A benchmark's own parser and entry point, from its module (`core/bench/<name>.py`)."""
+    module = importlib.import_module(f"traffic3d.core.bench.{BENCHES[args.name]}")
+    parser = argparse.ArgumentParser(prog=f"traffic3d bench {args.name}", description=module.HELP)
+    module.add_arguments(parser)
+    return module.main(parser.parse_args(args.options))
 
 
 COMMANDS = {

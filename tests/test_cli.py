@@ -248,3 +248,19 @@ def test_a_full_disk_is_one_line_and_the_manifest_says_failed(tmp_path):
     from .test_runner import logs_of
 
     assert logs_of(tmp_path / "run") == logs_of(tmp_path / "whole")
+
+
+def test_every_benchmark_has_its_own_parser_and_entry_point():
+    import argparse
+    import importlib
+
+    from traffic3d.core.bench import BENCHES, shared_default
+
+    for name, module_name in BENCHES.items():
+        module = importlib.import_module(f"traffic3d.core.bench.{module_name}")
+        parser = argparse.ArgumentParser(prog=name)
+        module.add_arguments(parser)
+        assert module.HELP and callable(module.main), name
+    assert (shared_default() / "README.md").is_file()  # found from the checkout, not the working directory
+    code, out, _ = cli("bench", "junction", "--help", cwd="/")
+    assert code == 0 and "usage: traffic3d bench junction" in out

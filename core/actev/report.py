@@ -94,3 +94,21 @@ def summary(result: ScoreResult) -> dict:
         values = [a[key] for a in activities.values() if a[key] is not None]
         mean[key] = sum(values) / len(values) if values else None
     return {"protocol": result.protocol, "minutes": result.minutes, "activities": activities, "mean": mean}
+
+
+def format_summary(data: dict) -> str:
+    """The scores of a `summary` as the table the CLI prints."""
+    lines = [
+        f"{'activity':<24} {'n_ref':>6} {'n_sys':>6} {'p_miss':>7} {'rfa':>7} {'tfa':>7} {'p_miss@0.1rfa':>14} {'nAUDC@0.2tfa':>13}"
+    ]
+    rows = [*data["activities"].items(), ("mean", data["mean"])]
+    for name, a in rows:
+
+        def f(key, a=a):
+            value = a.get(key)
+            return "-" if value is None else f"{value:.3f}"
+
+        lines.append(
+            f"{name:<24} {a.get('n_ref', ''):>6} {a.get('n_sys', ''):>6} {f('p_miss'):>7} {f('rfa'):>7} {f('tfa'):>7} {f('p_miss@0.1rfa'):>14} {f('nAUDC@0.2tfa'):>13}"
+        )
+    return "\n".join(lines)

@@ -7,6 +7,7 @@ times `traffic3d query`'s views: opening the archive, and three queries (median 
 Writes `OUT/archive.json`.
 """
 
+import argparse
 import json
 import statistics
 import time
@@ -208,3 +209,17 @@ def bench_archive(
     (out / "archive.json").write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2))
     return result
+
+
+HELP = "SQL over a synthetic archive of many cameras: open and query times, size"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--cameras", type=int, default=100)
+    parser.add_argument("--hours", type=float, default=1.0)
+
+
+def main(args: argparse.Namespace) -> int:
+    bench_archive(args.output, args.cameras, args.hours)
+    return 0

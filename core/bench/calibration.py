@@ -14,6 +14,7 @@ far from the camera's foot along its view, seen by the true camera, measured by 
 Refusals are reported with their reason. Writes `OUT/calibration.json`.
 """
 
+import argparse
 import json
 import time
 from collections import defaultdict
@@ -21,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from traffic3d.core.bench import configs_default, shared_default
 from traffic3d.core.bench.clips import CLIPS
 from traffic3d.core.calibration.from_traffic import Trajectory, calibrate_from_traffic
 from traffic3d.core.calibration.known_distances import Distance
@@ -179,3 +181,19 @@ def bench_calibration(out: Path, shared: Path, configs: Path) -> dict:
     (out / "calibration.json").write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2))
     return result
+
+
+HELP = "calibration from traffic against synthetic, MEVA and hand cameras"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--shared", type=Path, default=shared_default(), help="the shared data folder")
+    parser.add_argument(
+        "--configs", type=Path, default=configs_default(), help="the repository's configs folder"
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    bench_calibration(args.output, args.shared, args.configs)
+    return 0

@@ -11,6 +11,7 @@ one image row to another, the rows being the two ends of the calibration's own s
 geometry is consistent and the doubt is about the frame rate the clip is tagged with.
 """
 
+import argparse
 import json
 import time
 from collections import Counter, defaultdict
@@ -20,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from traffic3d.core.actev.names import COLLISION, TURNS_LEFT, TURNS_RIGHT, U_TURN
+from traffic3d.core.bench import configs_default, shared_default
 from traffic3d.core.runtime.config import load_config, read_yaml
 from traffic3d.core.runtime.eventlog import read_records, read_table
 from traffic3d.core.runtime.runner import run
@@ -119,3 +121,19 @@ def _crossing(frames: np.ndarray, rows: np.ndarray, row: float) -> float | None:
         return None
     i = changes[0]
     return float(frames[i] + (row - rows[i]) / (rows[i + 1] - rows[i]) * (frames[i + 1] - frames[i]))
+
+
+HELP = "the real straight-road clips end to end: false alarms and speeds"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--shared", type=Path, default=shared_default())
+    parser.add_argument(
+        "--configs", type=Path, default=configs_default(), help="the folder of the shipped configs"
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    print(json.dumps(bench_clips(args.configs, args.shared, args.output), indent=2))
+    return 0

@@ -9,6 +9,7 @@ measured on components, not vehicles). Then milliseconds per frame for each dete
 clip's size and at 1920x1080.
 """
 
+import argparse
 import json
 import time
 from pathlib import Path
@@ -16,6 +17,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from traffic3d.core.bench import shared_default
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.tracking.boxes import iou_matrix
 from traffic3d.schemas import FrameMeta
@@ -139,3 +141,22 @@ def timing(frames: list[np.ndarray], yolox) -> dict:
                 det.traffic3d_detect(_meta(i, image), image)
             out[f"{name}_{label}"] = round((time.perf_counter() - start) / len(images) * 1000, 2)
     return out
+
+
+HELP = "bgsub and yolox on the CDnet highway clip against its masks"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--shared", type=Path, default=shared_default(), help="the shared data folder")
+    parser.add_argument("--model", type=Path, help="YOLOX ONNX file (default: shared/models/yolox_nano)")
+
+
+def main(args: argparse.Namespace) -> int:
+    videos = args.shared / "data" / "videos"
+    model = args.model or args.shared / "models" / "yolox_nano" / "yolox_nano.onnx"
+    result = bench_detection(
+        videos / "cdnet2014_highway.avi", videos / "cdnet2014_highway_groundtruth", model, args.output
+    )
+    print(json.dumps(result, indent=2))
+    return 0

@@ -10,12 +10,14 @@
 Writes `OUT/fleet.json`; every figure is from the runs' own manifests.
 """
 
+import argparse
 import json
 import time
 from pathlib import Path
 
 import yaml
 
+from traffic3d.core.bench import configs_default, shared_default
 from traffic3d.core.bench.clips import CLIPS
 from traffic3d.core.fleet.runner import run_fleet
 from traffic3d.core.runtime.config import load_config
@@ -84,3 +86,19 @@ def bench_fleet(out: Path, shared: Path, configs: Path) -> dict:
     (out / "fleet.json").write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2))
     return result
+
+
+HELP = "Ray's cost and gain: one camera against run, 2 CPUs against 1, 16 cameras"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--shared", type=Path, default=shared_default(), help="the shared data folder")
+    parser.add_argument(
+        "--configs", type=Path, default=configs_default(), help="the repository's configs folder"
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    bench_fleet(args.output, args.shared, args.configs)
+    return 0

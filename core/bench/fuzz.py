@@ -11,6 +11,7 @@ A warning other than traffic3d's own (numpy's "overflow encountered") counts as 
 too: it would reach the user's terminal as noise. The target is zero failures.
 """
 
+import argparse
 import json
 import math
 import re
@@ -27,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from traffic3d.core.actev.files import read_activity_index, read_file_index, read_instances
+from traffic3d.core.bench import shared_default
 from traffic3d.core.brnocompspeed.assisted import lines_from_ground_truth
 from traffic3d.core.brnocompspeed.files import read_ground_truth as read_ground_truth_brno
 from traffic3d.core.brnocompspeed.files import read_system
@@ -374,3 +376,20 @@ def bench_fuzz(shared: Path, out: Path | None, cases: int = 1000, seed: int = 0)
     if out is not None:
         (out / "fuzz.json").write_text(json.dumps(report, indent=2))
     return report
+
+
+HELP = "every input parser on thousands of damaged files: zero tracebacks"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--shared", type=Path, default=shared_default(), help="the shared data folder (the seeds)"
+    )
+    parser.add_argument("-o", "--output", type=Path, help="keep the cases and fuzz.json here")
+    parser.add_argument("--cases", type=int, default=1000, help="damaged files per parser")
+    parser.add_argument("--seed", type=int, default=0)
+
+
+def main(args: argparse.Namespace) -> int:
+    print(json.dumps(bench_fuzz(args.shared, args.output, args.cases, args.seed), indent=2))
+    return 0

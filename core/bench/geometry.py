@@ -10,6 +10,7 @@
   distance with 1 px of noise on labelled segments, and 3D boxes through the `ground` projector.
 """
 
+import argparse
 import json
 import math
 import re
@@ -22,6 +23,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.signal import savgol_filter
 
 from traffic3d.core.actev.names import MOTION_ACTIVITIES
+from traffic3d.core.bench import configs_default, shared_default
 from traffic3d.core.bench.meva import FPS, discover
 from traffic3d.core.formats.camera_yaml import load_camera, write_camera_yaml
 from traffic3d.core.formats.kpf import read_activities, read_geom, read_types
@@ -314,3 +316,24 @@ def bench_geometry(meva: Path, out: Path, config: Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     (out / "geometry.json").write_text(json.dumps(result, indent=2))
     return result
+
+
+HELP = "MEVA cameras, cross-camera agreement, synthetic geometry"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--meva",
+        type=Path,
+        default=shared_default() / "data" / "meva",
+        help="a folder laid out like shared/data/meva",
+    )
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument(
+        "--config", type=Path, default=configs_default() / "meva.yaml", help="per-camera settings"
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    print(json.dumps(bench_geometry(args.meva, args.output, args.config), indent=2))
+    return 0

@@ -7,6 +7,7 @@ on one process. Pairs are pre-filtered in one vectorised test, so the cost grows
 close enough to matter, not with N squared Python calls.
 """
 
+import argparse
 import json
 import math
 import time
@@ -75,3 +76,15 @@ def bench_junction(
         out.mkdir(parents=True, exist_ok=True)
         (out / "junction.json").write_text(json.dumps(report, indent=2))
     return report
+
+
+HELP = "the collision plugin's cost with 10 to 80 vehicles in view"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, help="write junction.json here")
+
+
+def main(args: argparse.Namespace) -> int:
+    print(json.dumps(bench_junction(args.output), indent=2))
+    return 0

@@ -12,6 +12,7 @@ run is a `traffic3d` process; the kill goes to its main process only, as the ker
 killer's does.
 """
 
+import argparse
 import contextlib
 import json
 import os
@@ -24,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from traffic3d.core.bench import shared_default
 from traffic3d.core.runtime.eventlog import read_table
 from traffic3d.core.runtime.process_tree import alive, descendants, shared_memory_segments
 from traffic3d.core.runtime.run_logs import LATENCY_LOG, LATENCY_RECORD
@@ -208,3 +210,20 @@ def _orphans(children: set[int], wait_s: float = 10.0) -> set[int]:
         with contextlib.suppress(OSError):
             os.kill(pid, signal.SIGKILL)
     return left
+
+
+HELP = "SIGKILL runs at random points, resume: identical logs, nothing left"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--shared", type=Path, default=shared_default(), help="the shared data folder (the clips)"
+    )
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--kills", type=int, default=6, help="kills per detector and worker count")
+    parser.add_argument("--seed", type=int, default=0)
+
+
+def main(args: argparse.Namespace) -> int:
+    print(json.dumps(bench_kill(args.shared, args.output, args.kills, args.seed), indent=2))
+    return 0

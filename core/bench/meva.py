@@ -8,6 +8,7 @@ the shared MEVA set works: one folder per clip with `geom.yml`, `types.yml`, `ac
 and `camera.krtd`, and a `clips.csv` with each clip's frame size.
 """
 
+import argparse
 import csv
 import json
 import re
@@ -30,8 +31,9 @@ from traffic3d.core.actev.files import (
 from traffic3d.core.actev.instances import activity_instances, event_instances
 from traffic3d.core.actev.names import TARGET_ACTIVITIES
 from traffic3d.core.actev.nist_frames import selected_all
-from traffic3d.core.actev.report import summary, write_report
+from traffic3d.core.actev.report import format_summary, summary, write_report
 from traffic3d.core.actev.scoring import score
+from traffic3d.core.bench import configs_default, shared_default
 from traffic3d.core.bench.one_core import on_one_core
 from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.formats.kpf import read_activities
@@ -272,3 +274,39 @@ def table_markdown(data: dict) -> str:
         f"| mean | | | {m['p_miss']:.2f} | {m['rfa']:.2f} | {m['tfa']:.2f} | {PAPER_MEAN_PMISS:.2f} | | |"
     )
     return "\n".join(lines) + "\n"
+
+
+HELP = "annotated MEVA tracks through the projector and event rules, scored"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=shared_default() / "data" / "meva",
+        help="a folder laid out like shared/data/meva",
+    )
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument(
+        "--config", type=Path, default=configs_default() / "meva.yaml", help="the run template"
+    )
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument(
+        "--workers", type=int, default=2, help="clips run in this many processes (or Ray CPUs)"
+    )
+    parser.add_argument(
+        "--engine", choices=["local", "ray"], default="local", help="ray: each clip a Ray task"
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    result = bench_meva(args.data, args.output, args.config, args.overrides, args.workers, engine=args.engine)
+    print(format_summary(result))
+    print(
+        f"meva: {result['clips']} clips, {result['minutes']:.1f} min of video, {result['vehicle_frames']} vehicle-frames in {result['seconds']:.1f} s"
+    )
+    stage = result["event_stage"]
+    print(
+        f"meva: the event stage alone: {stage['vehicle_frames']} vehicle-frames in {stage['seconds']:.2f} s = {stage['vehicle_frames_per_s']:.0f} vehicle-frames/s"
+    )
+    return 0

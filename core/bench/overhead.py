@@ -7,6 +7,7 @@ frame (as real plugins do), and with each stage handing on the same records, whi
 spine itself.
 """
 
+import argparse
 import json
 import tempfile
 import time
@@ -77,3 +78,17 @@ def bench_overhead(out: Path | None, frames: int = 20000, records: int = 20) -> 
         out.mkdir(parents=True, exist_ok=True)
         (out / "overhead.json").write_text(json.dumps(result, indent=2))
     return result
+
+
+HELP = "frames/s of the spine with four no-op stages"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, help="folder for the run and overhead.json")
+    parser.add_argument("--frames", type=int, default=20000)
+    parser.add_argument("--records", type=int, default=20, help="records per frame and stage")
+
+
+def main(args: argparse.Namespace) -> int:
+    bench_overhead(args.output, frames=args.frames, records=args.records)
+    return 0

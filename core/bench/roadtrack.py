@@ -13,6 +13,7 @@ Besides the protocol, the recall of every confirmed track against the ground-tru
 event-IoU thresholds 0-0.3 (as Table I of Yu et al.) measures the tracker alone.
 """
 
+import argparse
 import json
 import time
 from collections import defaultdict
@@ -21,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from traffic3d.core.actev.names import STATIONARY
+from traffic3d.core.bench import configs_default, shared_default
 from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.formats.homography_yaml import write_homography_file
 from traffic3d.core.roadtrack.files import Sequence, discover, last_frame, read_cameras, read_ground_truth
@@ -155,3 +157,27 @@ def bench_roadtrack(data: Path, out: Path, config_path: Path, overrides: list[st
     out.mkdir(parents=True, exist_ok=True)
     (out / "roadtrack.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+HELP = "RoadTrack's stopped-vehicle benchmark on its detections, scored"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=shared_default() / "data" / "roadtrack",
+        help="a folder laid out like shared/data/roadtrack",
+    )
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument(
+        "--config", type=Path, default=configs_default() / "roadtrack.yaml", help="the run template"
+    )
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--workers", type=int, default=2, help="sequences run in this many processes")
+
+
+def main(args: argparse.Namespace) -> int:
+    result = bench_roadtrack(args.data, args.output, args.config, args.overrides, args.workers)
+    print(json.dumps(result, indent=2))
+    return 0

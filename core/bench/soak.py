@@ -10,6 +10,7 @@ frame it has reached; the slope of a least-squares line through the samples of t
 The target is flat: under 1 MB per hour.
 """
 
+import argparse
 import json
 import subprocess
 import sys
@@ -109,3 +110,17 @@ def bench_soak(out: Path, hours: float = 2.0, fps: float = 10.0, sample_s: float
     }
     (out / "soak.json").write_text(json.dumps(report, indent=2))
     return report
+
+
+HELP = "hours of synthetic stream at full speed: memory per hour of video"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--hours", type=float, default=2.0, help="hours of video (at --fps)")
+    parser.add_argument("--fps", type=float, default=10.0)
+
+
+def main(args: argparse.Namespace) -> int:
+    print(json.dumps(bench_soak(args.output, args.hours, args.fps), indent=2))
+    return 0

@@ -7,6 +7,7 @@ of its own, so its peak memory can be read: frames per second, the capture-to-ev
 percentiles, and the peak resident memory of the run and its workers.
 """
 
+import argparse
 import json
 import multiprocessing as mp
 import queue
@@ -18,6 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from traffic3d.core.bench import shared_default
 from traffic3d.core.errors import Traffic3dError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml, write_camera_yaml
 from traffic3d.core.geometry.camera import Camera
@@ -168,3 +170,17 @@ def bench_speed(shared: Path, out: Path, model: Path | None = None, frames: int 
     out.mkdir(parents=True, exist_ok=True)
     (out / "speed.json").write_text(json.dumps(result, indent=2))
     return result
+
+
+HELP = "the whole chain at 1080p: bgsub and yolox, 1 and 2 workers"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--shared", type=Path, default=shared_default())
+    parser.add_argument("--frames", type=int, default=300, help="frames of the real clip")
+
+
+def main(args: argparse.Namespace) -> int:
+    bench_speed(args.shared, args.output, frames=args.frames)
+    return 0

@@ -20,6 +20,7 @@ format (`OUT/results/<calibration>/<video>/system_traffic3d.json`) that any Brno
 evaluation can score.
 """
 
+import argparse
 import json
 import time
 from pathlib import Path
@@ -27,6 +28,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from traffic3d.core.bench import shared_default
 from traffic3d.core.brnocompspeed.assisted import lines_from_ground_truth
 from traffic3d.core.brnocompspeed.files import (
     GroundTruth,
@@ -239,3 +241,24 @@ def _print(result: dict) -> None:
             else f"mean {o['mean_abs_error_kmh']:.2f} km/h"
         )
         print(f"calibration {name:24s} {mean}, recall {o['recall']:.3f}, {o['calibrated_cameras']} cameras")
+
+
+HELP = "BrnoCompSpeed: speeds against LiDAR with published, assisted and automatic calibrations"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--brno",
+        type=Path,
+        default=shared_default() / "data" / "brnocompspeed",
+        help="a folder laid out like shared/data/brnocompspeed",
+    )
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument(
+        "--minutes", type=float, default=5.0, help="minutes of tracks the automatic calibration uses"
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    bench_speed_accuracy(args.brno, args.output, args.minutes)
+    return 0

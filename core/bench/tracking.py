@@ -12,6 +12,7 @@
 MOTA, IDF1 and ID switches (per 100 true tracks) come from py-motmetrics (matches at IoU >= 0.5).
 """
 
+import argparse
 import json
 import tempfile
 import time
@@ -19,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from traffic3d.core.bench import shared_default
 from traffic3d.core.bench.meva import discover
 from traffic3d.core.bench.one_core import on_one_core
 from traffic3d.core.errors import ConfigError
@@ -245,3 +247,17 @@ def bench_tracking(meva: Path, out: Path, clips: int = 20) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     (out / "tracking.json").write_text(json.dumps(result, indent=2))
     return result
+
+
+HELP = "deepsort and iou on synthetic scenes and degraded MEVA boxes"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--meva", type=Path, default=shared_default() / "data" / "meva")
+    parser.add_argument("--clips", type=int, default=20, help="MEVA clips to use")
+
+
+def main(args: argparse.Namespace) -> int:
+    print(json.dumps(bench_tracking(args.meva, args.output, args.clips), indent=2))
+    return 0
