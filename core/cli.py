@@ -24,7 +24,7 @@ from traffic3d.core import __version__
 from traffic3d.core.actev.report import format_summary
 from traffic3d.core.bench import BENCHES
 from traffic3d.core.errors import ConfigError, Traffic3dError
-from traffic3d.core.runtime.config import load_config
+from traffic3d.core.runtime.config import load_config, paths_from
 from traffic3d.core.runtime.inspect import inspect_run
 from traffic3d.core.runtime.interrupts import RunInterrupted
 from traffic3d.core.runtime.manifest import Manifest
@@ -389,7 +389,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     module = importlib.import_module(f"traffic3d.core.bench.{BENCHES[args.name]}")
     parser = argparse.ArgumentParser(prog=f"traffic3d bench {args.name}", description=module.HELP)
     module.add_arguments(parser)
-    return module.main(parser.parse_args(args.options))
+    options = parser.parse_args(args.options)
+    if getattr(options, "overrides", None):
+        options.overrides = paths_from(options.overrides, Path.cwd())
+    return module.main(options)
 
 
 COMMANDS = {
@@ -415,6 +418,8 @@ def _one_line_warning(message, category, filename, lineno, line=None) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if getattr(args, "overrides", None):  # a path typed on the command line means the working directory
+        args.overrides = paths_from(args.overrides, Path.cwd())
     warnings.formatwarning = _one_line_warning
     try:
         return COMMANDS[args.command](args)

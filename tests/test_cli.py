@@ -264,3 +264,17 @@ def test_every_benchmark_has_its_own_parser_and_entry_point():
     assert (shared_default() / "README.md").is_file()  # found from the checkout, not the working directory
     code, out, _ = cli("bench", "junction", "--help", cwd="/")
     assert code == 0 and "usage: traffic3d bench junction" in out
+
+
+def test_a_path_given_with_set_is_taken_from_the_working_directory(tmp_path):
+    """The config lives in one folder, the user types a path relative to where they stand."""
+    (tmp_path / "configs").mkdir()
+    (tmp_path / "work" / "clips").mkdir(parents=True)
+    config = chain_config(tmp_path / "unused", frames=20)
+    write_yaml(tmp_path / "configs" / "run.yaml", config)
+    code, _, err = cli(
+        "run", tmp_path / "configs" / "run.yaml", "--set", "output.dir=out/here", "-q", cwd=tmp_path / "work"
+    )
+    assert code == 0, err
+    assert (tmp_path / "work" / "out" / "here" / "manifest.json").is_file()
+    assert not (tmp_path / "configs" / "out").exists()

@@ -26,6 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from traffic3d.core.errors import ConfigError, validation_line
 from traffic3d.core.formats.text_file import read_text
+from traffic3d.core.runtime.config import paths_from
 from traffic3d.core.runtime.config_paths import ConfigFile, ConfigPath
 
 CAMERA_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
@@ -82,9 +83,9 @@ def read_fleet(path: Path) -> tuple[FleetFile, list[CameraEntry]]:
         fleet = FleetFile.model_validate(raw, context={"base_dir": path.resolve().parent})
     except ValidationError as exc:
         raise ConfigError(f"fleet file {path}: {validation_line(exc)}") from None
-    cameras = list(fleet.cameras)
+    folder = path.resolve().parent
+    cameras = [c.model_copy(update={"set": paths_from(c.set, folder)}) for c in fleet.cameras]
     for pattern in fleet.inputs:
-        folder = path.resolve().parent
         matches = (
             sorted(folder.glob(pattern))
             if not Path(pattern).is_absolute()

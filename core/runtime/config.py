@@ -115,6 +115,27 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     return [p for p in key.strip().split(".")], parsed
 
 
+def paths_from(overrides: list[str], base: Path) -> list[str]:
+    """`--set` values that name paths, made absolute against `base` (the working directory for
+    a command line, the fleet file's folder for a fleet): a relative value holding a `/` (not
+    a URL) or naming something that exists there. Other values are left to the config's folder,
+    as the config's own paths are."""
+    out = []
+    for text in overrides:
+        key, sep, value = text.partition("=")
+        looks_like_path = ("/" in value and "://" not in value) or (value and (base / value).exists())
+        if (
+            sep
+            and value
+            and not Path(value).is_absolute()
+            and looks_like_path
+            and not value.lstrip().startswith(("[", "{"))
+        ):
+            text = f"{key}={(base / value).resolve()}"
+        out.append(text)
+    return out
+
+
 def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
     for text in overrides:
         path, value = parse_override(text)
