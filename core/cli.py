@@ -146,6 +146,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--protocol", default="ActEV19_AD_V2", choices=["ActEV19_AD_V2", "ActEV_SDL_V2"])
     p.add_argument("-o", "--output", type=Path, required=True)
 
+    p = commands.add_parser("serve", help="the operator's web page over a run (live or finished)")
+    p.add_argument("target", type=Path, help="a run directory, or a run config to run while serving it")
+    p.add_argument("--host", default="127.0.0.1", help="bind here (default: this machine only)")
+    p.add_argument("--port", type=int, default=8000)
+    p.add_argument("--token", help="required of every request; made and printed when --host is not local")
+    p.add_argument("--alerts", type=Path, help="webhook rules per event type (YAML)")
+    p.add_argument("--force", action="store_true", help="a config: replace a run already in its directory")
+
     p = commands.add_parser("fleet", help="many cameras at once, each camera's chain a Ray actor")
     p.add_argument("fleet", type=Path, help="the fleet file (YAML): archive, base config, cameras, engine")
     p.add_argument("--address", help="join this Ray cluster instead of starting a local one")
@@ -272,6 +280,13 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
             args.lines, args.output, args.frame, args.frame_index, args.show, args.show_range_m
         )
     print(json.dumps(report, indent=1))
+    return 0
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    from traffic3d.core.serve.server import serve
+
+    serve(args.target, args.host, args.port, args.token, args.alerts, args.force)
     return 0
 
 
@@ -409,6 +424,7 @@ COMMANDS = {
     "calibrate": _cmd_calibrate,
     "query": _cmd_query,
     "fleet": _cmd_fleet,
+    "serve": _cmd_serve,
 }
 
 

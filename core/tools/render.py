@@ -50,7 +50,7 @@ def parse_span(text: str | None, frames: int) -> tuple[int, int]:
     return start, min(end, frames)
 
 
-def _camera(manifest) -> Camera:
+def run_camera(manifest) -> Camera:
     ground = manifest.config.get("projector", {}).get("ground")
     if not ground or "camera" not in ground:
         raise ConfigError("render needs a run whose projector is `ground` (with its camera)")
@@ -118,7 +118,7 @@ def render_run(
     source = manifest.config.get("source", {})
     if source.get("kind") not in ("video", "images") or manifest.source is None:
         raise ConfigError(f"{run_dir}: render needs a run over a video file or image folder")
-    camera = _camera(manifest)
+    camera = run_camera(manifest)
     tracks = _by_frame(from_table(Track, read_log(run_dir, TRACKER.log, Track, manifest)))
     ground_list = from_table(GroundState, read_log(run_dir, PROJECTOR.log, GroundState, manifest))
     ground = _by_frame(ground_list)
@@ -148,7 +148,7 @@ def render_run(
         states = [s for s in ground.get(f, []) if s.valid]
         active = [e for e in events if e.start_frame <= f <= max(e.end_frame, e.frame)]
         crashing = {t for e in active if e.event_type == "vehicle_collision" for t in e.track_ids}
-        _draw_image(image, camera, tracks.get(f, []), states, active, crashing)
+        draw_overlays(image, camera, tracks.get(f, []), states, active, crashing)
         panel = panel_base.copy()
         for s in states:
             trails[s.track_id].append((s.x_m, s.y_m))
@@ -164,7 +164,7 @@ def render_run(
     return written
 
 
-def _draw_image(image, camera: Camera, tracks, states, active, crashing) -> None:
+def draw_overlays(image, camera: Camera, tracks, states, active, crashing) -> None:
     by_id = {s.track_id: s for s in states}
     for t in tracks:
         if t.state is TrackState.TENTATIVE:

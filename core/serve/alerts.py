@@ -1,0 +1,119 @@
+"""Alerts of `traffic3d serve --alerts ALERTS.yaml`: a rule per event type sends a webhook.
+
+    rules:
+      - name: crashes
+        event_types: [vehicle_collision]
+        min_score: 0.5
+        hours: [7, 19]                  # local hours of the event's time, [from, to)
+        webhook: http://127.0.0.1:9000/hook
+
+Each matching event is POSTed as its JSON (with `rule` and `event_time`) once; the page lists
+what was sent and the receiver's answer. A receiver that fails is recorded, never retried in a
+loop that could stop the feed.
+"""
+
+import json
+import threading
+import time
+import urllib.error
+import urllib.request
+from datetime import datetime, timedelta
+from pathlib import Path
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from traffic3d.core.errors import ConfigError, validation_line
+from traffic3d.core.formats.text_file import read_text
+
+POST_TIMEOUT_S = 5.0
+
+
+class Rule(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str = Field(min_length=1)
+    event_types: list[str] = Field(default_factory=list, description="empty: every type")
+    min_score: float = Field(0.0, ge=0, le=1)
+    hours: tuple[int, int] | None = Field(None, description="[from, to) local hours; None: all day")
+    webhook: str = Field(pattern=r"^https?://")
+
+
+class AlertsFile(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    rules: list[Rule] = Field(min_length=1)
+
+
+def read_alerts(path: Path) -> AlertsFile:
+    try:
+        return AlertsFile.model_validate(yaml.safe_load(read_text(path, "alerts", ConfigError)))
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"alerts file {path}: malformed YAML: {str(exc).splitlines()[0]}") from None
+    except ValidationError as exc:
+        raise ConfigError(f"alerts file {path}: {validation_line(exc)}") from None
+
+
+def matches(rule: Rule, event: dict, at: datetime) -> bool:
+    if rule.event_types and event["event_type"] not in rule.event_types:
+        return False
+    if event["score"] < rule.min_score:
+        return False
+    if rule.hours is not None:
+        start, end = rule.hours
+        inside = start <= at.hour < end if start <= end else (at.hour >= start or at.hour < end)
+        if not inside:
+            return False
+    return True
+
+
+class AlertWatcher:
+    """Follows a run's events.jsonl in a thread and sends the alerts its rules ask for."""
+
+    def __init__(self, run_dir: Path, alerts: AlertsFile, started_at: datetime, poll_s: float = 0.1):
+        self.path = Path(run_dir) / "events.jsonl"
+        self.rules = alerts.rules
+        self.started_at = started_at.astimezone()
+        self.poll_s = poll_s
+        self.sent: list[dict] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._follow, daemon=True, name="traffic3d-alerts")
+
+    def start(self) -> "AlertWatcher":
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2 * self.poll_s + POST_TIMEOUT_S)
+
+    def _follow(self) -> None:
+        offset, pending = 0, b""
+        while not self._stop.is_set():
+            if self.path.is_file():
+                with open(self.path, "rb") as handle:
+                    handle.seek(offset)
+                    chunk = handle.read()
+                offset += len(chunk)
+                pending += chunk
+                *whole, pending = pending.split(b"\n")
+                for line in whole:
+                    if line.strip():
+                        self._consider(json.loads(line))
+            time.sleep(self.poll_s)
+
+    def _consider(self, event: dict) -> None:
+        at = self.started_at + timedelta(seconds=event.get("start_s") or 0.0)
+        for rule in self.rules:
+            if matches(rule, event, at):
+                self.sent.append({"rule": rule.name, "event": event, "status": self._post(rule, event, at)})
+
+    @staticmethod
+    def _post(rule: Rule, event: dict, at: datetime) -> str:
+        body = json.dumps({"rule": rule.name, "event_time": at.isoformat(), **event}).encode()
+        request = urllib.request.Request(
+            rule.webhook, body, {"Content-Type": "application/json"}, method="POST"
+        )
+        try:
+            with urllib.request.urlopen(request, timeout=POST_TIMEOUT_S) as answer:
+                return f"sent ({answer.status})"
+        except (urllib.error.URLError, OSError) as exc:
+            return f"failed ({getattr(exc, 'reason', exc)})"

@@ -1,0 +1,98 @@
+"""The web app of `traffic3d serve` (FastAPI): the page, the run's frames with overlays, the
+bird's-eye view's data, and the event feed as server-sent events.
+
+    GET /                      the page (served from the package: no CDN)
+    GET /api/run               the run: status, frames, fps, size
+    GET /api/frame/{n}.jpg     frame n with boxes, ids, km/h, 3D boxes and event labels
+    GET /api/ground/{n}        the vehicles on the road at frame n, and their trails
+    GET /api/events            every event so far (?type= to filter)
+    GET /api/events/stream     the events as server-sent events, each as soon as it is written
+    GET /api/alerts            the alerts sent so far
+
+Only frame numbers come from a request, never a path, so nothing outside the run can be
+reached. With a token, every request must carry it (`?token=` or `Authorization: Bearer`).
+"""
+
+import asyncio
+import hmac
+import json
+from pathlib import Path
+
+from fastapi import FastAPI, HTTPException, Query, Request
+from fastapi.responses import HTMLResponse, JSONResponse, Response, StreamingResponse
+
+from traffic3d.core.serve.run_view import RunView
+
+STATIC = Path(__file__).resolve().parent / "static"
+POLL_S = 0.05  # how often the event stream looks for new lines
+KEEP_ALIVE_S = 2.0
+
+
+def make_app(view: RunView, token: str | None = None, alerts=None) -> FastAPI:
+    app = FastAPI(title="traffic3d", docs_url=None, redoc_url=None, openapi_url=None)
+
+    @app.middleware("http")
+    async def _token(request: Request, call_next):
+        if token is not None:
+            given = request.query_params.get("token") or request.headers.get(
+                "authorization", ""
+            ).removeprefix("Bearer ")
+            if not hmac.compare_digest(given.encode(), token.encode()):
+                return JSONResponse({"error": "a token is needed (?token= or Authorization: Bearer)"}, 401)
+        return await call_next(request)
+
+    @app.get("/", response_class=HTMLResponse)
+    def page() -> str:
+        return (STATIC / "index.html").read_text(encoding="utf-8")
+
+    @app.get("/api/run")
+    def run() -> dict:
+        return view.summary()
+
+    @app.get("/api/frame/{frame}.jpg")
+    def frame(frame: int) -> Response:
+        if frame < 0 or frame >= max(view.summary()["frames"], 1):
+            raise HTTPException(404, f"frame {frame} is not in the run")
+        return Response(view.frame_jpeg(frame), media_type="image/jpeg")
+
+    @app.get("/api/ground/{frame}")
+    def ground(frame: int) -> dict:
+        if frame < 0:
+            raise HTTPException(404, f"frame {frame} is not in the run")
+        return view.ground_at(frame)
+
+    @app.get("/api/events")
+    def events(type: str | None = Query(None)) -> list[dict]:
+        return [e for e in view.events() if type is None or e["event_type"] == type]
+
+    @app.get("/api/alerts")
+    def sent_alerts() -> list[dict]:
+        return alerts.sent if alerts is not None else []
+
+    @app.get("/api/events/stream")
+    async def stream(request: Request) -> StreamingResponse:
+        async def lines():
+            path = view.run_dir / "events.jsonl"
+            offset, pending, idle = 0, b"", 0
+            while not await request.is_disconnected():
+                if path.is_file():
+                    with open(path, "rb") as handle:
+                        handle.seek(offset)
+                        chunk = handle.read()
+                    offset += len(chunk)
+                    pending += chunk
+                    *whole, pending = pending.split(b"\n")
+                    for line in whole:
+                        if line.strip():
+                            yield f"data: {json.dumps(json.loads(line))}\n\n"
+                idle += 1
+                if idle * POLL_S >= KEEP_ALIVE_S:
+                    idle = 0
+                    yield ": keep-alive\n\n"
+                await asyncio.sleep(POLL_S)
+
+        return StreamingResponse(
+            lines(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"}
+        )
+
+    return app

@@ -1,0 +1,175 @@
+"""A run directory as the page sees it: its manifest, its records by frame, its video frames
+with the overlays `render` draws, and its events as they are written.
+
+A live run's logs grow: the view reloads them when the manifest's committed frame moves (at
+most every `RELOAD_S`). Events are read from `events.jsonl`, which the run appends as events
+happen, so the page sees an event as soon as it is decided.
+"""
+
+import json
+import threading
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from traffic3d.core.errors import Traffic3dError
+from traffic3d.core.runtime.manifest import Manifest, RunStatus, read_manifest
+from traffic3d.core.runtime.run_logs import read_log
+from traffic3d.core.runtime.stages import PROJECTOR, TRACKER
+from traffic3d.core.tools.render import draw_overlays, run_camera
+from traffic3d.schemas import GroundState, Track
+from traffic3d.schemas.arrow import from_table
+
+RELOAD_S = 0.5
+TRAIL_S = 4.0
+JPEG_QUALITY = 80
+
+
+class RunView:
+    def __init__(self, run_dir: Path):
+        self.run_dir = Path(run_dir)
+        self._lock = threading.Lock()
+        self._loaded_through: int | None = -2
+        self._checked_s = 0.0
+        self.manifest: Manifest = read_manifest(self.run_dir)
+        self.tracks: dict[int, list[Track]] = {}
+        self.ground: dict[int, list[GroundState]] = {}
+        try:
+            self.camera = run_camera(self.manifest)
+        except (Traffic3dError, OSError, KeyError, TypeError):
+            self.camera = None  # no 3D boxes, the rest is drawn
+        self._capture = None
+
+    # -- records ------------------------------------------------------------------------------
+
+    def refresh(self) -> None:
+        """Reload the logs if the run committed more frames since the last look."""
+        now = time.monotonic()
+        with self._lock:
+            if now - self._checked_s < RELOAD_S:
+                return
+            self._checked_s = now
+            try:
+                manifest = read_manifest(self.run_dir)
+            except Traffic3dError:
+                return  # being written this instant: the next look reads it
+            if manifest.committed_frame == self._loaded_through and manifest.status == self.manifest.status:
+                return
+            self.manifest = manifest
+            self.tracks = _by_frame(from_table(Track, read_log(self.run_dir, TRACKER.log, Track, manifest)))
+            self.ground = _by_frame(
+                from_table(GroundState, read_log(self.run_dir, PROJECTOR.log, GroundState, manifest))
+            )
+            self._loaded_through = manifest.committed_frame
+
+    @property
+    def live(self) -> bool:
+        return self.manifest.status == RunStatus.RUNNING
+
+    def summary(self) -> dict:
+        self.refresh()
+        source = self.manifest.source
+        return {
+            "run_dir": self.run_dir.name,
+            "status": str(self.manifest.status),
+            "frames": self.manifest.frames,
+            "committed_frame": self.manifest.committed_frame,
+            "fps": source.fps if source else None,
+            "width_px": source.width_px if source else None,
+            "height_px": source.height_px if source else None,
+            "source": source.description if source else None,
+            "has_video": self._video_path() is not None,
+        }
+
+    def ground_at(self, frame: int) -> dict:
+        """The vehicles on the road at a frame, with their trails over the last TRAIL_S."""
+        self.refresh()
+        fps = self.manifest.source.fps if self.manifest.source else 10.0
+        span = max(1, int(TRAIL_S * fps))
+        trails: dict[int, list] = defaultdict(list)
+        for f in range(max(0, frame - span), frame + 1):
+            for s in self.ground.get(f, []):
+                if s.valid:
+                    trails[s.track_id].append([round(s.x_m, 2), round(s.y_m, 2)])
+        now = [
+            {
+                "track_id": s.track_id,
+                "x_m": s.x_m,
+                "y_m": s.y_m,
+                "vx_mps": s.vx_mps,
+                "vy_mps": s.vy_mps,
+                "speed_kmh": None if s.speed_mps is None else round(s.speed_mps * 3.6, 1),
+            }
+            for s in self.ground.get(frame, [])
+            if s.valid
+        ]
+        return {"frame": frame, "vehicles": now, "trails": {str(k): v for k, v in trails.items()}}
+
+    def events(self) -> list[dict]:
+        path = self.run_dir / "events.jsonl"
+        if not path.is_file():
+            return []
+        out = []
+        for line in path.read_text(encoding="utf-8").splitlines():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                break  # a line being written: it comes whole next time
+        return out
+
+    # -- pictures -----------------------------------------------------------------------------
+
+    def _video_path(self) -> Path | None:
+        source = self.manifest.config.get("source", {})
+        path = Path(source.get("path", "")) if source.get("kind") == "video" else None
+        return path if path is not None and path.is_file() else None
+
+    def frame_jpeg(self, frame: int) -> bytes:
+        """The frame with its boxes, ids, speeds, 3D boxes and the events under way."""
+        self.refresh()
+        image = self._read(frame)
+        states = self.ground.get(frame, [])
+        active = [_Event(e) for e in self.events() if e["start_frame"] <= frame <= e["end_frame"]]
+        crashing = {t for e in active if e.event_type == "vehicle_collision" for t in e.track_ids}
+        camera = self.camera if self.camera is not None else _NoCamera()
+        draw_overlays(image, camera, self.tracks.get(frame, []), states, active, crashing)
+        ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+        return data.tobytes() if ok else b""
+
+    def _read(self, frame: int) -> np.ndarray:
+        source = self.manifest.source
+        w, h = (source.width_px, source.height_px) if source else (640, 360)
+        path = self._video_path()
+        if path is None:
+            return np.full((h, w, 3), 40, np.uint8)
+        with self._lock:
+            if self._capture is None:
+                self._capture = cv2.VideoCapture(str(path))
+            self._capture.set(cv2.CAP_PROP_POS_FRAMES, frame)
+            ok, image = self._capture.read()
+        return image if ok else np.full((h, w, 3), 40, np.uint8)
+
+
+class _Event:
+    """What the overlay needs of an event line."""
+
+    def __init__(self, data: dict):
+        self.event_type = data["event_type"]
+        self.track_ids = data["track_ids"]
+
+
+class _NoCamera:
+    """Draws no 3D box: every projection is behind the camera."""
+
+    def project(self, points):
+        return np.zeros((len(points), 2)), np.zeros(len(points), bool)
+
+
+def _by_frame(records) -> dict[int, list]:
+    out: dict[int, list] = defaultdict(list)
+    for r in records:
+        out[r.frame].append(r)
+    return out

@@ -1,0 +1,80 @@
+"""`traffic3d serve RUN_DIR|CONFIG [--host H] [--port P] [--token T] [--alerts FILE]`.
+
+A run directory is served as it is: a finished run as a player, a run still being written
+(another process) as it grows. A config is run here, in a thread, while its run directory is
+served live. The server binds to 127.0.0.1 unless told otherwise; bound anywhere else it needs
+a token, and makes one (printed) if none is given.
+"""
+
+import secrets
+import threading
+import time
+from datetime import datetime
+from pathlib import Path
+
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.runtime.config import load_config
+from traffic3d.core.runtime.manifest import MANIFEST
+from traffic3d.core.runtime.runner import run
+from traffic3d.core.serve.alerts import AlertWatcher, read_alerts
+from traffic3d.core.serve.app import make_app
+from traffic3d.core.serve.run_view import RunView
+
+LOOPBACK = {"127.0.0.1", "localhost", "::1"}
+
+
+def _uvicorn():
+    try:
+        import uvicorn
+    except ImportError:
+        raise ConfigError("traffic3d serve needs FastAPI and uvicorn: pip install -e '.[serve]'") from None
+    return uvicorn
+
+
+def start_run_in_thread(config: Path, force: bool = False) -> tuple[Path, threading.Thread]:
+    loaded = load_config(config)
+    run_dir = loaded.config.output.dir
+    if run_dir is None:
+        raise ConfigError(f"{config}: no output.dir in the config; serve runs it there")
+    thread = threading.Thread(
+        target=run, args=(loaded, Path(run_dir), force, True), daemon=True, name="traffic3d-run"
+    )
+    thread.start()
+    deadline = time.monotonic() + 30
+    while not (Path(run_dir) / MANIFEST).is_file():
+        if time.monotonic() > deadline or not thread.is_alive():
+            raise ConfigError(f"{config}: the run did not start (see its manifest in {run_dir})")
+        time.sleep(0.05)
+    return Path(run_dir), thread
+
+
+def serve(
+    target: Path,
+    host: str = "127.0.0.1",
+    port: int = 8000,
+    token: str | None = None,
+    alerts: Path | None = None,
+    force: bool = False,
+) -> None:
+    uvicorn = _uvicorn()
+    if (target / MANIFEST).is_file():
+        run_dir = target
+    elif target.is_file():
+        run_dir, _ = start_run_in_thread(target, force)
+    else:
+        raise ConfigError(f"serve {target}: neither a run directory nor a run config")
+    if host not in LOOPBACK and token is None:
+        token = secrets.token_urlsafe(18)
+    view = RunView(run_dir)
+    watcher = None
+    if alerts is not None:
+        watcher = AlertWatcher(
+            run_dir, read_alerts(alerts), datetime.fromisoformat(view.manifest.started_at)
+        ).start()
+    shown = f"http://{host}:{port}/" + (f"?token={token}" if token else "")
+    print(f"traffic3d serve: {run_dir} at {shown}", flush=True)
+    try:
+        uvicorn.run(make_app(view, token, watcher), host=host, port=port, log_level="warning")
+    finally:
+        if watcher is not None:
+            watcher.stop()
