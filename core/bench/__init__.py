@@ -19,6 +19,7 @@ BENCHES = {
     "calibration": "calibration",
     "archive": "archive",
     "fleet": "fleet",
+    "page": "page",
     "clips": "clips",
     "meva": "meva",
     "roadtrack": "roadtrack",

@@ -26,6 +26,7 @@ from traffic3d.schemas.arrow import from_table
 RELOAD_S = 0.5
 TRAIL_S = 4.0
 JPEG_QUALITY = 80
+SKIP_AHEAD_FRAMES = 90  # frames decoded forward rather than seeking
 
 
 class RunView:
@@ -42,6 +43,7 @@ class RunView:
         except (Traffic3dError, OSError, KeyError, TypeError):
             self.camera = None  # no 3D boxes, the rest is drawn
         self._capture = None
+        self._position = 0
 
     # -- records ------------------------------------------------------------------------------
 
@@ -147,9 +149,15 @@ class RunView:
             return np.full((h, w, 3), 40, np.uint8)
         with self._lock:
             if self._capture is None:
-                self._capture = cv2.VideoCapture(str(path))
-            self._capture.set(cv2.CAP_PROP_POS_FRAMES, frame)
+                self._capture, self._position = cv2.VideoCapture(str(path)), 0
+            ahead = frame - self._position
+            if not 0 <= ahead <= SKIP_AHEAD_FRAMES:  # a seek decodes from the keyframe before: only when far
+                self._capture.set(cv2.CAP_PROP_POS_FRAMES, frame)
+                ahead = 0
+            for _ in range(ahead):  # a live page asks for frames a little ahead: decode forward
+                self._capture.grab()
             ok, image = self._capture.read()
+            self._position = frame + 1
         return image if ok else np.full((h, w, 3), 40, np.uint8)
 
 

@@ -1,0 +1,208 @@
+"""`traffic3d bench page -o OUT`: the operator's page in a real browser, its latency, its cost.
+
+The synthetic intersection (640x360) is run as the demo runs it, then:
+(a) the finished run is served and opened in headless Chromium (Debian's `chromium`, found on
+    the PATH or given with `--chromium`): a screenshot is kept (`OUT/page.png`) and the page's
+    DOM after it has run is read back, counting the events its feed shows against the run's;
+(b) the same chain is run again *while* it is served, with a client doing what the page does
+    (the run, a frame and the bird's-eye data five times a second, and the event stream):
+    each event's latency from its line in events.jsonl to its arrival on the stream; the
+    browser itself (which runs on the operator's machine, not the server's) opens the page at
+    the end (`OUT/page-live.png`);
+(c) the process's CPU seconds for the same chain alone and while served (the page-like client
+    runs in a process of its own): the server's CPU, as a share of the chain's and in cores;
+    and the chain's frames/s in each. The chain runs flat out on a file (about 10x real time).
+Writes `OUT/page.json`.
+"""
+
+import argparse
+import contextlib
+import json
+import multiprocessing
+import shutil
+import statistics
+import threading
+import time
+from pathlib import Path
+
+import httpx
+import uvicorn
+import yaml
+
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.runtime.config import validate_config
+from traffic3d.core.runtime.runner import run
+from traffic3d.core.serve.app import make_app
+from traffic3d.core.serve.run_view import RunView
+from traffic3d.core.serve.server import start_run_in_thread
+from traffic3d.core.synth.world import synthesize
+from traffic3d.core.tools.demo import demo_config
+
+SIZE = (640, 360)
+
+
+def _serve(run_dir: Path, port: int) -> uvicorn.Server:
+    server = uvicorn.Server(
+        uvicorn.Config(make_app(RunView(run_dir)), host="127.0.0.1", port=port, log_level="error")
+    )
+    threading.Thread(target=server.run, daemon=True).start()
+    deadline = time.monotonic() + 20
+    while not server.started and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return server
+
+
+def _browse(browser: str, url: str, screenshot: Path, events: int, timeout_s: float = 60.0) -> dict:
+    """Open the page in headless Chromium (through Playwright, pointed at the given browser: no
+    browser download), wait until its feed shows `events` events or the time is up, keep a
+    screenshot, and say what the page shows."""
+    try:
+        from playwright.sync_api import TimeoutError as PlaywrightTimeout
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        raise ConfigError("bench page needs Playwright for Python: pip install -e '.[bench]'") from None
+    with sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path=browser, args=["--no-sandbox"])
+        page = chromium.new_page(viewport={"width": 1400, "height": 900})
+        opened = time.perf_counter()
+        page.goto(url)
+        with contextlib.suppress(PlaywrightTimeout):  # fewer shown is what it reports, not an error
+            page.wait_for_function(
+                f"document.querySelectorAll('#feed li').length >= {events}", timeout=timeout_s * 1000
+            )
+        page.wait_for_function("document.getElementById('video').naturalWidth > 0", timeout=timeout_s * 1000)
+        page.wait_for_timeout(1000)
+        drawn = page.evaluate("document.getElementById('bev').toDataURL().length")
+        page.screenshot(path=str(screenshot))
+        shown = {
+            "events_on_page": page.locator("#feed li").count(),
+            "marks_on_timeline": page.locator("#timeline .mark").count(),
+            "video_frame_shown": True,  # waited for above
+            "birds_eye_png_bytes": drawn,
+            "seconds_to_show": round(time.perf_counter() - opened, 2),
+            "screenshot": str(screenshot),
+        }
+        chromium.close()
+    return shown
+
+
+def _line_times(path: Path, stop: threading.Event, seen: dict) -> None:
+    """When each line of events.jsonl appeared (polled every millisecond)."""
+    count = 0
+    while not stop.is_set():
+        if path.is_file():
+            lines = path.read_bytes().count(b"\n")
+            now = time.perf_counter()
+            for k in range(count, lines):
+                seen[k] = now
+            count = lines
+        time.sleep(0.001)
+
+
+def _page_client(base: str, stop: threading.Event, received: list) -> None:
+    """What the page does: poll the run, a frame and the ground five times a second; stream events."""
+
+    def stream():
+        with httpx.Client(timeout=None) as client, client.stream("GET", base + "/api/events/stream") as s:
+            for line in s.iter_lines():
+                if stop.is_set():
+                    return
+                if line.startswith("data: "):
+                    received.append(time.perf_counter())
+
+    threading.Thread(target=stream, daemon=True).start()
+    with httpx.Client(timeout=10) as client:
+        while not stop.is_set():
+            info = client.get(base + "/api/run").json()
+            frame = max(0, info.get("committed_frame") or 0)
+            client.get(f"{base}/api/frame/{frame}.jpg")
+            client.get(f"{base}/api/ground/{frame}")
+            time.sleep(0.2)
+
+
+def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
+    browser = browser or shutil.which("chromium") or shutil.which("chromium-browser")
+    if browser is None:
+        raise ConfigError("bench page needs Chromium: apt-get install chromium (or --chromium PATH)")
+    out = out.resolve()
+    world, first = out / "world", out / "run"
+    synthesize("intersection", world, SIZE)
+    cpu = time.process_time()
+    manifest = run(
+        validate_config(demo_config(world, first), "bench page", out), first, force=True, quiet=True
+    )
+    alone_cpu_s = time.process_time() - cpu
+    alone_fps = manifest.frames / manifest.seconds
+    events = len((first / "events.jsonl").read_text().splitlines())
+    server = _serve(first, port)
+    try:
+        shown = _browse(browser, f"http://127.0.0.1:{port}/", out / "page.png", events)
+    finally:
+        server.should_exit = True
+    # (b) live: the same chain run while served, a page-like client (its own process) on it
+    live_dir = out / "live"
+    (out / "live.yaml").write_text(yaml.safe_dump(demo_config(world, live_dir)))
+    if live_dir.exists():
+        shutil.rmtree(live_dir)
+    stop, appeared = threading.Event(), {}
+    watcher = threading.Thread(
+        target=_line_times, args=(live_dir / "events.jsonl", stop, appeared), daemon=True
+    )
+    context = multiprocessing.get_context("spawn")
+    manager = context.Manager()
+    received, stop_client = manager.list(), manager.Event()
+    cpu = time.process_time()
+    run_dir, thread = start_run_in_thread(out / "live.yaml", force=True)
+    watcher.start()
+    server = _serve(run_dir, port + 1)
+    client = context.Process(
+        target=_page_client, args=(f"http://127.0.0.1:{port + 1}", stop_client, received)
+    )
+    client.start()
+    thread.join()
+    time.sleep(1.0)  # the last events reach the stream
+    live_cpu_s = time.process_time() - cpu
+    stop.set()
+    stop_client.set()
+    client.join(timeout=10)
+    received = list(received)
+    live_page = _browse(browser, f"http://127.0.0.1:{port + 1}/", out / "page-live.png", 3)
+    server.should_exit = True
+    live = RunView(run_dir).manifest
+    with_server_fps = live.frames / live.seconds
+    latencies = [received[k] - appeared[k] for k in range(min(len(received), len(appeared)))]
+    server_cpu_s = live_cpu_s - alone_cpu_s
+    result = {
+        "browser": browser,
+        "finished_run": {"events_in_run": events, **shown},
+        "live": {
+            "events": len(appeared),
+            "events_streamed": len(received),
+            "latency_s_median": round(statistics.median(latencies), 4) if latencies else None,
+            "latency_s_max": round(max(latencies), 4) if latencies else None,
+            "page": live_page,
+        },
+        "chain_fps_alone": round(alone_fps, 1),
+        "chain_fps_while_served": round(with_server_fps, 1),
+        "chain_cpu_s_alone": round(alone_cpu_s, 2),
+        "cpu_s_while_served": round(live_cpu_s, 2),
+        "server_cpu_s": round(server_cpu_s, 2),
+        "server_cpu_share_of_the_chain": round(server_cpu_s / alone_cpu_s, 3),
+        "server_cores_busy": round(server_cpu_s / (live.seconds + 1.0), 3),
+    }
+    (out / "page.json").write_text(json.dumps(result, indent=2))
+    print(json.dumps(result, indent=2))
+    return result
+
+
+HELP = "the operator's page in headless Chromium: events shown, event latency, the server's cost"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--chromium", help="the browser (default: chromium on the PATH)")
+
+
+def main(args: argparse.Namespace) -> int:
+    bench_page(args.output, args.chromium)
+    return 0
