@@ -147,7 +147,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", type=Path, required=True)
 
     p = commands.add_parser("serve", help="the operator's web page over a run (live or finished)")
-    p.add_argument("target", type=Path, help="a run directory, or a run config to run while serving it")
+    p.add_argument(
+        "target",
+        type=Path,
+        help="a run directory, a run config (run while served), an archive or a fleet file",
+    )
     p.add_argument("--host", default="127.0.0.1", help="bind here (default: this machine only)")
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--token", help="required of every request; made and printed when --host is not local")

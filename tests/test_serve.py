@@ -137,3 +137,23 @@ def test_the_feed_streams_a_new_event_and_an_alert_rule_posts_it(run_dir, tmp_pa
         server.should_exit = True
         watcher.stop()
         receiver.shutdown()
+
+
+def test_an_archive_is_one_page_of_tiles_a_camera_each(run_dir, tmp_path):
+    import shutil
+
+    from traffic3d.core.serve.archive_app import make_archive_app
+
+    for camera in ("north", "south"):
+        shutil.copytree(run_dir, tmp_path / "archive" / camera / "2026-12-15" / "run")
+    client = TestClient(make_archive_app(tmp_path / "archive", token="t"))
+    assert client.get("/").status_code == 401
+    page = client.get("/", params={"token": "t"})
+    assert page.text.count('class="tile"') == 2 and "north/2026-12-15/run" in page.text
+    runs = client.get("/api/runs", params={"token": "t"}).json()
+    assert [r["run_id"] for r in runs] == ["north/2026-12-15/run", "south/2026-12-15/run"]
+    assert client.get("/runs/1/api/run").status_code == 401  # each run's app checks the token too
+    assert client.get("/runs/1/api/run", params={"token": "t"}).json()["frames"] == 120
+    assert 'q("api/run")' in client.get("/runs/0/", params={"token": "t"}).text  # relative: works mounted
+    shutil.copytree(run_dir, tmp_path / "archive" / "east" / "2026-12-15" / "run")  # a camera joins later
+    assert client.get("/", params={"token": "t"}).text.count('class="tile"') == 3

@@ -33,6 +33,7 @@ from traffic3d.core.errors import ConfigError
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
 from traffic3d.core.serve.app import make_app
+from traffic3d.core.serve.archive_app import make_archive_app
 from traffic3d.core.serve.run_view import RunView
 from traffic3d.core.serve.server import start_run_in_thread
 from traffic3d.core.synth.world import synthesize
@@ -83,6 +84,32 @@ def _browse(browser: str, url: str, screenshot: Path, events: int, timeout_s: fl
             "screenshot": str(screenshot),
         }
         chromium.close()
+    return shown
+
+
+def _tiles(browser: str, out: Path, port: int) -> dict:
+    """Both runs of this bench as an archive: one page, a tile per camera."""
+    from playwright.sync_api import sync_playwright
+
+    server = uvicorn.Server(
+        uvicorn.Config(make_archive_app(out), host="127.0.0.1", port=port, log_level="error")
+    )
+    threading.Thread(target=server.run, daemon=True).start()
+    while not server.started:
+        time.sleep(0.02)
+    try:
+        with sync_playwright() as p:
+            chromium = p.chromium.launch(executable_path=browser, args=["--no-sandbox"])
+            page = chromium.new_page(viewport={"width": 1400, "height": 700})
+            page.goto(f"http://127.0.0.1:{port}/")
+            page.wait_for_function(
+                "[...document.querySelectorAll('.tile img')].every((i) => i.naturalWidth > 0)", timeout=60_000
+            )
+            page.screenshot(path=str(out / "page-tiles.png"))
+            shown = {"tiles": page.locator(".tile").count(), "screenshot": str(out / "page-tiles.png")}
+            chromium.close()
+    finally:
+        server.should_exit = True
     return shown
 
 
@@ -168,6 +195,7 @@ def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
     received = list(received)
     live_page = _browse(browser, f"http://127.0.0.1:{port + 1}/", out / "page-live.png", 3)
     server.should_exit = True
+    tiles = _tiles(browser, out, port + 2)
     live = RunView(run_dir).manifest
     with_server_fps = live.frames / live.seconds
     latencies = [received[k] - appeared[k] for k in range(min(len(received), len(appeared)))]
@@ -182,6 +210,7 @@ def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
             "latency_s_max": round(max(latencies), 4) if latencies else None,
             "page": live_page,
         },
+        "tiles": tiles,
         "chain_fps_alone": round(alone_fps, 1),
         "chain_fps_while_served": round(with_server_fps, 1),
         "chain_cpu_s_alone": round(alone_cpu_s, 2),

@@ -1,4 +1,7 @@
-"""`traffic3d serve RUN_DIR|CONFIG [--host H] [--port P] [--token T] [--alerts FILE]`.
+"""`traffic3d serve RUN_DIR|CONFIG|ARCHIVE|FLEET [--host H] [--port P] [--token T] [--alerts FILE]`.
+
+An archive (a folder of runs) or a fleet file (its archive) is served as one page of tiles, a
+camera each (`archive_app.py`).
 
 A run directory is served as it is: a finished run as a player, a run still being written
 (another process) as it grows. A config is run here, in a thread, while its run directory is
@@ -12,12 +15,16 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+import yaml
+
 from traffic3d.core.errors import ConfigError
+from traffic3d.core.fleet.fleet_file import read_fleet
 from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.manifest import MANIFEST
 from traffic3d.core.runtime.runner import run
 from traffic3d.core.serve.alerts import AlertWatcher, read_alerts
 from traffic3d.core.serve.app import make_app
+from traffic3d.core.serve.archive_app import make_archive_app
 from traffic3d.core.serve.run_view import RunView
 
 LOOPBACK = {"127.0.0.1", "localhost", "::1"}
@@ -48,6 +55,21 @@ def start_run_in_thread(config: Path, force: bool = False) -> tuple[Path, thread
     return Path(run_dir), thread
 
 
+def _archive_of(target: Path) -> Path | None:
+    """The archive a target names: a folder of runs, or a fleet file's archive."""
+    if target.is_dir() and not (target / MANIFEST).is_file() and any(target.rglob(MANIFEST)):
+        return target
+    if target.is_file() and target.suffix in (".yaml", ".yml"):
+        try:
+            raw = yaml.safe_load(target.read_text(encoding="utf-8"))
+        except (yaml.YAMLError, OSError, UnicodeDecodeError):
+            return None  # not a fleet file: load_config says what is wrong with it
+        if isinstance(raw, dict) and "cameras" in raw and "archive" in raw:
+            fleet, _ = read_fleet(target)
+            return Path(fleet.archive)
+    return None
+
+
 def serve(
     target: Path,
     host: str = "127.0.0.1",
@@ -57,14 +79,22 @@ def serve(
     force: bool = False,
 ) -> None:
     uvicorn = _uvicorn()
+    if host not in LOOPBACK and token is None:
+        token = secrets.token_urlsafe(18)
+    archive = _archive_of(target)
+    if archive is not None:
+        shown = f"http://{host}:{port}/" + (f"?token={token}" if token else "")
+        print(f"traffic3d serve: the cameras of {archive} at {shown}", flush=True)
+        uvicorn.run(make_archive_app(archive, token), host=host, port=port, log_level="warning")
+        return
     if (target / MANIFEST).is_file():
         run_dir = target
     elif target.is_file():
         run_dir, _ = start_run_in_thread(target, force)
     else:
-        raise ConfigError(f"serve {target}: neither a run directory nor a run config")
-    if host not in LOOPBACK and token is None:
-        token = secrets.token_urlsafe(18)
+        raise ConfigError(
+            f"serve {target}: neither a run directory, an archive, a fleet file nor a run config"
+        )
     view = RunView(run_dir)
     watcher = None
     if alerts is not None:
