@@ -43,6 +43,7 @@ def test_the_page_and_its_data(run_dir):
     events = client.get("/api/events").json()
     lines = [json.loads(x) for x in (run_dir / "events.jsonl").read_text().splitlines()]
     assert events == lines and events
+    assert RunView(run_dir).positions(events[0])  # where an alert's zone looks
     assert client.get("/api/events", params={"type": "no_such_type"}).json() == []
 
 
@@ -157,3 +158,27 @@ def test_an_archive_is_one_page_of_tiles_a_camera_each(run_dir, tmp_path):
     assert 'q("api/run")' in client.get("/runs/0/", params={"token": "t"}).text  # relative: works mounted
     shutil.copytree(run_dir, tmp_path / "archive" / "east" / "2026-12-15" / "run")  # a camera joins later
     assert client.get("/", params={"token": "t"}).text.count('class="tile"') == 3
+
+
+@pytest.mark.parametrize(
+    "rule, expected",
+    [
+        ({}, True),
+        ({"event_types": ["vehicle_stops"]}, False),
+        ({"min_score": 0.95}, False),
+        ({"hours": [7, 19]}, True),
+        ({"hours": [19, 7]}, False),  # overnight only
+        ({"zone_m": [[0, 0], [10, 0], [10, 10], [0, 10]]}, True),
+        ({"zone_m": [[50, 50], [60, 50], [60, 60]]}, False),
+    ],
+)
+def test_alert_rules_by_type_score_hours_and_zone(rule, expected):
+    from datetime import datetime
+
+    from traffic3d.core.serve.alerts import Rule, matches
+
+    event = {"event_type": "vehicle_collision", "score": 0.9, "track_ids": [1]}
+    noon = datetime(2026, 12, 15, 12, 0)
+    assert (
+        matches(Rule(name="r", webhook="http://127.0.0.1:1/x", **rule), event, noon, [(5.0, 5.0)]) is expected
+    )

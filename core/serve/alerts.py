@@ -5,6 +5,7 @@
         event_types: [vehicle_collision]
         min_score: 0.5
         hours: [7, 19]                  # local hours of the event's time, [from, to)
+        zone_m: [[0, 0], [20, 0], [20, 15], [0, 15]]   # road metres: one of its vehicles inside
         webhook: http://127.0.0.1:9000/hook
 
 Each matching event is POSTed as its JSON (with `rule` and `event_time`) once; the page lists
@@ -20,6 +21,8 @@ import urllib.request
 from datetime import datetime, timedelta
 from pathlib import Path
 
+import cv2
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -35,6 +38,9 @@ class Rule(BaseModel):
     event_types: list[str] = Field(default_factory=list, description="empty: every type")
     min_score: float = Field(0.0, ge=0, le=1)
     hours: tuple[int, int] | None = Field(None, description="[from, to) local hours; None: all day")
+    zone_m: list[tuple[float, float]] | None = Field(
+        None, min_length=3, description="a road polygon (metres): a vehicle of the event must be inside"
+    )
     webhook: str = Field(pattern=r"^https?://")
 
 
@@ -52,23 +58,31 @@ def read_alerts(path: Path) -> AlertsFile:
         raise ConfigError(f"alerts file {path}: {validation_line(exc)}") from None
 
 
-def matches(rule: Rule, event: dict, at: datetime) -> bool:
+def inside(polygon: list[tuple[float, float]], point: tuple[float, float]) -> bool:
+    return cv2.pointPolygonTest(np.array(polygon, np.float32), (float(point[0]), float(point[1])), False) >= 0
+
+
+def matches(rule: Rule, event: dict, at: datetime, positions: list[tuple[float, float]] = ()) -> bool:
     if rule.event_types and event["event_type"] not in rule.event_types:
         return False
     if event["score"] < rule.min_score:
         return False
     if rule.hours is not None:
         start, end = rule.hours
-        inside = start <= at.hour < end if start <= end else (at.hour >= start or at.hour < end)
-        if not inside:
+        inside_hours = start <= at.hour < end if start <= end else (at.hour >= start or at.hour < end)
+        if not inside_hours:
             return False
-    return True
+    return rule.zone_m is None or any(inside(rule.zone_m, p) for p in positions)
 
 
 class AlertWatcher:
     """Follows a run's events.jsonl in a thread and sends the alerts its rules ask for."""
 
-    def __init__(self, run_dir: Path, alerts: AlertsFile, started_at: datetime, poll_s: float = 0.1):
+    def __init__(
+        self, run_dir: Path, alerts: AlertsFile, started_at: datetime, poll_s: float = 0.1, positions=None
+    ):
+        """`positions(event)` gives the road points of the event's vehicles (for zones)."""
+        self.positions = positions or (lambda event: [])
         self.path = Path(run_dir) / "events.jsonl"
         self.rules = alerts.rules
         self.started_at = started_at.astimezone()
@@ -102,8 +116,9 @@ class AlertWatcher:
 
     def _consider(self, event: dict) -> None:
         at = self.started_at + timedelta(seconds=event.get("start_s") or 0.0)
+        points = self.positions(event) if any(r.zone_m for r in self.rules) else []
         for rule in self.rules:
-            if matches(rule, event, at):
+            if matches(rule, event, at, points):
                 self.sent.append({"rule": rule.name, "event": event, "status": self._post(rule, event, at)})
 
     @staticmethod

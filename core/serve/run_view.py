@@ -110,6 +110,17 @@ class RunView:
         ]
         return {"frame": frame, "vehicles": now, "trails": {str(k): v for k, v in trails.items()}}
 
+    def positions(self, event: dict) -> list[tuple[float, float]]:
+        """Where the event's vehicles were on the road, over its frames."""
+        self.refresh()
+        ids = set(event["track_ids"])
+        return [
+            (s.x_m, s.y_m)
+            for f in range(event["start_frame"], event["end_frame"] + 1)
+            for s in self.ground.get(f, [])
+            if s.valid and s.track_id in ids
+        ]
+
     def events(self) -> list[dict]:
         path = self.run_dir / "events.jsonl"
         if not path.is_file():

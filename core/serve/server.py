@@ -98,9 +98,8 @@ def serve(
     view = RunView(run_dir)
     watcher = None
     if alerts is not None:
-        watcher = AlertWatcher(
-            run_dir, read_alerts(alerts), datetime.fromisoformat(view.manifest.started_at)
-        ).start()
+        started = datetime.fromisoformat(view.manifest.started_at)
+        watcher = AlertWatcher(run_dir, read_alerts(alerts), started, positions=view.positions).start()
     shown = f"http://{host}:{port}/" + (f"?token={token}" if token else "")
     print(f"traffic3d serve: {run_dir} at {shown}", flush=True)
     try:
