@@ -27,6 +27,7 @@ RELOAD_S = 0.5
 TRAIL_S = 4.0
 JPEG_QUALITY = 80
 SKIP_AHEAD_FRAMES = 90  # frames decoded forward rather than seeking
+JPEG_CACHE = 64  # drawn frames kept
 
 
 class RunView:
@@ -44,6 +45,7 @@ class RunView:
             self.camera = None  # no 3D boxes, the rest is drawn
         self._capture = None
         self._position = 0
+        self._jpegs: dict[tuple, bytes] = {}
 
     # -- records ------------------------------------------------------------------------------
 
@@ -141,11 +143,25 @@ class RunView:
         return path if path is not None and path.is_file() else None
 
     def frame_jpeg(self, frame: int) -> bytes:
-        """The frame with its boxes, ids, speeds, 3D boxes and the events under way."""
+        """The frame with its boxes, ids, speeds, 3D boxes and the events under way (kept for
+        the frames asked for last, until the run's records or events change)."""
         self.refresh()
+        events = self.events()
+        key = (frame, self._loaded_through, len(events))
+        with self._lock:
+            if key in self._jpegs:
+                return self._jpegs[key]
+        data = self._draw(frame, events)
+        with self._lock:
+            self._jpegs[key] = data
+            while len(self._jpegs) > JPEG_CACHE:
+                self._jpegs.pop(next(iter(self._jpegs)))
+        return data
+
+    def _draw(self, frame: int, events: list[dict]) -> bytes:
         image = self._read(frame)
         states = self.ground.get(frame, [])
-        active = [_Event(e) for e in self.events() if e["start_frame"] <= frame <= e["end_frame"]]
+        active = [_Event(e) for e in events if e["start_frame"] <= frame <= e["end_frame"]]
         crashing = {t for e in active if e.event_type == "vehicle_collision" for t in e.track_ids}
         camera = self.camera if self.camera is not None else _NoCamera()
         draw_overlays(image, camera, self.tracks.get(frame, []), states, active, crashing)
