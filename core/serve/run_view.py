@@ -37,8 +37,9 @@ class RunView:
         self._loaded_through: int | None = -2
         self._checked_s = 0.0
         self.manifest: Manifest = read_manifest(self.run_dir)
-        self.tracks: dict[int, list[Track]] = {}
-        self.ground: dict[int, list[GroundState]] = {}
+        self.tracks: dict[int, list[Track]] = defaultdict(list)
+        self.ground: dict[int, list[GroundState]] = defaultdict(list)
+        self._rows: dict[str, int] = {}
         try:
             self.camera = run_camera(self.manifest)
         except (Traffic3dError, OSError, KeyError, TypeError):
@@ -63,10 +64,18 @@ class RunView:
             if manifest.committed_frame == self._loaded_through and manifest.status == self.manifest.status:
                 return
             self.manifest = manifest
-            self.tracks = _by_frame(from_table(Track, read_log(self.run_dir, TRACKER.log, Track, manifest)))
-            self.ground = _by_frame(
-                from_table(GroundState, read_log(self.run_dir, PROJECTOR.log, GroundState, manifest))
-            )
+            for log, model, into in (
+                (TRACKER.log, Track, self.tracks),
+                (PROJECTOR.log, GroundState, self.ground),
+            ):
+                table = read_log(self.run_dir, log, model, manifest)
+                done = self._rows.get(log, 0)
+                if table.num_rows < done:  # rewritten (a rerun into the folder): start again
+                    into.clear()
+                    done = 0
+                for record in from_table(model, table.slice(done)):  # only the new rows become records
+                    into[record.frame].append(record)
+                self._rows[log] = table.num_rows
             self._loaded_through = manifest.committed_frame
 
     @property
@@ -201,10 +210,3 @@ class _NoCamera:
 
     def project(self, points):
         return np.zeros((len(points), 2)), np.zeros(len(points), bool)
-
-
-def _by_frame(records) -> dict[int, list]:
-    out: dict[int, list] = defaultdict(list)
-    for r in records:
-        out[r.frame].append(r)
-    return out
