@@ -182,3 +182,50 @@ def test_alert_rules_by_type_score_hours_and_zone(rule, expected):
     assert (
         matches(Rule(name="r", webhook="http://127.0.0.1:1/x", **rule), event, noon, [(5.0, 5.0)]) is expected
     )
+
+
+def test_the_page_in_headless_chromium_shows_the_video_the_map_and_the_events(run_dir, tmp_path):
+    """Debian's chromium, driven by Playwright (no browser download); screenshots of the run's
+    page and of an archive's tiles are kept in the test's folder."""
+    import shutil
+
+    from playwright.sync_api import sync_playwright
+
+    from traffic3d.core.serve.archive_app import make_archive_app
+
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert browser, "Chromium is missing: apt-get install chromium (.ci/run does)"
+    for camera in ("north", "south"):
+        shutil.copytree(run_dir, tmp_path / "archive" / camera / "day" / "run")
+    port = _free_port()
+    server = uvicorn.Server(
+        uvicorn.Config(make_archive_app(tmp_path / "archive"), host="127.0.0.1", port=port, log_level="error")
+    )
+    threading.Thread(target=server.run, daemon=True).start()
+    expected = len((run_dir / "events.jsonl").read_text().splitlines())
+    try:
+        while not server.started:
+            time.sleep(0.02)
+        with sync_playwright() as p:
+            chromium = p.chromium.launch(executable_path=browser, args=["--no-sandbox"])
+            page = chromium.new_page(viewport={"width": 1200, "height": 800})
+            page.goto(f"http://127.0.0.1:{port}/runs/0/")
+            page.wait_for_function(
+                f"document.querySelectorAll('#feed li').length >= {expected}", timeout=30_000
+            )
+            page.wait_for_function("document.getElementById('video').naturalWidth > 0", timeout=30_000)
+            page.wait_for_function("document.getElementById('frame').textContent !== '0'", timeout=30_000)
+            page.screenshot(path=str(tmp_path / "run-page.png"))
+            assert page.locator("#timeline .mark").count() == expected
+            page.goto(f"http://127.0.0.1:{port}/")
+            page.wait_for_function(
+                "[...document.querySelectorAll('.tile img')].every((i) => i.naturalWidth > 0)"
+            )
+            page.screenshot(path=str(tmp_path / "tiles.png"))
+            assert page.locator(".tile").count() == 2
+            chromium.close()
+    finally:
+        server.should_exit = True
+    assert (tmp_path / "run-page.png").stat().st_size > 10_000 and (
+        tmp_path / "tiles.png"
+    ).stat().st_size > 5_000
