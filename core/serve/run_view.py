@@ -172,8 +172,7 @@ class RunView:
         states = self.ground.get(frame, [])
         active = [_Event(e) for e in events if e["start_frame"] <= frame <= e["end_frame"]]
         crashing = {t for e in active if e.event_type == "vehicle_collision" for t in e.track_ids}
-        camera = self.camera if self.camera is not None else _NoCamera()
-        draw_overlays(image, camera, self.tracks.get(frame, []), states, active, crashing)
+        draw_overlays(image, self.camera, self.tracks.get(frame, []), states, active, crashing)
         ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
         return data.tobytes() if ok else b""
 

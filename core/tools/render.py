@@ -164,7 +164,9 @@ def render_run(
     return written
 
 
-def draw_overlays(image, camera: Camera, tracks, states, active, crashing) -> None:
+def draw_overlays(image, camera: Camera | None, tracks, states, active, crashing) -> None:
+    """Boxes, ids, km/h, 3D boxes (when there is a camera to draw them with) and the events
+    under way, drawn into `image`."""
     by_id = {s.track_id: s for s in states}
     for t in tracks:
         if t.state is TrackState.TENTATIVE:
@@ -179,7 +181,7 @@ def draw_overlays(image, camera: Camera, tracks, states, active, crashing) -> No
         cv2.putText(
             image, label, (x1, max(12, y1 - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv2.LINE_AA
         )
-        if s is not None and s.footprint_m is not None:
+        if camera is not None and s is not None and s.footprint_m is not None:
             foot = np.array(s.footprint_m)
             corners = np.vstack(
                 [np.column_stack([foot, np.zeros(4)]), np.column_stack([foot, np.full(4, NOMINAL_HEIGHT_M)])]
