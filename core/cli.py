@@ -75,7 +75,12 @@ def _parser() -> argparse.ArgumentParser:
         "calibrate", help="a camera from hand-labelled lines, or from a run's traffic (--auto RUN_DIR)"
     )
     p.add_argument("lines", type=Path, nargs="?", help="the labelled lines (YAML)")
-    p.add_argument("--auto", type=Path, metavar="RUN_DIR", help="calibrate from this run's tracks instead")
+    p.add_argument(
+        "--auto",
+        type=Path,
+        metavar="RUN_DIR|VIDEO",
+        help="calibrate from a run's tracks (or a video's, tracked first)",
+    )
     p.add_argument("--minutes", type=float, default=5.0, help="--auto: minutes of the run's traffic to use")
     p.add_argument("--level", action="store_true", help="--auto: the camera has no roll (horizon level)")
     p.add_argument(

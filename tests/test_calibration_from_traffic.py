@@ -184,3 +184,27 @@ def test_the_calibration_bench_finds_the_synthetic_world_camera_exactly_without_
         exact["tilt_error_deg"] < 0.05 and exact["roll_error_deg"] < 0.05 and exact["height_rel_error"] < 0.03
     )
     assert result["2px"]["focal_rel_error"] > exact["focal_rel_error"]  # noise costs, and is measured
+
+
+def test_calibrate_auto_tracks_a_video_first_and_says_why_it_is_not_enough(shared, tmp_path):
+    from .test_cli import cli
+
+    video = shared / "data" / "videos" / "cdnet2014_highway.avi"
+    code, _, err = cli("calibrate", "--auto", video, "--minutes", 0.2, "-o", tmp_path / "cam.yaml")
+    assert code == 2 and err.count("\n") == 1 and "trajectories are straight and long enough" in err
+    assert not (tmp_path / "cam.yaml").exists()
+
+
+def test_a_video_source_reads_only_the_seconds_asked_for(shared):
+    from traffic3d.core.sources.video import VideoFileSource, VideoSourceConfig
+
+    config = VideoSourceConfig(
+        kind="video", path=shared / "data" / "videos" / "cdnet2014_highway.avi", seconds=2.0
+    )
+    source = VideoFileSource(config)
+    try:
+        frames = [meta.frame for meta, _ in source.frames()]
+    finally:
+        source.close()
+    assert frames == list(range(len(frames))) and len(frames) == round(2.0 * source.info.fps)
+    assert source.frames_total == len(frames) and not source.gaps

@@ -40,6 +40,9 @@ class VideoSourceConfig(BaseModel):
         description="the clip's real frame rate, where the file's tag is known to be wrong (a recorder "
         "that keeps every other frame): frames are still counted by the file's times, and timed by this",
     )
+    seconds: float | None = Field(
+        None, gt=0, description="read only the first this many seconds of the video"
+    )
 
 
 def frame_index_from_time(timestamp_s: float, fps: float, previous: int | None) -> int:
@@ -70,6 +73,10 @@ class VideoFileSource(Source):
         self.info = StreamInfo(self.description, float(config.fps or fps), width, height)
         count = int(self._capture.get(cv2.CAP_PROP_FRAME_COUNT))
         self.frames_total = count if count > 0 else None
+        # the frame at `seconds` is the first not read (rounded: a tag of 60.0002 fps is 60)
+        self.stop_frame = None if config.seconds is None else round(config.seconds * self.info.fps)
+        if self.stop_frame is not None and self.frames_total is not None:
+            self.frames_total = min(self.frames_total, self.stop_frame)
 
     def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         previous: int | None = None
@@ -90,6 +97,8 @@ class VideoFileSource(Source):
             index = frame_index_from_time(timestamp_s - first_time_s, tagged, previous)
             if previous is not None and index > previous + 1:
                 self.record_gap({"after_frame": previous, "frames_missing": index - previous - 1})
+            if self.stop_frame is not None and index >= self.stop_frame:
+                return  # as far as asked: not a cut file
             previous = index
             height, width = image.shape[:2]
             meta = FrameMeta(

@@ -8,10 +8,12 @@ direction whatever its height), each known distance's residual and the checks.
 A file with `road_points` (image points with known road coordinates) is the four-point mode
 (`core/calibration/road_points.py`): it writes a homography file, or a camera.
 
-`traffic3d calibrate --auto RUN_DIR -o CAMERA.yaml` calibrates from the run's tracks instead
-(`core/calibration/from_traffic.py`), with the edges of a frame when there is one.
+`traffic3d calibrate --auto RUN_DIR|VIDEO -o CAMERA.yaml` calibrates from the run's tracks
+instead (`core/calibration/from_traffic.py`), with the edges of a frame when there is one; a
+video is first tracked over its first `--minutes`.
 """
 
+import tempfile
 from pathlib import Path
 
 import cv2
@@ -28,6 +30,8 @@ from traffic3d.core.errors import ConfigError, SourceError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.formats.homography_yaml import HomographyFile, Obtained, write_homography_file
 from traffic3d.core.geometry.camera import Camera
+from traffic3d.core.runtime.config import validate_config
+from traffic3d.core.runtime.runner import run
 
 
 def read_frame(path: Path, index: int) -> np.ndarray:
@@ -88,6 +92,22 @@ def _write_image(path: Path, image: np.ndarray) -> None:
         raise ConfigError(f"--show: {path} cannot be written (folder missing, or not .png/.jpg?)")
 
 
+def _track_video(video: Path, minutes: float, run_dir: Path) -> Path:
+    """A short run of a video's first minutes, for its tracks: bgsub, the IoU tracker, and a
+    projector that waits for a camera it is never given (`camera: auto` that never calibrates)."""
+    if not video.is_file():
+        raise ConfigError(f"calibrate --auto {video}: neither a run directory nor a video file")
+    config = {
+        "source": {"kind": "video", "path": str(video.resolve()), "seconds": minutes * 60},
+        "detector": {"plugin": "bgsub"},
+        "tracker": {"plugin": "iou"},
+        "projector": {"plugin": "ground", "ground": {"camera": "auto", "auto_minutes": 1e9}},
+        "output": {"dir": str(run_dir)},
+    }
+    run(validate_config(config, f"calibrate --auto {video}", Path.cwd()), run_dir, quiet=True)
+    return run_dir
+
+
 def run_calibrate_auto(
     run_dir: Path,
     out: Path,
@@ -101,7 +121,14 @@ def run_calibrate_auto(
     show_range_m: float = 60.0,
 ) -> dict:
     """`calibrate --auto RUN_DIR`: a camera from the run's tracks (and a frame's edges: the
-    given one, else the run video's first)."""
+    given one, else the run video's first). Given a video instead, its first `minutes` are run
+    through bgsub and the IoU tracker first, in a temporary run."""
+    if not run_dir.is_dir():
+        with tempfile.TemporaryDirectory(prefix="traffic3d-calibrate-") as folder:
+            tracks = _track_video(run_dir, minutes, Path(folder) / "run")
+            return run_calibrate_auto(
+                tracks, out, frame, frame_index, show, minutes, level, known, lane_width_m, show_range_m
+            )
     trajectories, width, height, seconds = run_trajectories(run_dir, minutes)
     image = read_frame(frame, frame_index) if frame is not None else run_first_frame(run_dir)
     distances = [parse_known(k) for k in known]
