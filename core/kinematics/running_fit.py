@@ -14,9 +14,7 @@ class RunningFit:
 
     __slots__ = ("_origin", "_sums", "end", "first", "t", "values", "weights")
 
-    def __init__(self, channels: int = 2):
-        if channels != 2:
-            raise ValueError("RunningFit holds two channels")
+    def __init__(self):
         self.first = 0  # absolute index of t[0]
         self.end = 0  # absolute index one past the last sample
         self._origin: float | None = None

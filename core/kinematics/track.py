@@ -81,8 +81,8 @@ class TrackKinematics:
 
     def __init__(self, params: KinematicsParams):
         self.p = params
-        self._positions = RunningFit(2)
-        self._polar = RunningFit(2)  # speed (weight 0 without a velocity), heading (weight 0 when undefined)
+        self._positions = RunningFit()
+        self._polar = RunningFit()  # speed (weight 0 without a velocity), heading (weight 0 when undefined)
         self._base = 0  # absolute index of the first entry of the lists below
         self._frames: list[int] = []
         self._half: list[int] = []
