@@ -3,6 +3,8 @@
 import cv2
 import numpy as np
 
+from traffic3d.core.tracking.boxes import iou_matrix
+
 STRIDES = (8, 16, 32)
 COCO_VEHICLES = {2: "car", 5: "bus", 7: "truck"}
 
@@ -56,16 +58,9 @@ def nms(boxes: np.ndarray, scores: np.ndarray, iou_max: float) -> np.ndarray:
     """Indices kept by greedy non-maximum suppression, highest score first (all classes together)."""
     order = np.argsort(-scores)
     keep = []
-    areas = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
     while len(order):
         i = order[0]
         keep.append(i)
         rest = order[1:]
-        x1 = np.maximum(boxes[i, 0], boxes[rest, 0])
-        y1 = np.maximum(boxes[i, 1], boxes[rest, 1])
-        x2 = np.minimum(boxes[i, 2], boxes[rest, 2])
-        y2 = np.minimum(boxes[i, 3], boxes[rest, 3])
-        inter = np.clip(x2 - x1, 0, None) * np.clip(y2 - y1, 0, None)
-        iou = inter / np.maximum(areas[i] + areas[rest] - inter, 1e-12)
-        order = rest[iou <= iou_max]
+        order = rest[iou_matrix(boxes[i : i + 1], boxes[rest])[0] <= iou_max]
     return np.array(keep, dtype=np.int64)
