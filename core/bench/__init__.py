@@ -6,6 +6,8 @@ Every benchmark is one module here with `HELP`, `add_arguments(parser)` and `mai
 `configs/`, wherever the command is run from.
 """
 
+import argparse
+import json
 import os
 from pathlib import Path
 
@@ -40,3 +42,31 @@ def shared_default() -> Path:
 def configs_default() -> Path:
     """The checkout's `configs/` folder."""
     return CHECKOUT / "configs"
+
+
+def add_shared(parser: argparse.ArgumentParser, what: str = "the shared data folder") -> None:
+    parser.add_argument("--shared", type=Path, default=shared_default(), help=what)
+
+
+def add_configs(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--configs", type=Path, default=configs_default(), help="the repository's configs folder"
+    )
+
+
+def add_dataset(parser: argparse.ArgumentParser, flag: str, folder: str) -> None:
+    """`--<flag>`: a folder laid out like shared/data/<folder> (default: that one)."""
+    parser.add_argument(
+        f"--{flag}",
+        type=Path,
+        default=shared_default() / "data" / folder,
+        help=f"a folder laid out like shared/data/{folder}",
+    )
+
+
+def write_result(out: Path, name: str, result: dict) -> dict:
+    """A benchmark's figures: written to OUT/<name>.json and printed."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps(result, indent=2))
+    print(json.dumps(result, indent=2))
+    return result

@@ -8,7 +8,6 @@ Writes `OUT/archive.json`.
 """
 
 import argparse
-import json
 import statistics
 import time
 from datetime import UTC, datetime, timedelta
@@ -18,6 +17,7 @@ import numpy as np
 import pyarrow as pa
 
 from traffic3d.core.archive.query import connect
+from traffic3d.core.bench import write_result
 from traffic3d.core.runtime.eventlog import LogWriter, finish_log
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, SourceEntry, write_manifest
 from traffic3d.core.runtime.stages import EVENTS, FRAME_RECORD, FRAMES_LOG, PROJECTOR, TRACKER
@@ -206,9 +206,7 @@ def bench_archive(
         "open_seconds_median": round(statistics.median(opened), 4),
         "queries": timings,
     }
-    (out / "archive.json").write_text(json.dumps(result, indent=2))
-    print(json.dumps(result, indent=2))
-    return result
+    return write_result(out, "archive", result)
 
 
 HELP = "SQL over a synthetic archive of many cameras: open and query times, size"

@@ -15,15 +15,14 @@ Refusals are reported with their reason. Writes `OUT/calibration.json`.
 """
 
 import argparse
-import json
 import time
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-from traffic3d.core.bench import configs_default, shared_default
-from traffic3d.core.bench.clips import CLIPS
+from traffic3d.core.bench import add_configs, add_shared, write_result
+from traffic3d.core.bench.clips import CLIPS, run_clip
 from traffic3d.core.calibration.from_traffic import Trajectory, calibrate_from_traffic
 from traffic3d.core.calibration.known_distances import Distance
 from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
@@ -32,8 +31,6 @@ from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.formats.kpf import read_geom, read_types
 from traffic3d.core.formats.krtd import read_krtd
 from traffic3d.core.geometry.camera import Camera
-from traffic3d.core.runtime.config import load_config
-from traffic3d.core.runtime.runner import run
 from traffic3d.core.synth.lane_traffic import lane_traffic
 from traffic3d.core.synth.world import world_camera
 
@@ -154,14 +151,7 @@ def real_clips(configs: Path, shared: Path, out: Path) -> dict:
     result = {}
     for clip in CLIPS:
         run_dir = out / "runs" / clip.name
-        loaded = load_config(
-            configs / clip.config,
-            [
-                f"source.path={(shared / 'data' / 'videos' / clip.video).resolve()}",
-                f"output.dir={run_dir.resolve()}",
-            ],
-        )
-        run(loaded, run_dir, force=True, quiet=True)
+        run_clip(clip, configs, shared, run_dir)
         hand, _ = read_camera_yaml(configs / clip.lines.replace("-lines.yaml", ".yaml"))
         trajectories, w, h, seconds = run_trajectories(run_dir, 60.0)
         frame = run_first_frame(run_dir)
@@ -177,10 +167,7 @@ def bench_calibration(out: Path, shared: Path, configs: Path) -> dict:
         "meva": meva(shared / "data" / "meva"),
         "real_clips": real_clips(configs, shared, out),
     }
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "calibration.json").write_text(json.dumps(result, indent=2))
-    print(json.dumps(result, indent=2))
-    return result
+    return write_result(out, "calibration", result)
 
 
 HELP = "calibration from traffic against synthetic, MEVA and hand cameras"
@@ -188,10 +175,8 @@ HELP = "calibration from traffic against synthetic, MEVA and hand cameras"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True)
-    parser.add_argument("--shared", type=Path, default=shared_default(), help="the shared data folder")
-    parser.add_argument(
-        "--configs", type=Path, default=configs_default(), help="the repository's configs folder"
-    )
+    add_shared(parser)
+    add_configs(parser)
 
 
 def main(args: argparse.Namespace) -> int:

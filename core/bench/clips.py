@@ -21,9 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from traffic3d.core.actev.names import COLLISION, TURNS_LEFT, TURNS_RIGHT, U_TURN
-from traffic3d.core.bench import configs_default, shared_default
+from traffic3d.core.bench import add_configs, add_shared
 from traffic3d.core.runtime.config import load_config, read_yaml
 from traffic3d.core.runtime.eventlog import read_records, read_table
+from traffic3d.core.runtime.manifest import Manifest
 from traffic3d.core.runtime.runner import run
 from traffic3d.schemas import Event, GroundState, Track, TrackState
 
@@ -45,20 +46,25 @@ CLIPS = (
 FALSE_ON_A_STRAIGHT_ROAD = (TURNS_LEFT, TURNS_RIGHT, U_TURN, COLLISION)
 
 
+def run_clip(clip: Clip, configs: Path, shared: Path, run_dir: Path) -> tuple[Manifest, float]:
+    """A clip through its shipped config, as a user runs it; its manifest and wall seconds."""
+    loaded = load_config(
+        configs / clip.config,
+        [
+            f"source.path={(shared / 'data' / 'videos' / clip.video).resolve()}",
+            f"output.dir={run_dir.resolve()}",
+        ],
+    )
+    start = time.perf_counter()
+    manifest = run(loaded, run_dir, force=True, quiet=True)
+    return manifest, time.perf_counter() - start
+
+
 def bench_clips(configs: Path, shared: Path, out: Path) -> dict:
     result = {"clips": {}}
     for clip in CLIPS:
         run_dir = out / "runs" / clip.name
-        loaded = load_config(
-            configs / clip.config,
-            [
-                f"source.path={(shared / 'data' / 'videos' / clip.video).resolve()}",
-                f"output.dir={run_dir.resolve()}",
-            ],
-        )
-        start = time.perf_counter()
-        manifest = run(loaded, run_dir, force=True, quiet=True)
-        seconds = time.perf_counter() - start
+        manifest, seconds = run_clip(clip, configs, shared, run_dir)
         fps = manifest.source.fps
         minutes = manifest.frames / fps / 60
         events = Counter(e.event_type for e in read_records(run_dir / "events.arrow", Event))
@@ -128,10 +134,8 @@ HELP = "the real straight-road clips end to end: false alarms and speeds"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True)
-    parser.add_argument("--shared", type=Path, default=shared_default())
-    parser.add_argument(
-        "--configs", type=Path, default=configs_default(), help="the folder of the shipped configs"
-    )
+    add_shared(parser)
+    add_configs(parser)
 
 
 def main(args: argparse.Namespace) -> int:

@@ -17,7 +17,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from traffic3d.core.bench import shared_default
+from traffic3d.core.bench import add_shared
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.tracking.boxes import iou_matrix
 from traffic3d.schemas import FrameMeta
@@ -148,7 +148,7 @@ HELP = "bgsub and yolox on the CDnet highway clip against its masks"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True)
-    parser.add_argument("--shared", type=Path, default=shared_default(), help="the shared data folder")
+    add_shared(parser)
     parser.add_argument("--model", type=Path, help="YOLOX ONNX file (default: shared/models/yolox_nano)")
 
 

@@ -11,17 +11,14 @@ Writes `OUT/fleet.json`; every figure is from the runs' own manifests.
 """
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import yaml
 
-from traffic3d.core.bench import configs_default, shared_default
-from traffic3d.core.bench.clips import CLIPS
+from traffic3d.core.bench import add_configs, add_shared, write_result
+from traffic3d.core.bench.clips import CLIPS, run_clip
 from traffic3d.core.fleet.runner import run_fleet
-from traffic3d.core.runtime.config import load_config
-from traffic3d.core.runtime.runner import run
 
 
 def _fleet_file(out: Path, name: str, base: Path, cameras: list[dict], cpus: int, per_camera: float) -> Path:
@@ -48,10 +45,7 @@ def bench_fleet(out: Path, shared: Path, configs: Path) -> dict:
     video = (shared / "data" / "videos" / clip.video).resolve()
     base = configs / clip.config
     source = [f"source.path={video}"]
-    local_dir = out / "local"
-    manifest = run(
-        load_config(base, [*source, f"output.dir={local_dir.resolve()}"]), local_dir, force=True, quiet=True
-    )
+    manifest, _ = run_clip(clip, configs, shared, out / "local")
     local_fps = manifest.frames / manifest.seconds
     one, one_wall = _timed_fleet(_fleet_file(out, "one", base, [{"name": "cdnet", "set": source}], 2, 1.0))
     camera = one["cameras"]["cdnet"]
@@ -83,9 +77,7 @@ def bench_fleet(out: Path, shared: Path, configs: Path) -> dict:
         "latency_p95_s_worst_camera": p95[-1] if p95 else None,
         "completed": sum(c["status"] == "completed" for c in fleet["cameras"].values()),
     }
-    (out / "fleet.json").write_text(json.dumps(result, indent=2))
-    print(json.dumps(result, indent=2))
-    return result
+    return write_result(out, "fleet", result)
 
 
 HELP = "Ray's cost and gain: one camera against run, 2 CPUs against 1, 16 cameras"
@@ -93,10 +85,8 @@ HELP = "Ray's cost and gain: one camera against run, 2 CPUs against 1, 16 camera
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True)
-    parser.add_argument("--shared", type=Path, default=shared_default(), help="the shared data folder")
-    parser.add_argument(
-        "--configs", type=Path, default=configs_default(), help="the repository's configs folder"
-    )
+    add_shared(parser)
+    add_configs(parser)
 
 
 def main(args: argparse.Namespace) -> int:

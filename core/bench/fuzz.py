@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from traffic3d.core.actev.files import read_activity_index, read_file_index, read_instances
-from traffic3d.core.bench import shared_default
+from traffic3d.core.bench import add_shared
 from traffic3d.core.brnocompspeed.assisted import lines_from_ground_truth
 from traffic3d.core.brnocompspeed.files import read_ground_truth as read_ground_truth_brno
 from traffic3d.core.brnocompspeed.files import read_system
@@ -382,9 +382,7 @@ HELP = "every input parser on thousands of damaged files: zero tracebacks"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--shared", type=Path, default=shared_default(), help="the shared data folder (the seeds)"
-    )
+    add_shared(parser, "the shared data folder (the seeds)")
     parser.add_argument("-o", "--output", type=Path, help="keep the cases and fuzz.json here")
     parser.add_argument("--cases", type=int, default=1000, help="damaged files per parser")
     parser.add_argument("--seed", type=int, default=0)

@@ -23,7 +23,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.signal import savgol_filter
 
 from traffic3d.core.actev.names import MOTION_ACTIVITIES
-from traffic3d.core.bench import configs_default, shared_default
+from traffic3d.core.bench import add_dataset, configs_default
 from traffic3d.core.bench.meva import FPS, discover
 from traffic3d.core.formats.camera_yaml import load_camera, write_camera_yaml
 from traffic3d.core.formats.kpf import read_activities, read_geom, read_types
@@ -322,12 +322,7 @@ HELP = "MEVA cameras, cross-camera agreement, synthetic geometry"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--meva",
-        type=Path,
-        default=shared_default() / "data" / "meva",
-        help="a folder laid out like shared/data/meva",
-    )
+    add_dataset(parser, "meva", "meva")
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument(
         "--config", type=Path, default=configs_default() / "meva.yaml", help="per-camera settings"

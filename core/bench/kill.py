@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from traffic3d.core.bench import shared_default
+from traffic3d.core.bench import add_shared
 from traffic3d.core.runtime.eventlog import read_table
 from traffic3d.core.runtime.process_tree import alive, descendants, shared_memory_segments
 from traffic3d.core.runtime.run_logs import LATENCY_LOG, LATENCY_RECORD
@@ -216,9 +216,7 @@ HELP = "SIGKILL runs at random points, resume: identical logs, nothing left"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--shared", type=Path, default=shared_default(), help="the shared data folder (the clips)"
-    )
+    add_shared(parser, "the shared data folder (the clips)")
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument("--kills", type=int, default=6, help="kills per detector and worker count")
     parser.add_argument("--seed", type=int, default=0)

@@ -33,7 +33,7 @@ from traffic3d.core.actev.names import TARGET_ACTIVITIES
 from traffic3d.core.actev.nist_frames import selected_all
 from traffic3d.core.actev.report import format_summary, summary, write_report
 from traffic3d.core.actev.scoring import score
-from traffic3d.core.bench import configs_default, shared_default
+from traffic3d.core.bench import add_dataset, configs_default
 from traffic3d.core.bench.one_core import on_one_core
 from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.formats.kpf import read_activities
@@ -280,12 +280,7 @@ HELP = "annotated MEVA tracks through the projector and event rules, scored"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--data",
-        type=Path,
-        default=shared_default() / "data" / "meva",
-        help="a folder laid out like shared/data/meva",
-    )
+    add_dataset(parser, "data", "meva")
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument(
         "--config", type=Path, default=configs_default() / "meva.yaml", help="the run template"

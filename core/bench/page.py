@@ -17,7 +17,6 @@ Writes `OUT/page.json`.
 
 import argparse
 import contextlib
-import json
 import multiprocessing
 import shutil
 import statistics
@@ -29,6 +28,7 @@ import httpx
 import uvicorn
 import yaml
 
+from traffic3d.core.bench import write_result
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
@@ -219,9 +219,7 @@ def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
         "server_cpu_share_of_the_chain": round(server_cpu_s / alone_cpu_s, 3),
         "server_cores_busy": round(server_cpu_s / (live.seconds + 1.0), 3),
     }
-    (out / "page.json").write_text(json.dumps(result, indent=2))
-    print(json.dumps(result, indent=2))
-    return result
+    return write_result(out, "page", result)
 
 
 HELP = "the operator's page in headless Chromium: events shown, event latency, the server's cost"

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from traffic3d.core.actev.names import STATIONARY
-from traffic3d.core.bench import configs_default, shared_default
+from traffic3d.core.bench import add_dataset, configs_default
 from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.formats.homography_yaml import write_homography_file
 from traffic3d.core.roadtrack.files import Sequence, discover, last_frame, read_cameras, read_ground_truth
@@ -163,12 +163,7 @@ HELP = "RoadTrack's stopped-vehicle benchmark on its detections, scored"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--data",
-        type=Path,
-        default=shared_default() / "data" / "roadtrack",
-        help="a folder laid out like shared/data/roadtrack",
-    )
+    add_dataset(parser, "data", "roadtrack")
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument(
         "--config", type=Path, default=configs_default() / "roadtrack.yaml", help="the run template"

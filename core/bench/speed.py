@@ -19,7 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from traffic3d.core.bench import shared_default
+from traffic3d.core.bench import add_shared
 from traffic3d.core.errors import Traffic3dError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml, write_camera_yaml
 from traffic3d.core.geometry.camera import Camera
@@ -177,7 +177,7 @@ HELP = "the whole chain at 1080p: bgsub and yolox, 1 and 2 workers"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True)
-    parser.add_argument("--shared", type=Path, default=shared_default())
+    add_shared(parser)
     parser.add_argument("--frames", type=int, default=300, help="frames of the real clip")
 
 

@@ -28,7 +28,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from traffic3d.core.bench import shared_default
+from traffic3d.core.bench import add_dataset
 from traffic3d.core.brnocompspeed.assisted import lines_from_ground_truth
 from traffic3d.core.brnocompspeed.files import (
     GroundTruth,
@@ -247,12 +247,7 @@ HELP = "BrnoCompSpeed: speeds against LiDAR with published, assisted and automat
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--brno",
-        type=Path,
-        default=shared_default() / "data" / "brnocompspeed",
-        help="a folder laid out like shared/data/brnocompspeed",
-    )
+    add_dataset(parser, "brno", "brnocompspeed")
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument(
         "--minutes", type=float, default=5.0, help="minutes of tracks the automatic calibration uses"

@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from traffic3d.core.errors import ConfigError, validation_line
 from traffic3d.core.formats.text_file import read_text
+from traffic3d.core.serve.jsonl_tail import JsonlTail
 
 POST_TIMEOUT_S = 5.0
 
@@ -100,18 +101,10 @@ class AlertWatcher:
         self._thread.join(timeout=2 * self.poll_s + POST_TIMEOUT_S)
 
     def _follow(self) -> None:
-        offset, pending = 0, b""
+        tail = JsonlTail(self.path)
         while not self._stop.is_set():
-            if self.path.is_file():
-                with open(self.path, "rb") as handle:
-                    handle.seek(offset)
-                    chunk = handle.read()
-                offset += len(chunk)
-                pending += chunk
-                *whole, pending = pending.split(b"\n")
-                for line in whole:
-                    if line.strip():
-                        self._consider(json.loads(line))
+            for event in tail.new_records():
+                self._consider(event)
             time.sleep(self.poll_s)
 
     def _consider(self, event: dict) -> None:

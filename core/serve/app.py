@@ -14,14 +14,15 @@ reached. With a token, every request must carry it (`?token=` or `Authorization:
 """
 
 import asyncio
-import hmac
 import json
 from pathlib import Path
 
 from fastapi import FastAPI, HTTPException, Query, Request
-from fastapi.responses import HTMLResponse, JSONResponse, Response, StreamingResponse
+from fastapi.responses import HTMLResponse, Response, StreamingResponse
 
+from traffic3d.core.serve.jsonl_tail import JsonlTail
 from traffic3d.core.serve.run_view import RunView
+from traffic3d.core.serve.token import require_token
 
 STATIC = Path(__file__).resolve().parent / "static"
 POLL_S = 0.05  # how often the event stream looks for new lines
@@ -31,15 +32,7 @@ KEEP_ALIVE_S = 2.0
 def make_app(view: RunView, token: str | None = None, alerts=None) -> FastAPI:
     app = FastAPI(title="traffic3d", docs_url=None, redoc_url=None, openapi_url=None)
 
-    @app.middleware("http")
-    async def _token(request: Request, call_next):
-        if token is not None:
-            given = request.query_params.get("token") or request.headers.get(
-                "authorization", ""
-            ).removeprefix("Bearer ")
-            if not hmac.compare_digest(given.encode(), token.encode()):
-                return JSONResponse({"error": "a token is needed (?token= or Authorization: Bearer)"}, 401)
-        return await call_next(request)
+    require_token(app, token)
 
     @app.get("/", response_class=HTMLResponse)
     def page() -> str:
@@ -72,19 +65,11 @@ def make_app(view: RunView, token: str | None = None, alerts=None) -> FastAPI:
     @app.get("/api/events/stream")
     async def stream(request: Request) -> StreamingResponse:
         async def lines():
-            path = view.run_dir / "events.jsonl"
-            offset, pending, idle = 0, b"", 0
+            tail = JsonlTail(view.run_dir / "events.jsonl")
+            idle = 0
             while not await request.is_disconnected():
-                if path.is_file():
-                    with open(path, "rb") as handle:
-                        handle.seek(offset)
-                        chunk = handle.read()
-                    offset += len(chunk)
-                    pending += chunk
-                    *whole, pending = pending.split(b"\n")
-                    for line in whole:
-                        if line.strip():
-                            yield f"data: {json.dumps(json.loads(line))}\n\n"
+                for event in tail.new_records():
+                    yield f"data: {json.dumps(event)}\n\n"
                 idle += 1
                 if idle * POLL_S >= KEEP_ALIVE_S:
                     idle = 0

@@ -3,16 +3,16 @@ an archive (a fleet's archive while the fleet writes it), each tile the camera's
 with its overlays and its event count, linking to that run's own page under `/runs/<k>/`.
 Runs that appear later (a fleet still starting) are picked up on the next look."""
 
-import hmac
 import html
 from pathlib import Path
 
-from fastapi import FastAPI, Request
-from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi import FastAPI
+from fastapi.responses import HTMLResponse
 
 from traffic3d.core.archive.catalog import find_runs
 from traffic3d.core.serve.app import make_app
 from traffic3d.core.serve.run_view import RunView
+from traffic3d.core.serve.token import require_token
 
 TILES = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>traffic3d: {count} cameras</title>
@@ -55,15 +55,7 @@ def make_archive_app(archive: Path, token: str | None = None) -> FastAPI:
 
     mount_new()
 
-    @app.middleware("http")
-    async def _token(request: Request, call_next):
-        if token is not None and not request.url.path.startswith("/runs/"):  # a run's app checks its own
-            given = request.query_params.get("token") or request.headers.get(
-                "authorization", ""
-            ).removeprefix("Bearer ")
-            if not hmac.compare_digest(given.encode(), token.encode()):
-                return JSONResponse({"error": "a token is needed (?token= or Authorization: Bearer)"}, 401)
-        return await call_next(request)
+    require_token(app, token, exempt=lambda path: path.startswith("/runs/"))  # a run's app checks its own
 
     @app.get("/", response_class=HTMLResponse)
     def tiles() -> str:
