@@ -16,6 +16,7 @@ BENCHES = {
     "geometry": "geometry",
     "detection": "detection",
     "tracking": "tracking",
+    "perception-noise": "perception_noise",
     "speed": "speed",
     "speed-accuracy": "speed_accuracy",
     "calibration": "calibration",

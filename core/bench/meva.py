@@ -6,6 +6,12 @@ the `ground` projector, the config's event plugins) in `OUT/runs/<clip>`, so
 `traffic3d rerun OUT/runs/<clip> --from events --set ...` works on it. Any folder laid out like
 the shared MEVA set works: one folder per clip with `geom.yml`, `types.yml`, `activities.yml`
 and `camera.krtd`, and a `clips.csv` with each clip's frame size.
+
+With `--perception degraded` the annotated boxes are given to the chain as a detector would
+report them (`kpf_detections`: misses in runs, suppression of overlapping boxes, edge jitter,
+false boxes; the model and its measured parameters are in `core/detection/degraded_boxes.py`)
+and tracked by `deepsort`, so the events are decided on tracks with the identity switches,
+fragments and noise of real perception; everything else, and the scoring, is unchanged.
 """
 
 import argparse
@@ -13,6 +19,7 @@ import csv
 import json
 import re
 import time
+import zlib
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -97,7 +104,9 @@ def discover(data: Path) -> list[Clip]:
     return clips
 
 
-def clip_config(clip: Clip, template: dict[str, Any], out: Path, overrides: list[str]) -> dict[str, Any]:
+def clip_config(
+    clip: Clip, template: dict[str, Any], out: Path, overrides: list[str], perception: str = "clean"
+) -> dict[str, Any]:
     run_template = json.loads(json.dumps(template.get("run", {})))
     camera_settings = dict((template.get("cameras") or {}).get(clip.camera, {}))
     config = {
@@ -109,11 +118,7 @@ def clip_config(clip: Clip, template: dict[str, Any], out: Path, overrides: list
             "width_px": clip.width_px,
             "height_px": clip.height_px,
         },
-        "detector": {"plugin": "none"},
-        "tracker": {
-            "plugin": "kpf_tracks",
-            "kpf_tracks": {"geom": str(clip.folder / "geom.yml"), "types": str(clip.folder / "types.yml")},
-        },
+        **_perception(clip, perception),
         **run_template,
         "output": {"dir": str(out / "runs" / clip.name), "batch_frames": 900},
     }
@@ -121,6 +126,19 @@ def clip_config(clip: Clip, template: dict[str, Any], out: Path, overrides: list
     ground["camera"] = str(clip.folder / "camera.krtd")
     ground.update(camera_settings)
     return apply_overrides(config, overrides)
+
+
+def _perception(clip: Clip, perception: str) -> dict[str, Any]:
+    """The detector and tracker of a clip: the annotated tracks as a perfect tracker reports
+    them, or the annotated boxes as a detector reports them (DEGRADED) through Deep SORT."""
+    files = {"geom": str(clip.folder / "geom.yml"), "types": str(clip.folder / "types.yml")}
+    if perception == "clean":
+        return {"detector": {"plugin": "none"}, "tracker": {"plugin": "kpf_tracks", "kpf_tracks": files}}
+    seed = zlib.crc32(clip.name.encode())  # each clip its own noise, the same at every run
+    return {
+        "detector": {"plugin": "kpf_detections", "kpf_detections": {**files, "seed": seed}},
+        "tracker": {"plugin": "deepsort"},
+    }
 
 
 def _run_clip(config: dict[str, Any]) -> tuple[list[dict], float, int]:
@@ -140,6 +158,7 @@ def bench_meva(
     workers: int = 2,
     protocol: str = "ActEV19_AD_V2",
     engine: str = "local",
+    perception: str = "clean",
 ) -> dict:
     start = time.perf_counter()
     data, out = data.resolve(), out.resolve()
@@ -149,7 +168,7 @@ def bench_meva(
         raise ConfigError(f"{config_path}: {sorted(unknown)[0]}: unknown key (known: cameras, run)")
     clips = discover(data)
     out.mkdir(parents=True, exist_ok=True)
-    configs = [clip_config(c, template, out, overrides) for c in clips]
+    configs = [clip_config(c, template, out, overrides, perception) for c in clips]
     validate_config(configs[0], str(config_path), config_path.parent)  # fail fast on a bad template
     if engine == "ray":
         from traffic3d.core.fleet.tasks import map_on_ray
@@ -191,6 +210,7 @@ def bench_meva(
     data_summary["run_seconds_summed_over_workers"] = round(run_seconds, 2)
     data_summary["event_stage"] = event_stage_speed(out, clips, configs)
     data_summary["engine"] = engine
+    data_summary["perception"] = perception
     data_summary["config"] = str(config_path)
     data_summary["overrides"] = overrides
     (out / "scores.json").write_text(json.dumps(data_summary, indent=2))
@@ -292,10 +312,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--engine", choices=["local", "ray"], default="local", help="ray: each clip a Ray task"
     )
+    parser.add_argument(
+        "--perception",
+        choices=["clean", "degraded"],
+        default="clean",
+        help="degraded: the annotated boxes as a detector reports them (plugins/kpf_detections.py), tracked by deepsort",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
-    result = bench_meva(args.data, args.output, args.config, args.overrides, args.workers, engine=args.engine)
+    result = bench_meva(
+        args.data,
+        args.output,
+        args.config,
+        args.overrides,
+        args.workers,
+        engine=args.engine,
+        perception=args.perception,
+    )
     print(format_summary(result))
     print(
         f"meva: {result['clips']} clips, {result['minutes']:.1f} min of video, {result['vehicle_frames']} vehicle-frames in {result['seconds']:.1f} s"

@@ -9,15 +9,21 @@ The synthetic intersection (640x360) is run as the demo runs it, then:
     each event's latency from its line in events.jsonl to its arrival on the stream; the
     browser itself (which runs on the operator's machine, not the server's) opens the page at
     the end (`OUT/page-live.png`);
-(c) the process's CPU seconds for the same chain alone and while served (the page-like client
-    runs in a process of its own): the server's CPU, as a share of the chain's and in cores;
-    and the chain's frames/s in each. The chain runs flat out on a file (about 10x real time).
+(c) the process's CPU seconds for the same chain alone (a second run, after the first has
+    warmed the caches) and while served, and the CPU of the server's own threads (uvicorn's
+    loop and its worker threads, read from /proc): the server's cost as a share of the chain's
+    and in cores, and the chain's frames/s in each. The page-like client and the watcher that
+    times the events.jsonl lines run in processes of their own, so their work is not counted.
+    The chain runs flat out on a file (about 10x real time), so the page polls at 5 frames/s
+    against a chain that makes 100-200: the share is the cost of serving a stream ten times
+    faster than a camera.
 Writes `OUT/page.json`.
 """
 
 import argparse
 import contextlib
 import multiprocessing
+import os
 import shutil
 import statistics
 import threading
@@ -42,11 +48,14 @@ from traffic3d.core.tools.demo import demo_config
 SIZE = (640, 360)
 
 
+SERVER_THREADS = {"page-server", "AnyIO worker thread"}
+
+
 def _serve(run_dir: Path, port: int) -> uvicorn.Server:
     server = uvicorn.Server(
         uvicorn.Config(make_app(RunView(run_dir)), host="127.0.0.1", port=port, log_level="error")
     )
-    threading.Thread(target=server.run, daemon=True).start()
+    threading.Thread(target=server.run, daemon=True, name="page-server").start()
     deadline = time.monotonic() + 20
     while not server.started and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -113,17 +122,39 @@ def _tiles(browser: str, out: Path, port: int) -> dict:
     return shown
 
 
-def _line_times(path: Path, stop: threading.Event, seen: dict) -> None:
-    """When each line of events.jsonl appeared (polled every millisecond)."""
-    count = 0
+def _line_times(path: Path, stop, seen) -> None:
+    """When each line of events.jsonl appeared (its size polled every millisecond; run in a
+    process of its own, so that its polling is not counted as the server's)."""
+    count, size = 0, 0
     while not stop.is_set():
-        if path.is_file():
-            lines = path.read_bytes().count(b"\n")
-            now = time.perf_counter()
-            for k in range(count, lines):
-                seen[k] = now
-            count = lines
+        with contextlib.suppress(FileNotFoundError):
+            if path.stat().st_size != size:
+                data = path.read_bytes()
+                now = time.monotonic()
+                size, lines = len(data), data.count(b"\n")
+                for k in range(count, lines):
+                    seen[k] = now
+                count = lines
         time.sleep(0.001)
+
+
+def _thread_cpu_s(names: set[str]) -> dict[str, float] | None:
+    """CPU seconds of each of this process's live threads whose Python name is one of `names`,
+    by thread id (Linux /proc; None elsewhere)."""
+    by_id = {str(t.native_id): t.name for t in threading.enumerate()}
+    ticks, out = os.sysconf("SC_CLK_TCK"), {}
+    try:
+        tasks = os.listdir("/proc/self/task")
+    except OSError:
+        return None
+    for tid in tasks:
+        if by_id.get(tid) not in names:
+            continue
+        with contextlib.suppress(OSError):
+            stat = Path(f"/proc/self/task/{tid}/stat").read_text()
+            fields = stat[stat.rindex(")") + 2 :].split()
+            out[tid] = (int(fields[11]) + int(fields[12])) / ticks
+    return out
 
 
 def _page_client(base: str, stop: threading.Event, received: list) -> None:
@@ -135,7 +166,7 @@ def _page_client(base: str, stop: threading.Event, received: list) -> None:
                 if stop.is_set():
                     return
                 if line.startswith("data: "):
-                    received.append(time.perf_counter())
+                    received.append(time.monotonic())
 
     threading.Thread(target=stream, daemon=True).start()
     with httpx.Client(timeout=10) as client:
@@ -154,45 +185,53 @@ def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
     out = out.resolve()
     world, first = out / "world", out / "run"
     synthesize("intersection", world, SIZE)
-    cpu = time.process_time()
     manifest = run(
         validate_config(demo_config(world, first), "bench page", out), first, force=True, quiet=True
     )
-    alone_cpu_s = time.process_time() - cpu
-    alone_fps = manifest.frames / manifest.seconds
     events = len((first / "events.jsonl").read_text().splitlines())
     server = _serve(first, port)
     try:
         shown = _browse(browser, f"http://127.0.0.1:{port}/", out / "page.png", events)
     finally:
         server.should_exit = True
-    # (b) live: the same chain run while served, a page-like client (its own process) on it
+    # (c) the chain alone, warm
+    alone_dir = out / "alone"
+    cpu = time.process_time()
+    manifest = run(
+        validate_config(demo_config(world, alone_dir), "bench page", out), alone_dir, force=True, quiet=True
+    )
+    alone_cpu_s = time.process_time() - cpu
+    alone_fps = manifest.frames / manifest.seconds
+    # (b) live: the same chain run while served, a page-like client and the line watcher in
+    # processes of their own
     live_dir = out / "live"
     (out / "live.yaml").write_text(yaml.safe_dump(demo_config(world, live_dir)))
     if live_dir.exists():
         shutil.rmtree(live_dir)
-    stop, appeared = threading.Event(), {}
-    watcher = threading.Thread(
-        target=_line_times, args=(live_dir / "events.jsonl", stop, appeared), daemon=True
-    )
     context = multiprocessing.get_context("spawn")
     manager = context.Manager()
-    received, stop_client = manager.list(), manager.Event()
+    received, appeared, stop = manager.list(), manager.dict(), manager.Event()
+    watcher = context.Process(target=_line_times, args=(live_dir / "events.jsonl", stop, appeared))
+    watcher.start()
+    threads_before = _thread_cpu_s(SERVER_THREADS)  # the first page's pool may still be alive
     cpu = time.process_time()
     run_dir, thread = start_run_in_thread(out / "live.yaml", force=True)
-    watcher.start()
     server = _serve(run_dir, port + 1)
-    client = context.Process(
-        target=_page_client, args=(f"http://127.0.0.1:{port + 1}", stop_client, received)
-    )
+    client = context.Process(target=_page_client, args=(f"http://127.0.0.1:{port + 1}", stop, received))
     client.start()
     thread.join()
     time.sleep(1.0)  # the last events reach the stream
     live_cpu_s = time.process_time() - cpu
+    threads_after = _thread_cpu_s(SERVER_THREADS)
+    server_threads_cpu_s = (
+        None
+        if threads_after is None or threads_before is None
+        else sum(v - threads_before.get(tid, 0.0) for tid, v in threads_after.items())
+    )
     stop.set()
-    stop_client.set()
     client.join(timeout=10)
-    received = list(received)
+    watcher.join(timeout=10)
+    received, appeared = list(received), dict(appeared)
     live_page = _browse(browser, f"http://127.0.0.1:{port + 1}/", out / "page-live.png", 3)
     server.should_exit = True
     tiles = _tiles(browser, out, port + 2)
@@ -218,6 +257,10 @@ def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
         "server_cpu_s": round(server_cpu_s, 2),
         "server_cpu_share_of_the_chain": round(server_cpu_s / alone_cpu_s, 3),
         "server_cores_busy": round(server_cpu_s / (live.seconds + 1.0), 3),
+        "server_threads_cpu_s": None if server_threads_cpu_s is None else round(server_threads_cpu_s, 2),
+        "server_threads_share_of_the_chain": (
+            None if server_threads_cpu_s is None else round(server_threads_cpu_s / alone_cpu_s, 3)
+        ),
     }
     return write_result(out, "page", result)
 
