@@ -129,3 +129,15 @@ def test_bench_meva_with_no_reference_in_range_is_a_one_line_error(meva_slice, t
         activities.write_text(shifted)
     with pytest.raises(FormatError, match=r"no reference activity of .* lies within its clip's frames"):
         bench_meva(data, tmp_path / "out", REPO / "configs" / "meva.yaml", [], workers=1)
+
+
+def test_the_degraded_meva_bench_tracks_detector_like_boxes_with_deepsort(meva_slice, meva_run, tmp_path):
+    result = bench_meva(
+        meva_slice, tmp_path, REPO / "configs" / "meva.yaml", [], workers=1, perception="degraded"
+    )
+    assert result["perception"] == "degraded" and result["activities"]
+    config = json.loads((tmp_path / "runs" / PAIR[0] / "manifest.json").read_text())["config"]
+    assert config["detector"]["plugin"] == "kpf_detections" and config["tracker"]["plugin"] == "deepsort"
+    # the tracker found the vehicles: about as many vehicle-frames as the annotations hold
+    clean, _ = meva_run
+    assert 0.5 * clean["vehicle_frames"] < result["vehicle_frames"] <= 1.1 * clean["vehicle_frames"]

@@ -79,9 +79,12 @@ class BoxDegrader:
     def _suppress(self, boxes: np.ndarray) -> np.ndarray:
         if len(boxes) < 2:
             return boxes
+        iou = iou_matrix(boxes, boxes)
+        np.fill_diagonal(iou, 0.0)
+        if iou.max() < self.p.nms_iou:
+            return boxes
         area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
         order = np.argsort(-area)
-        iou = iou_matrix(boxes, boxes)
         keep: list[int] = []
         for i in order:
             if all(iou[i, j] < self.p.nms_iou for j in keep):
