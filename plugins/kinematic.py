@@ -12,13 +12,15 @@ is known; a track unseen for `track_gap_s` is closed and its open runs are decid
 """
 
 import math
+from collections import deque
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from traffic3d.core.hooks import hookimpl
+from traffic3d.core.kinematics.artefacts import ArtefactParams, RestWatch, impossible_motion, position_jump
 from traffic3d.core.kinematics.rules import LinearDetector, LinearParams, TurnDetector, TurnParams
-from traffic3d.core.kinematics.track import KinematicsParams, TrackKinematics
+from traffic3d.core.kinematics.track import KinematicsParams, Sample, TrackKinematics
 from traffic3d.schemas import Event, FrameMeta, GroundState
 
 
@@ -90,6 +92,18 @@ class KinematicConfig(BaseModel):
         False, description="a run from rest to under way (or back) counts without reaching the trigger"
     )
     track_gap_s: float = Field(1.0, gt=0, description="a track unseen this long has ended")
+    speed_sigma_max_mps: float = Field(
+        0.0, ge=0, description="a track's first and last speeds known worse than this are no speeds (0: any)"
+    )
+    split_on_artefacts: bool = Field(
+        False, description="a position jump or an acceleration no vehicle has cuts the track's kinematics"
+    )
+    speed_max_mps: float = Field(70.0, gt=0, description="no vehicle moves faster (split_on_artefacts)")
+    accel_max_mps2: float = Field(
+        15.0,
+        gt=0,
+        description="no vehicle accelerates, brakes or corners harder, measurement noise included (split_on_artefacts)",
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> "KinematicConfig":
@@ -148,19 +162,88 @@ class KinematicConfig(BaseModel):
             heading_min_speed_mps=self.heading_min_speed_mps,
             full_windows=self.full_windows,
             default_sigma_m=self.default_position_sigma_m,
+            speed_sigma_max_mps=self.speed_sigma_max_mps,
+        )
+
+    def artefact_params(self) -> ArtefactParams | None:
+        if not self.split_on_artefacts:
+            return None
+        return ArtefactParams(
+            speed_max_mps=self.speed_max_mps,
+            accel_max_mps2=self.accel_max_mps2,
+            speed_min_mps=self.move_speed_min_mps,
+            quiet_s=self.velocity_span_max_s / 2 + self.window_s,
         )
 
 
 class _Track:
-    __slots__ = ("kinematics", "last_seen_s", "linear", "turn")
+    """One track's kinematics and its two models; with `split_on_artefacts`, cut into pieces at
+    motion no vehicle can make (`core/kinematics/artefacts.py`), each piece decided apart."""
+
+    __slots__ = (
+        "artefacts",
+        "config",
+        "fps",
+        "held",
+        "kinematics",
+        "last",
+        "last_seen_s",
+        "linear",
+        "quiet_until",
+        "rest",
+        "turn",
+    )
 
     def __init__(self, config: KinematicConfig, fps: float):
+        self.config, self.fps = config, fps
         self.kinematics = TrackKinematics(config.kinematics_params(fps))
         self.turn = TurnDetector(config.turn_params())
         self.linear = LinearDetector(config.linear_params())
         self.last_seen_s = 0.0
+        self.artefacts = config.artefact_params()
+        self.held: deque[Sample] = deque()  # samples waiting quiet_s before they are decided
+        self.quiet_until = -math.inf
+        self.last: tuple[float, float, float, float] | None = None  # t, x, y, sigma
+        self.rest = RestWatch(self.artefacts) if self.artefacts is not None else None
 
-    def feed(self, samples) -> list:
+    def add(self, frame: int, t: float, x: float, y: float, sigma_m: float | None) -> list:
+        out = []
+        sigma = sigma_m or self.config.default_position_sigma_m
+        if self.artefacts is not None and self.last is not None:
+            t0, x0, y0, sigma0 = self.last
+            jumped = position_jump(self.artefacts, t - t0, (x0, y0), (x, y), max(sigma0, sigma))
+            if self.rest.leaves_too_fast(t, x, y, sigma) or jumped:
+                self.rest.reset()
+                out += self._samples(self.kinematics.finish()) + self._release() + self._cut()
+                self.kinematics = TrackKinematics(self.config.kinematics_params(self.fps))
+        self.last = (t, x, y, sigma)
+        return out + self._samples(self.kinematics.add(frame, t, x, y, sigma_m))
+
+    def _samples(self, samples: list[Sample]) -> list:
+        a = self.artefacts
+        if a is None:
+            return self._decide(samples)
+        out = []
+        held = self.held
+        for sample in samples:
+            if impossible_motion(a, sample):
+                while held and held[-1].t >= sample.t - a.quiet_s:  # its windows reach back this far
+                    held.pop()
+                out += self._release()
+                if self.quiet_until < sample.t:
+                    out += self._cut()
+                self.quiet_until = sample.t + a.quiet_s
+                continue
+            if sample.t <= self.quiet_until:
+                continue
+            held.append(sample)
+            ready = []
+            while held[0].t < sample.t - a.quiet_s:
+                ready.append(held.popleft())
+            out += self._decide(ready)
+        return out
+
+    def _decide(self, samples: list[Sample]) -> list:
         out = []
         turn, linear = self.turn.push, self.linear.push
         for sample in samples:
@@ -168,8 +251,22 @@ class _Track:
             out += linear(sample)
         return out
 
+    def _release(self) -> list:
+        out = self._decide(list(self.held))
+        self.held.clear()
+        return out
+
+    def _cut(self) -> list:
+        """End this piece: nothing is inferred across the cut, and the next piece's start is no
+        vehicle appearing."""
+        out = self.turn.cut() + self.linear.cut()
+        self.turn = TurnDetector(self.config.turn_params())
+        self.linear = LinearDetector(self.config.linear_params())
+        self.linear.begins_with_stream = True
+        return out
+
     def close(self, ends_with_stream: bool = False) -> list:
-        out = self.feed(self.kinematics.finish())
+        out = self._samples(self.kinematics.finish()) + self._release()
         return out + self.turn.finish() + self.linear.finish(ends_with_stream)
 
 
@@ -208,9 +305,9 @@ class KinematicEvents:
                 # a track there from the stream's first moments began before the stream did
                 track.linear.begins_with_stream = now - self.stream_first_s <= self.config.track_gap_s
             track.last_seen_s = now
-            samples = track.kinematics.add(state.frame, now, state.x_m, state.y_m, state.position_sigma_m)
-            if samples:
-                found += [(state.track_id, c) for c in track.feed(samples)]
+            candidates = track.add(state.frame, now, state.x_m, state.y_m, state.position_sigma_m)
+            if candidates:
+                found += [(state.track_id, c) for c in candidates]
         # look for ended tracks a few times a second, not at every frame
         if frame.timestamp_s - self.last_sweep_s < self.config.track_gap_s / 4:
             return [self._event(frame.frame, track_id, c) for track_id, c in found]

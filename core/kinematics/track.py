@@ -11,7 +11,10 @@
 3. Acceleration a_r and angular rate a_theta: least-squares slopes of v_r and v_theta over
    the window t0 - w .. t0 + w.
 
-Windows are clipped to the track. With `full_windows` a sample whose window would run past either
+Windows are clipped to the track. With `speed_sigma_max_mps`, a velocity whose window is cut
+short (a track's first and last moments) and whose standard error exceeds it is no velocity: a
+track's birth is no motion evidence until its speed is known (a box's first frames read 5-10
+km/h for a car at rest, 60-90 km/h for a far one). With `full_windows` a sample whose window would run past either
 end of the track gets no slopes (the paper's literal rule); otherwise its window is truncated,
 so a track's first and last moments still count. Samples come out with a lag of the largest
 half-windows; `finish()` releases the rest when the track ends.
@@ -34,6 +37,7 @@ class KinematicsParams:
     heading_min_speed_mps: float = 1.0
     full_windows: bool = False
     default_sigma_m: float = 0.1
+    speed_sigma_max_mps: float = 0.0  # 0: any; else a speed known worse than this is no speed
     # sigma at which the velocity half-window grows from each size to the next (see below)
     _steps_m: tuple[float, ...] = field(default=(), init=False, compare=False, repr=False)
 
@@ -86,6 +90,7 @@ class TrackKinematics:
         self._base = 0  # absolute index of the first entry of the lists below
         self._frames: list[int] = []
         self._half: list[int] = []
+        self._sigma: list[float] = []
         self._speed: list[float | None] = []
         self._heading: list[float | None] = []
         self._last_heading: float | None = None
@@ -98,7 +103,9 @@ class TrackKinematics:
         """Add a ground position; return the samples whose kinematics became final."""
         self._positions.append(t, (x, y))
         self._frames.append(frame)
-        self._half.append(self.p.velocity_half_samples(sigma_m or self.p.default_sigma_m))
+        sigma_m = sigma_m or self.p.default_sigma_m
+        self._half.append(self.p.velocity_half_samples(sigma_m))
+        self._sigma.append(sigma_m)
         return self._advance(final=False)
 
     def finish(self) -> list[Sample]:
@@ -109,6 +116,7 @@ class TrackKinematics:
         # the event stage's inner loop: attributes are read into locals once
         positions, polar, base = self._positions, self._polar, self._base
         full = self.p.full_windows
+        sigma_max = self.p.speed_sigma_max_mps
         halves = self._half
         n, first = positions.end, positions.first
         j = self._next_velocity
@@ -120,8 +128,11 @@ class TrackKinematics:
             if full and (lo < 0 or hi >= n):
                 velocity = None
             else:
-                velocity = positions.slopes(lo if lo > first else first, hi if hi < n else n - 1)
-                if velocity[0] is None:
+                a, b = (lo if lo > first else first), (hi if hi < n else n - 1)
+                velocity = positions.slopes(a, b)
+                if velocity[0] is None or (
+                    sigma_max and b - a < 2 * half and self._truncated_error(b - a + 1, j - base) > sigma_max
+                ):
                     velocity = None
             self._push_polar(positions.time(j), velocity)
             j += 1
@@ -152,6 +163,12 @@ class TrackKinematics:
             self._trim()
         return out
 
+    def _truncated_error(self, points: int, i: int) -> float:
+        """The speed's standard error from `points` positions of error sigma, one frame apart:
+        sigma sqrt(12 / (N (N^2 - 1))) / dt (a track's first and last moments, where the window
+        is cut short)."""
+        return self._sigma[i] * math.sqrt(12.0 / (points * (points * points - 1))) * self.p.fps
+
     def _push_polar(self, t: float, velocity) -> None:
         speed = None
         heading_weight = 0.0
@@ -178,5 +195,11 @@ class TrackKinematics:
         self._positions.trim(keep)
         self._polar.trim(keep)
         drop = keep - self._base
-        del self._frames[:drop], self._half[:drop], self._speed[:drop], self._heading[:drop]
+        del (
+            self._frames[:drop],
+            self._half[:drop],
+            self._sigma[:drop],
+            self._speed[:drop],
+            self._heading[:drop],
+        )
         self._base = keep

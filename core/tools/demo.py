@@ -41,6 +41,8 @@ DEMO_KINEMATIC = {
     "velocity_span_max_s": 3.0,
     "turn_radius_min_m": 3.0,
     "lateral_accel_max_mps2": 8.0,
+    "split_on_artefacts": True,
+    "speed_sigma_max_mps": 0.5,
 }
 
 

@@ -151,6 +151,13 @@ class LinearDetector:
         self.held, self.held_starts = [], []
         return out
 
+    def cut(self) -> list[Candidate]:
+        """The track's kinematics are cut here (`split_on_artefacts`): the open run and what
+        waited on the track's end are dropped; a cut is no track end."""
+        out = self._decide(self.runs.abandon(), at_end=False)
+        self.held, self.held_starts = [], []
+        return out
+
     # -- the table ------------------------------------------------------------------------
 
     def _decide(self, runs: list[Run], at_end: bool = False) -> list[Candidate]:

@@ -92,6 +92,13 @@ class RunDetector:
             else:
                 done.append(run)
 
+    def abandon(self) -> list[Run]:
+        """The track's kinematics are cut here: the open run is dropped (it spans the cut), the
+        closed ones are handed over with the context they have."""
+        done = list(self.pending)
+        self.pending, self.run = [], None
+        return done
+
     def finish(self) -> list[Run]:
         done = list(self.pending)
         if self.run is not None and (self.run.triggered or self.untriggered):

@@ -100,6 +100,10 @@ class TurnDetector:
     def finish(self) -> list[Candidate]:
         return self._valid(self.runs.finish())
 
+    def cut(self) -> list[Candidate]:
+        """The track's kinematics are cut here (`split_on_artefacts`): the open run is dropped."""
+        return self._valid(self.runs.abandon())
+
     def _valid(self, runs: list[Run]) -> list[Candidate]:
         """The paper's valid condition and classes, with the `cut_turns` policy."""
         out = []
