@@ -14,16 +14,5 @@ projector:
   ground: {camera: cameras/motorway-cctv.yaml, velocity: positions, velocity_window_s: 1.0, max_range_m: 150, max_position_sigma_m: 1.0}
 events:
   plugins: [kinematic, collision]
-  kinematic:
-    full_windows: false
-    turn_angle: settled
-    end_speeds: settled
-    border_gap_s: 0.5
-    turn_radius_min_m: 3.0
-    lateral_accel_max_mps2: 8.0
-    split_on_artefacts: true      # a jump or an acceleration no vehicle has cuts the track (an identity handed over)
-    speed_sigma_max_mps: 0.5      # a track's first and last speeds known worse than this are no motion
-    track_ends: evidence
-    velocity_span_min_s: 0.5
-    velocity_span_max_s: 3.0
+  kinematic: {preset: video}   # see core/kinematics/presets.py
 output: {dir: ../runs/motorway-cctv}

@@ -13,12 +13,13 @@ is known; a track unseen for `track_gap_s` is closed and its open runs are decid
 
 import math
 from collections import deque
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.kinematics.artefacts import ArtefactParams, RestWatch, impossible_motion, position_jump
+from traffic3d.core.kinematics.presets import PRESETS
 from traffic3d.core.kinematics.rules import LinearDetector, LinearParams, TurnDetector, TurnParams
 from traffic3d.core.kinematics.track import KinematicsParams, Sample, TrackKinematics
 from traffic3d.schemas import Event, FrameMeta, GroundState
@@ -26,6 +27,10 @@ from traffic3d.schemas import Event, FrameMeta, GroundState
 
 class KinematicConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
+    preset: Literal["paper", "extended", "meva-annotations", "video"] | None = Field(
+        None,
+        description="a named set of the method switches (core/kinematics/presets.py); own keys override it",
+    )
     # -- the turning model ---------------------------------------------------------------
     turn_rate_trigger_degps: float = Field(15.0, gt=0, description="angular rate that starts a turn")
     turn_rate_border_degps: float = Field(5.0, gt=0, description="angular rate that still counts as turning")
@@ -104,6 +109,13 @@ class KinematicConfig(BaseModel):
         gt=0,
         description="no vehicle accelerates, brakes or corners harder, measurement noise included (split_on_artefacts)",
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _preset(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("preset") in PRESETS:
+            return {**PRESETS[data["preset"]], **data}
+        return data
 
     @model_validator(mode="after")
     def _ordered(self) -> "KinematicConfig":

@@ -139,3 +139,15 @@ def test_real_events_survive_both_policies(case):
     xy, expected = REAL[case]
     assert events(xy) == expected
     assert events(xy, **SPLIT, **BIRTH) == expected
+
+
+def test_a_preset_names_its_switches_once_and_a_config_s_own_keys_override_it():
+    from traffic3d.core.kinematics.presets import PRESETS
+
+    video = KinematicConfig(preset="video")
+    assert video.split_on_artefacts and video.speed_sigma_max_mps == 0.5 and video.track_ends == "evidence"
+    assert KinematicConfig(preset="video", split_on_artefacts=False).split_on_artefacts is False
+    assert KinematicConfig(preset="paper") == KinematicConfig(preset="paper", **PRESETS["paper"])
+    assert KinematicConfig(preset="meva-annotations").cut_turns and not KinematicConfig().cut_turns
+    with pytest.raises(ValueError, match="preset"):
+        KinematicConfig(preset="fast")

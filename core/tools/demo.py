@@ -29,21 +29,9 @@ from traffic3d.core.synth.world import synthesize
 from traffic3d.core.tools.render import render_run
 from traffic3d.schemas import Event
 
-# The demo's chain. Every event setting is the MEVA config's (configs/meva.yaml): the same
-# physical parameters and extensions, nothing tuned to the synthetic world.
-DEMO_KINEMATIC = {
-    "full_windows": False,
-    "turn_angle": "settled",
-    "end_speeds": "settled",
-    "border_gap_s": 0.5,
-    "track_ends": "evidence",
-    "velocity_span_min_s": 0.5,
-    "velocity_span_max_s": 3.0,
-    "turn_radius_min_m": 3.0,
-    "lateral_accel_max_mps2": 8.0,
-    "split_on_artefacts": True,
-    "speed_sigma_max_mps": 0.5,
-}
+# The demo's chain: the event settings a real detector and tracker need (the `video` preset of
+# core/kinematics/presets.py), nothing tuned to the synthetic world.
+DEMO_KINEMATIC = {"preset": "video"}
 
 
 def demo_config(world: Path, run_dir: Path) -> dict:
