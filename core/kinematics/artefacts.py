@@ -13,7 +13,7 @@ or vanishing):
   The track's kinematics end at the last state before the jump (their windows are truncated
   there, so nothing after it leaks in) and begin again at the jump.
 * **a departure from rest faster than any launch**: once the track's positions have stayed
-  within four standard errors (plus 0.3 m of box breathing) of their mean for `rest_s`, the
+  within four standard errors (plus 0.3 m of box breathing) of one place for `rest_s`, the
   vehicle is at rest there. A vehicle last seen within that radius r of it tau seconds ago left
   it at most at sqrt(2 a_max r) and has sped up by a_max since, so it is within
   r + sqrt(2 a_max r) tau + a_max tau^2 / 2; a point farther than that plus four standard errors
@@ -36,8 +36,6 @@ here, and the collision is still reported there.
 import math
 from collections import deque
 from dataclasses import dataclass
-
-import numpy as np
 
 from traffic3d.core.kinematics.track import Sample
 
@@ -72,44 +70,57 @@ def impossible_motion(p: ArtefactParams, s: Sample) -> bool:
 
 class RestWatch:
     """Where a track has been at rest, and whether a new position leaves that place faster than
-    a vehicle can launch."""
+    a vehicle can launch. The place is the centre of the box that bounds the last `rest_s` of
+    positions, kept by sliding minima and maxima (O(1) a position)."""
 
     BREATHING_M = 0.3  # a box at rest still breathes by this much on the road
 
     def __init__(self, p: ArtefactParams):
         self.p = p
-        self.recent: deque[tuple[float, float, float]] = deque()
+        self.times: deque[float] = deque()
+        self.extremes = [deque(), deque(), deque(), deque()]  # (t, value): min x, max x, min y, max y
         self.anchor: tuple[float, float, float] | None = None  # x, y, radius
         self.last_at_rest_s = 0.0
 
     def leaves_too_fast(self, t: float, x: float, y: float, sigma_m: float) -> bool:
         """Add a position; True when it is another object's (the caller starts a new piece)."""
+        radius = 4.0 * sigma_m + self.BREATHING_M
         if self.anchor is not None:
-            ax, ay, radius = self.anchor
+            ax, ay, anchor_radius = self.anchor
             distance = math.hypot(x - ax, y - ay)
-            if distance <= radius:
+            if distance <= anchor_radius:
                 self.last_at_rest_s = t
             else:
-                # it left the place within `radius`, at most at sqrt(2 a r), and has sped up since
+                # it left the place within its radius r at most at sqrt(2 a r), and sped up since
                 tau, a = t - self.last_at_rest_s, self.p.accel_max_mps2
-                if distance > radius + math.sqrt(2 * a * radius) * tau + 0.5 * a * tau * tau + 4.0 * sigma_m:
+                reach = anchor_radius + math.sqrt(2 * a * anchor_radius) * tau + 0.5 * a * tau * tau
+                if distance > reach + 4.0 * sigma_m:
                     self.reset()
                     return True
-        recent = self.recent
-        recent.append((t, x, y))
-        while recent[0][0] < t - self.p.rest_s:
-            recent.popleft()
-        if recent[-1][0] - recent[0][0] >= 0.9 * self.p.rest_s:
-            points = np.array(recent)[:, 1:]
-            centre = points.mean(axis=0)
-            radius = 4.0 * sigma_m + self.BREATHING_M
-            at_rest = float(np.max(np.hypot(*(points - centre).T))) <= radius
-            # a new place of rest; a vehicle creeping off keeps the place it rested at
-            if at_rest and (self.anchor is None or math.dist(centre, self.anchor[:2]) > self.anchor[2]):
-                self.anchor = (float(centre[0]), float(centre[1]), radius)
-                self.last_at_rest_s = t
+        oldest = t - self.p.rest_s
+        self.times.append(t)
+        while self.times[0] < oldest:
+            self.times.popleft()
+        for k, (value, sign) in enumerate(((x, 1.0), (x, -1.0), (y, 1.0), (y, -1.0))):
+            window = self.extremes[k]
+            while window and sign * window[-1][1] >= sign * value:
+                window.pop()
+            window.append((t, value))
+            while window[0][0] < oldest:
+                window.popleft()
+        if self.times[-1] - self.times[0] >= 0.9 * self.p.rest_s:
+            (_, x0), (_, x1), (_, y0), (_, y1) = (w[0] for w in self.extremes)
+            # every position within `radius` of the box's centre: at rest there
+            if math.hypot(x1 - x0, y1 - y0) <= 2.0 * radius:
+                centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1))
+                # a new place of rest; a vehicle creeping off keeps the place it rested at
+                if self.anchor is None or math.dist(centre, self.anchor[:2]) > self.anchor[2]:
+                    self.anchor = (centre[0], centre[1], radius)
+                    self.last_at_rest_s = t
         return False
 
     def reset(self) -> None:
-        self.recent.clear()
+        self.times.clear()
+        for window in self.extremes:
+            window.clear()
         self.anchor = None
