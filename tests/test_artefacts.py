@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from traffic3d.core.actev.names import STARTS, STOPS, TURNS_LEFT
-from traffic3d.core.hooks import StreamInfo
+from traffic3d.core.testing import feed_events, track_frames
 from traffic3d.plugins.kinematic import KinematicConfig, KinematicEvents
-from traffic3d.schemas import FrameMeta, GroundState
 
 FPS = 30.0
 # the settings the shipped video configs use
@@ -33,22 +32,7 @@ T = np.arange(0, 4, 1 / FPS)
 def events(xy: np.ndarray, sigma_m: float = 0.1, **settings) -> list[str]:
     """The event types of one track with these ground positions, inside a longer stream."""
     plugin = KinematicEvents(KinematicConfig(**{**VIDEO, **settings}))
-    plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
-    lead, out, meta = 60, [], None
-    for f in range(len(xy) + 2 * lead):
-        meta = FrameMeta(frame=f, source="t", timestamp_s=f / FPS, width_px=1280, height_px=720)
-        k = f - lead
-        states = []
-        if 0 <= k < len(xy):
-            x, y = xy[k]
-            states = [
-                GroundState(
-                    frame=f, track_id=1, valid=True, x_m=float(x), y_m=float(y), position_sigma_m=sigma_m
-                )
-            ]
-        out += plugin.traffic3d_detect_events(meta, states)
-    out += plugin.traffic3d_stream_end(meta)
-    return [e.event_type for e in out]
+    return [e.event_type for e in feed_events(plugin, track_frames(xy, sigma_m=sigma_m, lead=60), FPS)]
 
 
 def _line(x0, y0, vx, vy, t=T) -> np.ndarray:

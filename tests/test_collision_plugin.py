@@ -10,6 +10,7 @@ import pytest
 from traffic3d.core.actev.names import COLLISION, NEAR_MISS
 from traffic3d.core.geometry.polygons import box_footprint
 from traffic3d.core.hooks import StreamInfo
+from traffic3d.core.testing import feed_events
 from traffic3d.plugins.collision import IMPULSE, MERGE, REST, CollisionConfig, CollisionEvents
 from traffic3d.schemas import FrameMeta, GroundState
 
@@ -47,12 +48,7 @@ def _at(track_id, f, centre, velocity, heading, length=4.5, footprint=True):
 
 def _events(make_states, frames=90, **settings):
     plugin = CollisionEvents(CollisionConfig(**settings))
-    plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
-    events = []
-    for f in range(frames):
-        meta = FrameMeta(frame=f, source="t", timestamp_s=f / FPS, width_px=1280, height_px=720)
-        events += plugin.traffic3d_detect_events(meta, [s for s in make_states(f) if s is not None])
-    return events
+    return feed_events(plugin, ([s for s in make_states(f) if s is not None] for f in range(frames)), FPS)
 
 
 def _of(events, kind):

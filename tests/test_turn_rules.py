@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from traffic3d.core.actev.names import TURNS_LEFT, U_TURN
-from traffic3d.core.hooks import StreamInfo
+from traffic3d.core.testing import feed_events, track_frames
 from traffic3d.plugins.kinematic import KinematicEvents
-from traffic3d.schemas import FrameMeta, GroundState
 
 from .test_synthetic_events import shipped_kinematic
 
@@ -31,15 +30,7 @@ def _path(*phases: tuple[float, float]) -> np.ndarray:
 
 def _events(path: np.ndarray, **settings) -> list:
     plugin = KinematicEvents(shipped_kinematic().model_copy(update=settings))
-    plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
-    events, meta = [], None
-    for f, (x, y) in enumerate(path):
-        meta = FrameMeta(frame=f, source="t", timestamp_s=f / FPS, width_px=1280, height_px=720)
-        state = GroundState(
-            frame=f, track_id=5, valid=True, x_m=float(x), y_m=float(y), position_sigma_m=0.02
-        )
-        events += plugin.traffic3d_detect_events(meta, [state])
-    return events + plugin.traffic3d_stream_end(meta)
+    return feed_events(plugin, track_frames(path, track_id=5), FPS)
 
 
 STRAIGHT = (2.0, 0.0)
