@@ -9,14 +9,14 @@ The synthetic intersection (640x360) is run as the demo runs it, then:
     each event's latency from its line in events.jsonl to its arrival on the stream; the
     browser itself (which runs on the operator's machine, not the server's) opens the page at
     the end (`OUT/page-live.png`);
-(c) the process's CPU seconds for the same chain alone (a second run, after the first has
-    warmed the caches) and while served, and the CPU of the server's own threads (uvicorn's
-    loop and its worker threads, read from /proc): the server's cost as a share of the chain's
-    and in cores, and the chain's frames/s in each. The page-like client and the watcher that
-    times the events.jsonl lines run in processes of their own, so their work is not counted.
-    The chain runs flat out on a file (about 10x real time), so the page polls at 5 frames/s
-    against a chain that makes 100-200: the share is the cost of serving a stream ten times
-    faster than a camera.
+(c) the CPU of the chain (a child process: `traffic3d serve CONFIG` runs it as `traffic3d run`
+    in a process of its own) alone and while served, and the CPU of the server's own threads
+    (uvicorn's loop and its worker threads, read from /proc): the server's cost as a share of
+    the chain's, in cores, and the chain's frames/s in each. The page-like client and the
+    watcher that times the events.jsonl lines run in processes of their own, so their work is
+    not counted. The chain runs flat out on a file (about 10x real time), so the page polls at
+    5 frames/s against a chain that makes 100-200: the share is the cost of serving a stream
+    ten times faster than a camera.
 Writes `OUT/page.json`.
 """
 
@@ -24,8 +24,11 @@ import argparse
 import contextlib
 import multiprocessing
 import os
+import resource
 import shutil
 import statistics
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -41,7 +44,7 @@ from traffic3d.core.runtime.runner import run
 from traffic3d.core.serve.app import make_app
 from traffic3d.core.serve.archive_app import make_archive_app
 from traffic3d.core.serve.run_view import RunView
-from traffic3d.core.serve.server import start_run_in_thread
+from traffic3d.core.serve.server import start_run_process
 from traffic3d.core.synth.world import synthesize
 from traffic3d.core.tools.demo import demo_config
 
@@ -178,6 +181,22 @@ def _page_client(base: str, stop: threading.Event, received: list) -> None:
             time.sleep(0.2)
 
 
+def _chain_process(world: Path, out: Path, name: str) -> tuple[subprocess.Popen, Path]:
+    """The demo's chain as `traffic3d run` in a process of its own."""
+    run_dir = out / name
+    config = out / f"{name}.yaml"
+    config.write_text(yaml.safe_dump(demo_config(world, run_dir)))
+    if run_dir.exists():
+        shutil.rmtree(run_dir)
+    command = [sys.executable, "-m", "traffic3d.core.cli", "run", str(config), "-q", "--force"]
+    return subprocess.Popen(command, stdout=subprocess.DEVNULL), run_dir
+
+
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
     browser = browser or shutil.which("chromium") or shutil.which("chromium-browser")
     if browser is None:
@@ -185,25 +204,21 @@ def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
     out = out.resolve()
     world, first = out / "world", out / "run"
     synthesize("intersection", world, SIZE)
-    manifest = run(
-        validate_config(demo_config(world, first), "bench page", out), first, force=True, quiet=True
-    )
+    run(validate_config(demo_config(world, first), "bench page", out), first, force=True, quiet=True)
     events = len((first / "events.jsonl").read_text().splitlines())
     server = _serve(first, port)
     try:
         shown = _browse(browser, f"http://127.0.0.1:{port}/", out / "page.png", events)
     finally:
         server.should_exit = True
-    # (c) the chain alone, warm
-    alone_dir = out / "alone"
-    cpu = time.process_time()
-    manifest = run(
-        validate_config(demo_config(world, alone_dir), "bench page", out), alone_dir, force=True, quiet=True
-    )
-    alone_cpu_s = time.process_time() - cpu
-    alone_fps = manifest.frames / manifest.seconds
-    # (b) live: the same chain run while served, a page-like client and the line watcher in
-    # processes of their own
+    # (c) the chain alone, as `traffic3d run` in a process of its own, warm
+    cpu = _children_cpu_s()
+    chain, alone_dir = _chain_process(world, out, "alone")
+    chain.wait()
+    alone_cpu_s = _children_cpu_s() - cpu
+    alone = RunView(alone_dir).manifest
+    # (b) live: the chain as `traffic3d serve CONFIG` runs it (its own process), served from this
+    # one; a page-like client and the line watcher in processes of their own
     live_dir = out / "live"
     (out / "live.yaml").write_text(yaml.safe_dump(demo_config(world, live_dir)))
     if live_dir.exists():
@@ -213,19 +228,19 @@ def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
     received, appeared, stop = manager.list(), manager.dict(), manager.Event()
     watcher = context.Process(target=_line_times, args=(live_dir / "events.jsonl", stop, appeared))
     watcher.start()
-    threads_before = _thread_cpu_s(SERVER_THREADS)  # the first page's pool may still be alive
-    cpu = time.process_time()
-    run_dir, thread = start_run_in_thread(out / "live.yaml", force=True)
+    threads_before = _thread_cpu_s(SERVER_THREADS) or {}  # the first page's pool may still be alive
+    cpu = _children_cpu_s()
+    run_dir, chain = start_run_process(out / "live.yaml", force=True)
     server = _serve(run_dir, port + 1)
     client = context.Process(target=_page_client, args=(f"http://127.0.0.1:{port + 1}", stop, received))
     client.start()
-    thread.join()
+    chain.wait()
+    live_cpu_s = _children_cpu_s() - cpu
     time.sleep(1.0)  # the last events reach the stream
-    live_cpu_s = time.process_time() - cpu
     threads_after = _thread_cpu_s(SERVER_THREADS)
-    server_threads_cpu_s = (
+    server_cpu_s = (
         None
-        if threads_after is None or threads_before is None
+        if threads_after is None
         else sum(v - threads_before.get(tid, 0.0) for tid, v in threads_after.items())
     )
     stop.set()
@@ -236,9 +251,7 @@ def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
     server.should_exit = True
     tiles = _tiles(browser, out, port + 2)
     live = RunView(run_dir).manifest
-    with_server_fps = live.frames / live.seconds
     latencies = [received[k] - appeared[k] for k in range(min(len(received), len(appeared)))]
-    server_cpu_s = live_cpu_s - alone_cpu_s
     result = {
         "browser": browser,
         "finished_run": {"events_in_run": events, **shown},
@@ -250,17 +263,16 @@ def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
             "page": live_page,
         },
         "tiles": tiles,
-        "chain_fps_alone": round(alone_fps, 1),
-        "chain_fps_while_served": round(with_server_fps, 1),
+        "chain_fps_alone": round(alone.frames / alone.seconds, 1),
+        "chain_fps_while_served": round(live.frames / live.seconds, 1),
         "chain_cpu_s_alone": round(alone_cpu_s, 2),
-        "cpu_s_while_served": round(live_cpu_s, 2),
-        "server_cpu_s": round(server_cpu_s, 2),
-        "server_cpu_share_of_the_chain": round(server_cpu_s / alone_cpu_s, 3),
-        "server_cores_busy": round(server_cpu_s / (live.seconds + 1.0), 3),
-        "server_threads_cpu_s": None if server_threads_cpu_s is None else round(server_threads_cpu_s, 2),
-        "server_threads_share_of_the_chain": (
-            None if server_threads_cpu_s is None else round(server_threads_cpu_s / alone_cpu_s, 3)
-        ),
+        "chain_cpu_s_while_served": round(live_cpu_s, 2),
+        "chain_cpu_change_while_served": round(live_cpu_s / alone_cpu_s - 1.0, 3),
+        "server_cpu_s": None if server_cpu_s is None else round(server_cpu_s, 2),
+        "server_cpu_share_of_the_chain": None
+        if server_cpu_s is None
+        else round(server_cpu_s / alone_cpu_s, 3),
+        "server_cores_busy": None if server_cpu_s is None else round(server_cpu_s / (live.seconds + 1.0), 3),
     }
     return write_result(out, "page", result)
 

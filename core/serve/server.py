@@ -4,13 +4,15 @@ An archive (a folder of runs) or a fleet file (its archive) is served as one pag
 camera each (`archive_app.py`).
 
 A run directory is served as it is: a finished run as a player, a run still being written
-(another process) as it grows. A config is run here, in a thread, while its run directory is
-served live. The server binds to 127.0.0.1 unless told otherwise; bound anywhere else it needs
+(another process) as it grows. A config is run by `traffic3d run` in a process of its own while
+its run directory is served live; stopping the server interrupts the run as Ctrl-C does. The server binds to 127.0.0.1 unless told otherwise; bound anywhere else it needs
 a token, and makes one (printed) if none is given.
 """
 
 import secrets
-import threading
+import signal
+import subprocess
+import sys
 import time
 from datetime import datetime
 from pathlib import Path
@@ -21,7 +23,6 @@ from traffic3d.core.errors import ConfigError
 from traffic3d.core.fleet.fleet_file import read_fleet
 from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.manifest import MANIFEST
-from traffic3d.core.runtime.runner import run
 from traffic3d.core.serve.alerts import AlertWatcher, read_alerts
 from traffic3d.core.serve.app import make_app
 from traffic3d.core.serve.archive_app import make_archive_app
@@ -38,21 +39,34 @@ def _uvicorn():
     return uvicorn
 
 
-def start_run_in_thread(config: Path, force: bool = False) -> tuple[Path, threading.Thread]:
-    loaded = load_config(config)
+def start_run_process(config: Path, force: bool = False) -> tuple[Path, subprocess.Popen]:
+    """`traffic3d run CONFIG` in a process of its own, once its manifest is written: the chain
+    does not share the server's interpreter (and its lock), so serving costs it no more than
+    the server's own CPU."""
+    loaded = load_config(config)  # a bad config fails here, in one line
     run_dir = loaded.config.output.dir
     if run_dir is None:
         raise ConfigError(f"{config}: no output.dir in the config; serve runs it there")
-    thread = threading.Thread(
-        target=run, args=(loaded, Path(run_dir), force, True), daemon=True, name="traffic3d-run"
-    )
-    thread.start()
+    command = [sys.executable, "-m", "traffic3d.core.cli", "run", str(config), "-q"]
+    child = subprocess.Popen(command + (["--force"] if force else []))
     deadline = time.monotonic() + 30
     while not (Path(run_dir) / MANIFEST).is_file():
-        if time.monotonic() > deadline or not thread.is_alive():
+        if time.monotonic() > deadline or child.poll() is not None:
+            stop_run_process(child)
             raise ConfigError(f"{config}: the run did not start (see its manifest in {run_dir})")
         time.sleep(0.05)
-    return Path(run_dir), thread
+    return Path(run_dir), child
+
+
+def stop_run_process(child: subprocess.Popen, timeout_s: float = 15.0) -> None:
+    """Interrupt the run as Ctrl-C does (it finishes its frame and closes its logs)."""
+    if child.poll() is None:
+        child.send_signal(signal.SIGINT)
+        try:
+            child.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
 
 
 def _archive_of(target: Path) -> Path | None:
@@ -87,10 +101,11 @@ def serve(
         print(f"traffic3d serve: the cameras of {archive} at {shown}", flush=True)
         uvicorn.run(make_archive_app(archive, token), host=host, port=port, log_level="warning")
         return
+    child = None
     if (target / MANIFEST).is_file():
         run_dir = target
     elif target.is_file():
-        run_dir, _ = start_run_in_thread(target, force)
+        run_dir, child = start_run_process(target, force)
     else:
         raise ConfigError(
             f"serve {target}: neither a run directory, an archive, a fleet file nor a run config"
@@ -107,3 +122,5 @@ def serve(
     finally:
         if watcher is not None:
             watcher.stop()
+        if child is not None:
+            stop_run_process(child)
