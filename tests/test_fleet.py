@@ -1,6 +1,8 @@
 """`traffic3d fleet`: cameras as Ray actors; an actor killed mid-run is restarted and its run
 resumes to the logs an uninterrupted run writes; the fleet file's one-line errors."""
 
+import json
+import shutil
 import time
 
 import pytest
@@ -130,6 +132,15 @@ def test_run_over_many_inputs_then_rerun_the_archive_from_events(tmp_path):
         "run", tmp_path / "run.yaml", "--inputs", str(tmp_path / "*.mp4"), "-o", tmp_path / "none"
     )
     assert code == 2 and "matches no file" in err
+    # a completed run that holds no frame (an empty input) is left out with a warning
+    shutil.copytree(tmp_path / "out" / "west", tmp_path / "out" / "empty")
+    manifest = json.loads((tmp_path / "out" / "empty" / "manifest.json").read_text())
+    (tmp_path / "out" / "empty" / "manifest.json").write_text(
+        json.dumps({**manifest, "committed_frame": None})
+    )
+    code, _, err = cli("rerun", tmp_path / "out", "--from", "events", "-o", tmp_path / "again")
+    assert code == 0 and "1 completed run(s) hold no frame" in err and "empty" in err
+    assert sorted(p.name for p in (tmp_path / "again").iterdir()) == ["east", "west"]
 
 
 def test_two_cameras_share_one_pooled_detector_and_detect_what_they_detect_alone(tmp_path, local_ray):

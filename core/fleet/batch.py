@@ -6,10 +6,11 @@ Ray tasks (`--engine ray`):
 """
 
 import glob
+import warnings
 from pathlib import Path
 
 from traffic3d.core.archive.catalog import find_runs
-from traffic3d.core.errors import ConfigError
+from traffic3d.core.errors import ConfigError, Traffic3dWarning
 from traffic3d.core.fleet.camera_run import summary
 from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.runner import rerun, run
@@ -54,9 +55,19 @@ def run_inputs(
 def rerun_archive(
     archive: Path, from_stage: str, out: Path, overrides: list[str], engine: str, workers: int | None
 ) -> list[dict]:
-    runs = [r for r in find_runs(archive) if r.completed]
+    completed = [r for r in find_runs(archive) if r.completed]
+    runs = [r for r in completed if r.manifest.committed_frame is not None]
+    if len(runs) < len(completed):
+        empty = [r.run_id for r in completed if r.manifest.committed_frame is None]
+        warnings.warn(
+            f"{archive}: {len(empty)} completed run(s) hold no frame and are not rerun ({', '.join(empty[:3])}"
+            + (", ..." if len(empty) > 3 else "")
+            + ")",
+            Traffic3dWarning,
+            stacklevel=2,
+        )
     if not runs:
-        raise ConfigError(f"{archive}: no completed run to rerun")
+        raise ConfigError(f"{archive}: no completed run with frames to rerun")
     jobs = [
         (str(r.directory.resolve()), from_stage, str((out / r.run_id).resolve()), overrides) for r in runs
     ]
