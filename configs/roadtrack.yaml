@@ -5,6 +5,10 @@
 # and the same settings run on cameras known only by their homography.
 
 run:
+  detector:
+    plugin: replay
+    replay:
+      score_min: 0.25        # the usual operating point of YOLO detectors: below it a box is as likely clutter
   tracker:
     plugin: iou
     iou:
@@ -20,7 +24,7 @@ run:
   events:
     plugins: [stationary]
     stationary:
-      min_duration_s: 1.5    # a vehicle at rest for 1.5 s on a highway lane is not in traffic
+      min_duration_s: 3.0    # stop-and-go traffic halts for a second or two; at rest 3 s on a highway lane is not traffic
       window_max_s: 6.0      # a far vehicle's speed is averaged over up to 6 s before it is judged
       speed_max_mps: 2.8     # stopped, as the benchmark defines it: under 10 km/h on a highway lane
       speed_move_mps: 4.2    # under way again: above 15 km/h (half as fast again: noise does not toggle it)

@@ -19,9 +19,10 @@ that never moved is as likely a sign, a signal head or a shadow detected as a ve
 parked one. A track has moved once it is under way (as above) or once it is farther from where
 it was first seen than `handover_m` or three position errors (a vehicle first seen already
 slowing down). A vehicle keeps what was seen of it across its tracks: a new track born within
-`handover_m` (or three position errors) of where a track that had moved was last seen, within
-`handover_s`, continues it (a stopped vehicle the tracker lost for a few frames without its
-detection). A track born in the stream's first second is exempt (the video's start is not the
+`handover_m` (or three position errors, plus what it can have covered since at its last cruising
+speed) of where a track that had moved was last seen, within `handover_s`, continues it (a
+vehicle the tracker lost while it braked, or a stopped one lost for a few frames without its
+detection), whether that track has ended or the tracker still keeps it unseen. A track born in the stream's first second is exempt (the video's start is not the
 vehicle's), but passes no motion on.
 
 A box that jumps from a moving vehicle onto something at rest (an occluder, a sign, another
@@ -169,7 +170,8 @@ class StationaryEvents:
         self.tracks: dict[int, _Track] = {}
         self.fps = stream.fps if stream is not None else 30.0
         self.first_s: float | None = None
-        self.places: deque[tuple[float, float, float, float]] = deque()  # (t, x, y, sigma) where movers ended
+        # where tracks that had moved were last seen: (t, x, y, sigma, last cruising speed)
+        self.places: deque[tuple[float, float, float, float, float]] = deque()
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
@@ -187,7 +189,7 @@ class StationaryEvents:
             track = self.tracks.get(s.track_id)
             if track is None:
                 exempt = now <= self.first_s + 1.0
-                track = self.tracks[s.track_id] = _Track(self._handed_over(s.x_m, s.y_m, sigma), exempt)
+                track = self.tracks[s.track_id] = _Track(self._handed_over(now, s.x_m, s.y_m, sigma), exempt)
             track.last_frame = frame.frame
             track.samples.append((frame.frame, now, s.x_m, s.y_m, sigma))
             if track.born_xy is None:
@@ -206,10 +208,21 @@ class StationaryEvents:
             events += self._close(frame.frame, now, track_id)
         return events
 
-    def _handed_over(self, x: float, y: float, sigma: float) -> bool:
-        """Whether a track that had moved ended here recently (then a new track continues it)."""
+    def _handed_over(self, now: float, x: float, y: float, sigma: float) -> bool:
+        """Whether a track that had moved was last seen near here (then a new track continues it):
+        a closed one, or one the tracker has lost but not yet given up. Near: within `handover_m`
+        or three position errors, plus what the vehicle can have covered since it was last seen
+        at its last cruising speed (a vehicle lost while braking comes to rest farther on)."""
         reach = max(self.config.handover_m, 3 * sigma)
-        return any(math.hypot(x - px, y - py) <= max(reach, 3 * ps) for _, px, py, ps in self.places)
+        lost = [
+            (t.samples[-1][1], *t.xy, t.samples[-1][4], t.cruise[1] if t.cruise else 0.0)
+            for t in self.tracks.values()
+            if t.moved and t.samples and t.samples[-1][1] < now
+        ]
+        return any(
+            math.hypot(x - px, y - py) <= max(reach, 3 * ps) + speed * (now - t)
+            for t, px, py, ps, speed in [*self.places, *lost]
+        )
 
     def _step(self, frame: FrameMeta, track_id: int, track: _Track) -> Event | None:
         c = self.config
@@ -283,7 +296,8 @@ class StationaryEvents:
         track = self.tracks.pop(track_id)
         if track.moved:
             x, y = track.xy
-            self.places.append((now_s, x, y, track.samples[-1][4]))
+            speed = track.cruise[1] if track.cruise else 0.0
+            self.places.append((track.samples[-1][1], x, y, track.samples[-1][4], speed))
         return [] if track.onset_frame is None else [self._complete(frame, track_id, track)]
 
     @hookimpl

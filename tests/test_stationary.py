@@ -163,3 +163,38 @@ def test_state_stays_bounded_over_a_long_stream_of_passing_and_stopping_vehicles
         largest_places = max(largest_places, len(plugin.places))
     assert stops == 36_000 // 20 // 5, "every halting vehicle's stop, once"
     assert largest_tracks <= 12 and largest_places <= 30 / 2 + 2
+
+
+def _track_lost_while_braking(gap_s: float, ahead_m: float) -> list:
+    """Track 1 cruises at 25 m/s and begins to brake; the tracker loses it, and `gap_s` later a
+    new track 2 begins at rest `ahead_m` beyond where track 1 was last seen."""
+    from traffic3d.core.testing import feed_events
+
+    moving = _profile((3, 25, 25), (1, 25, 18))
+    frames = [
+        [GroundState(frame=f, track_id=1, valid=True, x_m=float(x), y_m=0.0, position_sigma_m=0.1)]
+        for f, x in enumerate(moving)
+    ]
+    frames += [[] for _ in range(round(gap_s * FPS))]
+    rest_x = float(moving[-1]) + ahead_m
+    start = len(frames)
+    frames += [
+        [GroundState(frame=start + k, track_id=2, valid=True, x_m=rest_x, y_m=0.0, position_sigma_m=0.1)]
+        for k in range(round(10 * FPS))
+    ]
+    plugin = StationaryEvents(StationaryConfig(min_duration_s=3.0, track_gap_s=3.0))
+    return [e for e in feed_events(plugin, frames, FPS, (640, 480)) if e.event_type == STATIONARY]
+
+
+@pytest.mark.parametrize(
+    "gap_s, ahead_m, reported",
+    [
+        (1.0, 15.0, True),  # lost while braking, found at rest 15 m on, before the tracker gave up
+        (4.0, 15.0, True),  # the same after the lost track was closed
+        (1.0, 80.0, False),  # farther than it could have gone: another object, which never moved
+    ],
+)
+def test_a_vehicle_lost_while_braking_and_found_at_rest_farther_on_keeps_its_motion(gap_s, ahead_m, reported):
+    events = _track_lost_while_braking(gap_s, ahead_m)
+    assert bool(events) is reported
+    assert all(e.track_ids == [2] for e in events)

@@ -47,6 +47,11 @@ def sequence_config(
     seq: Sequence, template: dict[str, Any], cameras: Path, out: Path, overrides: list[str]
 ) -> dict:
     frames = max(last_frame(seq.detections), last_frame(seq.ground_truth) if seq.positive else -1) + 1
+    run_template = json.loads(json.dumps(template.get("run", {})))
+    detector = run_template.pop("detector", {})
+    if detector.get("plugin", "replay") != "replay":
+        raise ConfigError(f"run.detector.plugin: {detector['plugin']!r}: RoadTrack gives detections (replay)")
+    replay = detector.get("replay", {})
     config = {
         "source": {
             "kind": "timeline",
@@ -56,8 +61,9 @@ def sequence_config(
             "width_px": WIDTH_PX,
             "height_px": HEIGHT_PX,
         },
-        "detector": {"plugin": "replay", "replay": {"path": str(seq.detections), "format": "mot"}},
-        **json.loads(json.dumps(template.get("run", {}))),
+        **run_template,
+        # the sequence's detections, with the template's replay settings (a score floor)
+        "detector": {"plugin": "replay", "replay": {**replay, "path": str(seq.detections), "format": "mot"}},
         "output": {"dir": str(out / "runs" / seq.name), "batch_frames": 1000},
     }
     projector = config.setdefault("projector", {"plugin": "homography"})
