@@ -219,6 +219,9 @@ class _Track:
         self.rest = RestWatch(self.artefacts) if self.artefacts is not None else None
 
     def add(self, frame: int, t: float, x: float, y: float, sigma_m: float | None) -> list:
+        if self.artefacts is None:  # the event stage's inner loop: the paper's path kept short
+            samples = self.kinematics.add(frame, t, x, y, sigma_m)
+            return self._decide(samples) if samples else samples
         out = []
         sigma = sigma_m or self.config.default_position_sigma_m
         if self.artefacts is not None and self.last is not None:
