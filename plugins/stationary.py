@@ -22,8 +22,10 @@ slowing down). A vehicle keeps what was seen of it across its tracks: a new trac
 `handover_m` (or three position errors, plus what it can have covered since at its last cruising
 speed) of where a track that had moved was last seen, within `handover_s`, continues it (a
 vehicle the tracker lost while it braked, or a stopped one lost for a few frames without its
-detection), whether that track has ended or the tracker still keeps it unseen. A track born in the stream's first second is exempt (the video's start is not the
-vehicle's), but passes no motion on.
+detection), whether that track has ended or the tracker still keeps it unseen. A track born
+within `min_duration_s` (at least a second) of the stream's start is exempt: no rest that began
+so early could have been seen coming (a tracker confirms a box a few frames after the video
+starts, and the video's start is not the vehicle's); it passes no motion on.
 
 A box that jumps from a moving vehicle onto something at rest (an occluder, a sign, another
 vehicle) seems to stop faster than tyres allow. So a rest is confirmed only once its first frame
@@ -188,7 +190,7 @@ class StationaryEvents:
             sigma = s.position_sigma_m if s.position_sigma_m is not None else c.default_position_sigma_m
             track = self.tracks.get(s.track_id)
             if track is None:
-                exempt = now <= self.first_s + 1.0
+                exempt = now <= self.first_s + max(1.0, c.min_duration_s)
                 track = self.tracks[s.track_id] = _Track(self._handed_over(now, s.x_m, s.y_m, sigma), exempt)
             track.last_frame = frame.frame
             track.samples.append((frame.frame, now, s.x_m, s.y_m, sigma))
