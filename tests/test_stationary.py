@@ -85,9 +85,15 @@ def test_no_rest_is_reported_for(legs, settings):
     assert _run(frames, first_frame=50, **settings) == []
 
 
-def test_a_track_there_from_the_streams_start_may_rest_when_motion_is_required():
-    events = _run(_profile((20, 0, 0)), require_motion_before=True)
-    assert [e.ongoing for e in events] == [True, False]
+@pytest.mark.parametrize(
+    "born_s, reported",
+    [(0.0, True), (2.5, True), (5.0, False)],  # confirmed a little late, or born at rest well into the video
+)
+def test_a_track_there_from_the_streams_start_may_rest_when_motion_is_required(born_s, reported):
+    events = _run(
+        _profile((20, 0, 0)), first_frame=round(born_s * FPS), require_motion_before=True, min_duration_s=3.0
+    )
+    assert [e.ongoing for e in events] == ([True, False] if reported else [])
 
 
 def test_a_far_vehicle_with_metres_of_jitter_is_judged_over_a_longer_window():
