@@ -13,6 +13,7 @@ is known; a track unseen for `track_gap_s` is closed and its open runs are decid
 
 import math
 from collections import deque
+from dataclasses import dataclass
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -188,14 +189,33 @@ class KinematicConfig(BaseModel):
         )
 
 
+@dataclass(frozen=True)
+class _Settings:
+    """The config, turned once per stream into what each part of a track takes."""
+
+    kinematics: KinematicsParams
+    turn: TurnParams
+    linear: LinearParams
+    artefacts: ArtefactParams | None
+    default_sigma_m: float
+
+    @classmethod
+    def of(cls, config: KinematicConfig, fps: float) -> "_Settings":
+        return cls(
+            config.kinematics_params(fps),
+            config.turn_params(),
+            config.linear_params(),
+            config.artefact_params(),
+            config.default_position_sigma_m,
+        )
+
+
 class _Track:
     """One track's kinematics and its two models; with `split_on_artefacts`, cut into pieces at
     motion no vehicle can make (`core/kinematics/artefacts.py`), each piece decided apart."""
 
     __slots__ = (
         "artefacts",
-        "config",
-        "fps",
         "held",
         "kinematics",
         "last",
@@ -203,16 +223,17 @@ class _Track:
         "linear",
         "quiet_until",
         "rest",
+        "settings",
         "turn",
     )
 
-    def __init__(self, config: KinematicConfig, fps: float):
-        self.config, self.fps = config, fps
-        self.kinematics = TrackKinematics(config.kinematics_params(fps))
-        self.turn = TurnDetector(config.turn_params())
-        self.linear = LinearDetector(config.linear_params())
+    def __init__(self, settings: _Settings):
+        self.settings = settings
+        self.kinematics = TrackKinematics(settings.kinematics)
+        self.turn = TurnDetector(settings.turn)
+        self.linear = LinearDetector(settings.linear)
         self.last_seen_s = 0.0
-        self.artefacts = config.artefact_params()
+        self.artefacts = settings.artefacts
         self.held: deque[Sample] = deque()  # samples waiting quiet_s before they are decided
         self.quiet_until = -math.inf
         self.last: tuple[float, float, float, float] | None = None  # t, x, y, sigma
@@ -223,14 +244,14 @@ class _Track:
             samples = self.kinematics.add(frame, t, x, y, sigma_m)
             return self._decide(samples) if samples else samples
         out = []
-        sigma = sigma_m or self.config.default_position_sigma_m
+        sigma = sigma_m or self.settings.default_sigma_m
         if self.artefacts is not None and self.last is not None:
             t0, x0, y0, sigma0 = self.last
             jumped = position_jump(self.artefacts, t - t0, (x0, y0), (x, y), max(sigma0, sigma))
             if self.rest.leaves_too_fast(t, x, y, sigma) or jumped:
                 self.rest.reset()
                 out += self._samples(self.kinematics.finish()) + self._release() + self._cut()
-                self.kinematics = TrackKinematics(self.config.kinematics_params(self.fps))
+                self.kinematics = TrackKinematics(self.settings.kinematics)
         self.last = (t, x, y, sigma)
         return out + self._samples(self.kinematics.add(frame, t, x, y, sigma_m))
 
@@ -275,8 +296,8 @@ class _Track:
         """End this piece: nothing is inferred across the cut, and the next piece's start is no
         vehicle appearing."""
         out = self.turn.cut() + self.linear.cut()
-        self.turn = TurnDetector(self.config.turn_params())
-        self.linear = LinearDetector(self.config.linear_params())
+        self.turn = TurnDetector(self.settings.turn)
+        self.linear = LinearDetector(self.settings.linear)
         self.linear.begins_with_stream = True
         return out
 
@@ -294,6 +315,7 @@ class KinematicEvents:
     def __init__(self, config: KinematicConfig):
         self.config = config
         self.fps = 30.0
+        self.settings = _Settings.of(config, self.fps)
         self.tracks: dict[int, _Track] = {}
         self.last_sweep_s = float("-inf")
         self.stream_first_s: float | None = None
@@ -301,6 +323,7 @@ class KinematicEvents:
     @hookimpl
     def traffic3d_stream_start(self, stream):
         self.fps = stream.fps
+        self.settings = _Settings.of(self.config, self.fps)  # once a stream, not once a track
         self.tracks = {}
         self.last_sweep_s = float("-inf")
         self.stream_first_s: float | None = None
@@ -316,7 +339,7 @@ class KinematicEvents:
                 continue
             track = tracks.get(state.track_id)
             if track is None:
-                track = tracks[state.track_id] = _Track(self.config, self.fps)
+                track = tracks[state.track_id] = _Track(self.settings)
                 # a track there from the stream's first moments began before the stream did
                 track.linear.begins_with_stream = now - self.stream_first_s <= self.config.track_gap_s
             track.last_seen_s = now

@@ -29,15 +29,18 @@ from traffic3d.core.kinematics.running_fit import RunningFit
 
 @dataclass(frozen=True)
 class KinematicsParams:
+    """The kinematic plugin's settings for one track's kinematics (no defaults here: they are
+    the config's, `plugins/kinematic.py`)."""
+
     fps: float
-    accel_window_s: float = 0.5  # w: half-width of the slope window
-    velocity_min_span_s: float = 0.5
-    velocity_max_span_s: float = 0.5
-    speed_sigma_mps: float = 0.25
-    heading_min_speed_mps: float = 1.0
-    full_windows: bool = False
-    default_sigma_m: float = 0.1
-    speed_sigma_max_mps: float = 0.0  # 0: any; else a speed known worse than this is no speed
+    accel_window_s: float  # w: half-width of the slope window
+    velocity_min_span_s: float
+    velocity_max_span_s: float
+    speed_sigma_mps: float
+    heading_min_speed_mps: float
+    full_windows: bool
+    default_sigma_m: float
+    speed_sigma_max_mps: float  # 0: any; else a speed known worse than this is no speed
     # sigma at which the velocity half-window grows from each size to the next (see below)
     _steps_m: tuple[float, ...] = field(default=(), init=False, compare=False, repr=False)
 
