@@ -112,14 +112,15 @@ def window_speed(
         first = int(np.searchsorted(samples[:, 1], now - span - 1e-9))
         window = samples[first:]
         if len(window) >= 3 and now - window[0, 1] >= 0.95 * span:
-            t = window[:, 1] - window[:, 1].mean()
+            centre = window.mean(axis=0)  # frame, t, x, y, sigma
+            t = window[:, 1] - centre[1]
             spread = float(t @ t)
-            dx = window[:, 2] - window[:, 2].mean()
-            dy = window[:, 3] - window[:, 3].mean()
+            dx = window[:, 2] - centre[2]
+            dy = window[:, 3] - centre[3]
             vx, vy = float(t @ dx) / spread, float(t @ dy) / spread
             rx, ry = dx - vx * t, dy - vy * t
             scatter = math.sqrt(float(rx @ rx + ry @ ry) / max(len(window) - 2, 1) / 2)
-            sigma = max(float(window[:, 4].mean()), scatter) / math.sqrt(spread)
+            sigma = max(float(centre[4]), scatter) / math.sqrt(spread)
             speed = math.hypot(vx, vy)
             if decided(speed, sigma):
                 return speed, sigma, first

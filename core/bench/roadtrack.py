@@ -28,7 +28,7 @@ from traffic3d.core.formats.homography_yaml import write_homography_file
 from traffic3d.core.roadtrack.files import Sequence, discover, last_frame, read_cameras, read_ground_truth
 from traffic3d.core.roadtrack.scoring import SequenceScore, matched_event_ious, recall_at, score_sequence
 from traffic3d.core.runtime.config import apply_overrides, read_yaml, validate_config
-from traffic3d.core.runtime.eventlog import read_records
+from traffic3d.core.runtime.eventlog import read_records, read_table
 from traffic3d.core.runtime.runner import run
 from traffic3d.schemas import Event, Track, TrackState
 
@@ -73,13 +73,21 @@ def sequence_config(
 
 
 def stopped_reports(run_dir: Path) -> tuple[dict[int, dict[int, tuple]], dict[int, dict[int, tuple]]]:
-    """(the boxes the run reported as stopped, every confirmed track's boxes), identity -> frame -> box."""
-    tracks: dict[int, dict[int, tuple]] = defaultdict(dict)
+    """(the boxes the run reported as stopped, every confirmed track's boxes), identity -> frame -> box.
+    The tracks log is read as columns: it holds every box of every track."""
+    table = read_table(run_dir / "tracks.arrow", Track)
+    frames = table.column("frame").to_numpy()
+    ids = table.column("track_id").to_numpy()
+    boxes = table.column("box_px").combine_chunks().flatten().to_numpy().reshape(-1, 4)
+    confirmed = table.column("state").to_numpy(zero_copy_only=False) == TrackState.CONFIRMED.value
     everything: dict[int, dict[int, tuple]] = defaultdict(dict)
-    for t in read_records(run_dir / "tracks.arrow", Track):
-        everything[t.track_id][t.frame] = t.box_px
-        if t.state is TrackState.CONFIRMED:
-            tracks[t.track_id][t.frame] = t.box_px
+    tracks: dict[int, dict[int, tuple]] = defaultdict(dict)
+    for track_id, frame, box, kept in zip(
+        ids.tolist(), frames.tolist(), map(tuple, boxes.tolist()), confirmed.tolist(), strict=True
+    ):
+        everything[track_id][frame] = box
+        if kept:
+            tracks[track_id][frame] = box
     reported: dict[int, dict[int, tuple]] = defaultdict(dict)
     for event in read_records(run_dir / "events.arrow", Event):
         if event.event_type != STATIONARY or event.ongoing:
