@@ -9,7 +9,7 @@ from traffic3d.plugins.kinematic import KinematicEvents
 from traffic3d.schemas import FrameMeta, GroundState
 
 from .test_linear_rules import _profile
-from .test_synthetic_events import shipped_kinematic
+from .test_synthetic_events import pinned_kinematic
 
 FPS = 30.0
 CYCLES = 25
@@ -37,7 +37,7 @@ def _buffers(plugin: KinematicEvents) -> int:
 
 
 def test_a_long_stop_and_go_track_streams_with_bounded_memory():
-    config = shipped_kinematic()
+    config = pinned_kinematic()
     plugin = KinematicEvents(config)
     plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
     x = np.cumsum(_profile(*(CYCLE * CYCLES))) / FPS

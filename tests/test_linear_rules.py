@@ -10,7 +10,7 @@ from traffic3d.core.hooks import StreamInfo
 from traffic3d.plugins.kinematic import KinematicEvents
 from traffic3d.schemas import FrameMeta, GroundState
 
-from .test_synthetic_events import shipped_kinematic
+from .test_synthetic_events import pinned_kinematic
 
 FPS = 30.0
 
@@ -32,7 +32,7 @@ def _events(speeds: np.ndarray, within_stream: bool = True, **settings) -> list:
     """The events of one track with these speeds, frames numbered from the track's first. The
     track begins and ends inside the stream, unless `within_stream` is False: then the stream
     begins and ends with it (its ends are the video's, not the track's)."""
-    config = shipped_kinematic().model_copy(update=settings)
+    config = pinned_kinematic().model_copy(update=settings)
     plugin = KinematicEvents(config)
     plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
     x = np.cumsum(speeds) / FPS

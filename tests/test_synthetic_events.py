@@ -17,13 +17,36 @@ from .conftest import REPO
 FPS = 30
 
 
-def shipped_kinematic() -> KinematicConfig:
-    return KinematicConfig(**read_yaml(REPO / "configs" / "meva.yaml")["run"]["events"]["kinematic"])
+# the rule tests' own settings (not a shipped config's): the paper's eleven parameters and the
+# extensions annotated tracks need
+RULE_SETTINGS = {
+    "preset": "meva-annotations",
+    "turn_rate_trigger_degps": 15,
+    "turn_rate_border_degps": 5,
+    "turn_speed_min_mps": 1.0,
+    "turn_duration_min_s": 1.0,
+    "turn_angle_min_deg": 30,
+    "turn_angle_max_deg": 135,
+    "accel_trigger_mps2": 0.8,
+    "accel_border_mps2": 0.3,
+    "linear_duration_min_s": 1.0,
+    "stop_speed_max_mps": 0.5,
+    "move_speed_min_mps": 2.0,
+    "window_s": 0.5,
+    "speed_sigma_mps": 0.25,
+    "settle_s": 1.0,
+    "track_end_reach_s": 5.0,
+    "track_gap_s": 1.0,
+}
+
+
+def pinned_kinematic() -> KinematicConfig:
+    return KinematicConfig(**RULE_SETTINGS)
 
 
 def detect(scenario: str, kinematic: KinematicConfig | None = None):
     scene = SCENARIOS[scenario]()
-    plugins = [KinematicEvents(kinematic or shipped_kinematic()), CollisionEvents(CollisionConfig())]
+    plugins = [KinematicEvents(kinematic or pinned_kinematic()), CollisionEvents(CollisionConfig())]
     for p in plugins:
         p.traffic3d_stream_start(StreamInfo("synthetic", FPS, 1280, 720))
     found = []

@@ -10,7 +10,7 @@ from traffic3d.core.actev.names import TURNS_LEFT, U_TURN
 from traffic3d.core.testing import feed_events, track_frames
 from traffic3d.plugins.kinematic import KinematicEvents
 
-from .test_synthetic_events import shipped_kinematic
+from .test_synthetic_events import pinned_kinematic
 
 FPS = 30.0
 SPEED_MPS = 6.0
@@ -29,7 +29,7 @@ def _path(*phases: tuple[float, float]) -> np.ndarray:
 
 
 def _events(path: np.ndarray, **settings) -> list:
-    plugin = KinematicEvents(shipped_kinematic().model_copy(update=settings))
+    plugin = KinematicEvents(pinned_kinematic().model_copy(update=settings))
     return feed_events(plugin, track_frames(path, track_id=5), FPS)
 
 
