@@ -136,14 +136,14 @@ class KinematicConfig(BaseModel):
         return TurnParams(
             trigger_radps=math.radians(self.turn_rate_trigger_degps),
             border_radps=math.radians(self.turn_rate_border_degps),
-            speed_min_mps=self.turn_speed_min_mps,
-            duration_min_s=self.turn_duration_min_s,
-            angle_min_deg=self.turn_angle_min_deg,
-            angle_max_deg=self.turn_angle_max_deg,
-            angle=self.turn_angle,
+            turn_speed_min_mps=self.turn_speed_min_mps,
+            turn_duration_min_s=self.turn_duration_min_s,
+            turn_angle_min_deg=self.turn_angle_min_deg,
+            turn_angle_max_deg=self.turn_angle_max_deg,
+            turn_angle=self.turn_angle,
             settle_s=self.settle_s,
-            gap_s=self.border_gap_s,
-            radius_min_m=self.turn_radius_min_m,
+            border_gap_s=self.border_gap_s,
+            turn_radius_min_m=self.turn_radius_min_m,
             lateral_accel_max_mps2=self.lateral_accel_max_mps2,
             cut_turns=self.cut_turns,
             cut_u_turn_min_deg=self.cut_u_turn_min_deg,
@@ -151,18 +151,18 @@ class KinematicConfig(BaseModel):
 
     def linear_params(self) -> LinearParams:
         return LinearParams(
-            trigger_mps2=self.accel_trigger_mps2,
-            border_mps2=self.accel_border_mps2,
-            duration_min_s=self.linear_duration_min_s,
+            accel_trigger_mps2=self.accel_trigger_mps2,
+            accel_border_mps2=self.accel_border_mps2,
+            linear_duration_min_s=self.linear_duration_min_s,
             stop_speed_max_mps=self.stop_speed_max_mps,
             move_speed_min_mps=self.move_speed_min_mps,
-            speeds=self.end_speeds,
+            end_speeds=self.end_speeds,
             settle_s=self.settle_s,
-            gap_s=self.border_gap_s,
+            border_gap_s=self.border_gap_s,
             track_ends=self.track_ends,
             track_end_reach_s=self.track_end_reach_s,
             slow_ends=self.slow_ends,
-            gentle=self.gentle_starts_stops,
+            gentle_starts_stops=self.gentle_starts_stops,
         )
 
     def kinematics_params(self, fps: float) -> KinematicsParams:

@@ -1,8 +1,8 @@
 """The linear model of Yu et al.: starts and stops of one track.
 
-**The paper's model.** A sample *triggers* when |a_r| reaches `trigger_mps2`; the *border* holds
-while |a_r| >= `border_mps2`. A border run in which the trigger held is a candidate. It is a
-*valid* start when it lasted `duration_min_s`, began at rest (v_r <= `stop_speed_max_mps`) and
+**The paper's model.** A sample *triggers* when |a_r| reaches `accel_trigger_mps2`; the *border* holds
+while |a_r| >= `accel_border_mps2`. A border run in which the trigger held is a candidate. It is a
+*valid* start when it lasted `linear_duration_min_s`, began at rest (v_r <= `stop_speed_max_mps`) and
 ended under way (v_r >= `move_speed_min_mps`); a valid stop the other way round. Scored by how
 close to rest its slow end is (1 at standstill, 0 at `stop_speed_max_mps`).
 
@@ -14,10 +14,10 @@ off never apply, so with every switch off the table is the paper's model.
 **Policies**, each with its own switch (off, the paper's behaviour, unless said):
 
 * `signs` (always on): a linear run keeps the sign of its acceleration. A braking straight into
-  a pull-away is a stop and then a start; bridged by `gap_s` into one run by |a_r|, its end
-  speeds would make it neither. With the paper's `gap_s` of 0, |a_r| falls under the border
+  a pull-away is a stop and then a start; bridged by `border_gap_s` into one run by |a_r|, its end
+  speeds would make it neither. With the paper's `border_gap_s` of 0, |a_r| falls under the border
   between the two anyway, so the paper's rule is unchanged.
-* `speeds`, the speeds at the ends. `ends` (the paper): v_r(t_s) and v_r(t_e). `settled`: the
+* `end_speeds`, the speeds at the ends. `ends` (the paper): v_r(t_s) and v_r(t_e). `settled`: the
   lowest and highest speed over `settle_s` before t_s and after t_e, so a vehicle that creeps
   the last metre after the braking phase still counts as stopped.
 * `track_ends`. `missing` (the paper): a run is judged on the speeds it reached. `evidence`: a
@@ -33,7 +33,7 @@ off never apply, so with every switch off the table is the paper's model.
   ends: a stop at the track's end). Such inferred events score at most 0.5, below observed
   ones. The stream's own first and last frames are not track ends (`begins_with_stream`,
   `finish(ends_with_stream=True)`).
-* `gentle` (`gentle_starts_stops`): a run that never reached the trigger is kept, and it is a
+* `gentle_starts_stops`: a run that never reached the trigger is kept, and it is a
   start or stop when its speeds show the change of state itself; it scores half as much as one
   the trigger saw. The trigger only tells a real acceleration from speed noise, and noise does
   not carry a vehicle from v_stop_max to v_move_min; car-park pull-aways of 0.3-0.5 m/s^2 stay
@@ -56,19 +56,19 @@ from traffic3d.core.kinematics.track import Sample
 @dataclass(frozen=True)
 class LinearParams:
     # the paper's
-    trigger_mps2: float
-    border_mps2: float
-    duration_min_s: float
+    accel_trigger_mps2: float
+    accel_border_mps2: float
+    linear_duration_min_s: float
     stop_speed_max_mps: float
     move_speed_min_mps: float
     # the policies'
-    speeds: Literal["ends", "settled"]
+    end_speeds: Literal["ends", "settled"]
     settle_s: float
-    gap_s: float
+    border_gap_s: float
     track_ends: Literal["missing", "evidence"]
     track_end_reach_s: float
     slow_ends: bool
-    gentle: bool
+    gentle_starts_stops: bool
 
 
 @dataclass(frozen=True)
@@ -94,7 +94,11 @@ class LinearDetector:
         self.p = params
         # signs: a braking straight into a pull-away is a stop and then a start, not one run
         self.runs = RunDetector(
-            params.settle_s, params.gap_s, params.speeds == "settled", signed=True, untriggered=params.gentle
+            params.settle_s,
+            params.border_gap_s,
+            params.end_speeds == "settled",
+            signed=True,
+            untriggered=params.gentle_starts_stops,
         )
         self.first: Sample | None = None
         self.last: Sample | None = None
@@ -117,9 +121,9 @@ class LinearDetector:
         moving = speed is not None and speed > p.stop_speed_max_mps
         signed = s.accel_mps2
         accel = abs(signed) if signed is not None else -1.0
-        sign = (1 if signed > 0 else -1) if accel >= p.border_mps2 else 0
+        sign = (1 if signed > 0 else -1) if accel >= p.accel_border_mps2 else 0
         run = runs.run
-        closed = runs.push(s, sign, accel >= p.trigger_mps2)
+        closed = runs.push(s, sign, accel >= p.accel_trigger_mps2)
         opened = runs.run
         if opened is not None and opened is not run:
             opened.slow_before = self.slow_so_far and slow
@@ -184,7 +188,7 @@ class LinearDetector:
         return Case(
             run,
             *speeds,
-            long_enough=run.last.t - run.start.t >= p.duration_min_s,
+            long_enough=run.last.t - run.start.t >= p.linear_duration_min_s,
             began_at_rest=evidence
             and start_low > p.stop_speed_max_mps
             and run.slow_before
@@ -194,8 +198,8 @@ class LinearDetector:
         )
 
     def _speeds(self, run: Run) -> tuple[float, float, float, float] | None:
-        """The `speeds` policy: (lowest, highest) speed at the start, then at the end."""
-        if self.p.speeds == "ends":
+        """The `end_speeds` policy: (lowest, highest) speed at the start, then at the end."""
+        if self.p.end_speeds == "ends":
             a, b = run.start.speed_mps, run.last.speed_mps
             return None if a is None or b is None else (a, a, b, b)
         before = [s.speed_mps for s in [*run.before, run.start] if s.speed_mps is not None]
@@ -208,7 +212,9 @@ class LinearDetector:
         """The paper: a run shorter than duration_min_s is no event. (track_ends evidence: unless
         the track's start stands in for its beginning and the track is long enough since.)"""
         from_track_start = c.began_at_rest or c.began_under_way
-        if c.long_enough or (from_track_start and c.run.last.t - self.first.t >= self.p.duration_min_s):
+        if c.long_enough or (
+            from_track_start and c.run.last.t - self.first.t >= self.p.linear_duration_min_s
+        ):
             return None
         return DROP
 

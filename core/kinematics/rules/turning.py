@@ -1,21 +1,21 @@
 """The turning model of Yu et al.: left turns, right turns and U-turns of one track.
 
 **The paper's model.** A sample *triggers* when the vehicle is under way (speed >=
-`speed_min_mps`) and its angular rate |a_theta| reaches `trigger_radps`; the *border* holds
-while |a_theta| >= `border_radps`. A border run in which the trigger held is a candidate, and it
-is *valid* when it lasted `duration_min_s` and turned by more than `angle_min_deg`: a left or
-right turn by the sign of the angle, a U-turn past `angle_max_deg`. Turns score by how close
+`turn_speed_min_mps`) and its angular rate |a_theta| reaches `turn_rate_trigger_degps`; the *border* holds
+while |a_theta| >= `turn_rate_border_degps`. A border run in which the trigger held is a candidate, and it
+is *valid* when it lasted `turn_duration_min_s` and turned by more than `turn_angle_min_deg`: a left or
+right turn by the sign of the angle, a U-turn past `turn_angle_max_deg`. Turns score by how close
 they came to 90 degrees, U-turns by how close to 180. Runs go by |a_theta|: far away, heading
 noise can flip the rate's sign inside one turn.
 
 **Policies**, each with its own switch (off, the paper's behaviour, unless said):
 
-* `angle`, the turn's measure. `border` (the paper): v_theta(t_e) - v_theta(t_s), wrapped to
+* `turn_angle`, the turn's measure. `border` (the paper): v_theta(t_e) - v_theta(t_s), wrapped to
   (-180, 180]. `settled`: the mean heading over `settle_s` after the run minus the mean over
   `settle_s` before it, unwrapped. The border run covers only the sharp part of a turn, and a
   U-turn's 180 degrees wraps onto a small angle, so the paper's measure under-reads both.
-* `drivable` (`radius_min_m`, `lateral_accel_max_mps2`; 0: no limit): an angular rate that
-  would put the vehicle on a circle tighter than `radius_min_m`, or give it more lateral
+* `drivable` (`turn_radius_min_m`, `lateral_accel_max_mps2`; 0: no limit): an angular rate that
+  would put the vehicle on a circle tighter than `turn_radius_min_m`, or give it more lateral
   acceleration than tyres allow, is no turn but a tracking artefact (a swapped identity, a box
   that jumps, heading noise at walking pace). Such a sample cannot trigger a turn; it may
   continue one a drivable sample began. (The kinematic plugin's `split_on_artefacts` goes
@@ -43,15 +43,15 @@ class TurnParams:
     # the paper's
     trigger_radps: float
     border_radps: float
-    speed_min_mps: float
-    duration_min_s: float
-    angle_min_deg: float
-    angle_max_deg: float
+    turn_speed_min_mps: float
+    turn_duration_min_s: float
+    turn_angle_min_deg: float
+    turn_angle_max_deg: float
     # the policies'
-    angle: Literal["border", "settled"]
+    turn_angle: Literal["border", "settled"]
     settle_s: float
-    gap_s: float
-    radius_min_m: float  # 0: no limit
+    border_gap_s: float
+    turn_radius_min_m: float  # 0: no limit
     lateral_accel_max_mps2: float  # 0: no limit
     cut_turns: bool
     cut_u_turn_min_deg: float
@@ -59,8 +59,8 @@ class TurnParams:
 
 def drivable(p: TurnParams, speed_mps: float, rate_radps: float) -> bool:
     """The `drivable` policy: whether a vehicle can turn this fast. Its path's radius v / w is no
-    tighter than `radius_min_m`, and its lateral acceleration v w no more than tyres allow."""
-    if p.radius_min_m and rate_radps * p.radius_min_m > speed_mps:
+    tighter than `turn_radius_min_m`, and its lateral acceleration v w no more than tyres allow."""
+    if p.turn_radius_min_m and rate_radps * p.turn_radius_min_m > speed_mps:
         return False
     return not (p.lateral_accel_max_mps2 and speed_mps * rate_radps > p.lateral_accel_max_mps2)
 
@@ -71,8 +71,8 @@ def _mean_heading(samples: list[Sample]) -> float | None:
 
 
 def turn_angle_deg(p: TurnParams, run: Run) -> float | None:
-    """The `angle` policy: the paper's angle over the border run, or between settled headings."""
-    if p.angle == "border":
+    """The `turn_angle` policy: the paper's angle over the border run, or between settled headings."""
+    if p.turn_angle == "border":
         if run.start.heading_rad is None or run.last.heading_rad is None:
             return None
         return math.degrees(-math.remainder(-(run.last.heading_rad - run.start.heading_rad), math.tau))
@@ -86,12 +86,14 @@ def turn_angle_deg(p: TurnParams, run: Run) -> float | None:
 class TurnDetector:
     def __init__(self, params: TurnParams):
         self.p = params
-        self.runs = RunDetector(params.settle_s, params.gap_s, params.angle == "settled", signed=False)
+        self.runs = RunDetector(
+            params.settle_s, params.border_gap_s, params.turn_angle == "settled", signed=False
+        )
 
     def push(self, s: Sample) -> list[Candidate]:
         p = self.p
         rate = abs(s.turn_rate_radps) if s.turn_rate_radps is not None else -1.0
-        moving = s.speed_mps is not None and s.speed_mps >= p.speed_min_mps
+        moving = s.speed_mps is not None and s.speed_mps >= p.turn_speed_min_mps
         border = 1 if moving and rate >= p.border_radps else 0
         trigger = moving and rate >= p.trigger_radps and drivable(p, s.speed_mps, rate)
         closed = self.runs.push(s, border, trigger)
@@ -111,23 +113,23 @@ class TurnDetector:
         for run in runs:
             duration = run.last.t - run.start.t
             angle = turn_angle_deg(p, run)
-            if angle is None or duration < p.duration_min_s:
+            if angle is None or duration < p.turn_duration_min_s:
                 continue
             cut = p.cut_turns and (run.at_track_start or run.at_track_end)
             magnitude = abs(angle)
-            if magnitude <= p.angle_min_deg and not cut:
+            if magnitude <= p.turn_angle_min_deg and not cut:
                 continue
             attributes = {
                 "turn_angle_deg": angle,
                 "duration_s": duration,
                 "inferred_from_track_end": float(cut),
             }
-            if magnitude > p.angle_max_deg:
+            if magnitude > p.turn_angle_max_deg:
                 kind, score = U_TURN, min(magnitude / 180.0, 1.0)
             else:
                 kind = TURNS_LEFT if angle > 0 else TURNS_RIGHT
                 score = max(0.0, 1.0 - abs(magnitude - 90.0) / 90.0)
-                if magnitude <= p.angle_min_deg:
+                if magnitude <= p.turn_angle_min_deg:
                     score *= 0.5  # cut_turns: may be a turn, ranked below every turn seen whole
             out.append(Candidate(kind, run.start.frame, run.last.frame, score, attributes))
             if cut and kind != U_TURN and magnitude >= p.cut_u_turn_min_deg:
