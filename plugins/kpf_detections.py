@@ -11,12 +11,10 @@ The model follows the stream frame by frame: a resume replays every frame before
 point (`resume_warmup_frames = None`), so the resumed boxes equal the uninterrupted ones.
 """
 
-from collections import defaultdict
-
 from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.detection.degraded_boxes import BoxDegrader, DegradeParams
-from traffic3d.core.formats.kpf import read_geom, read_types
+from traffic3d.core.formats.kpf import boxes_by_frame
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.runtime.config_paths import ConfigPath
 from traffic3d.schemas import Detection
@@ -68,15 +66,7 @@ class KpfDetections:
 
     def __init__(self, config: KpfDetectionsConfig):
         self.config = config
-        types = read_types(config.types)
-        wanted = set(config.object_types)
-        self.by_frame: dict[int, list[tuple[int, tuple[float, float, float, float]]]] = defaultdict(list)
-        for track_id, track in read_geom(config.geom).items():
-            if types.get(track_id) not in wanted:
-                continue
-            full = track.interpolated()
-            for frame, box in zip(full.frames.tolist(), full.boxes.tolist(), strict=True):
-                self.by_frame[frame].append((track_id, tuple(box)))
+        self.by_frame = boxes_by_frame(config.geom, config.types, set(config.object_types))
         self.degrader: BoxDegrader | None = None
 
     @hookimpl

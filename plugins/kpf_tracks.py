@@ -6,11 +6,9 @@ frames, as confirmed tracks with no image velocity (the projector then measures 
 ground positions). KPF ids can exceed the int range of other tools; they are kept as given.
 """
 
-from collections import defaultdict
-
 from pydantic import BaseModel, ConfigDict, Field
 
-from traffic3d.core.formats.kpf import read_geom, read_types
+from traffic3d.core.formats.kpf import boxes_by_frame
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.runtime.config_paths import ConfigPath
 from traffic3d.schemas import Track, TrackState
@@ -30,15 +28,7 @@ class KpfTracks:
 
     def __init__(self, config: KpfTracksConfig):
         self.config = config
-        types = read_types(config.types)
-        wanted = set(config.object_types)
-        self.by_frame: dict[int, list[tuple[int, tuple[float, float, float, float]]]] = defaultdict(list)
-        for track_id, track in read_geom(config.geom).items():
-            if types.get(track_id) not in wanted:
-                continue
-            full = track.interpolated()
-            for frame, box in zip(full.frames.tolist(), full.boxes.tolist(), strict=True):
-                self.by_frame[frame].append((track_id, tuple(box)))
+        self.by_frame = boxes_by_frame(config.geom, config.types, set(config.object_types))
 
     @hookimpl
     def traffic3d_track(self, frame, detections):

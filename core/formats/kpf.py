@@ -151,3 +151,19 @@ def read_activities(path: Path) -> list[Activity]:
             actors.append(Actor(a["id1"], *_span(a.get("timespan"), where)))
         activities.append(Activity(activity_id, name, start, end, actors))
     return activities
+
+
+def boxes_by_frame(
+    geom: Path, types: Path, object_types: set[str]
+) -> dict[int, list[tuple[int, tuple[float, float, float, float]]]]:
+    """Every annotated object of these types, frame -> [(id, box)], boxes linearly interpolated
+    between the annotated frames."""
+    kinds = read_types(types)
+    out: dict[int, list[tuple[int, tuple[float, float, float, float]]]] = {}
+    for track_id, track in read_geom(geom).items():
+        if kinds.get(track_id) not in object_types:
+            continue
+        full = track.interpolated()
+        for frame, box in zip(full.frames.tolist(), full.boxes.tolist(), strict=True):
+            out.setdefault(frame, []).append((track_id, tuple(box)))
+    return out
