@@ -245,7 +245,7 @@ class _Track:
             return self._decide(samples) if samples else samples
         out = []
         sigma = sigma_m or self.settings.default_sigma_m
-        if self.artefacts is not None and self.last is not None:
+        if self.last is not None:
             t0, x0, y0, sigma0 = self.last
             jumped = position_jump(self.artefacts, t - t0, (x0, y0), (x, y), max(sigma0, sigma))
             if self.rest.leaves_too_fast(t, x, y, sigma) or jumped:
