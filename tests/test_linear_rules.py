@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 from traffic3d.core.actev.names import STARTS, STOPS
-from traffic3d.core.hooks import StreamInfo
+from traffic3d.core.testing import feed_events, track_frames
 from traffic3d.plugins.kinematic import KinematicEvents
-from traffic3d.schemas import FrameMeta, GroundState
 
 from .test_synthetic_events import pinned_kinematic
 
@@ -32,26 +31,11 @@ def _events(speeds: np.ndarray, within_stream: bool = True, **settings) -> list:
     """The events of one track with these speeds, frames numbered from the track's first. The
     track begins and ends inside the stream, unless `within_stream` is False: then the stream
     begins and ends with it (its ends are the video's, not the track's)."""
-    config = pinned_kinematic().model_copy(update=settings)
-    plugin = KinematicEvents(config)
-    plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
+    plugin = KinematicEvents(pinned_kinematic().model_copy(update=settings))
     x = np.cumsum(speeds) / FPS
     lead = LEAD if within_stream else 0
-    events = []
-    meta = None
-    for f in range(-lead, len(x) + lead):
-        meta = FrameMeta(
-            frame=f + lead, source="t", timestamp_s=(f + lead) / FPS, width_px=1280, height_px=720
-        )
-        states = []
-        if 0 <= f < len(x):
-            states = [
-                GroundState(
-                    frame=f + lead, track_id=3, valid=True, x_m=float(x[f]), y_m=0.0, position_sigma_m=0.02
-                )
-            ]
-        events += plugin.traffic3d_detect_events(meta, states)
-    events += plugin.traffic3d_stream_end(meta)
+    frames = track_frames(np.column_stack([x, np.zeros_like(x)]), track_id=3, lead=lead)
+    events = feed_events(plugin, frames, FPS)
     return [
         e.model_copy(
             update={
