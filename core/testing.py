@@ -12,22 +12,28 @@ from traffic3d.schemas import Event, FrameMeta, GroundState
 
 
 def feed_events(
-    plugin,
+    plugins,
     frames: Iterable[list[GroundState]],
     fps: float = 30.0,
     size: tuple[int, int] = (1280, 720),
     source: str = "test",
 ) -> list[Event]:
     """Stream start, one `traffic3d_detect_events` per frame (numbered from 0, timed at
-    frame / fps), stream end: every event the plugin reported, in order."""
+    frame / fps), stream end: every event reported, in order. `plugins` is one event plugin or
+    several side by side (their events concatenated frame by frame, as the runner does)."""
+    plugins = plugins if isinstance(plugins, list | tuple) else [plugins]
     width, height = size
-    plugin.traffic3d_stream_start(StreamInfo(source, fps, width, height))
+    for plugin in plugins:
+        plugin.traffic3d_stream_start(StreamInfo(source, fps, width, height))
     events: list[Event] = []
     meta = None
     for f, states in enumerate(frames):
         meta = FrameMeta(frame=f, source=source, timestamp_s=f / fps, width_px=width, height_px=height)
-        events += plugin.traffic3d_detect_events(meta, states)
-    return events + (plugin.traffic3d_stream_end(meta) or [])
+        for plugin in plugins:
+            events += plugin.traffic3d_detect_events(meta, states)
+    for plugin in plugins:
+        events += plugin.traffic3d_stream_end(meta) or []
+    return events
 
 
 def track_frames(

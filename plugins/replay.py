@@ -6,17 +6,14 @@ Lets a tracker or later stage be compared on exactly the same detections, or pub
 be tracked. Reads the whole file at start; a malformed line is an error naming it.
 """
 
-import io
 import math
-import warnings
 from collections import defaultdict
 from typing import Literal
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.errors import FormatError
-from traffic3d.core.formats.frame_numbers import MAX_FRAME, frame_number
+from traffic3d.core.formats.frame_numbers import frame_number
 from traffic3d.core.formats.text_file import read_text
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.runtime.config_paths import ConfigFile
@@ -33,49 +30,9 @@ class ReplayConfig(BaseModel):
 
 
 def read_mot(path, class_name: str) -> list[Detection]:
-    """MOTChallenge det.txt: frame (from 1), id, left, top, width, height, score[, x, y, z].
-
-    A well-formed comma-separated file is parsed by numpy at once; anything else (spaces, a bad
-    line) goes line by line, and a bad line is an error naming it."""
-    text = read_text(path, "detections")
-    fast = _read_mot_columns(text, class_name)
-    return fast if fast is not None else _read_mot_lines(path, text, class_name)
-
-
-def _read_mot_columns(text: str, class_name: str) -> list[Detection] | None:
-    """The whole file by numpy, or None when any line is not plainly valid (the line-by-line
-    reader then says which)."""
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # an empty file: the line reader handles it
-            rows = np.loadtxt(io.StringIO(text), delimiter=",", usecols=range(7), ndmin=2)
-    except ValueError:
-        return None
-    if rows.size == 0:
-        return None
-    rows = rows[~np.all(rows[:, 2:7] == -1, axis=1)]  # frames without detections
-    frame, x, y, w, h, score = rows[:, 0], rows[:, 2], rows[:, 3], rows[:, 4], rows[:, 5], rows[:, 6]
-    ok = (
-        np.isfinite(rows[:, [0, 2, 3, 4, 5, 6]]).all()
-        and (w > 0).all()
-        and (h > 0).all()
-        and (frame == np.round(frame)).all()
-        and ((frame >= 1) & (frame <= MAX_FRAME)).all()
-    )
-    if not ok:
-        return None
-    boxes = np.column_stack([x, y, x + w, y + h]).tolist()
-    scores = np.clip(score, 0.0, 1.0).tolist()
-    frames = (frame.astype(np.int64) - 1).tolist()
-    return [
-        Detection(frame=f, box_px=tuple(b), score=sc, class_name=class_name)
-        for f, b, sc in zip(frames, boxes, scores, strict=True)
-    ]
-
-
-def _read_mot_lines(path, text: str, class_name: str) -> list[Detection]:
+    """MOTChallenge det.txt: frame (from 1), id, left, top, width, height, score[, x, y, z]."""
     out = []
-    for number, line in enumerate(text.splitlines(), 1):
+    for number, line in enumerate(read_text(path, "detections").splitlines(), 1):
         if not line.strip():
             continue
         parts = line.replace(",", " ").split()

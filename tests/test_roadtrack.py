@@ -125,21 +125,3 @@ def test_the_bench_scores_real_sequences(shared, tmp_path):
     assert result["tp"] == 2 and result["fp"] == 0, "both stopped vehicles found, nothing in normal traffic"
     assert result["latency_frames"] < 40
     assert set(result["per_camera"]) == {"K204", "K295"}
-
-
-def test_a_well_formed_det_txt_read_at_once_equals_it_read_line_by_line(shared, tmp_path):
-    from traffic3d.core.formats.text_file import read_text
-    from traffic3d.plugins.replay import _read_mot_columns, _read_mot_lines, read_mot
-
-    for path in sorted((shared / "data" / "roadtrack" / "sequences").glob("*/*/det.txt"))[:5]:
-        text = read_text(path, "detections")
-        fast = _read_mot_columns(text, "car")
-        assert fast is not None and fast == _read_mot_lines(path, text, "car")
-    # spaces instead of commas, or a bad line: read line by line, the error naming the line
-    spaced = tmp_path / "spaced.txt"
-    spaced.write_text("1 -1 10 20 30 40 0.9\n2 -1 11 21 30 40 0.8\n")
-    assert [d.frame for d in read_mot(spaced, "car")] == [0, 1]
-    bad = tmp_path / "bad.txt"
-    bad.write_text("1,-1,10,20,30,40,0.9\n2,-1,11,21,-30,40,0.8\n")
-    with pytest.raises(FormatError, match="line 2"):
-        read_mot(bad, "car")

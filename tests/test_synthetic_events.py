@@ -5,10 +5,10 @@ the near miss warned and never a collision, no event where there is none."""
 import pytest
 
 from traffic3d.core.actev.names import COLLISION, NEAR_MISS, STOPS
-from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.config import read_yaml
 from traffic3d.core.synth.scenarios import SCENARIOS
 from traffic3d.core.synth.world import ground_truth, true_events
+from traffic3d.core.testing import feed_events
 from traffic3d.plugins.collision import CollisionConfig, CollisionEvents
 from traffic3d.plugins.kinematic import KinematicConfig, KinematicEvents
 
@@ -47,16 +47,8 @@ def pinned_kinematic() -> KinematicConfig:
 def detect(scenario: str, kinematic: KinematicConfig | None = None):
     scene = SCENARIOS[scenario]()
     plugins = [KinematicEvents(kinematic or pinned_kinematic()), CollisionEvents(CollisionConfig())]
-    for p in plugins:
-        p.traffic3d_stream_start(StreamInfo("synthetic", FPS, 1280, 720))
-    found = []
-    frames = ground_truth(scene)
-    for meta, states in frames:
-        for p in plugins:
-            found += p.traffic3d_detect_events(meta, states)
-    for p in plugins:
-        found += p.traffic3d_stream_end(frames[-1][0]) or []
-    return found, true_events(scene)
+    frames = [states for _, states in ground_truth(scene)]
+    return feed_events(plugins, frames, FPS), true_events(scene)
 
 
 def _overlaps(a, b) -> bool:

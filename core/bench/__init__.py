@@ -65,6 +65,12 @@ def add_dataset(parser: argparse.ArgumentParser, flag: str, folder: str) -> None
     )
 
 
+def add_template(parser: argparse.ArgumentParser, name: str) -> None:
+    """`--config` (a run template, default: configs/<name>) and `--set KEY=VALUE` overrides."""
+    parser.add_argument("--config", type=Path, default=configs_default() / name, help="the run template")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+
+
 def write_result(out: Path, name: str, result: dict) -> dict:
     """A benchmark's figures: written to OUT/<name>.json and printed."""
     out.mkdir(parents=True, exist_ok=True)

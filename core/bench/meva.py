@@ -40,7 +40,7 @@ from traffic3d.core.actev.names import TARGET_ACTIVITIES
 from traffic3d.core.actev.nist_frames import selected_all
 from traffic3d.core.actev.report import format_summary, summary, write_report
 from traffic3d.core.actev.scoring import score
-from traffic3d.core.bench import add_dataset, configs_default
+from traffic3d.core.bench import add_dataset, add_template
 from traffic3d.core.bench.one_core import on_one_core
 from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.formats.kpf import read_activities
@@ -302,10 +302,7 @@ HELP = "annotated MEVA tracks through the projector and event rules, scored"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_dataset(parser, "data", "meva")
     parser.add_argument("-o", "--output", type=Path, required=True)
-    parser.add_argument(
-        "--config", type=Path, default=configs_default() / "meva.yaml", help="the run template"
-    )
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    add_template(parser, "meva.yaml")
     parser.add_argument(
         "--workers", type=int, default=2, help="clips run in this many processes (or Ray CPUs)"
     )

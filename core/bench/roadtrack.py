@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from traffic3d.core.actev.names import STATIONARY
-from traffic3d.core.bench import add_dataset, configs_default
+from traffic3d.core.bench import add_dataset, add_template
 from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.formats.homography_yaml import write_homography_file
 from traffic3d.core.roadtrack.files import Sequence, discover, last_frame, read_cameras, read_ground_truth
@@ -179,10 +179,7 @@ HELP = "RoadTrack's stopped-vehicle benchmark on its detections, scored"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_dataset(parser, "data", "roadtrack")
     parser.add_argument("-o", "--output", type=Path, required=True)
-    parser.add_argument(
-        "--config", type=Path, default=configs_default() / "roadtrack.yaml", help="the run template"
-    )
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    add_template(parser, "roadtrack.yaml")
     parser.add_argument("--workers", type=int, default=2, help="sequences run in this many processes")
 
 
