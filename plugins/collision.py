@@ -310,9 +310,15 @@ class CollisionEvents:
             if not pair.near_miss:
                 pair.near_miss = True
                 events.append(self._near_miss(frame, key, pair, {"post_encroachment_s": pet}))
-        held = pair is not None and pair.streak >= c.confirm_frames  # a prediction that has held
-        soon = held and ttc is not None and ttc <= c.merge_ttc_s and closing >= c.impact_closing_mps
-        if soon and pair.contact is None and not pair.reported:
+        if (
+            pair is not None
+            and pair.streak >= c.confirm_frames  # a prediction that has held
+            and ttc is not None
+            and ttc <= c.merge_ttc_s  # of contact soon
+            and closing >= c.impact_closing_mps
+            and pair.contact is None
+            and not pair.reported
+        ):
             when = (frame.frame + round(ttc * self.fps), frame.timestamp_s + ttc)
             pair.imminent = (*when, closing, *self._settled_velocities(key, frame.timestamp_s))
         tolerance = c.contact_margin_m + 2.0 * math.hypot(a.sigma_m, b.sigma_m)
@@ -487,11 +493,13 @@ class CollisionEvents:
         elapsed = after[0][0] - contact_s
         return min(changes) >= c.impulse_dv_mps and changes[0] / max(elapsed, 1e-9) > c.max_accel_mps2
 
-    def _settled_velocities(self, key: tuple[int, int], now_s: float) -> list[np.ndarray | None]:
+    def _settled_velocities(
+        self, key: tuple[int, int], now_s: float
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
         """Each vehicle's velocity if it has held steady for `SETTLED_S` (within half of
         `impulse_dv_mps`), else None: a change can only be measured from a velocity that was
         known (a young track's is still converging)."""
-        out = []
+        out: list[np.ndarray | None] = []
         for track_id in key:
             recent = [(t, v) for t, v in self.vehicles[track_id].velocities if now_s - t <= SETTLED_S]
             steady = len(recent) >= 2 and recent[-1][0] - recent[0][0] >= 0.8 * SETTLED_S
@@ -501,7 +509,7 @@ class CollisionEvents:
                     max(float(np.linalg.norm(v - mean)) for _, v in recent) <= self.config.impulse_dv_mps / 2
                 )
             out.append(recent[-1][1] if steady else None)
-        return out
+        return out[0], out[1]
 
     def _changed(self, key: tuple[int, int], contact_s: float, before) -> bool:
         """Whether a vehicle of the pair still seen has moved off its velocity before the contact

@@ -146,21 +146,21 @@ class GroundProjector:
         width, height = (
             (stream.width_px, stream.height_px) if turns % 2 == 0 else (stream.height_px, stream.width_px)
         )
-        self.camera = load_camera(self.config.camera, turns, width, height)
-        if (self.camera.width_px, self.camera.height_px) != (stream.width_px, stream.height_px):
+        camera = self.camera = load_camera(self.config.camera, turns, width, height)
+        if (camera.width_px, camera.height_px) != (stream.width_px, stream.height_px):
             raise ConfigError(
-                f"projector.ground.camera {self.config.camera}: camera image is {self.camera.width_px}x{self.camera.height_px} "
+                f"projector.ground.camera {self.config.camera}: camera image is {camera.width_px}x{camera.height_px} "
                 f"after {turns} quarter turns, the stream is {stream.width_px}x{stream.height_px}"
             )
-        self._warn_if_blind(stream)
+        self._warn_if_blind(stream, camera)
 
-    def _warn_if_blind(self, stream) -> None:
+    def _warn_if_blind(self, stream, camera: Camera) -> None:
         """A camera through which no pixel meets the road in range (it looks up, or sits below
         the road) would run to the end with no ground state: say so at once."""
         xs, ys = np.meshgrid(np.linspace(0, stream.width_px, 17), np.linspace(0, stream.height_px, 10))
         pixels = np.column_stack([xs.ravel(), ys.ravel()])
-        points, codes = self.camera.back_project(pixels)
-        ranges = np.hypot(*(points[:, :2] - self.camera.centre_m[:2]).T)
+        points, codes = camera.back_project(pixels)
+        ranges = np.hypot(*(points[:, :2] - camera.centre_m[:2]).T)
         if not np.any((codes == Invalid.OK) & (ranges <= self.config.max_range_m)):
             warnings.warn(
                 f"projector.ground.camera {self.config.camera}: no pixel of the image meets the road "
@@ -181,13 +181,14 @@ class GroundProjector:
 
     @hookimpl
     def traffic3d_project(self, frame, tracks: list[Track]) -> list[GroundState]:
-        if self.camera is None:
-            self.camera = self.calibrator.add(frame.frame, frame.timestamp_s, tracks)
-            if self.camera is None:
+        camera = self.camera
+        if camera is None:
+            camera = self.camera = self.calibrator.add(frame.frame, frame.timestamp_s, tracks)
+            if camera is None:
                 return []
             if self.config.auto_write is not None:
                 write_camera_yaml(
-                    self.config.auto_write, self.camera, "traffic", notes="projector.ground camera: auto"
+                    self.config.auto_write, camera, "traffic", notes="projector.ground camera: auto"
                 )
         confirmed = [t for t in tracks if t.state is TrackState.CONFIRMED]
         self._forget_stale(frame.timestamp_s)
@@ -204,12 +205,12 @@ class GroundProjector:
         else:
             anchors = np.array([((t.box_px[0] + t.box_px[2]) / 2, t.box_px[3]) for t in confirmed])
             height = 0.0
-        points, codes = self.camera.back_project(anchors, height)
-        jacobians, jac_codes = self.camera.ground_jacobian(anchors, height)
+        points, codes = camera.back_project(anchors, height)
+        jacobians, jac_codes = camera.ground_jacobian(anchors, height)
         # a pixel of image noise moves the ground point by up to the Jacobian's largest stretch
         sigmas = self.config.pixel_sigma_px * np.linalg.norm(jacobians, ord=2, axis=(1, 2))
         use_jacobian = self.config.velocity == "tracker"
-        foot = self.camera.centre_m[:2]
+        foot = camera.centre_m[:2]
         states = []
         for i, track in enumerate(confirmed):
             memory = self.memory.setdefault(track.track_id, PositionHistory())
@@ -241,6 +242,7 @@ class GroundProjector:
                 continue
             states.append(
                 self._state(
+                    camera,
                     frame,
                     track,
                     memory,
@@ -252,28 +254,36 @@ class GroundProjector:
         return states
 
     def _state(
-        self, frame, track: Track, memory: PositionHistory, bottom_xy: np.ndarray, jacobian, sigma_m
+        self,
+        camera: Camera,
+        frame,
+        track: Track,
+        memory: PositionHistory,
+        bottom_xy: np.ndarray,
+        jacobian,
+        sigma_m,
     ) -> GroundState:
-        footprint = None
+        footprint: list[tuple[float, float]] | None = None
         position = bottom_xy
         outline = track.contour_px
         if outline is None and self.config.box_as_outline:
             x1, y1, x2, y2 = track.box_px
             outline = [(x1, y1), (x2, y1), (x2, y2), (x1, y2)]
         if self.config.position == "auto" and outline and memory.heading_rad is not None:
-            box = fit_box(self.camera, np.array(outline), memory.heading_rad)
+            box = fit_box(camera, np.array(outline), memory.heading_rad)
             if box is not None:
-                footprint = [tuple(map(float, corner)) for corner in box.footprint()]
+                footprint = [(float(x), float(y)) for x, y in box.footprint()]
                 position = box.centre_m
         window = self.config.velocity_window_s
         memory.add(frame.timestamp_s, position, footprint is not None, window)
-        velocity = None
+        velocity: tuple[float, float] | None = None
         if footprint is not None or jacobian is None:
             velocity = slope_velocity(memory.positions, window)
         if velocity is None and jacobian is not None:
             jac, code = jacobian
             if code == Invalid.OK and track.velocity_pxps is not None:
-                velocity = tuple(float(v) for v in jac @ np.asarray(track.velocity_pxps))
+                vx, vy = jac @ np.asarray(track.velocity_pxps)
+                velocity = (float(vx), float(vy))
         return memory.state(
             frame.frame,
             track.track_id,

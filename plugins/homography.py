@@ -151,7 +151,8 @@ class HomographyProjector:
         memory.last_seen_s = frame.timestamp_s
         memory.add(frame.timestamp_s, xy, False, c.velocity_window_s)
         if c.velocity == "tracker" and track.velocity_pxps is not None:
-            velocity = tuple(float(v) for v in jacobian @ np.asarray(track.velocity_pxps))
+            vx, vy = jacobian @ np.asarray(track.velocity_pxps)
+            velocity: tuple[float, float] | None = (float(vx), float(vy))
         else:
             velocity = slope_velocity(memory.positions, c.velocity_window_s)
         return memory.state(frame.frame, track.track_id, xy, velocity, c.heading_min_speed_mps, sigma_m)

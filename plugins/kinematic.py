@@ -240,16 +240,17 @@ class _Track:
         self.rest = RestWatch(self.artefacts) if self.artefacts is not None else None
 
     def add(self, frame: int, t: float, x: float, y: float, sigma_m: float | None) -> list:
-        if self.artefacts is None:  # the event stage's inner loop: the paper's path kept short
+        artefacts, rest = self.artefacts, self.rest
+        if artefacts is None or rest is None:  # the event stage's inner loop: the paper's path kept short
             samples = self.kinematics.add(frame, t, x, y, sigma_m)
             return self._decide(samples) if samples else samples
         out = []
         sigma = sigma_m or self.settings.default_sigma_m
         if self.last is not None:
             t0, x0, y0, sigma0 = self.last
-            jumped = position_jump(self.artefacts, t - t0, (x0, y0), (x, y), max(sigma0, sigma))
-            if self.rest.leaves_too_fast(t, x, y, sigma) or jumped:
-                self.rest.reset()
+            jumped = position_jump(artefacts, t - t0, (x0, y0), (x, y), max(sigma0, sigma))
+            if rest.leaves_too_fast(t, x, y, sigma) or jumped:
+                rest.reset()
                 out += self._samples(self.kinematics.finish()) + self._release() + self._cut()
                 self.kinematics = TrackKinematics(self.settings.kinematics)
         self.last = (t, x, y, sigma)
@@ -343,7 +344,7 @@ class KinematicEvents:
                 # a track there from the stream's first moments began before the stream did
                 track.linear.begins_with_stream = now - self.stream_first_s <= self.config.track_gap_s
             track.last_seen_s = now
-            candidates = track.add(state.frame, now, state.x_m, state.y_m, state.position_sigma_m)
+            candidates = track.add(state.frame, now, *state.position_m, state.position_sigma_m)
             if candidates:
                 found += [(state.track_id, c) for c in candidates]
         # look for ended tracks a few times a second, not at every frame

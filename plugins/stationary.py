@@ -188,18 +188,19 @@ class StationaryEvents:
         for s in states:
             if not s.valid:
                 continue
+            x, y = s.position_m
             sigma = s.position_sigma_m if s.position_sigma_m is not None else c.default_position_sigma_m
             track = self.tracks.get(s.track_id)
             if track is None:
                 exempt = now <= self.first_s + max(1.0, c.min_duration_s)
-                track = self.tracks[s.track_id] = _Track(self._handed_over(now, s.x_m, s.y_m, sigma), exempt)
+                track = self.tracks[s.track_id] = _Track(self._handed_over(now, x, y, sigma), exempt)
             track.last_frame = frame.frame
-            track.samples.append((frame.frame, now, s.x_m, s.y_m, sigma))
+            track.samples.append((frame.frame, now, x, y, sigma))
             if track.born_xy is None:
-                track.born_xy = (s.x_m, s.y_m)
+                track.born_xy = (x, y)
             elif not track.moved:
                 reach = max(c.handover_m, 3 * sigma)
-                track.moved = math.hypot(s.x_m - track.born_xy[0], s.y_m - track.born_xy[1]) > reach
+                track.moved = math.hypot(x - track.born_xy[0], y - track.born_xy[1]) > reach
             while track.samples[0][1] < now - c.window_max_s - 1e-9:
                 track.samples.popleft()
             event = self._step(frame, s.track_id, track)
@@ -250,7 +251,11 @@ class StationaryEvents:
         if under_way(speed, sigma):
             track.moved = True
             track.cruise = ((window_t + frame.timestamp_s) / 2, speed)
-            return self._complete(frame.frame, track_id, track) if track.onset_frame is not None else None
+            return (
+                self._complete(frame.frame, track_id, track, track.onset_frame)
+                if track.onset_frame is not None
+                else None
+            )
         if track.onset_frame is not None:
             track.last_rest_frame = frame.frame
             return None
@@ -275,8 +280,7 @@ class StationaryEvents:
     def _score(self, rest_s: float) -> float:
         return rest_s / (rest_s + self.config.min_duration_s)
 
-    def _complete(self, frame: int, track_id: int, track: _Track) -> Event:
-        onset = track.onset_frame
+    def _complete(self, frame: int, track_id: int, track: _Track, onset: int) -> Event:
         track.onset_frame = None
         rest_s = (track.last_rest_frame - onset) / self.fps
         x, y = track.xy
@@ -301,7 +305,9 @@ class StationaryEvents:
             x, y = track.xy
             speed = track.cruise[1] if track.cruise else 0.0
             self.places.append((track.samples[-1][1], x, y, track.samples[-1][4], speed))
-        return [] if track.onset_frame is None else [self._complete(frame, track_id, track)]
+        return (
+            [] if track.onset_frame is None else [self._complete(frame, track_id, track, track.onset_frame)]
+        )
 
     @hookimpl
     def traffic3d_stream_end(self, last_frame):

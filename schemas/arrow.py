@@ -14,6 +14,8 @@ from pydantic import BaseModel
 
 from traffic3d.schemas.record import SCHEMA_VERSION
 
+M = typing.TypeVar("M", bound=BaseModel)
+
 _SCALARS: dict[type, pa.DataType] = {
     int: pa.int64(),
     float: pa.float64(),
@@ -85,7 +87,7 @@ def to_batch(model: type[BaseModel], records: typing.Sequence[BaseModel]) -> pa.
     return pa.RecordBatch.from_arrays(array.flatten(), schema=arrow_schema(model))
 
 
-def from_table(model: type[BaseModel], table: pa.Table | pa.RecordBatch) -> list[BaseModel]:
+def from_table(model: type[M], table: pa.Table | pa.RecordBatch) -> list[M]:
     """An Arrow table or batch of one model back to records (validated)."""
     rows = table.to_pylist()
     for name in _map_fields(model):

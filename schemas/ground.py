@@ -32,6 +32,15 @@ class GroundState(Record):
         None, description="the four footprint corners on the road, when a 3D box was fitted"
     )
 
+    @property
+    def position_m(self) -> tuple[float, float]:
+        """(x_m, y_m) of a valid state; an invalid one has no position."""
+        if self.x_m is None or self.y_m is None:
+            raise ValueError(
+                f"track {self.track_id} at frame {self.frame} has no position: {self.invalid_reason}"
+            )
+        return self.x_m, self.y_m
+
     @model_validator(mode="after")
     def _valid_means_positioned(self) -> Self:
         positioned = self.x_m is not None and self.y_m is not None

@@ -105,7 +105,7 @@ def test_run_over_many_inputs_then_rerun_the_archive_from_events(tmp_path):
 
     for name in ("east", "west"):
         writer = cv2.VideoWriter(
-            str(tmp_path / f"{name}.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 10, (160, 120)
+            str(tmp_path / f"{name}.avi"), cv2.VideoWriter.fourcc(*"MJPG"), 10, (160, 120)
         )
         for k in range(60):
             frame = np.zeros((120, 160, 3), np.uint8)

@@ -45,7 +45,7 @@ def test_gaps_reach_the_manifest_of_a_one_process_run(tmp_path):
 
 def test_a_file_served_over_http_ends_at_its_last_frame(tmp_path):
     path = tmp_path / "clip.mp4"
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 30, (64, 48))
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), 30, (64, 48))
     for i in range(20):
         writer.write(np.full((48, 64, 3), i * 10, np.uint8))
     writer.release()

@@ -23,6 +23,15 @@ class Instance:
     segments: Segments
     conf: float | None = None  # None in a reference
 
+    @property
+    def presence(self) -> float:
+        """A system instance's presence confidence (the reader requires one of each)."""
+        if self.conf is None:
+            raise ValueError(
+                f"activity {self.activity_id} in {self.file} is a reference: it has no presenceConf"
+            )
+        return self.conf
+
 
 @dataclass
 class FileEntry:

@@ -13,7 +13,7 @@ def event_instances(
 ) -> list[Instance]:
     """System instances for a file's events (optionally only the given activity names); an
     event's early report while it is still going on is left out, its complete report counts."""
-    out = []
+    out: list[Instance] = []
     for event in events:
         if event.ongoing:
             continue
@@ -35,7 +35,7 @@ def activity_instances(
     activities: Iterable[Activity], file: str, names: set[str], first_id: int = 1
 ) -> list[Instance]:
     """Reference instances for a clip's annotated activities of the given names."""
-    out = []
+    out: list[Instance] = []
     for a in activities:
         if a.name in names:
             out.append(Instance(a.name, first_id + len(out), file, to_nist(a.start_frame, a.end_frame)))

@@ -91,7 +91,7 @@ def summary(result: ScoreResult) -> dict:
     keys = ["p_miss", "rfa", "tfa", "p_miss@0.1rfa", "p_miss@1rfa", "nAUDC@0.2tfa"]
     mean = {}
     for key in keys:
-        values = [a[key] for a in activities.values() if a[key] is not None]
+        values = [v for a in activities.values() if (v := a[key]) is not None]
         mean[key] = sum(values) / len(values) if values else None
     return {"protocol": result.protocol, "minutes": result.minutes, "activities": activities, "mean": mean}
 

@@ -124,11 +124,12 @@ def _scorer_nonref_signal(merged_refs: Segments, n_frames: int) -> Segments:
     reference start, on at each end, off at N_f, each key set in that order, then read in frame
     order; a signal left on runs on past the last key."""
     keys: dict[int, int] = {0: 1}
-    for start, end in merged_refs:
-        keys[start] = 0
-        keys[end] = 1
+    for ref_start, ref_end in merged_refs:
+        keys[ref_start] = 0
+        keys[ref_end] = 1
     keys[n_frames] = 0
-    segments, start = [], None
+    segments: Segments = []
+    start: int | None = None
     for frame in sorted(keys):
         if keys[frame] == 1 and start is None:
             start = frame
@@ -202,7 +203,7 @@ def score(
     systems = _filter(systems, index, "system")
     fps = next(iter(index.values())).framerate
     minutes = sum(duration(e.selected) / e.framerate for e in index.values()) / 60
-    confs = [s.conf for s in systems]
+    confs = [s.presence for s in systems]
     low, high = (min(confs), max(confs)) if confs else (0.0, 0.0)
 
     def congruence(conf: float) -> float:
@@ -228,10 +229,10 @@ def _score_activity(name, protocol, refs, systems, index, fps, minutes, congruen
         matched += matched_here
         false_alarms += fa_here
         for sys_i, ref_i in matched_here:
-            c = congruence(sys_i.conf)
-            alignment.append(("CD", ref_i.activity_id, sys_i.activity_id, sys_i.conf, 1 + c, c))
+            c = congruence(sys_i.presence)
+            alignment.append(("CD", ref_i.activity_id, sys_i.activity_id, sys_i.presence, 1 + c, c))
         for sys_i in fa_here:
-            alignment.append(("FA", None, sys_i.activity_id, sys_i.conf, None, None))
+            alignment.append(("FA", None, sys_i.activity_id, sys_i.presence, None, None))
         for ref_i in missed:
             alignment.append(("MD", ref_i.activity_id, None, None, None, None))
 
@@ -245,13 +246,13 @@ def _score_activity(name, protocol, refs, systems, index, fps, minutes, congruen
     nr = sum(duration(v) for v in nonref.values())
 
     aligned = [(s, True) for s, _ in matched] + [(s, False) for s in false_alarms]
-    thresholds = sorted({s.conf for s, _ in aligned}, reverse=True)
+    thresholds = sorted({s.presence for s, _ in aligned}, reverse=True)
     n_ref = len(a_refs)
     points = []
     for t in thresholds:
-        cd = sum(1 for s, hit in aligned if hit and s.conf >= t)
-        fa = sum(1 for s, hit in aligned if not hit and s.conf >= t)
-        above = [s for s, _ in aligned if s.conf >= t]
+        cd = sum(1 for s, hit in aligned if hit and s.presence >= t)
+        fa = sum(1 for s, hit in aligned if not hit and s.presence >= t)
+        above = [s for s, _ in aligned if s.presence >= t]
         if protocol.tfa == "v1":
             numer = sum(duration(intersect(s.segments, nonref_signal[s.file])) for s in above)
         else:
@@ -277,7 +278,7 @@ def _score_activity(name, protocol, refs, systems, index, fps, minutes, congruen
     metrics: dict[str, float | int | None] = {}
     rfa_x = [p.rfa for p in points]
     tfa_points = [p for p in points if p.tfa is not None]
-    tfa_x = [p.tfa for p in tfa_points]
+    tfa_x = [p.tfa for p in tfa_points if p.tfa is not None]
     n_mide_by_pair = {}
     rejected = 0
     for sys_i, ref_i in matched:
@@ -288,7 +289,7 @@ def _score_activity(name, protocol, refs, systems, index, fps, minutes, congruen
             continue
         miss = duration(subtract(ref_i.segments, sys_i.segments))
         extra = duration(subtract(sys_i.segments, ref_i.segments))
-        n_mide_by_pair[id(sys_i)] = (sys_i.conf, miss / ref_len + extra / (n_file - ref_len))
+        n_mide_by_pair[id(sys_i)] = (sys_i.presence, miss / ref_len + extra / (n_file - ref_len))
         inter = duration(intersect(sys_i.segments, ref_i.segments))
         pairs.append(
             (
@@ -334,7 +335,7 @@ def _align(protocol, refs, systems, fps, congruence):
     if not refs or not systems:
         return [], list(systems), list(refs)
     allowed = np.array([[_allowed(protocol, s.segments, r.segments, fps) for r in refs] for s in systems])
-    sims = np.array([1 + congruence(s.conf) for s in systems])[:, None] * np.ones(len(refs))
+    sims = np.array([1 + congruence(s.presence) for s in systems])[:, None] * np.ones(len(refs))
     if not allowed.any():
         return [], list(systems), list(refs)
     max_sim = sims[allowed].max()
@@ -357,7 +358,7 @@ def _aggregate(results: dict[str, ActivityResult]) -> dict[str, float | int | No
         return out
     names = list(next(iter(results.values())).metrics)
     for metric in names:
-        values = [r.metrics[metric] for r in results.values() if r.metrics[metric] is not None]
+        values = [v for r in results.values() if (v := r.metrics[metric]) is not None]
         out[f"mean-{metric}"] = float(np.mean(values)) if values else None
     pooled = [v for r in results.values() for v in r.n_mide_values]
     out["n-mide"] = float(np.mean(pooled)) if pooled else None

@@ -27,6 +27,6 @@ def print_rows(columns: list[str], rows: list[tuple], form: str = "table") -> No
     cells = [[str(_plain(v)) for v in row] for row in rows]
     widths = [max([len(c), *(len(r[k]) for r in cells)]) for k, c in enumerate(columns)]
     print("  ".join(c.ljust(w) for c, w in zip(columns, widths, strict=True)))
-    for row in cells:
-        print("  ".join(v.ljust(w) for v, w in zip(row, widths, strict=True)))
+    for line in cells:
+        print("  ".join(v.ljust(w) for v, w in zip(line, widths, strict=True)))
     print(f"({len(rows)} rows)")

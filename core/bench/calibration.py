@@ -86,7 +86,7 @@ def _attempt(truth: Camera | None, calibrate) -> dict:
 
 def synthetic() -> dict:
     truth = world_camera()
-    w, h = truth.width_px, truth.height_px
+    w, h = truth.image_size("the synthetic calibration benchmark")
     out: dict = {}
     for noise in NOISE_PX:
         runs = [
@@ -132,7 +132,7 @@ def meva(data: Path) -> dict:
         by_camera[folder.name.rsplit(".", 1)[-1]].append(folder)
     out = {}
     for name, clips in by_camera.items():
-        trajectories = []
+        trajectories: list[Trajectory] = []
         for clip in clips:
             types = read_types(clip / "types.yml")
             for track_id, track in read_geom(clip / "geom.yml").items():

@@ -22,6 +22,7 @@ import numpy as np
 
 from traffic3d.core.actev.names import COLLISION, TURNS_LEFT, TURNS_RIGHT, U_TURN
 from traffic3d.core.bench import add_configs, add_shared
+from traffic3d.core.errors import FormatError
 from traffic3d.core.runtime.config import load_config, read_yaml
 from traffic3d.core.runtime.eventlog import read_records, read_table
 from traffic3d.core.runtime.manifest import Manifest
@@ -61,10 +62,12 @@ def run_clip(clip: Clip, configs: Path, shared: Path, run_dir: Path) -> tuple[Ma
 
 
 def bench_clips(configs: Path, shared: Path, out: Path) -> dict:
-    result = {"clips": {}}
+    result: dict[str, dict] = {"clips": {}}
     for clip in CLIPS:
         run_dir = out / "runs" / clip.name
         manifest, seconds = run_clip(clip, configs, shared, run_dir)
+        if manifest.source is None:
+            raise FormatError(f"{run_dir}: the clip's run names no source")
         fps = manifest.source.fps
         minutes = manifest.frames / fps / 60
         events = Counter(e.event_type for e in read_records(run_dir / "events.arrow", Event))

@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from traffic3d.core.bench import add_shared
+from traffic3d.core.formats.image_file import read_image
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.tracking.boxes import iou_matrix
 from traffic3d.schemas import FrameMeta
@@ -55,7 +56,7 @@ def _meta(i: int, image: np.ndarray) -> FrameMeta:
 def bench_detection(video: Path, truth: Path, model: Path | None, out: Path) -> dict:
     from traffic3d.plugins.bgsub import BackgroundSubtraction, BgSubConfig
 
-    roi = cv2.imread(str(truth / "ROI.bmp"), cv2.IMREAD_GRAYSCALE) > 0
+    roi = read_image(truth / "ROI.bmp", "CDnet region of interest", cv2.IMREAD_GRAYSCALE) > 0
     capture = cv2.VideoCapture(str(video))
     frames = []
     while True:

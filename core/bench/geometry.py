@@ -25,6 +25,7 @@ from scipy.signal import savgol_filter
 from traffic3d.core.actev.names import MOTION_ACTIVITIES
 from traffic3d.core.bench import add_dataset, configs_default
 from traffic3d.core.bench.meva import FPS, discover
+from traffic3d.core.errors import CalibrationError, FormatError
 from traffic3d.core.formats.camera_yaml import load_camera, write_camera_yaml
 from traffic3d.core.formats.kpf import read_activities, read_geom, read_types
 from traffic3d.core.geometry.box3d import Box3D, fit_box
@@ -117,6 +118,8 @@ _START = re.compile(r"^(\d{4}-\d\d-\d\d)\.(\d\d)-(\d\d)-(\d\d)\.")
 
 def _start_s(name: str) -> tuple[str, int]:
     m = _START.match(name)
+    if m is None:
+        raise FormatError(f"MEVA clip {name}: its name does not start with the date and time")
     return m.group(1), int(m.group(2)) * 3600 + int(m.group(3)) * 60 + int(m.group(4))
 
 
@@ -212,16 +215,16 @@ def _noise_figure(rng) -> list[float]:
     truth = look_at_camera(np.array([0, 0, 10.0]), 0.2, 0.3, 1200, 1280, 720)
     along = np.array([math.cos(0.6), math.sin(0.6), 0.0])
     across = np.array([-along[1], along[0], 0.0])
-    errors = []
+    errors: list[float] = []
     for _ in range(200):
         sets = []
         for direction in (along, across):
-            segs = []
+            found = []
             for ahead, side in rng.uniform([15, -8], [45, 8], size=(6, 2)):
                 p0 = ahead * along + side * across
                 ends, _ = truth.project(np.array([p0, p0 + 8 * direction]))
-                segs.append([*ends[0], *ends[1]])
-            segs = np.array(segs)
+                found.append([*ends[0], *ends[1]])
+            segs = np.array(found)
             sets.append(segs + rng.normal(0, 1.0, segs.shape))
         cam = camera_from_vanishing_points(
             vanishing_point(sets[0]).pixel, vanishing_point(sets[1]).pixel, 1280, 720, camera_height_m=10.0
@@ -229,7 +232,7 @@ def _noise_figure(rng) -> list[float]:
         pix, _ = truth.project(np.array([15 * along, 65 * along]))
         back, codes = cam.back_project(pix)
         if not codes.any():
-            errors.append(abs(np.linalg.norm(back[0] - back[1]) - 50.0))
+            errors.append(abs(float(np.linalg.norm(back[0] - back[1])) - 50.0))
     return errors
 
 
@@ -250,6 +253,8 @@ def _exact_boxes(rng) -> float:
         )
         pixels, _ = camera.project(box.corners())
         fitted = fit_box(camera, pixels, heading)
+        if fitted is None:
+            raise CalibrationError(f"no 3D box fits the image of the box at {box.centre_m}")
         worst = max(worst, float(np.abs(fitted.footprint() - box.footprint()).max()))
     return worst
 
@@ -271,7 +276,7 @@ def _projector_boxes() -> tuple[float, float]:
             projector = GroundProjector(GroundConfig(camera=path))
             projector.traffic3d_stream_start(StreamInfo("bench", FPS, 1280, 720))
             direction = np.array([math.cos(heading), math.sin(heading)])
-            previous = None
+            previous: np.ndarray | None = None
             for f in range(40):
                 box = Box3D(
                     np.array([22.0, 0.0]) + direction * 8.0 * (f - 20) / FPS, float(heading), 4.5, 1.8, 1.5
@@ -280,7 +285,10 @@ def _projector_boxes() -> tuple[float, float]:
                 x1, y1 = pixels.min(axis=0)
                 x2, y2 = pixels.max(axis=0)
                 bottom = np.array([(x1 + x2) / 2, y2])
-                velocity = None if previous is None else tuple((bottom - previous) * FPS)
+                velocity: tuple[float, float] | None = None
+                if previous is not None:
+                    vx, vy = (bottom - previous) * FPS
+                    velocity = (float(vx), float(vy))
                 previous = bottom
                 track = Track(
                     frame=f,
@@ -306,7 +314,7 @@ def bench_geometry(meva: Path, out: Path, config: Path) -> dict:
     start = time.perf_counter()
     meva = meva.resolve()
     cameras, _ = meva_cameras(meva, config)
-    result = {
+    result: dict[str, object] = {
         "cameras": cameras,
         "cross_camera": cross_camera(meva, config),
         "cross_camera_without_rotation": cross_camera(meva, config, rotate=False),

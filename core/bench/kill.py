@@ -30,8 +30,9 @@ from traffic3d.core.runtime.eventlog import read_table
 from traffic3d.core.runtime.process_tree import alive, descendants, shared_memory_segments
 from traffic3d.core.runtime.run_logs import LATENCY_LOG, LATENCY_RECORD
 from traffic3d.core.runtime.stages import FRAME_RECORD, FRAMES_LOG, STAGES
+from traffic3d.schemas import Record
 
-LOGS = [(FRAMES_LOG, FRAME_RECORD), *((s.log, s.record) for s in STAGES)]
+LOGS: list[tuple[str, type[Record]]] = [(FRAMES_LOG, FRAME_RECORD), *((s.log, s.record) for s in STAGES)]
 
 
 def _config(shared: Path, repo: Path, detector: dict) -> dict:
@@ -46,7 +47,7 @@ def _config(shared: Path, repo: Path, detector: dict) -> dict:
 
 def _cases(shared: Path, repo: Path, replay_log: Path) -> dict[str, dict]:
     model = str(shared / "models" / "yolox_nano" / "yolox_nano.onnx")
-    cases = {}
+    cases: dict[str, dict[str, object]] = {}
     for workers in (1, 2):
         cases[f"bgsub x{workers}"] = {
             "plugin": "bgsub",

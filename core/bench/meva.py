@@ -29,6 +29,7 @@ import numpy as np
 
 from traffic3d.core.actev.files import (
     FileEntry,
+    Instance,
     activity_index,
     file_index,
     reference,
@@ -178,7 +179,9 @@ def bench_meva(
         with ProcessPoolExecutor(max_workers=workers) as pool:
             results = list(pool.map(_run_clip, configs))
     names = set(TARGET_ACTIVITIES)
-    refs, systems, index = [], [], {}
+    refs: list[Instance] = []
+    systems: list[Instance] = []
+    index = {}
     run_seconds = vehicle_frames = 0.0
     in_range = 0
     for clip, (events, seconds, ground_count) in zip(clips, results, strict=True):

@@ -225,14 +225,16 @@ def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
         shutil.rmtree(live_dir)
     context = multiprocessing.get_context("spawn")
     manager = context.Manager()
-    received, appeared, stop = manager.list(), manager.dict(), manager.Event()
-    watcher = context.Process(target=_line_times, args=(live_dir / "events.jsonl", stop, appeared))
+    shared_received, shared_appeared, stop = manager.list(), manager.dict(), manager.Event()
+    watcher = context.Process(target=_line_times, args=(live_dir / "events.jsonl", stop, shared_appeared))
     watcher.start()
     threads_before = _thread_cpu_s(SERVER_THREADS) or {}  # the first page's pool may still be alive
     cpu = _children_cpu_s()
     run_dir, chain = start_run_process(out / "live.yaml", force=True)
     server = _serve(run_dir, port + 1)
-    client = context.Process(target=_page_client, args=(f"http://127.0.0.1:{port + 1}", stop, received))
+    client = context.Process(
+        target=_page_client, args=(f"http://127.0.0.1:{port + 1}", stop, shared_received)
+    )
     client.start()
     chain.wait()
     live_cpu_s = _children_cpu_s() - cpu
@@ -246,7 +248,7 @@ def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
     stop.set()
     client.join(timeout=10)
     watcher.join(timeout=10)
-    received, appeared = list(received), dict(appeared)
+    received, appeared = list(shared_received), dict(shared_appeared)
     live_page = _browse(browser, f"http://127.0.0.1:{port + 1}/", out / "page-live.png", 3)
     server.should_exit = True
     tiles = _tiles(browser, out, port + 2)

@@ -25,6 +25,8 @@ import cv2
 import numpy as np
 
 from traffic3d.core.bench import add_configs, add_shared, write_result
+from traffic3d.core.bench.detection import gt_mask
+from traffic3d.core.formats.image_file import read_image
 from traffic3d.core.roadtrack.files import discover, read_ground_truth
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.eventlog import read_records
@@ -113,26 +115,26 @@ def _cdnet_detections(shared: Path, configs: Path, out: Path) -> list[Detection]
 
 def cdnet_noise(shared: Path, configs: Path, out: Path) -> dict:
     truth_dir = shared / "data" / "videos" / "cdnet2014_highway_groundtruth"
-    roi = cv2.imread(str(truth_dir / "ROI.bmp"), cv2.IMREAD_GRAYSCALE) > 0
+    roi = read_image(truth_dir / "ROI.bmp", "CDnet region of interest", cv2.IMREAD_GRAYSCALE) > 0
     by_frame: dict[int, list] = {}
     for d in _cdnet_detections(shared, configs, out):
         by_frame.setdefault(d.frame, []).append(d.box_px)
     false_boxes, lasting, blobs, missed, frames = 0, 0, 0, 0, 0
     previous_false = np.zeros((0, 4))
     for frame in range(CDNET_FIRST, CDNET_LAST + 1):
-        mask = cv2.imread(str(truth_dir / f"gt{frame + 1:06d}.png"), cv2.IMREAD_GRAYSCALE)
+        mask = gt_mask(truth_dir, frame)
         if mask is None:
             continue
         frames += 1
         fg = (mask == 255) & roi
         dets = np.array(by_frame.get(frame, []), float).reshape(-1, 4)
-        false_now = []
+        found_false = []
         for box in dets:
             x1, y1, x2, y2 = np.clip(box, 0, [fg.shape[1], fg.shape[0]] * 2).astype(int)
             patch = fg[y1:y2, x1:x2]
             if patch.size and patch.mean() < FALSE_FOREGROUND:
-                false_now.append(box)
-        false_now = np.array(false_now).reshape(-1, 4)
+                found_false.append(box)
+        false_now = np.array(found_false).reshape(-1, 4)
         false_boxes += len(false_now)
         if len(false_now) and len(previous_false):
             lasting += int((iou_matrix(false_now, previous_false).max(axis=1) >= MATCH_IOU).sum())
@@ -161,7 +163,7 @@ def cdnet_noise(shared: Path, configs: Path, out: Path) -> dict:
 def bench_perception_noise(shared: Path, configs: Path, out: Path) -> dict:
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    result = {
+    result: dict[str, object] = {
         "roadtrack_yolo11m": roadtrack_noise(shared / "data" / "roadtrack"),
         "cdnet_yolox_nano": cdnet_noise(shared, configs, out.resolve()),
     }

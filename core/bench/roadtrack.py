@@ -95,9 +95,8 @@ def stopped_reports(run_dir: Path) -> tuple[dict[int, dict[int, tuple]], dict[in
         track_id = event.track_ids[0]
         first = int(event.attributes["confirmed_frame"])
         for frame in range(first, event.end_frame + 1):
-            box = everything[track_id].get(frame)
-            if box is not None:
-                reported[track_id][frame] = box
+            if (seen := everything[track_id].get(frame)) is not None:
+                reported[track_id][frame] = seen
     return dict(reported), dict(tracks)
 
 

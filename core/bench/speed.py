@@ -33,7 +33,7 @@ HIGHWAY_CAMERA = (
 def scaled_clip(video: Path, camera_file: Path, out: Path, frames: int) -> tuple[Path, Path]:
     capture = cv2.VideoCapture(str(video))
     writer = cv2.VideoWriter(
-        str(out / "clip1080.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), capture.get(cv2.CAP_PROP_FPS), SIZE
+        str(out / "clip1080.mp4"), cv2.VideoWriter.fourcc(*"mp4v"), capture.get(cv2.CAP_PROP_FPS), SIZE
     )
     w, h = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH)), int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
     for _ in range(frames):
@@ -130,8 +130,8 @@ def bench_speed(shared: Path, out: Path, model: Path | None = None, frames: int 
     shared = shared.resolve()
     model = (model or shared / "models" / "yolox_nano" / "yolox_nano.onnx").resolve()
     runs = []
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
         world = tmp / "world"
         synthesize("t_bone", world, SIZE)
         clip, clip_camera = scaled_clip(

@@ -23,6 +23,7 @@ evaluation can score.
 import argparse
 import json
 import time
+from functools import partial
 from pathlib import Path
 
 import cv2
@@ -95,7 +96,7 @@ def _reproduce(videos: list[Path], anchors: dict | None) -> dict:
                 scores[video.name] = score_video(
                     read_ground_truth(video),
                     system.cars,
-                    lambda px, c=calibration: road_points_m(c, px),
+                    partial(road_points_m, calibration),
                     image_size(video),
                     mode,
                 )
@@ -137,9 +138,19 @@ def _trajectories(cars: list[SystemCar], fps: float, minutes: float) -> list[Tra
     ]
 
 
+def _road_points(camera: Camera, pixels: np.ndarray) -> np.ndarray:
+    return camera.back_project(pixels)[0]
+
+
 def _calibrate(
-    name: str, video: Path, gt: GroundTruth, cars: list[SystemCar], size, minutes: float, published
-):
+    name: str,
+    video: Path,
+    gt: GroundTruth,
+    cars: list[SystemCar],
+    size: tuple[int, int],
+    minutes: float,
+    published: Camera,
+) -> tuple[Camera, dict]:
     if name == "published":
         return published, {}
     if name == "assisted":
@@ -147,12 +158,14 @@ def _calibrate(
     trajectories = _trajectories(cars, gt.fps, minutes)
     frame = cv2.imread(str(video / "screen.png"))
     if name == "auto":
-        return calibrate_from_traffic(trajectories, *size, frame=frame, lane_width_m=LANE_WIDTH_M)
+        return calibrate_from_traffic(trajectories, size[0], size[1], frame=frame, lane_width_m=LANE_WIDTH_M)
     along = [m for m in gt.distanceMeasurement if m.toVP1]
     if not along:
         raise CalibrationError("the video has no surveyed distance along the road")
     known = [Distance("surveyed along", along[0].p1[:2], along[0].p2[:2], along[0].distance)]
-    return calibrate_from_traffic(trajectories, *size, frame=frame, known_distances=known, level=True)
+    return calibrate_from_traffic(
+        trajectories, size[0], size[1], frame=frame, known_distances=known, level=True
+    )
 
 
 def bench_speed_accuracy(brno: Path, out: Path, minutes: float = 5.0) -> dict:
@@ -182,7 +195,7 @@ def bench_speed_accuracy(brno: Path, out: Path, minutes: float = 5.0) -> dict:
                 per_camera[name][video.name] = {"refused": str(exc), "recall": 0.0}
                 continue
             seconds[name].append(time.perf_counter() - started)
-            score = score_video(gt, system.cars, lambda px, c=camera: c.back_project(px)[0], size)
+            score = score_video(gt, system.cars, partial(_road_points, camera), size)
             scores[name][video.name] = score
             entry = _summary(statistics([score]))
             entry["vp1_error_deg"] = round(_angle_deg(_vp1(camera), _vp1(published), published), 4)

@@ -118,7 +118,8 @@ def _bgsub_detections(world: Path) -> list[Detection]:
     w, h = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH)), int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
     detector = BackgroundSubtraction(BgSubConfig(min_area_px=400, history=300))
     detector.traffic3d_stream_start(StreamInfo("bench", 30, w, h))
-    out, i = [], 0
+    out: list[Detection] = []
+    i = 0
     while True:
         ok, image = capture.read()
         if not ok:
@@ -145,7 +146,7 @@ def meva_frames(data: Path, clips: int, seed: int = 5) -> list[list]:
         first = min(int(t.frames[0]) for t in tracks)
         last = max(int(t.frames[-1]) for t in tracks)
         frames = []
-        index = {f: [] for f in range(first, last + 1)}
+        index: dict[int, list] = {f: [] for f in range(first, last + 1)}
         for t in tracks:
             for f, box in zip(t.frames.tolist(), t.boxes, strict=True):
                 index[f].append((t.track_id, box))

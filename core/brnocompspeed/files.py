@@ -13,7 +13,7 @@ Image coordinates are pixels of the frame, origin top-left; speeds are km/h as i
 import json
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, TypeVar
 
 import cv2
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -21,6 +21,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from traffic3d.core.errors import FormatError, validation_line
 from traffic3d.core.formats.frame_numbers import MAX_FRAME
 from traffic3d.core.formats.text_file import read_json
+
+M = TypeVar("M", bound=BaseModel)
 
 Coordinate = Annotated[float, Field(ge=-1e7, le=1e7, description="pixels (beyond 10^7 is damage)")]
 Line = tuple[Coordinate, Coordinate, Coordinate]  # a x + b y + c = 0, (a, b) of unit length
@@ -105,7 +107,7 @@ class SystemResult(_Record):
         return self
 
 
-def _read(path: Path, model: type[BaseModel], what: str) -> BaseModel:
+def _read(path: Path, model: type[M], what: str) -> M:
     raw = read_json(path, what)
     try:
         return model.model_validate(raw)

@@ -90,9 +90,10 @@ def _distances(checks: list[Check]) -> list[Distance]:
 
 
 def _scale_distances(lines: LinesFile) -> list[Distance]:
-    if lines.scale is not None and lines.scale.distance_m is not None:
-        a, b = lines.scale.points_px
-        return [Distance("scale", a, b, lines.scale.distance_m)]
+    scale = lines.scale
+    if scale is not None and scale.distance_m is not None and scale.points_px is not None:
+        a, b = scale.points_px
+        return [Distance("scale", a, b, scale.distance_m)]
     return _distances(lines.distances)
 
 
@@ -182,7 +183,7 @@ def _fit_to_distances(lines: LinesFile, u: VanishingPoint, p: np.ndarray, unit) 
         return segment_residuals_deg(across, v) / SEGMENT_ERROR_DEG
 
     distances = _distances(lines.distances)
-    focal_range = tuple(k * w for k in FOCAL_RANGE_IMAGE_WIDTHS)
+    focal_range = (FOCAL_RANGE_IMAGE_WIDTHS[0] * w, FOCAL_RANGE_IMAGE_WIDTHS[1] * w)
     focal0 = best_focal_on_grid(lambda f: unit_for(np.array([np.log(f), theta0])), distances, focal_range)
     x0 = np.array([np.log(focal0), theta0])
     return fit_parameters(
@@ -227,6 +228,10 @@ def _calibrate(lines: LinesFile) -> tuple[Camera, dict]:
         camera = _scaled(unit_for_focal(focal), lines)
         focal_from = "across distance"
     else:
+        if v is None:
+            raise CalibrationError(
+                "the focal length needs two across lines, an across distance or known distances"
+            )
         camera = _scaled(unit(v.pixel), lines)
         focal_from = "the two vanishing points"
     report = {
@@ -256,9 +261,10 @@ def _calibrate(lines: LinesFile) -> tuple[Camera, dict]:
     return camera, report
 
 
-def _road_angles(camera: Camera, segments: list[Segment], axis: int) -> list[float]:
-    """The angle each segment makes on the road with the world axis it should follow."""
-    out = []
+def _road_angles(camera: Camera, segments: list[Segment], axis: int) -> list[float | None]:
+    """The angle each segment makes on the road with the world axis it should follow (None for
+    one beyond the horizon)."""
+    out: list[float | None] = []
     for x1, y1, x2, y2 in segments:
         points, codes = camera.back_project(np.array([[x1, y1], [x2, y2]]))
         if codes.any():

@@ -180,13 +180,13 @@ def calibrate_from_traffic(
     speeds do not), but lengths across it do, so the scale must then come from a known
     distance."""
     diagonal = float(np.hypot(width_px, height_px))
-    segs = [s for t in trajectories if (s := motion_segment(t, diagonal)) is not None]
-    if len(segs) < MIN_TRACKS:
+    found = [s for t in trajectories if (s := motion_segment(t, diagonal)) is not None]
+    if len(found) < MIN_TRACKS:
         raise CalibrationError(
-            f"only {len(segs)} of {len(trajectories)} trajectories are straight and long enough "
+            f"only {len(found)} of {len(trajectories)} trajectories are straight and long enough "
             f"(at least {MIN_TRACKS} needed): use a longer stretch of traffic"
         )
-    segs = np.array(segs)
+    segs = np.array(found)
     p = np.array(principal_point_px or ((width_px - 1) / 2, (height_px - 1) / 2), np.float64)
     road = robust_vanishing_point(segs, MOTION_INLIER_DEG, min_inliers=MIN_TRACKS // 2)
     if not road.point.finite:
@@ -222,7 +222,7 @@ def calibrate_from_traffic(
         v = _from_vertical_edges(lines, frame is not None, road, u, p, width_px, report, reasons)
     focal_known = v is not None
     if level:
-        focal = float(np.sqrt(-(u - p) @ (v - p))) if focal_known else ASSUMED_FOCAL_IMAGE_WIDTHS * width_px
+        focal = float(np.sqrt(-(u - p) @ (v - p))) if v is not None else ASSUMED_FOCAL_IMAGE_WIDTHS * width_px
         v = across_on_horizon(u, np.array([1.0, 0.0]), p, focal)
         report["horizon"] = "level (given)"
         if not focal_known:

@@ -90,7 +90,8 @@ def _draw_grid(out, camera: Camera, foot, lo, hi, step: float, scale: int, size:
             ]
             if major and len(inside):
                 label = f"{'xy'[axis]} {offset * step:+.0f} m"
-                _label(out, label, tuple(int(v) for v in inside[len(inside) // 2]), colour)
+                at_u, at_v = inside[len(inside) // 2]
+                _label(out, label, (int(at_u), int(at_v)), colour)
 
 
 def _draw_horizon(out, camera: Camera, scale: int) -> None:

@@ -20,6 +20,7 @@ class Background:
         close_px: int = 7,
         roi: np.ndarray | None = None,
     ):
+        self.model: cv2.BackgroundSubtractor
         if method == "mog2":
             self.model = cv2.createBackgroundSubtractorMOG2(history, var_threshold, shadows)
         else:
@@ -43,8 +44,8 @@ class Background:
         mask = np.where(raw == 255, 255, 0).astype(np.uint8)
         if self.roi is not None:
             mask[~self.roi] = 0
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self.open_kernel)
-        return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self.close_kernel)
+        opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self.open_kernel)
+        return cv2.morphologyEx(opened, cv2.MORPH_CLOSE, self.close_kernel)
 
     def raw(self, image: np.ndarray) -> np.ndarray:
         """The model's own mask at processing scale: 255 foreground, 127 shadow, 0 background."""

@@ -130,12 +130,16 @@ def _detector_pools(ray, fleet_file, cameras) -> list:
     (`ray_pool`) they name, created here so that they outlive any one camera."""
     from traffic3d.core.fleet.detector_pool import ensure_pool
 
-    pools, seen = [], set()
+    pools: list = []
+    seen: set[str] = set()
     for camera in cameras:
         loaded = load_config(camera.config or fleet_file.base, camera.set)
         for chosen in loaded.for_stage(DETECTOR):
-            if chosen.spec.name == "ray_pool" and chosen.settings.pool not in seen:
-                seen.add(chosen.settings.pool)
+            if chosen.spec.name != "ray_pool":
+                continue
+            pool = getattr(chosen.settings, "pool")  # noqa: B009 - a ray_pool setting
+            if pool not in seen:
+                seen.add(pool)
                 pools += ensure_pool(ray, chosen.settings)
     return pools
 

@@ -11,6 +11,7 @@ JSON is YAML, so the same reader takes a `.json` file.
 
 from pathlib import Path
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
@@ -70,7 +71,10 @@ def load_homography(path: Path) -> tuple[Homography, list[Region]]:
     content = read_homography_file(path)
     try:
         homography = Homography(
-            content.image_to_road, content.units_per_m, content.image.width_px, content.image.height_px
+            np.array(content.image_to_road, np.float64),
+            content.units_per_m,
+            content.image.width_px,
+            content.image.height_px,
         )
     except CalibrationError as error:
         raise CalibrationError(f"{path}: {error}") from None

@@ -72,11 +72,11 @@ def camera_from_vanishing_points(
         if camera_height_m <= 0:
             raise CalibrationError(f"camera height must be positive, got {camera_height_m}")
         height = camera_height_m
-    else:
+    elif known_distance is not None:
         points, codes = unit.back_project(np.array([known_distance.a_px, known_distance.b_px]))
         if np.any(codes):
             raise CalibrationError("a known-distance point is at or above the horizon of this calibration")
-        at_unit = np.linalg.norm(points[0] - points[1])
+        at_unit = float(np.linalg.norm(points[0] - points[1]))
         if at_unit < 1e-12 or known_distance.distance_m <= 0:
             raise CalibrationError("the known distance's two points must differ and the distance be positive")
         height = known_distance.distance_m / at_unit

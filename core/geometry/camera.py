@@ -10,6 +10,7 @@ from the centre C = -R^T t, and intersects it with z = h. A pixel whose ray does
 plane in front of the camera is flagged invalid with a reason; no NaN leaves this module.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -199,7 +200,7 @@ class Camera:
         norm = np.linalg.norm(v)
         return v / norm if norm else v
 
-    def horizon(self, normal: np.ndarray = (0.0, 0.0, 1.0)) -> np.ndarray:
+    def horizon(self, normal: Sequence[float] | np.ndarray = (0.0, 0.0, 1.0)) -> np.ndarray:
         """The ideal-pixel horizon line (a, b, c), a u + b v + c = 0, of planes with this normal;
         (a, b) is unit length and the ground side (below the horizon) has a u + b v + c > 0."""
         line = np.linalg.inv(self.K).T @ self.R @ np.asarray(normal, np.float64)
@@ -224,18 +225,21 @@ class Camera:
             camera = camera._rotated_once()
         return camera
 
-    def _rotated_once(self) -> "Camera":
+    def image_size(self, needed_for: str) -> tuple[int, int]:
+        """(width, height) in pixels, which `needed_for` cannot do without."""
         if self.width_px is None or self.height_px is None:
-            raise CalibrationError("rotating a camera needs its image size")
+            raise CalibrationError(f"{needed_for} needs the camera's image size")
+        return self.width_px, self.height_px
+
+    def _rotated_once(self) -> "Camera":
+        width_px, height_px = self.image_size("rotating a camera")
         if abs(self.K[0, 1]) > 1e-12:
             raise CalibrationError("rotating a camera with a skewed K is not supported")
         fx, fy, cx, cy = self.K[0, 0], self.K[1, 1], self.K[0, 2], self.K[1, 2]
-        K = np.array([[fy, 0, self.height_px - 1 - cy], [0, fx, cx], [0, 0, 1]])
+        K = np.array([[fy, 0, height_px - 1 - cy], [0, fx, cx], [0, 0, 1]])
         turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # x_new = -y, y_new = x
         k1, k2, p1, p2, k3 = self.distortion
-        return Camera(
-            K, turn @ self.R, turn @ self.t, np.array([k1, k2, p2, -p1, k3]), self.height_px, self.width_px
-        )
+        return Camera(K, turn @ self.R, turn @ self.t, np.array([k1, k2, p2, -p1, k3]), height_px, width_px)
 
 
 def reason_text(code: int) -> str:

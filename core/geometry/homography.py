@@ -11,7 +11,7 @@ the image (the road in front of a surveillance camera); a point with W of the ot
 too close to 0 maps beyond the horizon and is flagged invalid, never a NaN or an infinity.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -29,6 +29,8 @@ class Homography:
     units_per_m: float
     width_px: int
     height_px: int
+    # W at the image's bottom centre: the sign of the road's side of the horizon
+    _reference_w: float = field(init=False, repr=False, compare=False, default=1.0)
 
     def __post_init__(self) -> None:
         matrix = np.asarray(self.matrix, dtype=np.float64)

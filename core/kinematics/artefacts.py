@@ -78,7 +78,8 @@ class RestWatch:
     def __init__(self, p: ArtefactParams):
         self.p = p
         self.times: deque[float] = deque()
-        self.extremes = [deque(), deque(), deque(), deque()]  # (t, value): min x, max x, min y, max y
+        # (t, value): min x, max x, min y, max y
+        self.extremes: list[deque[tuple[float, float]]] = [deque(), deque(), deque(), deque()]
         self.anchor: tuple[float, float, float] | None = None  # x, y, radius
         self.last_at_rest_s = 0.0
 

@@ -42,9 +42,11 @@ class PositionHistory:
     ) -> GroundState:
         """The valid ground state at `xy` moving at `velocity`; the heading is measured from the
         velocity above `heading_min_speed_mps` and held (from this history) below it."""
-        speed = None if velocity is None else math.hypot(*velocity)
-        if speed is not None and speed >= heading_min_speed_mps:
-            self.heading_rad = math.atan2(velocity[1], velocity[0])
+        speed = None
+        if velocity is not None:
+            speed = math.hypot(*velocity)
+            if speed >= heading_min_speed_mps:
+                self.heading_rad = math.atan2(velocity[1], velocity[0])
         return GroundState(
             frame=frame,
             track_id=track_id,

@@ -20,6 +20,7 @@ import warnings
 import zlib
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import pyarrow as pa
@@ -29,6 +30,8 @@ from traffic3d.schemas import SCHEMA_VERSION, Record
 from traffic3d.schemas.arrow import arrow_schema, from_table, to_batch
 
 CHECKSUM_KEY = "traffic3d.crc32"
+
+R = TypeVar("R", bound=Record)
 
 
 class LogWarning(Traffic3dWarning):
@@ -198,12 +201,12 @@ def read_table(path: Path, model: type[Record], committed_rows: int | None = Non
     return pa.Table.from_batches(batches, schema=arrow_schema(model))
 
 
-def read_records(path: Path, model: type[Record], committed_rows: int | None = None) -> list[Record]:
+def read_records(path: Path, model: type[R], committed_rows: int | None = None) -> list[R]:
     """A log as record models."""
     return from_table(model, read_table(path, model, committed_rows))
 
 
-def records_by_frame(table: pa.Table, model: type[Record], frames: Sequence[int]) -> Iterator[list[Record]]:
+def records_by_frame(table: pa.Table, model: type[R], frames: Sequence[int]) -> Iterator[list[R]]:
     """For each frame of `frames` (increasing), the records of `table` with that frame."""
     frame_column = table.column("frame").to_numpy()
     if len(frame_column) and np.any(np.diff(frame_column) < 0):

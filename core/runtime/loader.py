@@ -49,7 +49,8 @@ class PluginSpec:
 
     @property
     def name(self) -> str:
-        return self.cls.name
+        name: str = getattr(self.cls, "name")  # noqa: B009 - checked by _class_of
+        return name
 
     @property
     def canonical_ref(self) -> str:
@@ -129,7 +130,8 @@ def _class_of(obj: object, where: str, attribute: str = MODULE_ATTRIBUTE) -> typ
     cls = getattr(obj, attribute, None) if isinstance(obj, ModuleType) else obj
     if not isinstance(cls, type):
         raise PluginError(f"{where} defines no plugin class (expected a module attribute '{attribute}')")
-    if not isinstance(getattr(cls, "name", None), str) or not cls.name:
+    name = getattr(cls, "name", None)
+    if not isinstance(name, str) or not name:
         raise PluginError(f"{where}: plugin class {cls.__name__} has no 'name'")
     return cls
 

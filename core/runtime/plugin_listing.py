@@ -10,7 +10,7 @@ from traffic3d.core.runtime.loader import known_names, resolve
 
 
 def describe_plugins() -> list[dict[str, Any]]:
-    entries = []
+    entries: list[dict[str, Any]] = []
     for name in known_names():
         try:
             spec = resolve(name)

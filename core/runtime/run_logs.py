@@ -13,7 +13,7 @@ from traffic3d.core.runtime.latency_sketch import LatencySketch
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, write_manifest
 from traffic3d.core.runtime.sinks import EventSinks
 from traffic3d.core.runtime.stages import EVENTS, FRAME_RECORD, FRAMES_LOG, Stage
-from traffic3d.schemas import FrameLatency, FrameMeta, Record
+from traffic3d.schemas import Event, FrameLatency, FrameMeta, Record
 from traffic3d.schemas.arrow import arrow_schema, from_table
 
 MANIFEST_INTERVAL_S = 0.25
@@ -52,7 +52,7 @@ class RunLogs:
         stages: tuple[Stage, ...],
         with_frames: bool,
         batch_frames: int,
-        carried: dict[str, object] | None = None,
+        carried: dict[str, pa.Table] | None = None,
     ):
         self.run_dir = run_dir
         self.manifest = manifest
@@ -86,7 +86,7 @@ class RunLogs:
         )
         if self.sinks is not None and carried and EVENTS.log in carried:
             # a resumed run: the JSON lines start again from the events kept in the log
-            self.sinks.write(from_table(EVENTS.record, carried[EVENTS.log]))
+            self.sinks.write(from_table(Event, carried[EVENTS.log]))
         self._since_commit = 0
         self._started = time.perf_counter() - manifest.seconds
         self._flushed_through = manifest.committed_frame
@@ -162,7 +162,7 @@ class RunLogs:
             if self.latency is not None:
                 self.latency.close()
             if self.sinks is not None:
-                self.sinks.close(read_records(self.writers[EVENTS.log].path, EVENTS.record))
+                self.sinks.close(read_records(self.writers[EVENTS.log].path, Event))
             if status == RunStatus.COMPLETED:
                 for writer in [*self.writers.values(), *([self.latency] if self.latency is not None else [])]:
                     finish_log(writer.path, writer.model)

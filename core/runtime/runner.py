@@ -376,7 +376,7 @@ def resume(run_dir: Path) -> Manifest:
     manifest.status = RunStatus.RUNNING
     manifest.ended_at = None
     logs = RunLogs(run_dir, manifest, stages, with_frames, loaded.config.output.batch_frames, kept)
-    if with_frames:
+    if upstream is None:  # the detector is resumed: the frames come from the source again
         source = open_source(loaded.config.source)
         with source:
             _run_source(loaded, source, logs, run_dir, committed, kept)

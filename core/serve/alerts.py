@@ -18,6 +18,7 @@ import threading
 import time
 import urllib.error
 import urllib.request
+from collections.abc import Callable, Sequence
 from datetime import datetime, timedelta
 from pathlib import Path
 
@@ -63,7 +64,7 @@ def inside(polygon: list[tuple[float, float]], point: tuple[float, float]) -> bo
     return cv2.pointPolygonTest(np.array(polygon, np.float32), (float(point[0]), float(point[1])), False) >= 0
 
 
-def matches(rule: Rule, event: dict, at: datetime, positions: list[tuple[float, float]] = ()) -> bool:
+def matches(rule: Rule, event: dict, at: datetime, positions: Sequence[tuple[float, float]] = ()) -> bool:
     if rule.event_types and event["event_type"] not in rule.event_types:
         return False
     if event["score"] < rule.min_score:
@@ -83,7 +84,7 @@ class AlertWatcher:
         self, run_dir: Path, alerts: AlertsFile, started_at: datetime, poll_s: float = 0.1, positions=None
     ):
         """`positions(event)` gives the road points of the event's vehicles (for zones)."""
-        self.positions = positions or (lambda event: [])
+        self.positions: Callable[[dict], list[tuple[float, float]]] = positions or (lambda event: [])
         self.path = Path(run_dir) / "events.jsonl"
         self.rules = alerts.rules
         self.started_at = started_at.astimezone()

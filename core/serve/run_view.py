@@ -11,16 +11,18 @@ import threading
 import time
 from collections import defaultdict
 from pathlib import Path
+from typing import TypeVar
 
 import cv2
 import numpy as np
 
 from traffic3d.core.errors import Traffic3dError
+from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, read_manifest
 from traffic3d.core.runtime.run_logs import read_log
 from traffic3d.core.runtime.stages import PROJECTOR, TRACKER
 from traffic3d.core.tools.render import draw_overlays, run_camera
-from traffic3d.schemas import GroundState, Track
+from traffic3d.schemas import GroundState, Record, Track
 from traffic3d.schemas.arrow import from_table
 
 RELOAD_S = 0.5
@@ -28,6 +30,8 @@ TRAIL_S = 4.0
 JPEG_QUALITY = 80
 SKIP_AHEAD_FRAMES = 90  # frames decoded forward rather than seeking
 JPEG_CACHE = 64  # drawn frames kept
+
+R = TypeVar("R", bound=Record)
 
 
 class RunView:
@@ -40,11 +44,12 @@ class RunView:
         self.tracks: dict[int, list[Track]] = defaultdict(list)
         self.ground: dict[int, list[GroundState]] = defaultdict(list)
         self._rows: dict[str, int] = {}
+        self.camera: Camera | None
         try:
             self.camera = run_camera(self.manifest)
         except (Traffic3dError, OSError, KeyError, TypeError):
             self.camera = None  # no 3D boxes, the rest is drawn
-        self._capture = None
+        self._capture: cv2.VideoCapture | None = None
         self._position = 0
         self._jpegs: dict[tuple, bytes] = {}
 
@@ -64,19 +69,19 @@ class RunView:
             if manifest.committed_frame == self._loaded_through and manifest.status == self.manifest.status:
                 return
             self.manifest = manifest
-            for log, model, into in (
-                (TRACKER.log, Track, self.tracks),
-                (PROJECTOR.log, GroundState, self.ground),
-            ):
-                table = read_log(self.run_dir, log, model, manifest)
-                done = self._rows.get(log, 0)
-                if table.num_rows < done:  # rewritten (a rerun into the folder): start again
-                    into.clear()
-                    done = 0
-                for record in from_table(model, table.slice(done)):  # only the new rows become records
-                    into[record.frame].append(record)
-                self._rows[log] = table.num_rows
+            self._load(TRACKER.log, Track, self.tracks)
+            self._load(PROJECTOR.log, GroundState, self.ground)
             self._loaded_through = manifest.committed_frame
+
+    def _load(self, log: str, model: type[R], into: dict[int, list[R]]) -> None:
+        table = read_log(self.run_dir, log, model, self.manifest)
+        done = self._rows.get(log, 0)
+        if table.num_rows < done:  # rewritten (a rerun into the folder): start again
+            into.clear()
+            done = 0
+        for record in from_table(model, table.slice(done)):  # only the new rows become records
+            into[record.frame].append(record)
+        self._rows[log] = table.num_rows
 
     @property
     def live(self) -> bool:
@@ -106,7 +111,8 @@ class RunView:
         for f in range(max(0, frame - span), frame + 1):
             for s in self.ground.get(f, []):
                 if s.valid:
-                    trails[s.track_id].append([round(s.x_m, 2), round(s.y_m, 2)])
+                    x, y = s.position_m
+                    trails[s.track_id].append([round(x, 2), round(y, 2)])
         now = [
             {
                 "track_id": s.track_id,
@@ -126,7 +132,7 @@ class RunView:
         self.refresh()
         ids = set(event["track_ids"])
         return [
-            (s.x_m, s.y_m)
+            s.position_m
             for f in range(event["start_frame"], event["end_frame"] + 1)
             for s in self.ground.get(f, [])
             if s.valid and s.track_id in ids
@@ -183,15 +189,17 @@ class RunView:
         if path is None:
             return np.full((h, w, 3), 40, np.uint8)
         with self._lock:
-            if self._capture is None:
-                self._capture, self._position = cv2.VideoCapture(str(path)), 0
+            capture = self._capture
+            if capture is None:
+                capture = self._capture = cv2.VideoCapture(str(path))
+                self._position = 0
             ahead = frame - self._position
             if not 0 <= ahead <= SKIP_AHEAD_FRAMES:  # a seek decodes from the keyframe before: only when far
-                self._capture.set(cv2.CAP_PROP_POS_FRAMES, frame)
+                capture.set(cv2.CAP_PROP_POS_FRAMES, frame)
                 ahead = 0
             for _ in range(ahead):  # a live page asks for frames a little ahead: decode forward
-                self._capture.grab()
-            ok, image = self._capture.read()
+                capture.grab()
+            ok, image = capture.read()
             self._position = frame + 1
         return image if ok else np.full((h, w, 3), 40, np.uint8)
 

@@ -29,8 +29,9 @@ class Source(ABC):
             self.gaps.append(gap)
 
     @abstractmethod
-    def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
-        """Yield (meta, BGR image) in strictly increasing frame order."""
+    def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray | None]]:
+        """Yield (meta, BGR image) in strictly increasing frame order; the image is None from a
+        source that has no pixels (a timeline)."""
 
     def close(self) -> None:  # noqa: B027 - most sources hold nothing
         """Release what the source holds."""

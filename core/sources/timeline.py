@@ -4,6 +4,7 @@ annotations (the MEVA benchmark) rather than from a detector. Each frame's image
 from collections.abc import Iterator
 from typing import Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.hooks import StreamInfo
@@ -29,7 +30,7 @@ class TimelineSource(Source):
         self.info = StreamInfo(self.description, config.fps, config.width_px, config.height_px)
         self.frames_total = config.frames
 
-    def frames(self) -> Iterator[tuple[FrameMeta, None]]:
+    def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray | None]]:
         c = self.config
         for index in range(c.frames):
             yield (

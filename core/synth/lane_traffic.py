@@ -22,8 +22,8 @@ def lane_traffic(
     """Vehicles along x at lateral offsets `along_lanes_m` and along y at `across_lanes_m`, each
     off its lane centre by N(0, wander_m), from 5-15 m to 45-60 m, seen with N(0, noise_px); a
     vehicle is kept while at least 5 of its points are in the image."""
-    w, h = camera.width_px, camera.height_px
-    out = []
+    w, h = camera.image_size("synthetic lane traffic")
+    out: list[Trajectory] = []
     for axis, lanes, count in ((0, along_lanes_m, along_per_lane), (1, across_lanes_m, across_per_lane)):
         for lane in lanes:
             for _ in range(count):

@@ -37,7 +37,7 @@ def _markings(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def render_background(camera: Camera, seed: int = 0) -> np.ndarray:
     """The empty scene: road, paint and grass below the horizon, sky above."""
-    w, h = camera.width_px, camera.height_px
+    w, h = camera.image_size("rendering the scene")
     u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
     points, codes = camera.back_project(np.column_stack([u.ravel(), v.ravel()]))
     x, y = points[:, 0], points[:, 1]

@@ -26,9 +26,17 @@ from traffic3d.core.geometry.synthetic_camera import look_at_camera
 from traffic3d.core.runtime.eventlog import LogWriter
 from traffic3d.core.synth.render import draw_vehicle, render_background
 from traffic3d.core.synth.scenarios import FPS, SCENARIOS, VAN, Scene
-from traffic3d.schemas import Detection, Event, FrameMeta, GroundState, Track, TrackState
+from traffic3d.schemas import Detection, Event, FrameMeta, GroundState, Record, Track, TrackState
 
 VIDEO = "video.mp4"
+# the logs of the truth, as a run over the video would write them
+TRUTH_LOGS: list[tuple[str, type[Record]]] = [
+    ("frames", FrameMeta),
+    ("detections", Detection),
+    ("tracks", Track),
+    ("ground", GroundState),
+    ("events", Event),
+]
 
 
 def world_camera(width_px: int = 1280, height_px: int = 720) -> Camera:
@@ -79,17 +87,8 @@ def synthesize(scenario: str, out_dir: Path, size: tuple[int, int] = (1280, 720)
     background = render_background(camera)
     n_frames = round(scene.duration_s * FPS)
     file_name = VIDEO  # the truth names the file a run over it names: synth, run, score in a row
-    writer = cv2.VideoWriter(str(out_dir / VIDEO), cv2.VideoWriter_fourcc(*"mp4v"), FPS, size)
-    logs = {
-        name: LogWriter(truth / f"{name}.arrow", model)
-        for name, model in [
-            ("frames", FrameMeta),
-            ("detections", Detection),
-            ("tracks", Track),
-            ("ground", GroundState),
-            ("events", Event),
-        ]
-    }
+    writer = cv2.VideoWriter(str(out_dir / VIDEO), cv2.VideoWriter.fourcc(*"mp4v"), FPS, size)
+    logs = {name: LogWriter(truth / f"{name}.arrow", model) for name, model in TRUTH_LOGS}
     previous_bottom: dict[int, np.ndarray] = {}
     try:
         for f in range(n_frames):

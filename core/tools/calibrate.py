@@ -14,6 +14,7 @@ video is first tracked over its first `--minutes`.
 """
 
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import cv2
@@ -116,7 +117,7 @@ def run_calibrate_auto(
     show: Path | None,
     minutes: float = 5.0,
     level: bool = False,
-    known: list[str] = (),
+    known: Sequence[str] = (),
     lane_width_m: float = LANE_WIDTH_M,
     show_range_m: float = 60.0,
 ) -> dict:

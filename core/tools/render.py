@@ -135,7 +135,7 @@ def render_run(
     width, height = manifest.source.width_px, manifest.source.height_px
     scale = BEV_PX / height
     writer = cv2.VideoWriter(
-        str(out), cv2.VideoWriter_fourcc(*"mp4v"), fps, (width + round(BEV_PX / scale), height)
+        str(out), cv2.VideoWriter.fourcc(*"mp4v"), fps, (width + round(BEV_PX / scale), height)
     )
     if not writer.isOpened():
         raise SourceError(f"-o {out}: cannot be written as an MP4 video (no such folder, or not writable)")
@@ -143,7 +143,7 @@ def render_run(
     written = 0
     for f in range(start, end):
         ok, image = capture.read() if capture is not None else (False, None)
-        if not ok:
+        if not ok or image is None:
             break
         states = [s for s in ground.get(f, []) if s.valid]
         active = [e for e in events if e.start_frame <= f <= max(e.end_frame, e.frame)]
@@ -151,7 +151,7 @@ def render_run(
         draw_overlays(image, camera, tracks.get(f, []), states, active, crashing)
         panel = panel_base.copy()
         for s in states:
-            trails[s.track_id].append((s.x_m, s.y_m))
+            trails[s.track_id].append(s.position_m)
         _draw_bev(panel, bev, states, trails, crashing, predict_s)
         panel = cv2.resize(panel, (round(BEV_PX / scale), height))
         writer.write(np.hstack([image, panel]))

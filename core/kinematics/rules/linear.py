@@ -100,8 +100,8 @@ class LinearDetector:
             signed=True,
             untriggered=params.gentle_starts_stops,
         )
-        self.first: Sample | None = None
-        self.last: Sample | None = None
+        self._first: Sample | None = None
+        self._last: Sample | None = None
         # the track was already there when the stream began: its start says nothing of rest
         self.begins_with_stream = False
         self.slow_so_far = True  # every speed since the track began was below move_speed_min
@@ -112,16 +112,28 @@ class LinearDetector:
 
     # -- the samples ----------------------------------------------------------------------
 
+    @property
+    def first(self) -> Sample:
+        """The track's first sample: nothing is decided before one."""
+        assert self._first is not None, "no sample yet"
+        return self._first
+
+    @property
+    def last(self) -> Sample:
+        """The track's latest sample."""
+        assert self._last is not None, "no sample yet"
+        return self._last
+
     def push(self, s: Sample) -> list[Candidate]:
-        if self.first is None:
-            self.first = s
-        self.last = s
+        if self._first is None:
+            self._first = s
+        self._last = s
         p, runs, speed = self.p, self.runs, s.speed_mps
         slow = speed is None or speed < p.move_speed_min_mps
         moving = speed is not None and speed > p.stop_speed_max_mps
         signed = s.accel_mps2
         accel = abs(signed) if signed is not None else -1.0
-        sign = (1 if signed > 0 else -1) if accel >= p.accel_border_mps2 else 0
+        sign = 0 if signed is None or accel < p.accel_border_mps2 else (1 if signed > 0 else -1)
         run = runs.run
         closed = runs.push(s, sign, accel >= p.accel_trigger_mps2)
         opened = runs.run
@@ -130,7 +142,7 @@ class LinearDetector:
             opened.moving_before = self.moving_so_far and moving
         self.slow_so_far &= slow
         self.moving_so_far &= moving
-        out = self._decide(closed) if closed else closed
+        out = self._decide(closed) if closed else []
         if self.held:
             out = out + self._held_stops(s, slow)
         if self.held_starts:
@@ -308,7 +320,7 @@ class LinearDetector:
         out, keep = [], []
         at_rest = s.speed_mps is not None and s.speed_mps <= self.p.stop_speed_max_mps
         for run, low, began_at_rest in self.held_starts:
-            if not slow:
+            if not slow and s.speed_mps is not None:  # not slow: it has a speed
                 out.append(
                     self._start(run, low, s.speed_mps, inferred=began_at_rest, began_at_rest=began_at_rest)
                 )

@@ -55,14 +55,14 @@ class RunDetector:
 
     def push(self, sample: Sample, sign: int, trigger: bool) -> list[Run]:
         """`sign`: +1 or -1 where the border holds with that sign, 0 where it fails."""
-        done = []
+        done: list[Run] = []
         t = sample.t
         oldest = t - self.settle_s
         if self.pending:
-            still = []
-            for run in self.pending:
-                run.after.append(sample)
-                (done if run.last.t <= oldest else still).append(run)
+            still: list[Run] = []
+            for waiting in self.pending:
+                waiting.after.append(sample)
+                (done if waiting.last.t <= oldest else still).append(waiting)
             self.pending = still
         run = self.run
         history = self.history

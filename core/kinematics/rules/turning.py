@@ -93,11 +93,12 @@ class TurnDetector:
     def push(self, s: Sample) -> list[Candidate]:
         p = self.p
         rate = abs(s.turn_rate_radps) if s.turn_rate_radps is not None else -1.0
-        moving = s.speed_mps is not None and s.speed_mps >= p.turn_speed_min_mps
+        speed = s.speed_mps if s.speed_mps is not None else -1.0
+        moving = speed >= p.turn_speed_min_mps
         border = 1 if moving and rate >= p.border_radps else 0
-        trigger = moving and rate >= p.trigger_radps and drivable(p, s.speed_mps, rate)
+        trigger = moving and rate >= p.trigger_radps and drivable(p, speed, rate)
         closed = self.runs.push(s, border, trigger)
-        return self._valid(closed) if closed else closed
+        return self._valid(closed) if closed else []
 
     def finish(self) -> list[Candidate]:
         return self._valid(self.runs.finish())
