@@ -12,6 +12,7 @@ Hooks receive records and must return new records; they must not mutate what the
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import pluggy
@@ -27,13 +28,23 @@ hookimpl = pluggy.HookimplMarker(PROJECT)
 
 
 class StreamInfo:
-    """What a plugin is told about the stream at its start."""
+    """What a plugin is told about the stream at its start.
 
-    def __init__(self, source: str, fps: float, width_px: int, height_px: int):
+    `run_dir` is the run's folder, where a plugin may leave a file that says how to read its
+    output (a projector leaves the camera it used, `camera.yaml`); None outside a run (a
+    detector's worker process, a test).
+    """
+
+    def __init__(self, source: str, fps: float, width_px: int, height_px: int, run_dir: Path | None = None):
         self.source = source
         self.fps = fps
         self.width_px = width_px
         self.height_px = height_px
+        self.run_dir = run_dir
+
+    def in_run(self, run_dir: Path) -> StreamInfo:
+        """The same stream, told to the plugins of the run in `run_dir`."""
+        return StreamInfo(self.source, self.fps, self.width_px, self.height_px, run_dir)
 
     def __repr__(self) -> str:
         return f"StreamInfo({self.source!r}, fps={self.fps}, {self.width_px}x{self.height_px})"

@@ -20,6 +20,7 @@ For each confirmed track and frame (DESIGN.md section 2):
 """
 
 import warnings
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -28,7 +29,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from traffic3d.core.calibration.known_distance_argument import parse_known
 from traffic3d.core.calibration.traffic_calibrator import TrafficCalibrator
 from traffic3d.core.errors import ConfigError, Traffic3dWarning
-from traffic3d.core.formats.camera_yaml import load_camera, write_camera_yaml
+from traffic3d.core.formats.camera_yaml import RUN_CAMERA, load_camera, read_camera_yaml, write_camera_yaml
 from traffic3d.core.geometry.box3d import fit_box
 from traffic3d.core.geometry.camera import Camera, Invalid, reason_text
 from traffic3d.core.hooks import hookimpl
@@ -123,6 +124,7 @@ class GroundProjector:
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
+        self.run_dir = stream.run_dir
         self.memory: dict[int, PositionHistory] = {}
         self.image_size_px = (stream.width_px, stream.height_px)
         self.calibrator = None
@@ -153,6 +155,17 @@ class GroundProjector:
                 f"after {turns} quarter turns, the stream is {stream.width_px}x{stream.height_px}"
             )
         self._warn_if_blind(stream, camera)
+        if stream.run_dir is not None:
+            path = self.config.camera
+            method = "krtd" if path.suffix.lower() == ".krtd" else read_camera_yaml(path)[1].obtained.method
+            notes = f"projector.ground: {path}, {turns} quarter turns"
+            self._leave(stream.run_dir, camera, method, notes)
+
+    @staticmethod
+    def _leave(run_dir: Path | None, camera: Camera, method: str, notes: str) -> None:
+        """The camera this run projects with, in the run's folder, for whoever draws its output."""
+        if run_dir is not None:
+            write_camera_yaml(run_dir / RUN_CAMERA, camera, method, notes=notes)
 
     def _warn_if_blind(self, stream, camera: Camera) -> None:
         """A camera through which no pixel meets the road in range (it looks up, or sits below
@@ -190,6 +203,7 @@ class GroundProjector:
                 write_camera_yaml(
                     self.config.auto_write, camera, "traffic", notes="projector.ground camera: auto"
                 )
+            self._leave(self.run_dir, camera, "traffic", "projector.ground camera: auto")
         confirmed = [t for t in tracks if t.state is TrackState.CONFIRMED]
         self._forget_stale(frame.timestamp_s)
         if not confirmed:

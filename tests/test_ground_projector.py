@@ -155,3 +155,34 @@ def test_the_box_centre_at_half_height_lands_under_the_vehicle_from_any_side(cam
         errors.append(math.hypot(state.x_m - box.centre_m[0], state.y_m - box.centre_m[1]))
     assert max(errors) < 0.6  # the bottom centre of the image box is off by up to half a car
     assert state.heading_rad == pytest.approx(heading, abs=math.radians(3))
+
+
+def test_the_projector_leaves_in_the_run_the_camera_it_projects_with_turned(tmp_path):
+    from traffic3d.core.formats.camera_yaml import RUN_CAMERA, load_camera
+
+    write_camera_yaml(tmp_path / "portrait.yaml", CAMERA.rotated(1), "synthetic")
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    projector = GroundProjector(GroundConfig(camera=tmp_path / "portrait.yaml", quarter_turns=3))
+    projector.traffic3d_stream_start(StreamInfo("test", FPS, 1280, 720, run_dir=run_dir))
+    left = load_camera(run_dir / RUN_CAMERA)
+    assert (left.width_px, left.height_px) == (1280, 720)
+    assert np.allclose(left.K, CAMERA.K) and np.allclose(left.R, CAMERA.R) and np.allclose(left.t, CAMERA.t)
+    assert np.allclose(left.distortion, CAMERA.distortion)
+
+
+def test_render_draws_with_the_camera_the_run_left_and_a_rerun_from_events_keeps_it(shared, tmp_path):
+    from traffic3d.core.formats.camera_yaml import RUN_CAMERA
+    from traffic3d.core.runtime.config import load_config
+    from traffic3d.core.runtime.runner import rerun, run
+    from traffic3d.core.tools.render import render_run, run_camera
+
+    from .conftest import REPO
+
+    overrides = [f"source.path={shared / 'data/videos/motorway_cctv_320x240.avi'}", "source.seconds=2"]
+    run(load_config(REPO / "configs" / "motorway-cctv.yaml", overrides), tmp_path / "run", quiet=True)
+    assert (tmp_path / "run" / RUN_CAMERA).is_file()
+    rerun(tmp_path / "run", "events", tmp_path / "again", ["events.kinematic.turn_angle_min_deg=40"])
+    assert (tmp_path / "again" / RUN_CAMERA).read_bytes() == (tmp_path / "run" / RUN_CAMERA).read_bytes()
+    assert run_camera(tmp_path / "again") is not None
+    assert render_run(tmp_path / "again", tmp_path / "out.mp4", "0:10") == 10

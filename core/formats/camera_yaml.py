@@ -71,6 +71,11 @@ def camera_to_file(
     )
 
 
+RUN_CAMERA = "camera.yaml"
+"""The camera a run's projector used, as it left it in the run's folder (`render` and the page
+draw with it)."""
+
+
 def write_camera_yaml(
     path: Path, camera: Camera, method: str, source: str | None = None, notes: str | None = None
 ) -> None:

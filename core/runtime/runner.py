@@ -22,6 +22,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from traffic3d.core.errors import ConfigError, FormatError
+from traffic3d.core.formats.camera_yaml import RUN_CAMERA
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.chain import Chain
 from traffic3d.core.runtime.config import LoadedConfig, apply_overrides, validate_config
@@ -45,6 +46,7 @@ from traffic3d.core.runtime.stages import (
     DETECTOR,
     FRAME_RECORD,
     FRAMES_LOG,
+    PROJECTOR,
     STAGES,
     Stage,
     stages_from,
@@ -213,7 +215,7 @@ def _run_source(
     manifest = logs.manifest
     if workers == 1:
         chain = Chain(loaded, STAGES)
-        chain.start(source.info)
+        chain.start(source.info.in_run(run_dir))
         _replay(chain, carried, skip_through, first=1)
         feed = _source_feed(source, skip_through, warmup, chain.detect_only)
         try:
@@ -223,7 +225,7 @@ def _run_source(
         return
     (detector,) = loaded.for_stage(DETECTOR)
     chain = Chain(loaded, STAGES[1:])
-    chain.start(source.info)
+    chain.start(source.info.in_run(run_dir))
     _replay(chain, carried, skip_through, first=0)
     parallel = ParallelDetector(
         detector.spec.canonical_ref,
@@ -333,7 +335,9 @@ def rerun(
     manifest.counts = {name: count for name, count in src.counts.items() if name in reused}
     chain = Chain(loaded, stages)
     logs = RunLogs(run_dir, manifest, stages, False, loaded.config.output.batch_frames)
-    chain.start(_stream_info(src))
+    chain.start(_stream_info(src).in_run(run_dir))
+    if PROJECTOR not in stages and (src_dir / RUN_CAMERA).is_file():  # the projector's camera, kept
+        shutil.copyfile(src_dir / RUN_CAMERA, run_dir / RUN_CAMERA)
     feed = _table_feed(frames_table, upstream, upstream_table, -1, src.committed_frame)
     _loop(chain, logs, feed, run_dir)
     return manifest
@@ -382,7 +386,7 @@ def resume(run_dir: Path) -> Manifest:
             _run_source(loaded, source, logs, run_dir, committed, kept)
         return manifest
     chain = Chain(loaded, stages)
-    chain.start(_stream_info(manifest))
+    chain.start(_stream_info(manifest).in_run(run_dir))
     _replay(chain, inputs, committed, first=0)
     feed = _table_feed(inputs[FRAMES_LOG], upstream, inputs[upstream.log], committed, None)
     _loop(chain, logs, feed, run_dir)

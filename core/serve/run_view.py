@@ -46,7 +46,7 @@ class RunView:
         self._rows: dict[str, int] = {}
         self.camera: Camera | None
         try:
-            self.camera = run_camera(self.manifest)
+            self.camera = run_camera(self.run_dir)
         except (Traffic3dError, OSError, KeyError, TypeError):
             self.camera = None  # no 3D boxes, the rest is drawn
         self._capture: cv2.VideoCapture | None = None

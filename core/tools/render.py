@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from traffic3d.core.errors import ConfigError, SourceError
-from traffic3d.core.formats.camera_yaml import load_camera
+from traffic3d.core.formats.camera_yaml import RUN_CAMERA, load_camera
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.manifest import read_manifest
 from traffic3d.core.runtime.run_logs import read_log
@@ -50,14 +50,11 @@ def parse_span(text: str | None, frames: int) -> tuple[int, int]:
     return start, min(end, frames)
 
 
-def run_camera(manifest) -> Camera:
-    ground = manifest.config.get("projector", {}).get("ground")
-    if not ground or "camera" not in ground:
-        raise ConfigError("render needs a run whose projector is `ground` (with its camera)")
-    s = manifest.source
-    turns = ground.get("quarter_turns", 0)
-    w, h = (s.width_px, s.height_px) if turns % 2 == 0 else (s.height_px, s.width_px)
-    return load_camera(Path(ground["camera"]), turns, w, h)
+def run_camera(run_dir: Path) -> Camera | None:
+    """The camera the run's projector left in its folder (`camera.yaml`); None where it left
+    none (a homography knows no 3D box): the rest is drawn without 3D boxes."""
+    path = Path(run_dir) / RUN_CAMERA
+    return load_camera(path) if path.is_file() else None
 
 
 def _by_frame(records) -> dict[int, list]:
@@ -118,7 +115,7 @@ def render_run(
     source = manifest.config.get("source", {})
     if source.get("kind") not in ("video", "images") or manifest.source is None:
         raise ConfigError(f"{run_dir}: render needs a run over a video file or image folder")
-    camera = run_camera(manifest)
+    camera = run_camera(run_dir)
     tracks = _by_frame(from_table(Track, read_log(run_dir, TRACKER.log, Track, manifest)))
     ground_list = from_table(GroundState, read_log(run_dir, PROJECTOR.log, GroundState, manifest))
     ground = _by_frame(ground_list)
