@@ -5,9 +5,12 @@ by frame, the way the runner does, and get its events back.
     events = feed_events(MyEvents(MyConfig()), track_frames(xy, lead=60))
 """
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
-from traffic3d.core.hooks import StreamInfo
+import pluggy
+
+from traffic3d.core import hooks
+from traffic3d.core.hooks import PROJECT, StreamInfo
 from traffic3d.schemas import Event, FrameMeta, GroundState
 
 
@@ -17,22 +20,30 @@ def feed_events(
     fps: float = 30.0,
     size: tuple[int, int] = (1280, 720),
     source: str = "test",
+    after_frame: Callable[[int], None] | None = None,
 ) -> list[Event]:
     """Stream start, one `traffic3d_detect_events` per frame (numbered from 0, timed at
     frame / fps), stream end: every event reported, in order. `plugins` is one event plugin or
-    several side by side (their events concatenated frame by frame, as the runner does)."""
-    plugins = plugins if isinstance(plugins, list | tuple) else [plugins]
+    several side by side; they are called through pluggy as the runner calls them (a method
+    without its `hookimpl` marker is never called), their events concatenated frame by frame.
+    `after_frame(f)` is called after each frame's hook, to look into a plugin mid-stream."""
+    pm = pluggy.PluginManager(PROJECT)
+    pm.add_hookspecs(hooks)
+    for plugin in plugins if isinstance(plugins, list | tuple) else [plugins]:
+        pm.register(plugin)
+    pm.check_pending()
     width, height = size
-    for plugin in plugins:
-        plugin.traffic3d_stream_start(StreamInfo(source, fps, width, height))
+    pm.hook.traffic3d_stream_start(stream=StreamInfo(source, fps, width, height))
     events: list[Event] = []
     meta = None
     for f, states in enumerate(frames):
         meta = FrameMeta(frame=f, source=source, timestamp_s=f / fps, width_px=width, height_px=height)
-        for plugin in plugins:
-            events += plugin.traffic3d_detect_events(meta, states)
-    for plugin in plugins:
-        events += plugin.traffic3d_stream_end(meta) or []
+        for part in pm.hook.traffic3d_detect_events(frame=meta, states=states):
+            events += part
+        if after_frame is not None:
+            after_frame(f)
+    for part in pm.hook.traffic3d_stream_end(last_frame=meta):
+        events += part or []
     return events
 
 

@@ -46,12 +46,7 @@ class DeepSort(BoxTrackerBase):
     name = "deepsort"
     config_model = DeepSortConfig
 
-    def __init__(self, config: DeepSortConfig):
-        self.config = config
-
-    @hookimpl
-    def traffic3d_stream_start(self, stream):
-        self.start(stream.fps)
+    config: DeepSortConfig  # the stream's start resets the tracks (BoxTrackerBase)
 
     @hookimpl
     def traffic3d_track(self, frame, detections):

@@ -23,12 +23,7 @@ class IouTracker(BoxTrackerBase):
     name = "iou"
     config_model = IouTrackerConfig
 
-    def __init__(self, config: IouTrackerConfig):
-        self.config = config
-
-    @hookimpl
-    def traffic3d_stream_start(self, stream):
-        self.start(stream.fps)
+    config: IouTrackerConfig  # the stream's start resets the tracks (BoxTrackerBase)
 
     @hookimpl
     def traffic3d_track(self, frame, detections):

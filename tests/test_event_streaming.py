@@ -4,9 +4,8 @@ after its end, and what the plugin keeps per track stays bounded by its windows.
 import numpy as np
 
 from traffic3d.core.actev.names import STARTS, STOPS
-from traffic3d.core.hooks import StreamInfo
+from traffic3d.core.testing import feed_events, track_frames
 from traffic3d.plugins.kinematic import KinematicEvents
-from traffic3d.schemas import FrameMeta, GroundState
 
 from .test_linear_rules import _profile
 from .test_synthetic_events import pinned_kinematic
@@ -39,17 +38,15 @@ def _buffers(plugin: KinematicEvents) -> int:
 def test_a_long_stop_and_go_track_streams_with_bounded_memory():
     config = pinned_kinematic()
     plugin = KinematicEvents(config)
-    plugin.traffic3d_stream_start(StreamInfo("t", FPS, 1280, 720))
     x = np.cumsum(_profile(*(CYCLE * CYCLES))) / FPS
-    events, sizes, meta = [], [], None
-    for f, xf in enumerate(x):
-        meta = FrameMeta(frame=f, source="t", timestamp_s=f / FPS, width_px=1280, height_px=720)
-        state = GroundState(frame=f, track_id=1, valid=True, x_m=float(xf), y_m=0.0, position_sigma_m=0.02)
-        events += plugin.traffic3d_detect_events(meta, [state])
+    sizes: list[int] = []
+
+    def look(f: int) -> None:
         if f % 50 == 0:
             sizes.append(_buffers(plugin))
-    at_end = plugin.traffic3d_stream_end(meta)
-    kinds = [e.event_type for e in events + at_end]
+
+    events = feed_events(plugin, track_frames([(xf, 0.0) for xf in x]), FPS, after_frame=look)
+    kinds = [e.event_type for e in events]
     assert kinds.count(STARTS) == CYCLES and kinds.count(STOPS) == CYCLES
     # out as soon as the end is known: a stop needs settle_s after it, plus the windows' lag
     lag_frames = (config.settle_s + config.velocity_span_max_s / 2 + config.window_s) * FPS + 2

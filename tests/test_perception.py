@@ -184,8 +184,35 @@ def test_replay_skips_the_row_of_minus_ones_that_marks_a_frame_without_detection
         read_mot(path, "car")
 
 
+def _predict(kf):
+    """filterpy's own predict, with the noise of the box's height (the bank's model)."""
+    from traffic3d.core.tracking.kalman import set_box_noise
+
+    set_box_noise(kf, float(max(kf.x[3, 0], 1.0)))
+    kf.predict()
+
+
+def _update(kf, xyah):
+    from traffic3d.core.tracking.kalman import set_box_noise
+
+    set_box_noise(kf, float(max(kf.x[3, 0], 1.0)))
+    kf.update(xyah.reshape(4, 1))
+
+
+def _mahalanobis_sq(kf, measurements):
+    """Squared Mahalanobis distances from the predicted box, written out from filterpy's state."""
+    from traffic3d.core.tracking.kalman import set_box_noise
+
+    set_box_noise(kf, float(max(kf.x[3, 0], 1.0)))
+    S = kf.H @ kf.P @ kf.H.T + kf.R
+    d = measurements - (kf.H @ kf.x).ravel()
+    return np.einsum("ij,jk,ik->i", d, np.linalg.inv(S), d)
+
+
 def test_the_filter_bank_steps_are_filterpys_own():
-    from traffic3d.core.tracking.kalman import BoxFilterBank, mahalanobis_sq, new_box_filter, predict, update
+    from traffic3d.core.tracking.kalman import BoxFilterBank, new_box_filter
+
+    predict, update, mahalanobis_sq = _predict, _update, _mahalanobis_sq
 
     rng = np.random.default_rng(3)
     boxes = rng.uniform([100, 100, 0.5, 20], [800, 500, 2.0, 120], size=(6, 4))

@@ -7,7 +7,6 @@ progress bar, checks its SHA-256 and only then moves it into place.
 
 import hashlib
 import os
-import sys
 import tempfile
 import urllib.error
 import urllib.parse
@@ -16,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from traffic3d.core.errors import ConfigError, FormatError, SourceError
+from traffic3d.core.runtime.progress import Progress
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,6 @@ def fetch(name: str, directory: Path | None = None, url: str | None = None, quie
     if target.is_file() and sha256_of(target) == model.sha256:
         return target
     source = url or model.url
-    show = not quiet and sys.stderr.isatty()  # a progress bar, not hundreds of lines in a log
     scheme = urllib.parse.urlsplit(source).scheme
     if scheme not in ("http", "https", "file"):
         raise ConfigError(f"--url {source}: not an http, https or file URL")
@@ -90,19 +89,17 @@ def fetch(name: str, directory: Path | None = None, url: str | None = None, quie
         try:
             with urllib.request.urlopen(source, timeout=60) as response:
                 total = int(response.headers.get("Content-Length") or model.size_bytes)
-                done = 0
+                # a bar on a terminal, not hundreds of lines in a log
+                progress = Progress(total, quiet, unit="MB", scale=1e6, label=name)
                 digest = hashlib.sha256()
                 while block := response.read(1 << 16):
                     tmp.write(block)
                     digest.update(block)
-                    done += len(block)
-                    if show:
-                        _progress(name, done, total)
+                    progress.tick(len(block))
+                progress.close()
         except (urllib.error.URLError, OSError, ValueError) as exc:
             partial.unlink(missing_ok=True)
             raise SourceError(f"model {name}: download from {source} failed: {exc}") from None
-    if show:
-        sys.stderr.write("\n")
     if digest.hexdigest() != model.sha256:
         partial.unlink(missing_ok=True)
         raise FormatError(
@@ -110,12 +107,3 @@ def fetch(name: str, directory: Path | None = None, url: str | None = None, quie
         )
     os.replace(partial, target)
     return target
-
-
-def _progress(name: str, done: int, total: int) -> None:
-    width = 30
-    filled = min(width, int(width * done / max(total, 1)))
-    sys.stderr.write(
-        f"\r{name}: [{'#' * filled}{'.' * (width - filled)}] {done / 1e6:.1f}/{total / 1e6:.1f} MB"
-    )
-    sys.stderr.flush()

@@ -3,8 +3,8 @@
 Noise scales with the box height, as in SORT and Deep SORT: position noise is a fraction of the
 height, so a near and a far vehicle are filtered alike.
 
-`new_box_filter` builds one track's filter as a filterpy `KalmanFilter`, and `predict` / `update`
-step it with filterpy's own equations. A tracker keeps all its tracks in a `BoxFilterBank`: the
+`new_box_filter` builds one track's filter as a filterpy `KalmanFilter`, whose noise
+`set_box_noise` sets for a box of a given height. A tracker keeps all its tracks in a `BoxFilterBank`: the
 same model, with every track's state in arrays and the model's block structure used, so a
 frame's predict, update and gating are a few element-wise array operations instead of one
 filterpy call per track. The bank is tested step for step against filterpy.
@@ -39,7 +39,7 @@ def new_box_filter(xyah: np.ndarray, dt: float) -> KalmanFilter:
         ]
     )
     kf.P = np.diag(std**2)
-    _set_noise(kf, h)
+    set_box_noise(kf, h)
     return kf
 
 
@@ -52,28 +52,10 @@ _R_SCALED = np.diag(np.array([STD_POSITION, STD_POSITION, 0, STD_POSITION]) ** 2
 _R_FIXED = np.diag(np.array([0, 0, 1e-1, 0]) ** 2)
 
 
-def _set_noise(kf: KalmanFilter, h: float) -> None:
+def set_box_noise(kf: KalmanFilter, h: float) -> None:
+    """The process and measurement noise (Q, R) of a box `h` pixels high."""
     kf.Q = _Q_SCALED * (h * h) + _Q_FIXED
     kf.R = _R_SCALED * (h * h) + _R_FIXED
-
-
-def predict(kf: KalmanFilter) -> None:
-    _set_noise(kf, float(max(kf.x[3, 0], 1.0)))
-    kf.predict()
-
-
-def update(kf: KalmanFilter, xyah: np.ndarray) -> None:
-    _set_noise(kf, float(max(kf.x[3, 0], 1.0)))
-    kf.update(xyah.reshape(4, 1))
-
-
-def mahalanobis_sq(kf: KalmanFilter, measurements: np.ndarray) -> np.ndarray:
-    """Squared Mahalanobis distance of measurements (N, 4) from the filter's predicted box, with
-    the measurement noise of the predicted box's height."""
-    h = float(max(kf.x[3, 0], 1.0))
-    S = kf.H @ kf.P @ kf.H.T + _R_SCALED * (h * h) + _R_FIXED
-    d = measurements - (kf.H @ kf.x).ravel()
-    return np.einsum("ij,jk,ik->i", d, np.linalg.inv(S), d)
 
 
 class BoxFilterBank:

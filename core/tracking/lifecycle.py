@@ -6,8 +6,9 @@ velocities are reported in pixels per second."""
 from collections import deque
 
 import numpy as np
-from pydantic import TypeAdapter
+from pydantic import BaseModel, TypeAdapter
 
+from traffic3d.core.hooks import StreamInfo, hookimpl
 from traffic3d.core.tracking.boxes import xyxy_to_xyah
 from traffic3d.core.tracking.kalman import BoxFilterBank
 from traffic3d.schemas import Detection, Track, TrackState
@@ -41,7 +42,15 @@ class TrackedBox:
 class BoxTrackerBase:
     """What both box trackers keep between frames: the frame rate, the live tracks, their
     lifecycle counters (`hits`, `age`: frames since the last match, `confirmed`) and their filters,
-    all in the same order, and the next id."""
+    all in the same order, and the next id. A tracker built on it is its settings, given to
+    `__init__`, and its `traffic3d_track`; the stream's start resets the state here."""
+
+    def __init__(self, config: BaseModel):
+        self.config = config
+
+    @hookimpl
+    def traffic3d_stream_start(self, stream: StreamInfo) -> None:
+        self.start(stream.fps)
 
     def start(self, fps: float) -> None:
         self.fps = fps
