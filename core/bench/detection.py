@@ -18,8 +18,10 @@ import cv2
 import numpy as np
 
 from traffic3d.core.bench import add_shared
+from traffic3d.core.bench.one_stage import stage_chain
 from traffic3d.core.formats.image_file import read_image
 from traffic3d.core.hooks import StreamInfo
+from traffic3d.core.runtime.stages import DETECTOR
 from traffic3d.core.tracking.boxes import iou_matrix
 from traffic3d.schemas import FrameMeta
 
@@ -54,6 +56,9 @@ def _meta(i: int, image: np.ndarray) -> FrameMeta:
 
 
 def bench_detection(video: Path, truth: Path, model: Path | None, out: Path) -> dict:
+    """The accuracy figures score the background model's mask and the network's raw boxes, which
+    no hook returns, so they use the plugins' own classes; the timing is of their hooks, called
+    as a run calls them."""
     from traffic3d.plugins.bgsub import BackgroundSubtraction, BgSubConfig
 
     roi = read_image(truth / "ROI.bmp", "CDnet region of interest", cv2.IMREAD_GRAYSCALE) > 0
@@ -104,7 +109,7 @@ def bench_detection(video: Path, truth: Path, model: Path | None, out: Path) -> 
         else {"box_recall_iou50": round(box_recall(truth_boxes, yolo_boxes), 4)},
         "seconds": round(time.perf_counter() - start, 2),
     }
-    result["timing_ms_per_frame"] = timing(frames[FIRST : FIRST + 120], yolox)
+    result["timing_ms_per_frame"] = timing(frames[FIRST : FIRST + 120], model if yolox is not None else None)
     out.mkdir(parents=True, exist_ok=True)
     (out / "detection.json").write_text(json.dumps(result, indent=2))
     return result
@@ -120,26 +125,23 @@ def _yolox(model: Path | None):
         return None
 
 
-def timing(frames: list[np.ndarray], yolox) -> dict:
-    """ms per frame of each detector's hook, at the clip's size and scaled up to 1920x1080."""
-    from traffic3d.plugins.bgsub import BackgroundSubtraction, BgSubConfig
-
+def timing(frames: list[np.ndarray], yolox_model: Path | None) -> dict:
+    """ms per frame of each detector's hook (yolox where its model is given), at the clip's size
+    and scaled up to 1920x1080."""
+    detectors: dict[str, dict] = {"bgsub": {"warmup_frames": 0}}
+    if yolox_model is not None:
+        detectors["yolox"] = {"model": str(yolox_model), "threads": 1}
     out = {}
     for label, size in (("clip", None), ("1920x1080", (1920, 1080))):
         images = (
             frames if size is None else [cv2.resize(f, size, interpolation=cv2.INTER_LINEAR) for f in frames]
         )
         h, w = images[0].shape[:2]
-        bgsub = BackgroundSubtraction(BgSubConfig(warmup_frames=0))
-        bgsub.traffic3d_stream_start(StreamInfo("timing", 30, w, h))
-        detectors = {"bgsub": bgsub}
-        if yolox is not None:
-            yolox.traffic3d_stream_start(StreamInfo("timing", 30, w, h))
-            detectors["yolox"] = yolox
-        for name, det in detectors.items():
+        for name, settings in detectors.items():
+            chain = stage_chain(DETECTOR, {name: settings}, StreamInfo("timing", 30, w, h), "bench detection")
             start = time.perf_counter()
             for i, image in enumerate(images):
-                det.traffic3d_detect(_meta(i, image), image)
+                chain.step(_meta(i, image), image)
             out[f"{name}_{label}"] = round((time.perf_counter() - start) / len(images) * 1000, 2)
     return out
 

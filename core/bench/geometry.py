@@ -25,6 +25,7 @@ from scipy.signal import savgol_filter
 from traffic3d.core.actev.names import MOTION_ACTIVITIES
 from traffic3d.core.bench import add_dataset, configs_default
 from traffic3d.core.bench.meva import FPS, discover
+from traffic3d.core.bench.one_stage import stage_chain, stage_step
 from traffic3d.core.errors import CalibrationError, FormatError
 from traffic3d.core.formats.camera_yaml import load_camera, write_camera_yaml
 from traffic3d.core.formats.kpf import read_activities, read_geom, read_types
@@ -35,7 +36,8 @@ from traffic3d.core.geometry.synthetic_camera import look_at_camera
 from traffic3d.core.geometry.vanishing import vanishing_point
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.config import read_yaml
-from traffic3d.schemas import FrameMeta, Track, TrackState
+from traffic3d.core.runtime.stages import PROJECTOR
+from traffic3d.schemas import FrameMeta, GroundState, Track, TrackState
 
 MAX_RANGE_M = 250.0
 PAIR_GATE_M = 20.0
@@ -263,8 +265,6 @@ def _projector_boxes() -> tuple[float, float]:
     """Drive boxes straight at many headings past a distorted camera; run the `ground` projector
     on their exact silhouettes and image velocities; worst footprint corner and heading errors
     once the velocity window has filled."""
-    from traffic3d.plugins.ground import GroundConfig, GroundProjector
-
     camera = look_at_camera(
         np.array([0, 0, 9.0]), 0.0, 0.35, 1000, 1280, 720, distortion=np.array([-0.2, 0.04, 0, 0, 0])
     )
@@ -273,8 +273,12 @@ def _projector_boxes() -> tuple[float, float]:
         path = Path(tmp) / "camera.yaml"
         write_camera_yaml(path, camera, "synthetic")
         for heading in np.linspace(-math.pi, math.pi, 24, endpoint=False):
-            projector = GroundProjector(GroundConfig(camera=path))
-            projector.traffic3d_stream_start(StreamInfo("bench", FPS, 1280, 720))
+            projector = stage_chain(
+                PROJECTOR,
+                {"ground": {"camera": str(path)}},
+                StreamInfo("bench", FPS, 1280, 720),
+                "bench geometry",
+            )
             direction = np.array([math.cos(heading), math.sin(heading)])
             previous: np.ndarray | None = None
             for f in range(40):
@@ -300,7 +304,7 @@ def _projector_boxes() -> tuple[float, float]:
                     contour_px=[tuple(map(float, p)) for p in pixels],
                 )
                 meta = FrameMeta(frame=f, source="bench", timestamp_s=f / FPS, width_px=1280, height_px=720)
-                (state,) = projector.traffic3d_project(meta, [track])
+                (state,) = stage_step(projector, meta, [track], GroundState)
                 if f >= 20 and state.footprint_m is not None:
                     worst_foot = max(
                         worst_foot, float(np.abs(np.array(state.footprint_m) - box.footprint()).max())

@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from traffic3d.core.bench.one_stage import stage_chain
 from traffic3d.core.hooks import StreamInfo
-from traffic3d.plugins.collision import CollisionConfig, CollisionEvents
+from traffic3d.core.runtime.stages import EVENTS
 from traffic3d.schemas import FrameMeta, GroundState
 
 FPS = 30.0
@@ -60,12 +61,13 @@ def bench_junction(
     report: dict = {"seconds_of_traffic": seconds, "fps": FPS, "side_m": SIDE_M, "runs": {}}
     for n in counts:
         frames = junction_states(n, round(seconds * FPS))
-        plugin = CollisionEvents(CollisionConfig())
-        plugin.traffic3d_stream_start(StreamInfo("junction", FPS, 1280, 720))
+        chain = stage_chain(
+            EVENTS, {"collision": {}}, StreamInfo("junction", FPS, 1280, 720), "bench junction"
+        )
         events = 0
         started = time.perf_counter()
         for meta, states in frames:
-            events += len(plugin.traffic3d_detect_events(meta, states))
+            events += len(chain.step(meta, states)[0])
         elapsed = time.perf_counter() - started
         report["runs"][str(n)] = {
             "vehicle_frames_per_s": round(n * len(frames) / elapsed),

@@ -262,7 +262,7 @@ def event_stage_pass(out: Path, clips: list[Clip], configs: list[dict]) -> dict:
             )
             for f in frames
         ]
-        chain = Chain(validate_config(config, clip.name, Path.cwd()), [EVENTS])
+        chain = Chain(validate_config(config, clip.name, Path.cwd()).plugins, [EVENTS])
         with few_collections():  # as the runner runs its frame loop
             start = time.perf_counter()
             chain.start(StreamInfo(clip.name, FPS, clip.width_px, clip.height_px))

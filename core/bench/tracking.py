@@ -23,10 +23,13 @@ import numpy as np
 from traffic3d.core.bench import shared_default
 from traffic3d.core.bench.meva import discover
 from traffic3d.core.bench.one_core import on_one_core
+from traffic3d.core.bench.one_stage import stage_chain, stage_step
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.kpf import read_geom, read_types
 from traffic3d.core.hooks import StreamInfo
+from traffic3d.core.runtime.chain import Chain
 from traffic3d.core.runtime.eventlog import read_records
+from traffic3d.core.runtime.stages import DETECTOR, TRACKER
 from traffic3d.core.tracking.boxes import iou_matrix
 from traffic3d.schemas import Detection, FrameMeta, Track, TrackState
 
@@ -35,11 +38,11 @@ MISS = 0.10
 FALSE_PER_FRAME = 0.2
 
 
-def _trackers():
-    from traffic3d.plugins.deepsort import DeepSort, DeepSortConfig
-    from traffic3d.plugins.iou import IouTracker, IouTrackerConfig
+TRACKERS = ("deepsort", "iou")  # each with its default settings
 
-    return {"deepsort": lambda: DeepSort(DeepSortConfig()), "iou": lambda: IouTracker(IouTrackerConfig())}
+
+def _tracker(name: str, fps: float, size: tuple[int, int]) -> Chain:
+    return stage_chain(TRACKER, {name: {}}, StreamInfo("bench", fps, *size), "bench tracking")
 
 
 def _motmetrics():
@@ -52,19 +55,22 @@ def _motmetrics():
 
 
 def evaluate(
-    frames: list[tuple[list[int], np.ndarray, list[Detection]]], make, fps: float, size=(1920, 1080)
+    frames: list[tuple[list[int], np.ndarray, list[Detection]]],
+    name: str,
+    fps: float,
+    size: tuple[int, int] = (1920, 1080),
 ) -> dict:
-    """frames: (true ids, true boxes xyxy, detections) per frame; returns the metrics and fps."""
+    """frames: (true ids, true boxes xyxy, detections) per frame; the metrics and fps of the
+    tracker `name`."""
     mm = _motmetrics()
-    tracker = make()
-    tracker.traffic3d_stream_start(StreamInfo("bench", fps, *size))
+    tracker = _tracker(name, fps, size)
     acc = mm.MOTAccumulator(auto_id=True)
     seconds = 0.0
     true_ids: set[int] = set()
     for i, (ids, boxes, detections) in enumerate(frames):
         meta = FrameMeta(frame=i, source="bench", timestamp_s=i / fps, width_px=size[0], height_px=size[1])
         start = time.perf_counter()
-        tracks: list[Track] = tracker.traffic3d_track(meta, detections)
+        tracks = stage_step(tracker, meta, detections, Track)
         seconds += time.perf_counter() - start
         shown = [t for t in tracks if t.state is TrackState.CONFIRMED]
         # 1 - IoU, NaN below IoU 0.5 (motmetrics' own helper uses an API numpy 2 removed)
@@ -112,21 +118,18 @@ def synthetic_frames(world: Path, detections_from: str) -> list:
 def _bgsub_detections(world: Path) -> list[Detection]:
     import cv2
 
-    from traffic3d.plugins.bgsub import BackgroundSubtraction, BgSubConfig
-
     capture = cv2.VideoCapture(str(world / "video.mp4"))
     w, h = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH)), int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
-    detector = BackgroundSubtraction(BgSubConfig(min_area_px=400, history=300))
-    detector.traffic3d_stream_start(StreamInfo("bench", 30, w, h))
+    settings = {"bgsub": {"min_area_px": 400, "history": 300}}
+    detector = stage_chain(DETECTOR, settings, StreamInfo("bench", 30, w, h), "bench tracking")
     out: list[Detection] = []
     i = 0
     while True:
         ok, image = capture.read()
         if not ok:
             return out
-        out += detector.traffic3d_detect(
-            FrameMeta(frame=i, source="b", timestamp_s=i / 30, width_px=w, height_px=h), image
-        )
+        meta = FrameMeta(frame=i, source="b", timestamp_s=i / 30, width_px=w, height_px=h)
+        out += stage_step(detector, meta, image, Detection)
         i += 1
 
 
@@ -187,12 +190,11 @@ def throughput(boxes_per_frame: int = 40, frames: int = 600, seed: int = 9) -> d
         ]
         sequence.append(dets)
     out = {}
-    for name, make in _trackers().items():
-        tracker = make()
-        tracker.traffic3d_stream_start(StreamInfo("bench", 30, 1920, 1080))
+    for name in TRACKERS:
+        tracker = _tracker(name, 30, (1920, 1080))
         start = time.perf_counter()
         for f, dets in enumerate(sequence):
-            tracker.traffic3d_track(
+            tracker.step(
                 FrameMeta(frame=f, source="b", timestamp_s=f / 30, width_px=1920, height_px=1080), dets
             )
         out[name] = round(frames / (time.perf_counter() - start), 1)
@@ -228,12 +230,12 @@ def bench_tracking(meva: Path, out: Path, clips: int = 20) -> dict:
         for source in ("truth", "bgsub"):
             frames = synthetic_frames(world, source)
             result[f"synthetic_{source}_boxes"] = {
-                name: evaluate(frames, make, 30, (960, 540)) for name, make in _trackers().items()
+                name: evaluate(frames, name, 30, (960, 540)) for name in TRACKERS
             }
     clips_frames = meva_frames(meva.resolve(), clips)
     result["meva_degraded"] = {"clips": len(clips_frames)}
-    for name, make in _trackers().items():
-        per_clip = [evaluate(frames, make, 30) for frames in clips_frames]
+    for name in TRACKERS:
+        per_clip = [evaluate(frames, name, 30) for frames in clips_frames]
         tracks = sum(p["true_tracks"] for p in per_clip)
         switches = sum(p["id_switches"] for p in per_clip)
         result["meva_degraded"][name] = {

@@ -7,7 +7,7 @@ import pluggy
 from traffic3d.core import hooks
 from traffic3d.core.errors import PluginError
 from traffic3d.core.hooks import PROJECT, StreamInfo
-from traffic3d.core.runtime.config import ChosenPlugin, LoadedConfig
+from traffic3d.core.runtime.config import ChosenPlugin
 from traffic3d.core.runtime.frame_clock import FrameClock
 from traffic3d.core.runtime.stages import DETECTOR, Stage
 from traffic3d.schemas import Event, FrameMeta, Record
@@ -27,14 +27,16 @@ def construct(chosen: ChosenPlugin) -> object:
 
 
 class Chain:
-    """A pluggy manager holding exactly the plugins of `stages`, and the calls between them."""
+    """A pluggy manager holding exactly the plugins of `stages`, and the calls between them.
+    `plugins` are a run's (`LoadedConfig.plugins`), or those a benchmark chose for one stage
+    (`choose_plugin`)."""
 
-    def __init__(self, loaded: LoadedConfig, stages: Sequence[Stage]):
+    def __init__(self, plugins: Sequence[ChosenPlugin], stages: Sequence[Stage]):
         self.stages = tuple(stages)
         self.pm = pluggy.PluginManager(PROJECT)
         self.pm.add_hookspecs(hooks)
         self.plugins: dict[Stage, list[object]] = {s: [] for s in self.stages}
-        for chosen in loaded.plugins:
+        for chosen in plugins:
             if chosen.stage in self.plugins:
                 instance = construct(chosen)
                 self.pm.register(instance, name=f"{chosen.stage.name}:{chosen.spec.name}")

@@ -228,6 +228,26 @@ def _require_finite(value: Any, where: str) -> None:
         _require_finite(item, f"{where}.{key}")
 
 
+def choose_plugin(
+    stage: Stage, ref: str, settings: dict[str, Any], origin: str, base_dir: Path
+) -> ChosenPlugin:
+    """The plugin `ref` of `stage`, resolved, with its own block of the stage's `settings`
+    validated by its config model: one entry of a run config, as `validate_config` reads it."""
+    try:
+        spec = resolve_for_stage(ref, stage, base_dir)
+    except PluginError as exc:
+        raise PluginError(f"{origin}: {stage.name}: {exc}") from None
+    own = settings.get(spec.name, {})
+    if not isinstance(own, dict):
+        raise ConfigError(f"{origin}: {stage.name}.{spec.name}: expected a mapping of settings")
+    try:
+        model = spec.config_model.model_validate(own, context={"base_dir": base_dir})
+    except ValidationError as exc:
+        raise ConfigError(f"{origin}: {_error_lines(exc, f'{stage.name}.{spec.name}')}") from None
+    _require_finite(model.model_dump(), f"{origin}: {stage.name}.{spec.name}")
+    return ChosenPlugin(stage, spec, model)
+
+
 def validate_config(raw: dict[str, Any], origin: str, base_dir: Path) -> LoadedConfig:
     """Validate a raw config dict; resolve every plugin and validate its settings."""
     context = {"base_dir": base_dir}
@@ -245,22 +265,11 @@ def validate_config(raw: dict[str, Any], origin: str, base_dir: Path) -> LoadedC
         settings = block.settings()
         used: set[str] = set()
         for ref in refs:
-            try:
-                spec = resolve_for_stage(ref, stage, base_dir)
-            except PluginError as exc:
-                raise PluginError(f"{origin}: {stage.name}: {exc}") from None
-            if spec.name in used:
-                raise ConfigError(f"{origin}: {stage.name}: plugin '{spec.name}' is named twice")
-            used.add(spec.name)
-            own = settings.get(spec.name, {})
-            if not isinstance(own, dict):
-                raise ConfigError(f"{origin}: {stage.name}.{spec.name}: expected a mapping of settings")
-            try:
-                model = spec.config_model.model_validate(own, context=context)
-            except ValidationError as exc:
-                raise ConfigError(f"{origin}: {_error_lines(exc, f'{stage.name}.{spec.name}')}") from None
-            _require_finite(model.model_dump(), f"{origin}: {stage.name}.{spec.name}")
-            chosen.append(ChosenPlugin(stage, spec, model))
+            plugin = choose_plugin(stage, ref, settings, origin, base_dir)
+            if plugin.spec.name in used:
+                raise ConfigError(f"{origin}: {stage.name}: plugin '{plugin.spec.name}' is named twice")
+            used.add(plugin.spec.name)
+            chosen.append(plugin)
         for key in settings:
             if key not in used:
                 known = ", ".join(["plugin" if not stage.many else "plugins", *sorted(used)])

@@ -214,7 +214,7 @@ def _run_source(
     captured: dict[int, float] = {}
     manifest = logs.manifest
     if workers == 1:
-        chain = Chain(loaded, STAGES)
+        chain = Chain(loaded.plugins, STAGES)
         chain.start(source.info.in_run(run_dir))
         _replay(chain, carried, skip_through, first=1)
         feed = _source_feed(source, skip_through, warmup, chain.detect_only)
@@ -224,7 +224,7 @@ def _run_source(
             _record_gaps(source, manifest, run_dir)
         return
     (detector,) = loaded.for_stage(DETECTOR)
-    chain = Chain(loaded, STAGES[1:])
+    chain = Chain(loaded.plugins, STAGES[1:])
     chain.start(source.info.in_run(run_dir))
     _replay(chain, carried, skip_through, first=0)
     parallel = ParallelDetector(
@@ -333,7 +333,7 @@ def rerun(
     manifest.source = src.source
     reused = (FRAMES_LOG, *(s.log for s in STAGES[: STAGES.index(upstream) + 1]))
     manifest.counts = {name: count for name, count in src.counts.items() if name in reused}
-    chain = Chain(loaded, stages)
+    chain = Chain(loaded.plugins, stages)
     logs = RunLogs(run_dir, manifest, stages, False, loaded.config.output.batch_frames)
     chain.start(_stream_info(src).in_run(run_dir))
     if PROJECTOR not in stages and (src_dir / RUN_CAMERA).is_file():  # the projector's camera, kept
@@ -385,7 +385,7 @@ def resume(run_dir: Path) -> Manifest:
         with source:
             _run_source(loaded, source, logs, run_dir, committed, kept)
         return manifest
-    chain = Chain(loaded, stages)
+    chain = Chain(loaded.plugins, stages)
     chain.start(_stream_info(manifest).in_run(run_dir))
     _replay(chain, inputs, committed, first=0)
     feed = _table_feed(inputs[FRAMES_LOG], upstream, inputs[upstream.log], committed, None)
