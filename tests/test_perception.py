@@ -18,7 +18,6 @@ from traffic3d.core.runtime.runner import run
 from traffic3d.core.synth.world import synthesize
 from traffic3d.plugins.bgsub import BackgroundSubtraction, BgSubConfig
 from traffic3d.plugins.deepsort import DeepSort, DeepSortConfig
-from traffic3d.plugins.iou import IouTracker, IouTrackerConfig
 from traffic3d.plugins.replay import ReplayConfig, read_mot
 from traffic3d.plugins.yolox import Yolox, YoloxConfig
 from traffic3d.schemas import Detection, FrameMeta, Track
@@ -74,13 +73,9 @@ def world(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize(
-    "make",
-    [lambda: DeepSort(DeepSortConfig()), lambda: IouTracker(IouTrackerConfig())],
-    ids=["deepsort", "iou"],
-)
-def test_trackers_keep_identities_on_exact_synthetic_boxes(world, make):
-    metrics = evaluate(synthetic_frames(world, "truth"), make, 30, (640, 360))
+@pytest.mark.parametrize("tracker", ["deepsort", "iou"])
+def test_trackers_keep_identities_on_exact_synthetic_boxes(world, tracker):
+    metrics = evaluate(synthetic_frames(world, "truth"), tracker, 30, (640, 360))
     assert metrics["idf1"] >= 0.9 and metrics["id_switches"] == 0
 
 
