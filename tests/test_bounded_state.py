@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 import yaml
 
+from traffic3d.core.bench.one_stage import stage_chain
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.geometry.box3d import Box3D
 from traffic3d.core.geometry.synthetic_camera import look_at_camera
 from traffic3d.core.hooks import StreamInfo
-from traffic3d.core.runtime.loader import resolve
+from traffic3d.core.runtime.stages import EVENTS, PROJECTOR, TRACKER
 from traffic3d.schemas import Detection, FrameMeta, Track, TrackState
 
 FPS = 10.0
@@ -95,36 +96,25 @@ def files(tmp_path_factory):
     return folder
 
 
-def _plugin(name: str, settings: dict):
-    spec = resolve(name)
-    plugin = spec.cls(spec.config_model.model_validate(settings))
-    start = getattr(plugin, "traffic3d_stream_start", None)
-    if start is not None:
-        start(stream=STREAM)
-    return plugin
+def _chain(stage, name: str, settings: dict):
+    """The plugin, chosen and called as a run does, alone in its stage's chain."""
+    return stage_chain(stage, {name: settings}, STREAM, "test")
 
 
-def _bounded(plugin, feed) -> tuple[int, int]:
+def _bounded(chain, feed) -> tuple[int, int]:
     """The largest state in the second minute and in the last one (sampled every second)."""
+    (plugin,) = next(iter(chain.plugins.values()))
     early = late = 0
     minute = int(60 * FPS)
     for i, (meta, upstream) in enumerate(feed):
-        plugin.call(meta, upstream)
+        chain.step(meta, upstream)
         if i % int(FPS):
             continue
         if minute <= i < 2 * minute:
-            early = max(early, state_items(plugin.plugin))
+            early = max(early, state_items(plugin))
         if i >= len(feed) - minute:
-            late = max(late, state_items(plugin.plugin))
+            late = max(late, state_items(plugin))
     return early, late
-
-
-class _Caller:
-    def __init__(self, plugin, hook: str, argument: str):
-        self.plugin, self.hook, self.argument = plugin, getattr(plugin, hook), argument
-
-    def call(self, meta, upstream):
-        return self.hook(frame=meta, **{self.argument: upstream})
 
 
 @pytest.mark.parametrize(
@@ -132,8 +122,7 @@ class _Caller:
     [("iou", {}), ("deepsort", {})],
 )
 def test_a_tracker_keeps_bounded_state(frames, name, settings):
-    caller = _Caller(_plugin(name, settings), "traffic3d_track", "detections")
-    early, late = _bounded(caller, [(m, d) for m, d, _ in frames])
+    early, late = _bounded(_chain(TRACKER, name, settings), [(m, d) for m, d, _ in frames])
     assert early > 0 and late <= 1.1 * early + 20, (early, late)
 
 
@@ -143,19 +132,18 @@ def test_a_projector_keeps_bounded_state(frames, files, name):
         "ground": {"camera": str(files / "camera.yaml")},
         "homography": {"homography": str(files / "homography.yaml")},
     }
-    caller = _Caller(_plugin(name, settings[name]), "traffic3d_project", "tracks")
-    early, late = _bounded(caller, [(m, t) for m, _, t in frames])
+    early, late = _bounded(_chain(PROJECTOR, name, settings[name]), [(m, t) for m, _, t in frames])
     assert early > 0 and late <= 1.1 * early + 20, (early, late)
 
 
 @pytest.fixture(scope="module")
 def states(frames, files):
-    projector = _plugin("homography", {"homography": str(files / "homography.yaml"), "velocity": "positions"})
-    return [(m, projector.traffic3d_project(frame=m, tracks=t)) for m, _, t in frames]
+    settings = {"homography": str(files / "homography.yaml"), "velocity": "positions"}
+    projector = _chain(PROJECTOR, "homography", settings)
+    return [(m, projector.step(m, t)[0]) for m, _, t in frames]
 
 
 @pytest.mark.parametrize("name", ["kinematic", "stationary", "collision"])
 def test_an_event_detector_keeps_bounded_state(states, name):
-    caller = _Caller(_plugin(name, {}), "traffic3d_detect_events", "states")
-    early, late = _bounded(caller, states)
+    early, late = _bounded(_chain(EVENTS, name, {}), states)
     assert early > 0 and late <= 1.1 * early + 20, (early, late)
