@@ -60,10 +60,10 @@ class BackgroundSubtraction:
         c = self.config
         roi = None
         if c.roi_mask is not None:
-            roi = cv2.imread(str(c.roi_mask), cv2.IMREAD_GRAYSCALE)
-            if roi is None:
+            grey = cv2.imread(str(c.roi_mask), cv2.IMREAD_GRAYSCALE)
+            if grey is None:
                 raise ConfigError(f"detector.bgsub.roi_mask {c.roi_mask} cannot be read as an image")
-            roi = roi > 127
+            roi = grey > 127
         self.background = Background(
             stream.width_px,
             stream.height_px,

@@ -196,6 +196,8 @@ class GroundProjector:
     def traffic3d_project(self, frame, tracks: list[Track]) -> list[GroundState]:
         camera = self.camera
         if camera is None:
+            if self.calibrator is None:  # camera: auto only, which stream start set up
+                raise ConfigError("projector.ground: no camera and no calibrator; was the stream started?")
             camera = self.camera = self.calibrator.add(frame.frame, frame.timestamp_s, tracks)
             if camera is None:
                 return []

@@ -327,7 +327,7 @@ class KinematicEvents:
         self.settings = _Settings.of(self.config, self.fps)  # once a stream, not once a track
         self.tracks = {}
         self.last_sweep_s = float("-inf")
-        self.stream_first_s: float | None = None
+        self.stream_first_s = None
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:

@@ -105,7 +105,8 @@ class Yolox:
         if image is None or image.ndim != 3 or 0 in image.shape[:2]:
             raise ConfigError(f"detector yolox: frame {frame.frame} has no colour image")
         boxes, scores, classes = self.infer(image)
-        mask = self.background.apply(image) if self.background is not None else None
+        background = self.background
+        mask = background.apply(image) if background is not None else None
         h, w = image.shape[:2]
         out = []
         for (x1, y1, x2, y2), score, cls in zip(boxes, scores, classes, strict=True):
@@ -117,7 +118,9 @@ class Yolox:
             )
             if box[2] - box[0] < 1 or box[3] - box[1] < 1:
                 continue
-            outline = outline_in_box(mask, box, self.background.scale) if mask is not None else None
+            outline = None
+            if background is not None and mask is not None:
+                outline = outline_in_box(mask, box, background.scale)
             out.append(
                 Detection(
                     frame=frame.frame,
