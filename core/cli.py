@@ -94,7 +94,14 @@ def _parser() -> argparse.ArgumentParser:
         "--lane-width-m",
         type=float,
         default=3.5,
-        help="--auto: the lane width that fixes the scale without --known",
+        help="--auto: the lane width that fixes the scale without --known or vehicle boxes",
+    )
+    p.add_argument(
+        "--fleet-width-m",
+        type=float,
+        default=1.8,
+        help="--auto: the local fleet's car width (1.8 m in Europe, 1.9 m in the US) that fixes "
+        "the scale from the vehicles' boxes without --known",
     )
     p.add_argument("-o", "--output", type=Path, required=True, help="the camera file to write (YAML)")
     p.add_argument("--frame", type=Path, help="an image, or a video (with --frame-index), to draw over")
@@ -283,6 +290,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
             args.known,
             args.lane_width_m,
             args.show_range_m,
+            fleet_width_m=args.fleet_width_m,
         )
     else:
         report = run_calibrate(

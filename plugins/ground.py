@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from traffic3d.core.calibration.known_distance_argument import parse_known
 from traffic3d.core.calibration.traffic_calibrator import TrafficCalibrator
+from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
 from traffic3d.core.errors import ConfigError, Traffic3dWarning
 from traffic3d.core.formats.camera_yaml import RUN_CAMERA, load_camera, read_camera_yaml, write_camera_yaml
 from traffic3d.core.geometry.box3d import fit_box
@@ -54,7 +55,12 @@ class GroundConfig(BaseModel):
     )
     auto_level: bool = Field(False, description="camera: auto: the camera has no roll (horizon level)")
     auto_lane_width_m: float = Field(
-        3.5, gt=0, description="camera: auto: the lane width that fixes the scale"
+        3.5, gt=0, description="camera: auto: the lane width that fixes the scale (without vehicle sizes)"
+    )
+    auto_fleet_width_m: float = Field(
+        CAR_WIDTH_M,
+        gt=0,
+        description="camera: auto: the local fleet's car width that fixes the scale from the boxes",
     )
     auto_write: ConfigPath | None = Field(None, description="camera: auto: write the calibrated camera here")
 
@@ -141,6 +147,7 @@ class GroundProjector:
                 known,
                 self.config.auto_level,
                 self.config.auto_lane_width_m,
+                self.config.auto_fleet_width_m,
             )
             self.camera = None
             return

@@ -208,3 +208,42 @@ def test_a_video_source_reads_only_the_seconds_asked_for(shared):
         source.close()
     assert frames == list(range(len(frames))) and len(frames) == round(2.0 * source.info.fps)
     assert source.frames_total == len(frames) and not source.gaps
+
+
+@pytest.mark.parametrize(
+    ("x_m", "y_m", "heading_deg"), [(20.0, 0.0, 0.0), (35.0, 7.0, 0.0), (25.0, -4.0, 90.0)]
+)
+def test_a_fleet_proportioned_box_is_recovered_from_its_image_bounds(x_m, y_m, heading_deg):
+    from traffic3d.core.calibration.vehicle_size import HEIGHT_WIDTHS, LENGTH_WIDTHS, proportioned_width
+    from traffic3d.core.geometry.box3d import Box3D
+
+    width = 1.8
+    heading = np.radians(heading_deg)
+    box = Box3D(np.array([x_m, y_m]), heading, LENGTH_WIDTHS * width, width, HEIGHT_WIDTHS * width)
+    pixels, ok = TRUTH.project(box.corners())
+    assert ok.all()
+    bounds = np.concatenate([pixels.min(axis=0), pixels.max(axis=0)])
+    assert proportioned_width(TRUTH, bounds, heading) == pytest.approx(width, rel=1e-4)
+
+
+def test_the_vehicles_widths_give_the_scale_beside_the_lanes():
+    from traffic3d.core.calibration.known_distances import at_height
+    from traffic3d.core.calibration.vehicle_size import scale_from_vehicles
+
+    # real-sized cars (lane_traffic's fleet), seen with half a pixel of noise on every box side
+    trajectories = lane_traffic(TRUTH, np.random.default_rng(5), boxes=True, noise_px=0.5)
+    _, report = calibrate_from_traffic(trajectories, 1280, 720)
+    assert report["scale_from"] == "3 lanes taken as 3.5 m wide"  # a design standard comes first
+    assert report["vehicles"]["vehicles"] >= 30
+    assert report["vehicles"]["camera_height_m"] == pytest.approx(TRUTH.centre_m[2], rel=0.04)
+    # on their own, against the true camera lowered to unit height
+    boxes = [t.boxes_px for t in trajectories if t.boxes_px is not None]
+    height, _ = scale_from_vehicles(at_height(TRUTH, 1.0), boxes, 0.0, 1280, 720)
+    assert height == pytest.approx(TRUTH.centre_m[2], rel=0.03)
+    wider, _ = scale_from_vehicles(at_height(TRUTH, 1.0), boxes, 0.0, 1280, 720, fleet_width_m=1.9)
+    assert wider / height == pytest.approx(1.9 / 1.8, rel=1e-9)
+    without_boxes = [Trajectory(t.track_id, t.frames, t.points_px) for t in trajectories]
+    _, report = calibrate_from_traffic(without_boxes, 1280, 720)
+    assert report["vehicles"] == {"refused": "the tracks carry no boxes"}
+    with pytest.raises(CalibrationError, match="only 0 vehicles' boxes give a width"):
+        scale_from_vehicles(at_height(TRUTH, 1.0), [], 0.0, 1280, 720)

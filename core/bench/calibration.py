@@ -103,6 +103,7 @@ def synthetic() -> dict:
             for seed in range(SEEDS)
         ]
         out[f"{noise:g}px"] = _worst(runs)
+    out["scale_from_vehicle_widths"] = _vehicle_widths(truth)
     rng = np.random.default_rng(100)
     one_road = lane_traffic(truth, rng, across_lanes_m=(), along_per_lane=20, noise_px=0.5)
     a, b = truth.project(np.array([[10.0, 3.5, 0.0], [40.0, 3.5, 0.0]]))[0]
@@ -110,6 +111,34 @@ def synthetic() -> dict:
     out["one_road_level_one_distance"] = _attempt(
         truth, lambda: calibrate_from_traffic(one_road, w, h, known_distances=known, level=True)
     )
+    return out
+
+
+def _vehicle_widths(truth: Camera) -> dict:
+    """The camera height the vehicles' boxes give (cars of a European fleet's spread of sizes,
+    lane_traffic's), beside the lanes', at each noise: the worst relative error of the seeds."""
+    w, h = truth.image_size("the synthetic calibration benchmark")
+    out = {}
+    for noise in NOISE_PX:
+        errors: dict[str, list[float]] = {"vehicles": [], "lanes": []}
+        started = time.perf_counter()
+        for seed in range(SEEDS):
+            traffic = lane_traffic(
+                truth,
+                np.random.default_rng(seed),
+                noise_px=noise,
+                along_per_lane=20,
+                across_per_lane=20,
+                boxes=True,
+            )
+            _, report = calibrate_from_traffic(traffic, w, h)
+            for name, found in errors.items():
+                found.append(abs(report[name]["camera_height_m"] / truth.centre_m[2] - 1))
+        out[f"{noise:g}px"] = {
+            "height_rel_error_vehicles": round(max(errors["vehicles"]), 4),
+            "height_rel_error_lanes": round(max(errors["lanes"]), 4),
+            "seconds": round((time.perf_counter() - started) / SEEDS, 2),
+        }
     return out
 
 

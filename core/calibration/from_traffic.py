@@ -28,6 +28,7 @@ import numpy as np
 from traffic3d.core.calibration.from_lines import across_on_horizon
 from traffic3d.core.calibration.known_distances import Distance, at_height, fit_height, residuals
 from traffic3d.core.calibration.robust_vanishing import RobustVanishingPoint, robust_vanishing_point
+from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M, scale_from_vehicles
 from traffic3d.core.errors import CalibrationError
 from traffic3d.core.geometry.calibration import camera_from_vanishing_points
 from traffic3d.core.geometry.camera import Camera
@@ -61,6 +62,16 @@ class Trajectory:
     track_id: int
     frames: np.ndarray  # (N,)
     points_px: np.ndarray  # (N, 2)
+    boxes_px: np.ndarray | None = None  # (N, 4) image boxes x1, y1, x2, y2, where known
+
+
+def trajectory_of_boxes(track_id: int, rows: Sequence[tuple[int, float, float, float, float]]) -> Trajectory:
+    """A track's trajectory from its (frame, x1, y1, x2, y2) rows: each box's bottom centre,
+    where the vehicle meets the road, in frame order, with the boxes kept for their sizes."""
+    array = np.array(sorted(rows), np.float64).reshape(-1, 5)
+    boxes = array[:, 1:]
+    bottoms = np.column_stack([(boxes[:, 0] + boxes[:, 2]) / 2, boxes[:, 3]])
+    return Trajectory(track_id, array[:, 0].astype(np.int64), bottoms, boxes)
 
 
 def motion_segment(trajectory: Trajectory, diagonal_px: float) -> np.ndarray | None:
@@ -171,8 +182,15 @@ def calibrate_from_traffic(
     lane_width_m: float = LANE_WIDTH_M,
     principal_point_px: tuple[float, float] | None = None,
     level: bool = False,
+    fleet_width_m: float = CAR_WIDTH_M,
 ) -> tuple[Camera, dict]:
     """The camera the traffic gives, and a report of the evidence and its uncertainty.
+
+    The scale comes from the known distances if any are given; else from the spacing of the
+    lanes (`lane_width_m`), a design standard; else, where the lanes do not show (one lane, a
+    junction), from the widths of the vehicles driving along the road, where the trajectories
+    carry their boxes (`vehicle_size.py`, against `fleet_width_m`). The report says which, and
+    gives each figure that could be had, so that the two can be compared.
 
     `level` takes the horizon as level (the camera has no roll) and, when neither a second
     direction of motion nor vertical edges fix the focal length, assumes one: with the horizon
@@ -180,7 +198,8 @@ def calibrate_from_traffic(
     speeds do not), but lengths across it do, so the scale must then come from a known
     distance."""
     diagonal = float(np.hypot(width_px, height_px))
-    found = [s for t in trajectories if (s := motion_segment(t, diagonal)) is not None]
+    used = [(t, s) for t in trajectories if (s := motion_segment(t, diagonal)) is not None]
+    found = [s for _, s in used]
     if len(found) < MIN_TRACKS:
         raise CalibrationError(
             f"only {len(found)} of {len(trajectories)} trajectories are straight and long enough "
@@ -242,11 +261,54 @@ def calibrate_from_traffic(
             "the focal length is assumed, so lane widths cannot give the scale: give a known distance along the road"
         )
     else:
-        spacing, lanes = lane_spacing(unit, segs[road.inliers])
-        camera = at_height(unit, lane_width_m / spacing)
-        report["scale_from"] = f"{lanes} lanes taken as {lane_width_m} m wide"
+        along = [t.boxes_px for (t, _), inlier in zip(used, road.inliers, strict=True) if inlier]
+        camera = _scaled_by_traffic(
+            unit, segs[road.inliers], [b for b in along if b is not None], lane_width_m, fleet_width_m, report
+        )
     report["camera_height_m"] = float(camera.centre_m[2])
     return camera, report
+
+
+def _scaled_by_traffic(
+    unit: Camera,
+    along: np.ndarray,
+    boxes: list[np.ndarray],
+    lane_width_m: float,
+    fleet_width_m: float,
+    report: dict,
+) -> Camera:
+    """The unit camera scaled by the lanes' spacing, else by the vehicles' widths where their
+    boxes give enough; each figure that could be had goes into the report."""
+    width_px, height_px = unit.image_size("scaling by the traffic")
+    heights: dict[str, float] = {}
+    try:
+        spacing, lanes = lane_spacing(unit, along)
+        heights["lanes"] = lane_width_m / spacing
+        report["lanes"] = {"lanes": lanes, "lane_width_m": lane_width_m}
+    except CalibrationError as exc:
+        report["lanes"] = {"refused": str(exc)}
+    if boxes:
+        try:
+            heights["vehicles"], report["vehicles"] = scale_from_vehicles(
+                unit, boxes, 0.0, width_px, height_px, fleet_width_m
+            )
+        except CalibrationError as exc:
+            report["vehicles"] = {"refused": str(exc)}
+    else:
+        report["vehicles"] = {"refused": "the tracks carry no boxes"}
+    for name, height in heights.items():
+        report[name]["camera_height_m"] = round(height, 3)
+    if "lanes" in heights:
+        report["scale_from"] = f"{report['lanes']['lanes']} lanes taken as {lane_width_m} m wide"
+        return at_height(unit, heights["lanes"])
+    if "vehicles" in heights:
+        report["scale_from"] = (
+            f"{report['vehicles']['vehicles']} vehicles' widths, the fleet's {fleet_width_m} m"
+        )
+        return at_height(unit, heights["vehicles"])
+    raise CalibrationError(
+        f"nothing gives the scale: {report['lanes']['refused']}; {report['vehicles']['refused']}"
+    )
 
 
 def _second_direction(

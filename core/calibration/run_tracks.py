@@ -1,6 +1,6 @@
 """The trajectories of a run directory's tracks, for `traffic3d calibrate --auto RUN_DIR`: each
-confirmed track's box bottom centre (where the vehicle meets the road) per frame, over the
-first minutes of the run, and the frame the run's video shows first (for its edges)."""
+confirmed track's box bottom centre (where the vehicle meets the road) and box per frame, over
+the first minutes of the run, and the frame the run's video shows first (for its edges)."""
 
 from collections import defaultdict
 from pathlib import Path
@@ -8,7 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from traffic3d.core.calibration.from_traffic import Trajectory
+from traffic3d.core.calibration.from_traffic import Trajectory, trajectory_of_boxes
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.runtime.manifest import read_manifest
 from traffic3d.core.runtime.run_logs import read_log
@@ -23,16 +23,11 @@ def run_trajectories(run_dir: Path, minutes: float) -> tuple[list[Trajectory], i
     if manifest.source is None:
         raise ConfigError(f"{run_dir}: the run records no source (its image size and frame rate are unknown)")
     last = int(minutes * 60 * manifest.source.fps)
-    points: dict[int, list[tuple[int, float, float]]] = defaultdict(list)
+    rows: dict[int, list[tuple[int, float, float, float, float]]] = defaultdict(list)
     for track in from_table(Track, read_log(run_dir, TRACKER.log, Track, manifest)):
         if track.frame <= last and track.state == TrackState.CONFIRMED:
-            x1, _, x2, y2 = track.box_px
-            points[track.track_id].append((track.frame, (x1 + x2) / 2, y2))
-    trajectories = []
-    for track_id, rows in sorted(points.items()):
-        rows.sort()
-        array = np.array(rows)
-        trajectories.append(Trajectory(track_id, array[:, 0].astype(np.int64), array[:, 1:]))
+            rows[track.track_id].append((track.frame, *track.box_px))
+    trajectories = [trajectory_of_boxes(track_id, boxes) for track_id, boxes in sorted(rows.items())]
     seconds = min(manifest.frames, last + 1) / manifest.source.fps
     return trajectories, manifest.source.width_px, manifest.source.height_px, seconds
 

@@ -11,10 +11,9 @@ import warnings
 from collections import defaultdict
 from collections.abc import Sequence
 
-import numpy as np
-
-from traffic3d.core.calibration.from_traffic import Trajectory, calibrate_from_traffic
+from traffic3d.core.calibration.from_traffic import calibrate_from_traffic, trajectory_of_boxes
 from traffic3d.core.calibration.known_distances import Distance
+from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
 from traffic3d.core.errors import CalibrationError, Traffic3dWarning
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.schemas import Track, TrackState
@@ -29,11 +28,13 @@ class TrafficCalibrator:
         known: Sequence[Distance] = (),
         level: bool = False,
         lane_width_m: float = 3.5,
+        fleet_width_m: float = CAR_WIDTH_M,
     ):
         self.size = (width_px, height_px)
         self.window_s = minutes * 60.0
         self.known, self.level, self.lane_width_m = list(known), level, lane_width_m
-        self.points: dict[int, list[tuple[int, float, float]]] = defaultdict(list)
+        self.fleet_width_m = fleet_width_m
+        self.boxes: dict[int, list[tuple[int, float, float, float, float]]] = defaultdict(list)
         self.next_try_s = self.window_s
         self.camera: Camera | None = None
         self.report: dict | None = None
@@ -44,20 +45,22 @@ class TrafficCalibrator:
             return self.camera
         for track in tracks:
             if track.state is TrackState.CONFIRMED:
-                x1, _, x2, y2 = track.box_px
-                self.points[track.track_id].append((frame, (x1 + x2) / 2, y2))
+                self.boxes[track.track_id].append((frame, *track.box_px))
         if timestamp_s >= self.next_try_s:
             self._try(timestamp_s)
         return self.camera
 
     def _try(self, timestamp_s: float) -> None:
-        trajectories = []
-        for track_id, rows in self.points.items():
-            array = np.array(rows)
-            trajectories.append(Trajectory(track_id, array[:, 0].astype(np.int64), array[:, 1:]))
+        trajectories = [trajectory_of_boxes(track_id, rows) for track_id, rows in self.boxes.items()]
         try:
             self.camera, self.report = calibrate_from_traffic(
-                trajectories, *self.size, None, self.known, self.lane_width_m, level=self.level
+                trajectories,
+                *self.size,
+                None,
+                self.known,
+                self.lane_width_m,
+                level=self.level,
+                fleet_width_m=self.fleet_width_m,
             )
         except CalibrationError as exc:
             self.next_try_s = timestamp_s + self.window_s
@@ -68,7 +71,7 @@ class TrafficCalibrator:
                 stacklevel=3,
             )
             return
-        self.points.clear()
+        self.boxes.clear()
         warnings.warn(
             f"camera: auto: calibrated from {self.report['usable_trajectories']} trajectories in "
             f"{timestamp_s:.0f} s (focal length {self.camera.K[0, 0]:.0f} px from "

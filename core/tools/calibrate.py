@@ -27,6 +27,7 @@ from traffic3d.core.calibration.lines_file import parse_lines, read_calibration_
 from traffic3d.core.calibration.overlay import draw_overlay, lines_marks
 from traffic3d.core.calibration.road_points import PointsFile, calibrate_points, is_points_file, parse_points
 from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
+from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
 from traffic3d.core.errors import ConfigError, SourceError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.formats.homography_yaml import HomographyFile, Obtained, write_homography_file
@@ -120,6 +121,7 @@ def run_calibrate_auto(
     known: Sequence[str] = (),
     lane_width_m: float = LANE_WIDTH_M,
     show_range_m: float = 60.0,
+    fleet_width_m: float = CAR_WIDTH_M,
 ) -> dict:
     """`calibrate --auto RUN_DIR`: a camera from the run's tracks (and a frame's edges: the
     given one, else the run video's first). Given a video instead, its first `minutes` are run
@@ -128,13 +130,23 @@ def run_calibrate_auto(
         with tempfile.TemporaryDirectory(prefix="traffic3d-calibrate-") as folder:
             tracks = _track_video(run_dir, minutes, Path(folder) / "run")
             return run_calibrate_auto(
-                tracks, out, frame, frame_index, show, minutes, level, known, lane_width_m, show_range_m
+                tracks,
+                out,
+                frame,
+                frame_index,
+                show,
+                minutes,
+                level,
+                known,
+                lane_width_m,
+                show_range_m,
+                fleet_width_m=fleet_width_m,
             )
     trajectories, width, height, seconds = run_trajectories(run_dir, minutes)
     image = read_frame(frame, frame_index) if frame is not None else run_first_frame(run_dir)
     distances = [parse_known(k) for k in known]
     camera, report = calibrate_from_traffic(
-        trajectories, width, height, image, distances, lane_width_m, level=level
+        trajectories, width, height, image, distances, lane_width_m, level=level, fleet_width_m=fleet_width_m
     )
     report["seconds_of_traffic"] = round(seconds, 1)
     write_camera_yaml(
