@@ -168,7 +168,7 @@ def meva(data: Path) -> dict:
                 if types.get(track_id) == "vehicle":
                     b = track.boxes
                     points = np.column_stack([(b[:, 0] + b[:, 2]) / 2, b[:, 3]])
-                    trajectories.append(Trajectory(len(trajectories), track.frames, points))
+                    trajectories.append(Trajectory(len(trajectories), track.frames, points, b))
         truth = read_krtd(clips[0] / "camera.krtd", 1920, 1072)
         entry = _attempt(truth, lambda t=trajectories: calibrate_from_traffic(t, 1920, 1072))
         entry.update({"clips": len(clips), "vehicle_tracks": len(trajectories)})
