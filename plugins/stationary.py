@@ -112,14 +112,15 @@ def window_speed(
         first = int(np.searchsorted(samples[:, 1], now - span - 1e-9))
         window = samples[first:]
         if len(window) >= 3 and now - window[0, 1] >= 0.95 * span:
-            centre = window.mean(axis=0)  # frame, t, x, y, sigma
-            t = window[:, 1] - centre[1]
-            spread = float(t @ t)
-            dx = window[:, 2] - centre[2]
-            dy = window[:, 3] - centre[3]
-            vx, vy = float(t @ dx) / spread, float(t @ dy) / spread
-            rx, ry = dx - vx * t, dy - vy * t
-            scatter = math.sqrt(float(rx @ rx + ry @ ry) / max(len(window) - 2, 1) / 2)
+            n = len(window)
+            centre = window.sum(axis=0) / n  # frame, t, x, y, sigma
+            d = window[:, 1:4] - centre[1:4]
+            g = d.T @ d  # the sums of products of (t, x, y) about their means, in one product
+            spread = float(g[0, 0])
+            vx, vy = float(g[0, 1]) / spread, float(g[0, 2]) / spread
+            # the residuals' sum of squares about the fitted lines, from the same sums
+            residual = max(float(g[1, 1] + g[2, 2]) - (vx * float(g[0, 1]) + vy * float(g[0, 2])), 0.0)
+            scatter = math.sqrt(residual / max(n - 2, 1) / 2)
             sigma = max(float(centre[4]), scatter) / math.sqrt(spread)
             speed = math.hypot(vx, vy)
             if decided(speed, sigma):

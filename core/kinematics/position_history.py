@@ -64,13 +64,22 @@ class PositionHistory:
 
 def slope_velocity(samples: deque, window_s: float) -> tuple[float, float] | None:
     """Least-squares velocity of (t, x, y) samples; None until they span a third of the window."""
-    if len(samples) < 2 or samples[0][0] > samples[-1][0] - window_s / 3:
+    n = len(samples)
+    if n < 2 or samples[0][0] > samples[-1][0] - window_s / 3:
         return None
-    data = np.asarray(samples)
-    centred = data - data.mean(axis=0)
-    t = centred[:, 0]
-    vx, vy = (t @ centred[:, 1:]) / (t @ t)
-    return float(vx), float(vy)
+    # one pass over a few dozen samples in Python costs less than making them an array
+    t0 = samples[0][0]
+    st = sx = sy = stt = stx = sty = 0.0
+    for t, x, y in samples:
+        t -= t0
+        st += t
+        sx += x
+        sy += y
+        stt += t * t
+        stx += t * x
+        sty += t * y
+    spread = stt - st * st / n
+    return (stx - st * sx / n) / spread, (sty - st * sy / n) / spread
 
 
 def spectral_norms(matrices: np.ndarray) -> np.ndarray:
