@@ -7,8 +7,8 @@ bounds best match the vehicle's image box (least squares on the four sides), and
 vehicle's width in camera heights. The fleet's width in metres then fixes the height.
 
 An image box is only the bounds of the vehicle's silhouette, so the three vanishing points'
-tangents to it (`box3d.fit_box`, made for outlines) would fit a box too big by half: the box's
-corners lie outside the silhouette. Proportions take the place of the missing outline. The
+tangents to it (`box3d.fit_box`, made for outlines) fit a box 1.65 times too wide (measured on
+exact synthetic boxes): the box's corners lie outside the silhouette. Proportions take the place of the missing outline. The
 width is what is kept: vehicles vary less in width than in length (a city car 3.6 m long, an
 estate 4.8 m, a van 5.5 m, all 1.7-2.0 m wide), and a wrong length moves the fitted width only
 where the vehicle is seen from the side.
@@ -17,12 +17,13 @@ Fleet statistics: the new passenger cars sold in the EU have had an average body
 1.80 m (mirrors folded), length 4.4 m and height 1.5 m since the late 2010s (ICCT, *European
 Vehicle Market Statistics* pocketbook, 2021/22 and later editions); in the United States, where
 large SUVs and pick-ups make up most sales, the median width is nearer 1.90 m. `CAR_WIDTH_M` is
-the European figure; a user elsewhere sets `fleet_width_m`. The median over vehicles is taken, so that the trucks and buses
-among them (2.5 m) move it little; the spread of the fleet's widths, about +-0.1 m, bounds the
-scale's accuracy at about 5 %.
+the European figure; a user elsewhere sets `fleet_width_m`. The median over vehicles is taken,
+so that the trucks and buses among them (2.5 m) move it little; the spread of the fleet's
+widths, about +-0.1 m, bounds the scale's accuracy at about 5 %.
 
-A detector's box holds the mirrors and often the shadow, so it is wider than the body; the
-spread of the per-vehicle medians is reported with the scale.
+A detector's box holds the mirrors and often the shadow, so it is wider than the body and the
+camera comes out too high by as much; the spread of the per-vehicle widths is reported with the
+scale, and calibration from traffic prefers the lanes' spacing where the lanes show.
 """
 
 from collections.abc import Sequence
