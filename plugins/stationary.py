@@ -22,7 +22,11 @@ slowing down). A vehicle keeps what was seen of it across its tracks: a new trac
 `handover_m` (or three position errors, plus what it can have covered since at its last cruising
 speed) of where a track that had moved was last seen, within `handover_s`, continues it (a
 vehicle the tracker lost while it braked, or a stopped one lost for a few frames without its
-detection), whether that track has ended or the tracker still keeps it unseen. A track born
+detection), whether that track has ended or the tracker still keeps it unseen. A stopped vehicle
+keeps its identity too: a new track born where a track at rest was last seen, by the same rule,
+is that vehicle, and every record of its stops carries the attribute `vehicle_track_id`, the
+track under which it was first seen at rest (one alert per stopped vehicle, not one per track
+the tracker broke it into). A track born
 within `min_duration_s` (at least a second) of the stream's start is exempt: no rest that began
 so early could have been seen coming (a tracker confirms a box a few frames after the video
 starts, and the video's start is not the vehicle's); it passes no motion on.
@@ -41,6 +45,7 @@ Two records per stop, both `vehicle_stationary` naming the track:
   complete record: `start_frame` as above, `end_frame` the last frame seen at rest, and
   `confirmed_frame` the frame of the early report (the frames from it to `end_frame` are the
   ones at which the vehicle was being reported as stopped).
+Both carry `vehicle_track_id` (above).
 The score rises with the time at rest: 0.5 when the rest has lasted `min_duration_s`.
 """
 
@@ -54,6 +59,9 @@ from traffic3d.core.actev.names import STATIONARY
 from traffic3d.core.hooks import hookimpl
 from traffic3d.schemas import Event, FrameMeta, GroundState
 from traffic3d.schemas.event import ONGOING
+
+VEHICLE = "vehicle_track_id"
+"""The attribute naming a stopped vehicle: the track under which it was first seen at rest."""
 
 
 class StationaryConfig(BaseModel):
@@ -141,9 +149,11 @@ class _Track:
         "moved",
         "onset_frame",
         "samples",
+        "vehicle",
     )
 
-    def __init__(self, moved: bool, exempt: bool) -> None:
+    def __init__(self, moved: bool, exempt: bool, vehicle: int) -> None:
+        self.vehicle = vehicle  # the track under which the vehicle was first seen at rest
         self.samples: deque[tuple[float, float, float, float, float]] = deque()
         self.moved = moved  # seen to move (or continuing a track that was)
         self.born_xy: tuple[float, float] | None = None
@@ -157,6 +167,12 @@ class _Track:
     @property
     def xy(self) -> tuple[float, float]:
         return self.samples[-1][2], self.samples[-1][3]
+
+
+def _place(track: _Track) -> tuple[float, float, float, float, float]:
+    """Where and when a track was last seen: (t, x, y, sigma, last cruising speed)."""
+    t, x, y, sigma = track.samples[-1][1:5]
+    return t, x, y, sigma, track.cruise[1] if track.cruise else 0.0
 
 
 class StationaryEvents:
@@ -174,8 +190,9 @@ class StationaryEvents:
         self.tracks: dict[int, _Track] = {}
         self.fps = stream.fps if stream is not None else 30.0
         self.first_s: float | None = None
-        # where tracks that had moved were last seen: (t, x, y, sigma, last cruising speed)
-        self.places: deque[tuple[float, float, float, float, float]] = deque()
+        # where ended tracks that had moved or were at rest were last seen:
+        # (t, x, y, sigma, last cruising speed, moved, the vehicle's identity if it was at rest)
+        self.places: deque[tuple[float, float, float, float, float, bool, int | None]] = deque()
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
@@ -194,7 +211,9 @@ class StationaryEvents:
             track = self.tracks.get(s.track_id)
             if track is None:
                 exempt = now <= self.first_s + max(1.0, c.min_duration_s)
-                track = self.tracks[s.track_id] = _Track(self._handed_over(now, x, y, sigma), exempt)
+                moved, vehicle = self._handed_over(now, x, y, sigma)
+                track = _Track(moved, exempt, s.track_id if vehicle is None else vehicle)
+                self.tracks[s.track_id] = track
             track.last_frame = frame.frame
             track.samples.append((frame.frame, now, x, y, sigma))
             if track.born_xy is None:
@@ -213,21 +232,28 @@ class StationaryEvents:
             events += self._close(frame.frame, now, track_id)
         return events
 
-    def _handed_over(self, now: float, x: float, y: float, sigma: float) -> bool:
-        """Whether a track that had moved was last seen near here (then a new track continues it):
-        a closed one, or one the tracker has lost but not yet given up. Near: within `handover_m`
-        or three position errors, plus what the vehicle can have covered since it was last seen
-        at its last cruising speed (a vehicle lost while braking comes to rest farther on)."""
+    def _handed_over(self, now: float, x: float, y: float, sigma: float) -> tuple[bool, int | None]:
+        """What a new track born here continues of a track last seen near here, a closed one or
+        one the tracker has lost but not yet given up: whether a vehicle that had moved was seen
+        here, and the identity of a vehicle that was at rest here (the nearest), which the new
+        track keeps. Near: within `handover_m` or three position errors, plus what the vehicle
+        can have covered since it was last seen at its last cruising speed (a vehicle lost while
+        braking comes to rest farther on)."""
         reach = max(self.config.handover_m, 3 * sigma)
         lost = [
-            (t.samples[-1][1], *t.xy, t.samples[-1][4], t.cruise[1] if t.cruise else 0.0)
+            (*_place(t), t.moved, t.vehicle if t.onset_frame is not None else None)
             for t in self.tracks.values()
-            if t.moved and t.samples and t.samples[-1][1] < now
+            if (t.moved or t.onset_frame is not None) and t.samples and t.samples[-1][1] < now
         ]
-        return any(
-            math.hypot(x - px, y - py) <= max(reach, 3 * ps) + speed * (now - t)
-            for t, px, py, ps, speed in [*self.places, *lost]
-        )
+        moved, vehicle, nearest = False, None, math.inf
+        for t, px, py, ps, speed, had_moved, at_rest in [*self.places, *lost]:
+            distance = math.hypot(x - px, y - py)
+            if distance > max(reach, 3 * ps) + speed * (now - t):
+                continue
+            moved |= had_moved
+            if at_rest is not None and distance < nearest:
+                vehicle, nearest = at_rest, distance
+        return moved, vehicle
 
     def _step(self, frame: FrameMeta, track_id: int, track: _Track) -> Event | None:
         c = self.config
@@ -275,7 +301,14 @@ class StationaryEvents:
             end_frame=frame.frame,
             track_ids=[track_id],
             score=self._score(rest_s),
-            attributes={ONGOING: 1.0, "latency_s": rest_s, "speed_mps": speed, "x_m": x, "y_m": y},
+            attributes={
+                ONGOING: 1.0,
+                "latency_s": rest_s,
+                "speed_mps": speed,
+                "x_m": x,
+                "y_m": y,
+                VEHICLE: float(track.vehicle),
+            },
         )
 
     def _score(self, rest_s: float) -> float:
@@ -297,15 +330,15 @@ class StationaryEvents:
                 "confirmed_frame": float(track.confirmed_frame),
                 "x_m": x,
                 "y_m": y,
+                VEHICLE: float(track.vehicle),
             },
         )
 
     def _close(self, frame: int, now_s: float, track_id: int) -> list[Event]:
         track = self.tracks.pop(track_id)
-        if track.moved:
-            x, y = track.xy
-            speed = track.cruise[1] if track.cruise else 0.0
-            self.places.append((track.samples[-1][1], x, y, track.samples[-1][4], speed))
+        at_rest = track.onset_frame is not None
+        if track.moved or at_rest:
+            self.places.append((*_place(track), track.moved, track.vehicle if at_rest else None))
         return (
             [] if track.onset_frame is None else [self._complete(frame, track_id, track, track.onset_frame)]
         )

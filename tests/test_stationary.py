@@ -204,3 +204,36 @@ def test_a_vehicle_lost_while_braking_and_found_at_rest_farther_on_keeps_its_mot
     events = _track_lost_while_braking(gap_s, ahead_m)
     assert bool(events) is reported
     assert all(e.track_ids == [2] for e in events)
+
+
+@pytest.mark.parametrize(
+    "gap_s, moved_m, same_vehicle",
+    [
+        (1.0, 0.5, True),  # the tracker lost the stopped vehicle and found it again under a new id
+        (6.0, 0.5, True),  # the same after the first track was closed (within handover_s)
+        (1.0, 60.0, False),  # another vehicle at rest farther on is another vehicle
+    ],
+)
+def test_a_stopped_vehicle_whose_track_breaks_keeps_its_identity(gap_s, moved_m, same_vehicle):
+    from traffic3d.core.testing import feed_events
+    from traffic3d.plugins.stationary import VEHICLE
+
+    arrive = _profile((3, 20, 20), (4, 20, 0), (8, 0, 0))
+    frames = [
+        [GroundState(frame=f, track_id=1, valid=True, x_m=float(x), y_m=0.0, position_sigma_m=0.1)]
+        for f, x in enumerate(arrive)
+    ]
+    frames += [[] for _ in range(round(gap_s * FPS))]
+    rest_x = float(arrive[-1]) + moved_m
+    start = len(frames)
+    frames += [
+        [GroundState(frame=start + k, track_id=2, valid=True, x_m=rest_x, y_m=0.0, position_sigma_m=0.1)]
+        for k in range(round(8 * FPS))
+    ]
+    # every rest reported, even of a box never seen to move, so that both tracks report theirs
+    plugin = StationaryEvents(
+        StationaryConfig(min_duration_s=3.0, track_gap_s=3.0, require_motion_before=False)
+    )
+    stops = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if not e.ongoing]
+    by_track = {e.track_ids[0]: int(e.attributes[VEHICLE]) for e in stops}
+    assert by_track == ({1: 1, 2: 1} if same_vehicle else {1: 1, 2: 2})

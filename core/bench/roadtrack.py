@@ -5,7 +5,8 @@ Each sequence is an ordinary run in `OUT/runs/<seq>`: a timeline source at the b
 template's tracker, projector (the camera's homography, written from cameras.json to
 `OUT/cameras/<camera>.yaml`) and event plugins. The frames at which the run called a vehicle
 stopped are those from each `vehicle_stationary` event's `confirmed_frame` (when it was first
-reported) to its `end_frame`, with the track's box at each; they are scored with the benchmark's
+reported) to its `end_frame`, with the track's box at each, under the stopped vehicle's identity
+(`vehicle_track_id`: a vehicle whose track broke is one vehicle); they are scored with the benchmark's
 protocol (`core/roadtrack/scoring.py`). Only what was known at a frame counts at that frame, so
 the latency is the latency a live user would see.
 
@@ -30,6 +31,7 @@ from traffic3d.core.roadtrack.scoring import SequenceScore, matched_event_ious, 
 from traffic3d.core.runtime.config import apply_overrides, read_yaml, validate_config
 from traffic3d.core.runtime.eventlog import read_records, read_table
 from traffic3d.core.runtime.runner import run
+from traffic3d.plugins.stationary import VEHICLE
 from traffic3d.schemas import Event, Track, TrackState
 
 FPS = 10.0  # every RoadTrack sequence (the published code assumes it; the one video agrees)
@@ -93,10 +95,11 @@ def stopped_reports(run_dir: Path) -> tuple[dict[int, dict[int, tuple]], dict[in
         if event.event_type != STATIONARY or event.ongoing:
             continue
         track_id = event.track_ids[0]
+        vehicle = int(event.attributes.get(VEHICLE, track_id))  # one identity per stopped vehicle
         first = int(event.attributes["confirmed_frame"])
         for frame in range(first, event.end_frame + 1):
             if (seen := everything[track_id].get(frame)) is not None:
-                reported[track_id][frame] = seen
+                reported[vehicle][frame] = seen
     return dict(reported), dict(tracks)
 
 
