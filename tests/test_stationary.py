@@ -176,20 +176,25 @@ def _track_lost_while_braking(gap_s: float, ahead_m: float) -> list:
     new track 2 begins at rest `ahead_m` beyond where track 1 was last seen."""
     from traffic3d.core.testing import feed_events
 
-    moving = _profile((3, 25, 25), (1, 25, 18))
-    frames = [
-        [GroundState(frame=f, track_id=1, valid=True, x_m=float(x), y_m=0.0, position_sigma_m=0.1)]
-        for f, x in enumerate(moving)
-    ]
-    frames += [[] for _ in range(round(gap_s * FPS))]
-    rest_x = float(moving[-1]) + ahead_m
-    start = len(frames)
-    frames += [
-        [GroundState(frame=start + k, track_id=2, valid=True, x_m=rest_x, y_m=0.0, position_sigma_m=0.1)]
-        for k in range(round(10 * FPS))
-    ]
+    frames = _handed_on(_profile((3, 25, 25), (1, 25, 18)), gap_s, ahead_m, 10.0)
     plugin = StationaryEvents(StationaryConfig(min_duration_s=3.0, track_gap_s=3.0))
     return [e for e in feed_events(plugin, frames, FPS, (640, 480)) if e.event_type == STATIONARY]
+
+
+def _handed_on(first: np.ndarray, gap_s: float, ahead_m: float, rest_s: float) -> list[list[GroundState]]:
+    """Track 1 along `first`, then nothing for `gap_s`, then track 2 at rest `ahead_m` beyond
+    where track 1 was last seen, for `rest_s`."""
+    frames = [
+        [GroundState(frame=f, track_id=1, valid=True, x_m=float(x), y_m=0.0, position_sigma_m=0.1)]
+        for f, x in enumerate(first)
+    ]
+    frames += [[] for _ in range(round(gap_s * FPS))]
+    rest_x = float(first[-1]) + ahead_m
+    start = len(frames)
+    return frames + [
+        [GroundState(frame=start + k, track_id=2, valid=True, x_m=rest_x, y_m=0.0, position_sigma_m=0.1)]
+        for k in range(round(rest_s * FPS))
+    ]
 
 
 @pytest.mark.parametrize(
@@ -218,18 +223,7 @@ def test_a_stopped_vehicle_whose_track_breaks_keeps_its_identity(gap_s, moved_m,
     from traffic3d.core.testing import feed_events
     from traffic3d.plugins.stationary import VEHICLE
 
-    arrive = _profile((3, 20, 20), (4, 20, 0), (8, 0, 0))
-    frames = [
-        [GroundState(frame=f, track_id=1, valid=True, x_m=float(x), y_m=0.0, position_sigma_m=0.1)]
-        for f, x in enumerate(arrive)
-    ]
-    frames += [[] for _ in range(round(gap_s * FPS))]
-    rest_x = float(arrive[-1]) + moved_m
-    start = len(frames)
-    frames += [
-        [GroundState(frame=start + k, track_id=2, valid=True, x_m=rest_x, y_m=0.0, position_sigma_m=0.1)]
-        for k in range(round(8 * FPS))
-    ]
+    frames = _handed_on(_profile((3, 20, 20), (4, 20, 0), (8, 0, 0)), gap_s, moved_m, 8.0)
     # every rest reported, even of a box never seen to move, so that both tracks report theirs
     plugin = StationaryEvents(
         StationaryConfig(min_duration_s=3.0, track_gap_s=3.0, require_motion_before=False)
