@@ -26,6 +26,7 @@ run:
     stationary:
       min_duration_s: 3.0    # stop-and-go traffic halts for a second or two; at rest 3 s on a highway lane is not traffic
       window_max_s: 6.0      # a far vehicle's speed is averaged over up to 6 s before it is judged
+      window_coverage_min: 0.5  # a speed from a window the vehicle was detected in half of (YOLO11m misses 4 % of frames)
       speed_max_mps: 2.8     # stopped, as the benchmark defines it: under 10 km/h on a highway lane
       speed_move_mps: 4.2    # under way again: above 15 km/h (half as fast again: noise does not toggle it)
       confidence_sigmas: 2.0 # a speed must clear a threshold by two standard errors (97.7 %, one-sided)

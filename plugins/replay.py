@@ -10,7 +10,7 @@ import math
 from collections import defaultdict
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from traffic3d.core.errors import FormatError
 from traffic3d.core.formats.frame_numbers import frame_number
@@ -29,9 +29,14 @@ class ReplayConfig(BaseModel):
     score_min: float = Field(0.0, ge=0, description="drop detections scoring less")
 
 
-def read_mot(path, class_name: str) -> list[Detection]:
-    """MOTChallenge det.txt: frame (from 1), id, left, top, width, height, score[, x, y, z]."""
-    out = []
+# one validator call for a file's records (the same validation as building each Detection)
+_DETECTIONS = TypeAdapter(list[Detection])
+
+
+def read_mot(path, class_name: str, score_min: float = 0.0) -> list[Detection]:
+    """MOTChallenge det.txt: frame (from 1), id, left, top, width, height, score[, x, y, z];
+    the detections scoring at least `score_min`."""
+    rows, numbers = [], []
     for number, line in enumerate(read_text(path, "detections").splitlines(), 1):
         if not line.strip():
             continue
@@ -50,15 +55,23 @@ def read_mot(path, class_name: str) -> list[Detection]:
                 f"{line.strip()[:60]!r}"
             )
         frame = frame_number(frame, f"{path} line {number}", lowest=1)
-        out.append(
-            Detection(
-                frame=int(frame) - 1,
-                box_px=(x, y, x + w, y + h),
-                score=min(max(score, 0.0), 1.0),
-                class_name=class_name,
-            )
+        score = min(max(score, 0.0), 1.0)
+        if score < score_min:
+            continue
+        rows.append(
+            {
+                "frame": int(frame) - 1,
+                "box_px": (x, y, x + w, y + h),
+                "score": score,
+                "class_name": class_name,
+            }
         )
-    return out
+        numbers.append(number)
+    try:
+        return _DETECTIONS.validate_python(rows)
+    except ValidationError as e:
+        error = e.errors()[0]
+        raise FormatError(f"{path} line {numbers[int(error['loc'][0])]}: {error['msg']}") from None
 
 
 class Replay:
@@ -74,7 +87,7 @@ class Replay:
         records = (
             read_records(config.path, Detection)
             if kind == "arrow"
-            else read_mot(config.path, config.class_name)
+            else read_mot(config.path, config.class_name, config.score_min)
         )
         self.by_frame: dict[int, list[Detection]] = defaultdict(list)
         for d in records:

@@ -12,7 +12,11 @@ is judged only when the speed is known well enough to decide:
 When neither holds (a far vehicle, a few pixels tall, whose position jitters by metres), the
 window doubles, up to `window_max_s`, until one does; a track that stays undecided keeps its
 state. Reports are therefore as early as the camera's precision at that place allows: near
-vehicles within `min_duration_s`, far ones later.
+vehicles within `min_duration_s`, far ones later. A window is fitted only if the track was
+detected in at least `window_coverage_min` of its frames (half, by default; a detector misses a
+vehicle at rest in about 4 % of frames): a window holding a few samples at each end is a speed
+from two positions, which a track that coasted unseen across a gap and then took another box
+passes as a rest.
 
 With `require_motion_before` (the default), only a vehicle seen to move can come to rest: a box
 that never moved is as likely a sign, a signal head or a shadow detected as a vehicle as a
@@ -26,7 +30,8 @@ detection), whether that track has ended or the tracker still keeps it unseen. A
 keeps its identity too: a new track born where a track at rest was last seen, by the same rule,
 is that vehicle, and every record of its stops carries the attribute `vehicle_track_id`, the
 track under which it was first seen at rest (one alert per stopped vehicle, not one per track
-the tracker broke it into). A track born
+the tracker broke it into); such a track may be at rest without being seen to move again (the
+vehicle was accepted at rest once). A track born
 within `min_duration_s` (at least a second) of the stream's start is exempt: no rest that began
 so early could have been seen coming (a tracker confirms a box a few frames after the video
 starts, and the video's start is not the vehicle's); it passes no motion on.
@@ -57,6 +62,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from traffic3d.core.actev.names import STATIONARY
 from traffic3d.core.hooks import hookimpl
+from traffic3d.core.kinematics.sample_buffer import SampleBuffer
 from traffic3d.schemas import Event, FrameMeta, GroundState
 from traffic3d.schemas.event import ONGOING
 
@@ -92,6 +98,12 @@ class StationaryConfig(BaseModel):
         9.81, gt=0, description="tyre friction (about 1 g) bounds how fast a vehicle can come to rest"
     )
     track_gap_s: float = Field(2.0, gt=0, le=3600, description="a track unseen this long has ended")
+    window_coverage_min: float = Field(
+        0.5,
+        ge=0,
+        le=1,
+        description="a speed is fitted only to a window with samples in this share of its frames",
+    )
     default_position_sigma_m: float = Field(
         0.1, gt=0, description="position error when the projector gives none"
     )
@@ -106,11 +118,12 @@ class StationaryConfig(BaseModel):
 
 
 def window_speed(
-    samples: np.ndarray, span_s: float, window_max_s: float, decided
+    samples: np.ndarray, span_s: float, window_max_s: float, decided, coverage_min: float = 0.0
 ) -> tuple[float, float, int] | None:
     """(speed, its standard error, index of the window's first sample) of the shortest window
     from `span_s` up to `window_max_s` (doubling) for which `decided(speed, error)` holds, or
-    None if there is none.
+    None if there is none. A window is fitted only if it holds a sample in at least
+    `coverage_min` of the frames it spans.
 
     `samples` rows are (frame, t, x, y, sigma), oldest first, the newest the current frame.
     """
@@ -119,7 +132,8 @@ def window_speed(
     while True:
         first = int(np.searchsorted(samples[:, 1], now - span - 1e-9))
         window = samples[first:]
-        if len(window) >= 3 and now - window[0, 1] >= 0.95 * span:
+        frames = window[-1, 0] - window[0, 0] + 1 if len(window) else 0
+        if len(window) >= max(3, coverage_min * frames) and now - window[0, 1] >= 0.95 * span:
             n = len(window)
             centre = window.sum(axis=0) / n  # frame, t, x, y, sigma
             d = window[:, 1:4] - centre[1:4]
@@ -154,11 +168,11 @@ class _Track:
 
     def __init__(self, moved: bool, exempt: bool, vehicle: int) -> None:
         self.vehicle = vehicle  # the track under which the vehicle was first seen at rest
-        self.samples: deque[tuple[float, float, float, float, float]] = deque()
+        self.samples = SampleBuffer(5, time_column=1)  # rows (frame, t, x, y, sigma)
         self.moved = moved  # seen to move (or continuing a track that was)
         self.born_xy: tuple[float, float] | None = None
         self.cruise: tuple[float, float] | None = None  # (t, speed) of the last window under way
-        self.exempt = exempt  # there from the stream's start
+        self.exempt = exempt  # there from the stream's start, or a vehicle seen at rest before
         self.onset_frame: int | None = None  # set while at rest
         self.confirmed_frame = 0
         self.last_rest_frame = 0
@@ -166,12 +180,13 @@ class _Track:
 
     @property
     def xy(self) -> tuple[float, float]:
-        return self.samples[-1][2], self.samples[-1][3]
+        last = self.samples.last
+        return float(last[2]), float(last[3])
 
 
 def _place(track: _Track) -> tuple[float, float, float, float, float]:
     """Where and when a track was last seen: (t, x, y, sigma, last cruising speed)."""
-    t, x, y, sigma = track.samples[-1][1:5]
+    t, x, y, sigma = track.samples.last[1:5].tolist()
     return t, x, y, sigma, track.cruise[1] if track.cruise else 0.0
 
 
@@ -210,8 +225,9 @@ class StationaryEvents:
             sigma = s.position_sigma_m if s.position_sigma_m is not None else c.default_position_sigma_m
             track = self.tracks.get(s.track_id)
             if track is None:
-                exempt = now <= self.first_s + max(1.0, c.min_duration_s)
                 moved, vehicle = self._handed_over(now, x, y, sigma)
+                # a vehicle already accepted at rest needs no new motion to be at rest again
+                exempt = now <= self.first_s + max(1.0, c.min_duration_s) or vehicle is not None
                 track = _Track(moved, exempt, s.track_id if vehicle is None else vehicle)
                 self.tracks[s.track_id] = track
             track.last_frame = frame.frame
@@ -221,8 +237,7 @@ class StationaryEvents:
             elif not track.moved:
                 reach = max(c.handover_m, 3 * sigma)
                 track.moved = math.hypot(x - track.born_xy[0], y - track.born_xy[1]) > reach
-            while track.samples[0][1] < now - c.window_max_s - 1e-9:
-                track.samples.popleft()
+            track.samples.drop_before(now - c.window_max_s - 1e-9)
             event = self._step(frame, s.track_id, track)
             if event is not None:
                 events.append(event)
@@ -243,7 +258,7 @@ class StationaryEvents:
         lost = [
             (*_place(t), t.moved, t.vehicle if t.onset_frame is not None else None)
             for t in self.tracks.values()
-            if (t.moved or t.onset_frame is not None) and t.samples and t.samples[-1][1] < now
+            if (t.moved or t.onset_frame is not None) and len(t.samples) and t.samples.last[1] < now
         ]
         moved, vehicle, nearest = False, None, math.inf
         for t, px, py, ps, speed, had_moved, at_rest in [*self.places, *lost]:
@@ -265,16 +280,18 @@ class StationaryEvents:
         def under_way(speed, sigma):
             return speed - z * sigma >= c.speed_move_mps
 
+        samples = track.samples.rows
         measured = window_speed(
-            np.array(track.samples),
+            samples,
             c.min_duration_s,
             c.window_max_s,
             lambda v, e: at_rest(v, e) or under_way(v, e),
+            c.window_coverage_min,
         )
         if measured is None:
             return None  # undecided: the state stays
         speed, sigma, first = measured
-        window_t = track.samples[first][1]
+        window_t = float(samples[first, 1])
         if under_way(speed, sigma):
             track.moved = True
             track.cruise = ((window_t + frame.timestamp_s) / 2, speed)
@@ -290,9 +307,9 @@ class StationaryEvents:
             return None
         if track.cruise is not None and window_t - track.cruise[0] < track.cruise[1] / c.max_decel_mps2:
             return None  # halted faster than tyres allow: wait until the halt outlasts that
-        onset = int(track.samples[first][0])
+        onset = int(samples[first, 0])
         track.onset_frame, track.confirmed_frame, track.last_rest_frame = onset, frame.frame, frame.frame
-        rest_s = frame.timestamp_s - track.samples[first][1]
+        rest_s = frame.timestamp_s - window_t
         x, y = track.xy
         return Event(
             frame=frame.frame,

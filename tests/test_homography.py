@@ -48,6 +48,8 @@ def test_jacobian_matches_finite_differences(u, v):
     dv = (h.to_road(np.array([[u, v + step]]))[0] - h.to_road(np.array([[u, v - step]]))[0]) / (2 * step)
     assert ok[0]
     assert np.allclose(jac[0], np.column_stack([du[0], dv[0]]), rtol=1e-5, atol=1e-9)
+    points, both, mask = h.to_road_with_jacobian(np.array([[u, v]]))
+    assert np.array_equal(points, h.to_road(np.array([[u, v]]))[0]) and np.array_equal(both, jac) and mask[0]
 
 
 def test_points_beyond_the_horizon_are_flagged_not_nan():

@@ -231,3 +231,51 @@ def test_a_stopped_vehicle_whose_track_breaks_keeps_its_identity(gap_s, moved_m,
     stops = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if not e.ongoing]
     by_track = {e.track_ids[0]: int(e.attributes[VEHICLE]) for e in stops}
     assert by_track == ({1: 1, 2: 1} if same_vehicle else {1: 1, 2: 2})
+
+
+@pytest.mark.parametrize("coverage_min, fitted", [(0.5, False), (0.1, True)])
+def test_a_window_is_fitted_only_when_its_frames_hold_enough_samples(coverage_min, fitted):
+    from traffic3d.plugins.stationary import window_speed
+
+    # (frame, t, x, y, sigma): three samples at each end of a 3 s window, 24 frames unseen between
+    frames = [0, 1, 2, 28, 29, 30]
+    samples = np.array([(f, f / FPS, 0.0, 0.0, 0.1) for f in frames])
+    measured = window_speed(samples, 3.0, 6.0, lambda speed, sigma: True, coverage_min)
+    assert (measured is not None) is fitted
+    if fitted:
+        assert measured[0] == pytest.approx(0.0)
+
+
+@pytest.mark.parametrize("coverage_min, reported", [(0.5, False), (0.0, True)])
+def test_a_track_seen_only_before_and_after_a_long_gap_is_not_taken_for_rest(coverage_min, reported):
+    """The tracker coasts a box unseen for 2.6 s and gives it a nearby detection: four positions
+    at each end of the window are no evidence of a rest."""
+    from traffic3d.core.testing import feed_events
+
+    seen = [*range(4), *range(30, 34)]
+    frames = [
+        [GroundState(frame=f, track_id=1, valid=True, x_m=0.5 * (f >= 30), y_m=0.0, position_sigma_m=0.1)]
+        if f in seen
+        else []
+        for f in range(34)
+    ]
+    plugin = StationaryEvents(
+        StationaryConfig(min_duration_s=3.0, track_gap_s=3.0, window_coverage_min=coverage_min)
+    )
+    events = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if e.event_type == STATIONARY]
+    assert bool(events) is reported
+
+
+def test_a_vehicle_seen_at_rest_needs_no_new_motion_to_be_at_rest_under_a_new_track():
+    """Track 1 is at rest from the stream's start (exempt from `require_motion_before`); the
+    tracker loses it for 6 s and finds it again, at rest, as track 2: the same vehicle, whose
+    rest was accepted once, so track 2's is reported too, under the vehicle's identity."""
+    from traffic3d.core.testing import feed_events
+    from traffic3d.plugins.stationary import VEHICLE
+
+    frames = _handed_on(_profile((8, 0, 0)), 6.0, 0.5, 8.0)
+    plugin = StationaryEvents(
+        StationaryConfig(min_duration_s=3.0, track_gap_s=3.0, require_motion_before=True)
+    )
+    stops = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if not e.ongoing]
+    assert {e.track_ids[0]: int(e.attributes[VEHICLE]) for e in stops} == {1: 1, 2: 1}

@@ -47,33 +47,43 @@ class Homography:
             raise CalibrationError("the image's bottom centre maps to the horizon: not a road view")
         object.__setattr__(self, "_reference_w", float(reference))
 
-    def _homogeneous(self, pixels: np.ndarray) -> np.ndarray:
+    def _mapped(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(X, Y, W) of each pixel (N x 3), the mask of those on the road's side of the horizon,
+        and W with 1 in place of the others'."""
         pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
-        return np.column_stack([pixels, np.ones(len(pixels))]) @ self.matrix.T
+        mapped = np.column_stack([pixels, np.ones(len(pixels))]) @ self.matrix.T
+        w = mapped[:, 2]
+        ok = w / self._reference_w > HORIZON_W_FRACTION
+        return mapped, ok, np.where(ok, w, 1.0)
 
     def to_road(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Road points (N x 2, metres) and a mask of the pixels that have one (on the road's
         side of the horizon); the rows of the others are 0."""
-        mapped = self._homogeneous(pixels)
-        w = mapped[:, 2]
-        ok = w / self._reference_w > HORIZON_W_FRACTION
-        safe_w = np.where(ok, w, 1.0)
-        points = mapped[:, :2] / safe_w[:, None] / self.units_per_m
-        points[~ok] = 0.0
-        return points, ok
+        mapped, ok, safe_w = self._mapped(pixels)
+        return self._points(mapped, ok, safe_w), ok
 
     def jacobian(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """d(road m) / d(image px) at each pixel (N x 2 x 2), and the same mask as `to_road`."""
-        mapped = self._homogeneous(pixels)
-        w = mapped[:, 2]
-        ok = w / self._reference_w > HORIZON_W_FRACTION
-        safe_w = np.where(ok, w, 1.0)
+        mapped, ok, safe_w = self._mapped(pixels)
+        return self._jacobians(mapped, ok, safe_w), ok
+
+    def to_road_with_jacobian(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`to_road`'s points and `jacobian`'s matrices from one mapping of the pixels, and the mask."""
+        mapped, ok, safe_w = self._mapped(pixels)
+        return self._points(mapped, ok, safe_w), self._jacobians(mapped, ok, safe_w), ok
+
+    def _points(self, mapped: np.ndarray, ok: np.ndarray, safe_w: np.ndarray) -> np.ndarray:
+        points = mapped[:, :2] / safe_w[:, None] / self.units_per_m
+        points[~ok] = 0.0
+        return points
+
+    def _jacobians(self, mapped: np.ndarray, ok: np.ndarray, safe_w: np.ndarray) -> np.ndarray:
         h = self.matrix
         # d(X/W)/du = (H00 W - X H20) / W^2, and likewise for v and for Y
         numerator = h[None, :2, :2] * safe_w[:, None, None] - mapped[:, :2, None] * h[None, 2:3, :2]
         jac = numerator / (safe_w**2)[:, None, None] / self.units_per_m
         jac[~ok] = 0.0
-        return jac, ok
+        return jac
 
     def to_image(self, points_m: np.ndarray) -> np.ndarray:
         """Road points (metres) back to image pixels (for overlays)."""

@@ -50,6 +50,8 @@ _Q_SCALED = np.diag(
 _Q_FIXED = np.diag(np.array([0, 0, 1e-2, 0, 0, 0, 1e-5, 0]) ** 2)
 _R_SCALED = np.diag(np.array([STD_POSITION, STD_POSITION, 0, STD_POSITION]) ** 2)
 _R_FIXED = np.diag(np.array([0, 0, 1e-1, 0]) ** 2)
+_Q_SCALED_DIAG, _Q_FIXED_DIAG = np.diag(_Q_SCALED), np.diag(_Q_FIXED)
+_R_SCALED_DIAG, _R_FIXED_DIAG = np.diag(_R_SCALED), np.diag(_R_FIXED)
 
 
 def set_box_noise(kf: KalmanFilter, h: float) -> None:
@@ -125,8 +127,9 @@ class BoxFilterBank:
 
     @staticmethod
     def _variances(height: np.ndarray, scaled: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+        """Each row's noise variances: the diagonals `scaled` times its squared height, plus `fixed`."""
         h = np.maximum(height, 1.0)[:, None]
-        return np.diag(scaled) * (h * h) + np.diag(fixed)
+        return scaled * (h * h) + fixed
 
     def predict(self) -> None:
         """filterpy's predict for every row, x = F x and P = F P F' + Q (Q from each box's
@@ -134,12 +137,12 @@ class BoxFilterBank:
         if not len(self):
             return
         dt = self.dt
-        q = self._variances(self.value[:, 3], _Q_SCALED, _Q_FIXED)
+        q = self._variances(self.value[:, 3], _Q_SCALED_DIAG, _Q_FIXED_DIAG)
         self.value = self.value + dt * self.rate
         self.p_vv = self.p_vv + 2 * dt * self.p_vr + dt * dt * self.p_rr + q[:, :4]
         self.p_vr = self.p_vr + dt * self.p_rr
         self.p_rr = self.p_rr + q[:, 4:]
-        self.r = self._variances(self.value[:, 3], _R_SCALED, _R_FIXED)
+        self.r = self._variances(self.value[:, 3], _R_SCALED_DIAG, _R_FIXED_DIAG)
         self.innovation_var = self.p_vv + self.r
         self._updated[:] = False
 
@@ -179,7 +182,7 @@ class BoxFilterBank:
     def boxes(self, rows=slice(None)) -> np.ndarray:
         """The rows' boxes (x1, y1, x2, y2)."""
         s = self.value[rows]
-        w = s[:, 2] * s[:, 3]
-        return np.column_stack(
-            [s[:, 0] - w / 2, s[:, 1] - s[:, 3] / 2, s[:, 0] + w / 2, s[:, 1] + s[:, 3] / 2]
-        )
+        half = s[:, 2:4].copy()  # (a, h) to half the (width, height)
+        half[:, 0] *= s[:, 3]
+        half /= 2
+        return np.hstack((s[:, :2] - half, s[:, :2] + half))
