@@ -34,7 +34,8 @@ the tracker broke it into); such a track may be at rest without being seen to mo
 vehicle was accepted at rest once). A track born
 within `min_duration_s` (at least a second) of the stream's start is exempt: no rest that began
 so early could have been seen coming (a tracker confirms a box a few frames after the video
-starts, and the video's start is not the vehicle's); it passes no motion on.
+starts, and the video's start is not the vehicle's); it passes no motion on, but a track born
+where it was last seen (by the rule above) is exempt too: the same vehicle, found again.
 
 A box that jumps from a moving vehicle onto something at rest (an occluder, a sign, another
 vehicle) seems to stop faster than tyres allow. So a rest is confirmed only once its first frame
@@ -56,6 +57,7 @@ The score rises with the time at rest: 0.5 when the rest has lasted `min_duratio
 
 import math
 from collections import deque
+from typing import NamedTuple
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -184,10 +186,29 @@ class _Track:
         return float(last[2]), float(last[3])
 
 
-def _place(track: _Track) -> tuple[float, float, float, float, float]:
-    """Where and when a track was last seen: (t, x, y, sigma, last cruising speed)."""
+class _Place(NamedTuple):
+    """Where and when a track was last seen, and what it passes on to a track born there."""
+
+    t: float
+    x: float
+    y: float
+    sigma: float
+    speed: float  # its last cruising speed (0 if never under way)
+    moved: bool
+    vehicle: int | None  # the vehicle's identity, if it was at rest
+    exempt: bool
+
+
+def _place(track: _Track) -> _Place:
     t, x, y, sigma = track.samples.last[1:5].tolist()
-    return t, x, y, sigma, track.cruise[1] if track.cruise else 0.0
+    at_rest = track.onset_frame is not None
+    speed = track.cruise[1] if track.cruise else 0.0
+    return _Place(t, x, y, sigma, speed, track.moved, track.vehicle if at_rest else None, track.exempt)
+
+
+def _leaves_a_place(track: _Track) -> bool:
+    """Whether a track has something to pass on: motion, a rest, or its exemption."""
+    return track.moved or track.onset_frame is not None or track.exempt
 
 
 class StationaryEvents:
@@ -205,9 +226,7 @@ class StationaryEvents:
         self.tracks: dict[int, _Track] = {}
         self.fps = stream.fps if stream is not None else 30.0
         self.first_s: float | None = None
-        # where ended tracks that had moved or were at rest were last seen:
-        # (t, x, y, sigma, last cruising speed, moved, the vehicle's identity if it was at rest)
-        self.places: deque[tuple[float, float, float, float, float, bool, int | None]] = deque()
+        self.places: deque[_Place] = deque()  # of ended tracks with something to pass on
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
@@ -215,7 +234,7 @@ class StationaryEvents:
         now = frame.timestamp_s
         if self.first_s is None:
             self.first_s = now
-        while self.places and self.places[0][0] < now - c.handover_s:
+        while self.places and self.places[0].t < now - c.handover_s:
             self.places.popleft()
         events = []
         for s in states:
@@ -225,9 +244,9 @@ class StationaryEvents:
             sigma = s.position_sigma_m if s.position_sigma_m is not None else c.default_position_sigma_m
             track = self.tracks.get(s.track_id)
             if track is None:
-                moved, vehicle = self._handed_over(now, x, y, sigma)
+                moved, vehicle, exempt = self._handed_over(now, x, y, sigma)
                 # a vehicle already accepted at rest needs no new motion to be at rest again
-                exempt = now <= self.first_s + max(1.0, c.min_duration_s) or vehicle is not None
+                exempt |= now <= self.first_s + max(1.0, c.min_duration_s) or vehicle is not None
                 track = _Track(moved, exempt, s.track_id if vehicle is None else vehicle)
                 self.tracks[s.track_id] = track
             track.last_frame = frame.frame
@@ -247,7 +266,7 @@ class StationaryEvents:
             events += self._close(frame.frame, now, track_id)
         return events
 
-    def _handed_over(self, now: float, x: float, y: float, sigma: float) -> tuple[bool, int | None]:
+    def _handed_over(self, now: float, x: float, y: float, sigma: float) -> tuple[bool, int | None, bool]:
         """What a new track born here continues of a track last seen near here, a closed one or
         one the tracker has lost but not yet given up: whether a vehicle that had moved was seen
         here, and the identity of a vehicle that was at rest here (the nearest), which the new
@@ -256,19 +275,20 @@ class StationaryEvents:
         braking comes to rest farther on)."""
         reach = max(self.config.handover_m, 3 * sigma)
         lost = [
-            (*_place(t), t.moved, t.vehicle if t.onset_frame is not None else None)
+            _place(t)
             for t in self.tracks.values()
-            if (t.moved or t.onset_frame is not None) and len(t.samples) and t.samples.last[1] < now
+            if _leaves_a_place(t) and len(t.samples) and t.samples.last[1] < now
         ]
-        moved, vehicle, nearest = False, None, math.inf
-        for t, px, py, ps, speed, had_moved, at_rest in [*self.places, *lost]:
-            distance = math.hypot(x - px, y - py)
-            if distance > max(reach, 3 * ps) + speed * (now - t):
+        moved, vehicle, exempt, nearest = False, None, False, math.inf
+        for place in [*self.places, *lost]:
+            distance = math.hypot(x - place.x, y - place.y)
+            if distance > max(reach, 3 * place.sigma) + place.speed * (now - place.t):
                 continue
-            moved |= had_moved
-            if at_rest is not None and distance < nearest:
-                vehicle, nearest = at_rest, distance
-        return moved, vehicle
+            moved |= place.moved
+            exempt |= place.exempt
+            if place.vehicle is not None and distance < nearest:
+                vehicle, nearest = place.vehicle, distance
+        return moved, vehicle, exempt
 
     def _step(self, frame: FrameMeta, track_id: int, track: _Track) -> Event | None:
         c = self.config
@@ -353,9 +373,8 @@ class StationaryEvents:
 
     def _close(self, frame: int, now_s: float, track_id: int) -> list[Event]:
         track = self.tracks.pop(track_id)
-        at_rest = track.onset_frame is not None
-        if track.moved or at_rest:
-            self.places.append((*_place(track), track.moved, track.vehicle if at_rest else None))
+        if _leaves_a_place(track):
+            self.places.append(_place(track))
         return (
             [] if track.onset_frame is None else [self._complete(frame, track_id, track, track.onset_frame)]
         )

@@ -279,3 +279,17 @@ def test_a_vehicle_seen_at_rest_needs_no_new_motion_to_be_at_rest_under_a_new_tr
     )
     stops = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if not e.ongoing]
     assert {e.track_ids[0]: int(e.attributes[VEHICLE]) for e in stops} == {1: 1, 2: 1}
+
+
+@pytest.mark.parametrize("gap_s", [2.5, 4.0])  # the first track lost, or already closed
+def test_a_vehicle_there_from_the_start_stays_exempt_when_its_track_breaks_before_its_rest_shows(gap_s):
+    """Track 1 is at rest from the stream's start but lost after 1 s, before 3 s of rest could
+    show; track 2, born where it was, well after the stream's start, is that vehicle."""
+    from traffic3d.core.testing import feed_events
+
+    frames = _handed_on(_profile((1, 0, 0)), gap_s, 0.3, 8.0)
+    plugin = StationaryEvents(
+        StationaryConfig(min_duration_s=3.0, track_gap_s=3.0, require_motion_before=True)
+    )
+    stops = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if not e.ongoing]
+    assert [e.track_ids for e in stops] == [[2]]
