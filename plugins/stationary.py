@@ -20,9 +20,10 @@ passes as a rest.
 
 With `require_motion_before` (the default), only a vehicle seen to move can come to rest: a box
 that never moved is as likely a sign, a signal head or a shadow detected as a vehicle as a
-parked one. A track has moved once it is under way (as above) or once it is farther from where
-it was first seen than `handover_m` or three position errors (a vehicle first seen already
-slowing down). A vehicle keeps what was seen of it across its tracks: a new track born within
+parked one. A track has moved once it is under way (as above) or once its mean position over
+the last second is farther from its mean over its first second than `handover_m` or three
+position errors (a vehicle first seen already slowing down; means, because a single box's jitter
+is tested at every frame and would in time pass any threshold). A vehicle keeps what was seen of it across its tracks: a new track born within
 `handover_m` (or three position errors, plus what it can have covered since at its last cruising
 speed) of where a track that had moved was last seen, within `handover_s`, continues it (a
 vehicle the tracker lost while it braked, or a stopped one lost for a few frames without its
@@ -156,7 +157,7 @@ def window_speed(
 
 class _Track:
     __slots__ = (
-        "born_xy",
+        "born",
         "confirmed_frame",
         "cruise",
         "exempt",
@@ -172,7 +173,7 @@ class _Track:
         self.vehicle = vehicle  # the track under which the vehicle was first seen at rest
         self.samples = SampleBuffer(5, time_column=1)  # rows (frame, t, x, y, sigma)
         self.moved = moved  # seen to move (or continuing a track that was)
-        self.born_xy: tuple[float, float] | None = None
+        self.born: tuple[float, float, float, int] | None = None  # t, sums of x and y, count
         self.cruise: tuple[float, float] | None = None  # (t, speed) of the last window under way
         self.exempt = exempt  # there from the stream's start, or a vehicle seen at rest before
         self.onset_frame: int | None = None  # set while at rest
@@ -204,6 +205,17 @@ def _place(track: _Track) -> _Place:
     at_rest = track.onset_frame is not None
     speed = track.cruise[1] if track.cruise else 0.0
     return _Place(t, x, y, sigma, speed, track.moved, track.vehicle if at_rest else None, track.exempt)
+
+
+def _moved_from_birth(
+    born: tuple[float, float, float, int], samples: SampleBuffer, now: float, reach_m: float
+) -> bool:
+    """Whether a track's mean position over the last second lies farther than `reach_m` from
+    its mean over its first second (`born`: its start and the sums and count of its positions)."""
+    _, sx, sy, n = born
+    rows = samples.rows
+    recent = rows[rows[:, 1] >= now - 1.0, 2:4].mean(axis=0)
+    return math.hypot(float(recent[0]) - sx / n, float(recent[1]) - sy / n) > reach_m
 
 
 def _leaves_a_place(track: _Track) -> bool:
@@ -251,11 +263,11 @@ class StationaryEvents:
                 self.tracks[s.track_id] = track
             track.last_frame = frame.frame
             track.samples.append((frame.frame, now, x, y, sigma))
-            if track.born_xy is None:
-                track.born_xy = (x, y)
+            if track.born is None or now - track.born[0] <= 1.0:
+                t0, sx, sy, n = track.born or (now, 0.0, 0.0, 0)
+                track.born = (t0, sx + x, sy + y, n + 1)  # its first second
             elif not track.moved:
-                reach = max(c.handover_m, 3 * sigma)
-                track.moved = math.hypot(x - track.born_xy[0], y - track.born_xy[1]) > reach
+                track.moved = _moved_from_birth(track.born, track.samples, now, max(c.handover_m, 3 * sigma))
             track.samples.drop_before(now - c.window_max_s - 1e-9)
             event = self._step(frame, s.track_id, track)
             if event is not None:

@@ -293,3 +293,28 @@ def test_a_vehicle_there_from_the_start_stays_exempt_when_its_track_breaks_befor
     )
     stops = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if not e.ongoing]
     assert [e.track_ids for e in stops] == [[2]]
+
+
+def test_the_jitter_of_a_box_that_never_moves_is_not_motion():
+    """A box at rest with 2 m of jitter a frame, born well into the stream: tested at every frame,
+    single positions would in time stray beyond three position errors of the first; the means
+    of a second do not."""
+    events = _run(
+        _profile((30, 0, 0)),
+        noise_m=2.0,
+        sigma_m=2.0,
+        first_frame=50,
+        require_motion_before=True,
+        speed_max_mps=2.8,
+        speed_move_mps=4.2,
+    )
+    assert events == []
+
+
+def test_a_vehicle_first_seen_already_slowing_down_has_moved():
+    """Born at 8 m/s, at rest 2 s later: never under way over a whole window, but its first
+    second and its last lie metres apart."""
+    events = _run(
+        _profile((2, 8, 0), (10, 0, 0)), first_frame=50, require_motion_before=True, min_duration_s=3.0
+    )
+    assert [e.ongoing for e in events] == [True, False]
