@@ -42,7 +42,10 @@ A box that jumps from a moving vehicle onto something at rest (an occluder, a si
 vehicle) seems to stop faster than tyres allow. So a rest is confirmed only once its first frame
 is at least `v / max_decel_mps2` after the middle of the last window in which the track was
 under way at speed v: a box that halts too abruptly is reported only if the halt outlasts that
-(a vehicle stopped by a crash stays, and is reported a little later).
+(a vehicle stopped by a crash stays, and is reported a little later). A track that continues a
+vehicle that was under way (by the hand-over rule above) inherits that vehicle's last window
+under way, so the bound holds across the break too: a box that a braking vehicle's lost track
+seems to become must outlast the braking it skipped.
 
 Two records per stop, both `vehicle_stationary` naming the track:
 * when the rest is confirmed, the early report, with the `ongoing` attribute 1, from the
@@ -195,6 +198,7 @@ class _Place(NamedTuple):
     y: float
     sigma: float
     speed: float  # its last cruising speed (0 if never under way)
+    cruise: tuple[float, float] | None  # (t, speed) of its last window under way
     moved: bool
     vehicle: int | None  # the vehicle's identity, if it was at rest
     exempt: bool
@@ -204,7 +208,8 @@ def _place(track: _Track) -> _Place:
     t, x, y, sigma = track.samples.last[1:5].tolist()
     at_rest = track.onset_frame is not None
     speed = track.cruise[1] if track.cruise else 0.0
-    return _Place(t, x, y, sigma, speed, track.moved, track.vehicle if at_rest else None, track.exempt)
+    vehicle = track.vehicle if at_rest else None
+    return _Place(t, x, y, sigma, speed, track.cruise, track.moved, vehicle, track.exempt)
 
 
 def _moved_from_birth(
@@ -256,10 +261,11 @@ class StationaryEvents:
             sigma = s.position_sigma_m if s.position_sigma_m is not None else c.default_position_sigma_m
             track = self.tracks.get(s.track_id)
             if track is None:
-                moved, vehicle, exempt = self._handed_over(now, x, y, sigma)
+                moved, vehicle, exempt, cruise = self._handed_over(now, x, y, sigma)
                 # a vehicle already accepted at rest needs no new motion to be at rest again
                 exempt |= now <= self.first_s + max(1.0, c.min_duration_s) or vehicle is not None
                 track = _Track(moved, exempt, s.track_id if vehicle is None else vehicle)
+                track.cruise = cruise  # the vehicle's braking bounds its rest across the break
                 self.tracks[s.track_id] = track
             track.last_frame = frame.frame
             track.samples.append((frame.frame, now, x, y, sigma))
@@ -278,7 +284,9 @@ class StationaryEvents:
             events += self._close(frame.frame, now, track_id)
         return events
 
-    def _handed_over(self, now: float, x: float, y: float, sigma: float) -> tuple[bool, int | None, bool]:
+    def _handed_over(
+        self, now: float, x: float, y: float, sigma: float
+    ) -> tuple[bool, int | None, bool, tuple[float, float] | None]:
         """What a new track born here continues of a track last seen near here, a closed one or
         one the tracker has lost but not yet given up: whether a vehicle that had moved was seen
         here, and the identity of a vehicle that was at rest here (the nearest), which the new
@@ -292,6 +300,7 @@ class StationaryEvents:
             if _leaves_a_place(t) and len(t.samples) and t.samples.last[1] < now
         ]
         moved, vehicle, exempt, nearest = False, None, False, math.inf
+        cruise, nearest_mover = None, math.inf
         for place in [*self.places, *lost]:
             distance = math.hypot(x - place.x, y - place.y)
             if distance > max(reach, 3 * place.sigma) + place.speed * (now - place.t):
@@ -300,7 +309,9 @@ class StationaryEvents:
             exempt |= place.exempt
             if place.vehicle is not None and distance < nearest:
                 vehicle, nearest = place.vehicle, distance
-        return moved, vehicle, exempt
+            if place.cruise is not None and distance < nearest_mover:
+                cruise, nearest_mover = place.cruise, distance
+        return moved, vehicle, exempt, cruise
 
     def _step(self, frame: FrameMeta, track_id: int, track: _Track) -> Event | None:
         c = self.config

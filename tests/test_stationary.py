@@ -318,3 +318,19 @@ def test_a_vehicle_first_seen_already_slowing_down_has_moved():
         _profile((2, 8, 0), (10, 0, 0)), first_frame=50, require_motion_before=True, min_duration_s=3.0
     )
     assert [e.ongoing for e in events] == [True, False]
+
+
+@pytest.mark.parametrize("rest_s, reported", [(3.2, False), (10.0, True)])
+def test_a_track_that_continues_a_fast_vehicle_at_rest_waits_for_its_braking(rest_s, reported):
+    """Track 1 cruises at 25 m/s and is lost; 0.5 s later track 2 is at rest 10 m on. If it is
+    that vehicle, it halted faster than tyres allow (25 / 9.81 = 2.5 s), so its rest counts only
+    once it outlasts the braking it skipped: a box that stands 3.2 s and is gone is not reported."""
+    from traffic3d.core.testing import feed_events
+
+    frames = _handed_on(_profile((4, 25, 25)), 0.5, 10.0, rest_s)
+    plugin = StationaryEvents(StationaryConfig(min_duration_s=3.0, track_gap_s=3.0))
+    early = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if e.ongoing]
+    assert bool(early) is reported
+    if reported:
+        born = 45  # frames 0-39 cruising, 5 unseen
+        assert early[0].frame > born + 33, "later than the 3 s of rest alone"
