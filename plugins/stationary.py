@@ -45,7 +45,8 @@ under way at speed v: a box that halts too abruptly is reported only if the halt
 (a vehicle stopped by a crash stays, and is reported a little later). A track that continues a
 vehicle that was under way (by the hand-over rule above) inherits that vehicle's last window
 under way, so the bound holds across the break too: a box that a braking vehicle's lost track
-seems to become must outlast the braking it skipped.
+seems to become must outlast the braking it skipped. Where several vehicles could have become
+the track, the strictest of their bounds holds (any of them may be it).
 
 Two records per stop, both `vehicle_stationary` naming the track:
 * when the rest is confirmed, the early report, with the `ongoing` attribute 1, from the
@@ -223,6 +224,12 @@ def _moved_from_birth(
     return math.hypot(float(recent[0]) - sx / n, float(recent[1]) - sy / n) > reach_m
 
 
+def _earliest_rest_s(cruise: tuple[float, float], max_decel_mps2: float) -> float:
+    """The earliest time a rest can begin after a window under way, (t, speed): tyres need
+    speed / max_decel_mps2 to bring the vehicle to rest."""
+    return cruise[0] + cruise[1] / max_decel_mps2
+
+
 def _leaves_a_place(track: _Track) -> bool:
     """Whether a track has something to pass on: motion, a rest, or its exemption."""
     return track.moved or track.onset_frame is not None or track.exempt
@@ -300,7 +307,7 @@ class StationaryEvents:
             if _leaves_a_place(t) and len(t.samples) and t.samples.last[1] < now
         ]
         moved, vehicle, exempt, nearest = False, None, False, math.inf
-        cruise, nearest_mover = None, math.inf
+        cruise, earliest, decel = None, -math.inf, self.config.max_decel_mps2
         for place in [*self.places, *lost]:
             distance = math.hypot(x - place.x, y - place.y)
             if distance > max(reach, 3 * place.sigma) + place.speed * (now - place.t):
@@ -309,8 +316,8 @@ class StationaryEvents:
             exempt |= place.exempt
             if place.vehicle is not None and distance < nearest:
                 vehicle, nearest = place.vehicle, distance
-            if place.cruise is not None and distance < nearest_mover:
-                cruise, nearest_mover = place.cruise, distance
+            if place.cruise is not None and (halt := _earliest_rest_s(place.cruise, decel)) > earliest:
+                cruise, earliest = place.cruise, halt  # any of them may be this vehicle: the strictest
         return moved, vehicle, exempt, cruise
 
     def _step(self, frame: FrameMeta, track_id: int, track: _Track) -> Event | None:
@@ -348,7 +355,7 @@ class StationaryEvents:
             return None
         if c.require_motion_before and not (track.moved or track.exempt):
             return None
-        if track.cruise is not None and window_t - track.cruise[0] < track.cruise[1] / c.max_decel_mps2:
+        if track.cruise is not None and window_t < _earliest_rest_s(track.cruise, c.max_decel_mps2):
             return None  # halted faster than tyres allow: wait until the halt outlasts that
         onset = int(samples[first, 0])
         track.onset_frame, track.confirmed_frame, track.last_rest_frame = onset, frame.frame, frame.frame

@@ -334,3 +334,29 @@ def test_a_track_that_continues_a_fast_vehicle_at_rest_waits_for_its_braking(res
     if reported:
         born = 45  # frames 0-39 cruising, 5 unseen
         assert early[0].frame > born + 33, "later than the 3 s of rest alone"
+
+
+@pytest.mark.parametrize("rest_s, reported", [(3.2, False), (10.0, True)])
+def test_where_two_vehicles_could_have_become_a_track_the_stricter_braking_holds(rest_s, reported):
+    """Track 3 passed the spot at 25 m/s and was lost there 2.6 s ago; track 1, also at 25 m/s,
+    was lost 10 m short of it 0.6 s ago. Track 2 then stands at the spot: were it track 3, its
+    rest could count at once; were it track 1, only once it outlasts 25 / 9.81 s of braking. It
+    may be either, so the stricter bound holds."""
+    from traffic3d.core.testing import feed_events
+
+    def state(f, track_id, x):
+        return GroundState(frame=f, track_id=track_id, valid=True, x_m=x, y_m=0.0, position_sigma_m=0.1)
+
+    frames = []
+    for f in range(60 + round(rest_s * FPS)):
+        seen = []
+        if f <= 34:
+            seen.append(state(f, 3, 100.0 - 2.5 * (34 - f)))
+        if f <= 54:
+            seen.append(state(f, 1, 90.0 - 2.5 * (54 - f)))
+        if f >= 60:
+            seen.append(state(f, 2, 100.0))
+        frames.append(seen)
+    plugin = StationaryEvents(StationaryConfig(min_duration_s=3.0, track_gap_s=3.0))
+    early = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if e.ongoing]
+    assert [e.track_ids for e in early] == ([[2]] if reported else [])
