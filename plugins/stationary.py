@@ -198,19 +198,21 @@ class _Place(NamedTuple):
     x: float
     y: float
     sigma: float
-    speed: float  # its last cruising speed (0 if never under way)
     cruise: tuple[float, float] | None  # (t, speed) of its last window under way
     moved: bool
     vehicle: int | None  # the vehicle's identity, if it was at rest
     exempt: bool
 
+    @property
+    def speed(self) -> float:
+        """Its last cruising speed (0 if never under way)."""
+        return self.cruise[1] if self.cruise else 0.0
+
 
 def _place(track: _Track) -> _Place:
     t, x, y, sigma = track.samples.last[1:5].tolist()
-    at_rest = track.onset_frame is not None
-    speed = track.cruise[1] if track.cruise else 0.0
-    vehicle = track.vehicle if at_rest else None
-    return _Place(t, x, y, sigma, speed, track.cruise, track.moved, vehicle, track.exempt)
+    vehicle = track.vehicle if track.onset_frame is not None else None
+    return _Place(t, x, y, sigma, track.cruise, track.moved, vehicle, track.exempt)
 
 
 def _moved_from_birth(
