@@ -6,6 +6,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from traffic3d.core.bench.detection import FIRST, gt_mask
 from traffic3d.core.bench.tracking import evaluate, synthetic_frames
@@ -241,3 +243,36 @@ def test_the_filter_bank_steps_are_filterpys_own():
     with pytest.raises(RuntimeError, match="twice"):
         bank.update([1], boxes[1:2])
         bank.update([1], boxes[1:2])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    rows=st.lists(
+        st.tuples(
+            st.integers(1, 50),
+            st.floats(-1, 600, allow_nan=False),
+            st.floats(-1, 500, allow_nan=False),
+            st.floats(0.5, 90),
+            st.floats(0.5, 90),
+            st.floats(-0.5, 1.5),
+        ),
+        max_size=40,
+    ),
+    empties=st.lists(st.integers(1, 50), max_size=3),
+    separator=st.sampled_from([",", ", ", " "]),
+    score_min=st.sampled_from([0.0, 0.25]),
+)
+def test_a_mot_file_reads_the_same_by_columns_as_line_by_line(
+    tmp_path_factory, rows, empties, separator, score_min
+):
+    """The NumPy reading of a well-formed file gives exactly the line-by-line reading's
+    detections; a file it cannot take (whitespace-separated) goes line by line."""
+    from traffic3d.plugins.replay import _columns, _detections, _lines
+
+    lines = [separator.join(map(str, (f, -1, x, y, w, h, s, 2, -1, -1))) for f, x, y, w, h, s in rows]
+    lines += [separator.join([str(f)] + ["-1"] * 9) for f in empties]
+    path = tmp_path_factory.mktemp("mot") / "det.txt"
+    path.write_text("\n".join(lines) + "\n")
+    by_lines = _detections(_lines(path, path.read_text())[0], "car", score_min)
+    assert read_mot(path, "car", score_min) == by_lines
+    assert (_columns(path.read_text()) is not None) is (separator != " " or not lines)
