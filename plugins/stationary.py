@@ -3,9 +3,9 @@ reported as soon as the rest is known and followed frame by frame while it lasts
 
 Per track, the road positions of the last `window_max_s` are kept. At each frame the speed is
 the least-squares slope of the positions over the last `min_duration_s`; its standard error is
-the larger of what the projector's `position_sigma_m` (its mean over the window) gives and what the scatter of the
-positions about the fitted line gives (the measured jitter of this track's boxes). The vehicle
-is judged only when the speed is known well enough to decide:
+the larger of what the projector's `position_sigma_m` (its mean over the window) gives and what
+the scatter of the positions about the fitted line gives (the measured jitter of this track's
+boxes). The vehicle is judged only when the speed is known well enough to decide:
 * at rest when the speed is below `speed_max_mps` by `confidence_sigmas` standard errors;
 * under way when it is above `speed_move_mps` by as many (the gap between the two thresholds
   keeps noise from toggling the state).
@@ -22,21 +22,24 @@ With `require_motion_before` (the default), only a vehicle seen to move can come
 that never moved is as likely a sign, a signal head or a shadow detected as a vehicle as a
 parked one. A track has moved once it is under way (as above) or once its mean position over
 the last second is farther from its mean over its first second than `handover_m` or three
-position errors (a vehicle first seen already slowing down; means, because a single box's jitter
-is tested at every frame and would in time pass any threshold). A vehicle keeps what was seen of it across its tracks: a new track born within
-`handover_m` (or three position errors, plus what it can have covered since at its last cruising
-speed) of where a track that had moved was last seen, within `handover_s`, continues it (a
-vehicle the tracker lost while it braked, or a stopped one lost for a few frames without its
-detection), whether that track has ended or the tracker still keeps it unseen. A stopped vehicle
-keeps its identity too: a new track born where a track at rest was last seen, by the same rule,
-is that vehicle, and every record of its stops carries the attribute `vehicle_track_id`, the
-track under which it was first seen at rest (one alert per stopped vehicle, not one per track
-the tracker broke it into); such a track may be at rest without being seen to move again (the
-vehicle was accepted at rest once). A track born
-within `min_duration_s` (at least a second) of the stream's start is exempt: no rest that began
-so early could have been seen coming (a tracker confirms a box a few frames after the video
-starts, and the video's start is not the vehicle's); it passes no motion on, but a track born
-where it was last seen (by the rule above) is exempt too: the same vehicle, found again.
+position errors (a vehicle first seen already slowing down; means, because a single box's
+jitter, tested at every frame, would in time pass any threshold). A track born within
+`min_duration_s` (at least a second) of the stream's start is exempt: no rest that began so
+early could have been seen coming (a tracker confirms a box a few frames after the video starts,
+and the video's start is not the vehicle's).
+
+A vehicle keeps what was seen of it across its tracks. A new track born within `handover_m` (or
+three position errors, plus what the vehicle can have covered since at its last cruising speed)
+of where an earlier track was last seen, within `handover_s`, continues it, whether that track
+has ended or the tracker still keeps it unseen:
+* motion: a vehicle the tracker lost while it braked has moved;
+* rest: a new track born where a track at rest was last seen is that stopped vehicle (lost for a
+  few frames without its detection). Every record of its stops carries the attribute
+  `vehicle_track_id`, the track under which it was first seen at rest (one alert per stopped
+  vehicle, not one per track the tracker broke it into), and it may be at rest again without
+  being seen to move (it was accepted at rest once);
+* exemption: a track born where an exempt track was last seen is exempt too (the same vehicle,
+  found again), though an exempt track passes no motion on.
 
 A box that jumps from a moving vehicle onto something at rest (an occluder, a sign, another
 vehicle) seems to stop faster than tyres allow. So a rest is confirmed only once its first frame
