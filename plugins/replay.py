@@ -112,6 +112,7 @@ def _no_detection(rows: np.ndarray) -> np.ndarray:
 
 
 def _kept(rows: np.ndarray, score_min: float) -> np.ndarray:
+    """Which rows score at least `score_min`, their scores clipped to 0..1."""
     return np.clip(rows[:, 5], 0.0, 1.0) >= score_min
 
 
@@ -119,15 +120,11 @@ def _detections(rows: np.ndarray, class_name: str, score_min: float) -> list[Det
     """Valid (frame from 1, x, y, w, h, score) rows as Detections (frames from 0, scores clipped
     to 0..1), those scoring under `score_min` left out; one validator call for them all."""
     rows = rows[_kept(rows, score_min)]
+    scores = np.clip(rows[:, 5], 0.0, 1.0).tolist()
     return _DETECTIONS.validate_python(
         [
-            {
-                "frame": int(f) - 1,
-                "box_px": (x, y, x + w, y + h),
-                "score": min(max(score, 0.0), 1.0),
-                "class_name": class_name,
-            }
-            for f, x, y, w, h, score in rows.tolist()
+            {"frame": int(f) - 1, "box_px": (x, y, x + w, y + h), "score": score, "class_name": class_name}
+            for (f, x, y, w, h, _), score in zip(rows.tolist(), scores, strict=True)
         ]
     )
 

@@ -224,8 +224,7 @@ def _moved_from_birth(
     """Whether a track's mean position over the last second lies farther than `reach_m` from
     its mean over its first second (`born`: its start and the sums and count of its positions)."""
     _, sx, sy, n = born
-    rows = samples.rows
-    recent = rows[rows[:, 1] >= now - 1.0, 2:4].mean(axis=0)
+    recent = samples.since(now - 1.0)[:, 2:4].mean(axis=0)
     return math.hypot(float(recent[0]) - sx / n, float(recent[1]) - sy / n) > reach_m
 
 

@@ -42,14 +42,13 @@ def test_road_points_map_back_to_their_pixels(u, v):
 @given(st.floats(0, W), st.floats(120, H))
 def test_jacobian_matches_finite_differences(u, v):
     h = _homography()
-    jac, ok = h.jacobian(np.array([[u, v]]))
+    points, jac, ok = h.to_road_with_jacobian(np.array([[u, v]]))
     step = 1e-4
     du = (h.to_road(np.array([[u + step, v]]))[0] - h.to_road(np.array([[u - step, v]]))[0]) / (2 * step)
     dv = (h.to_road(np.array([[u, v + step]]))[0] - h.to_road(np.array([[u, v - step]]))[0]) / (2 * step)
     assert ok[0]
     assert np.allclose(jac[0], np.column_stack([du[0], dv[0]]), rtol=1e-5, atol=1e-9)
-    points, both, mask = h.to_road_with_jacobian(np.array([[u, v]]))
-    assert np.array_equal(points, h.to_road(np.array([[u, v]]))[0]) and np.array_equal(both, jac) and mask[0]
+    assert np.array_equal(points, h.to_road(np.array([[u, v]]))[0])
 
 
 def test_points_beyond_the_horizon_are_flagged_not_nan():

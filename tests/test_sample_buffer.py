@@ -27,3 +27,11 @@ def test_the_buffer_holds_exactly_the_rows_a_list_would(steps):
 def test_an_empty_buffer_has_no_last_row():
     with pytest.raises(IndexError):
         _ = SampleBuffer(2, time_column=0).last
+
+
+@pytest.mark.parametrize("t, kept", [(-1.0, 4), (1.0, 3), (1.5, 2), (3.0, 1), (9.0, 0)])
+def test_the_rows_since_a_time_are_those_from_it_on(t, kept):
+    buffer = SampleBuffer(2, time_column=0)
+    for row in [(0.0, 0.0), (1.0, 1.0), (2.0, 2.0), (3.0, 3.0)]:
+        buffer.append(row)
+    assert buffer.since(t).tolist() == [[v, v] for v in (0.0, 1.0, 2.0, 3.0)][4 - kept :]

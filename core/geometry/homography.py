@@ -62,13 +62,9 @@ class Homography:
         mapped, ok, safe_w = self._mapped(pixels)
         return self._points(mapped, ok, safe_w), ok
 
-    def jacobian(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """d(road m) / d(image px) at each pixel (N x 2 x 2), and the same mask as `to_road`."""
-        mapped, ok, safe_w = self._mapped(pixels)
-        return self._jacobians(mapped, ok, safe_w), ok
-
     def to_road_with_jacobian(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """`to_road`'s points and `jacobian`'s matrices from one mapping of the pixels, and the mask."""
+        """`to_road`'s points, d(road m) / d(image px) at each pixel (N x 2 x 2), and the mask,
+        from one mapping of the pixels."""
         mapped, ok, safe_w = self._mapped(pixels)
         return self._points(mapped, ok, safe_w), self._jacobians(mapped, ok, safe_w), ok
 

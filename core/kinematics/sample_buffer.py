@@ -44,6 +44,11 @@ class SampleBuffer:
         """The live rows, oldest first: a view, valid until the next `append`."""
         return self._rows[self._start : self._end]
 
+    def since(self, t: float) -> np.ndarray:
+        """The live rows from time `t` on (a view, like `rows`)."""
+        rows = self.rows
+        return rows[int(np.searchsorted(rows[:, self._time_column], t, side="left")) :]
+
     @property
     def last(self) -> np.ndarray:
         """The newest row."""
