@@ -67,12 +67,13 @@ class HomographyConfig(BaseModel):
     )
 
 
-def in_regions(points_px: np.ndarray, regions: list[tuple[float, float, float, float]]) -> np.ndarray:
-    """Which image points lie inside any of the (x1, y1, x2, y2) regions."""
-    inside = np.zeros(len(points_px), dtype=bool)
-    for x1, y1, x2, y2 in regions:
-        u, v = points_px[:, 0], points_px[:, 1]
-        inside |= (u >= x1) & (u <= x2) & (v >= y1) & (v <= y2)
+def centred_in_regions(boxes_px: np.ndarray, regions: list[tuple[float, float, float, float]]) -> np.ndarray:
+    """Which boxes (x1, y1, x2, y2) have their centre inside any of the (x1, y1, x2, y2) regions."""
+    inside = np.zeros(len(boxes_px), dtype=bool)
+    if regions:
+        u, v = (boxes_px[:, 0] + boxes_px[:, 2]) / 2, (boxes_px[:, 1] + boxes_px[:, 3]) / 2
+        for x1, y1, x2, y2 in regions:
+            inside |= (u >= x1) & (u <= x2) & (v >= y1) & (v <= y2)
     return inside
 
 
@@ -106,12 +107,11 @@ class HomographyProjector:
         if not confirmed:
             return []
         boxes = np.array([t.box_px for t in confirmed])
-        bottoms = np.column_stack([(boxes[:, 0] + boxes[:, 2]) / 2, boxes[:, 3]])
-        centres = np.column_stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2])
+        bottoms = np.stack(((boxes[:, 0] + boxes[:, 2]) / 2, boxes[:, 3]), axis=1)
         points, jacobians, ok = self.homography.to_road_with_jacobian(bottoms)
         sigmas = c.pixel_sigma_px * spectral_norms(jacobians)
         ranges = np.hypot(*(points - self.origin_m).T)
-        ignored = in_regions(centres, self.regions)
+        ignored = centred_in_regions(boxes, self.regions)
         states = []
         for i, track in enumerate(confirmed):
             reason = self._invalid_reason(track, bool(ok[i]), bool(ignored[i]), ranges[i], sigmas[i])
@@ -146,7 +146,9 @@ class HomographyProjector:
         self, frame, track: Track, xy: np.ndarray, jacobian: np.ndarray, sigma_m: float
     ) -> GroundState:
         c = self.config
-        memory = self.memory.setdefault(track.track_id, PositionHistory())
+        memory = self.memory.get(track.track_id)
+        if memory is None:
+            memory = self.memory[track.track_id] = PositionHistory()
         memory.last_seen_s = frame.timestamp_s
         memory.add(frame.timestamp_s, xy, False, c.velocity_window_s)
         if c.velocity == "tracker" and track.velocity_pxps is not None:

@@ -324,29 +324,26 @@ class StationaryEvents:
                 cruise, earliest = place.cruise, halt  # any of them may be this vehicle: the strictest
         return moved, vehicle, exempt, cruise
 
+    def _at_rest(self, speed: float, sigma: float) -> bool:
+        return speed + self.config.confidence_sigmas * sigma <= self.config.speed_max_mps
+
+    def _under_way(self, speed: float, sigma: float) -> bool:
+        return speed - self.config.confidence_sigmas * sigma >= self.config.speed_move_mps
+
+    def _decided(self, speed: float, sigma: float) -> bool:
+        return self._at_rest(speed, sigma) or self._under_way(speed, sigma)
+
     def _step(self, frame: FrameMeta, track_id: int, track: _Track) -> Event | None:
         c = self.config
-        z = c.confidence_sigmas
-
-        def at_rest(speed, sigma):
-            return speed + z * sigma <= c.speed_max_mps
-
-        def under_way(speed, sigma):
-            return speed - z * sigma >= c.speed_move_mps
-
         samples = track.samples.rows
         measured = window_speed(
-            samples,
-            c.min_duration_s,
-            c.window_max_s,
-            lambda v, e: at_rest(v, e) or under_way(v, e),
-            c.window_coverage_min,
+            samples, c.min_duration_s, c.window_max_s, self._decided, c.window_coverage_min
         )
         if measured is None:
             return None  # undecided: the state stays
         speed, sigma, first = measured
         window_t = float(samples[first, 1])
-        if under_way(speed, sigma):
+        if self._under_way(speed, sigma):
             track.moved = True
             track.cruise = ((window_t + frame.timestamp_s) / 2, speed)
             return (

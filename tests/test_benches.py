@@ -1,11 +1,13 @@
 """The MEVA and geometry benchmarks on a two-clip slice of the shared MEVA set (the same-time
 G300 and G639 clips), the overhead benchmark on a few frames, and the real straight-road clips."""
 
+import argparse
 import csv
 import json
 
 import pytest
 
+from traffic3d.core.bench import add_template
 from traffic3d.core.bench.clips import bench_clips
 from traffic3d.core.bench.geometry import cross_camera, meva_cameras
 from traffic3d.core.bench.meva import bench_meva
@@ -141,3 +143,17 @@ def test_the_degraded_meva_bench_tracks_detector_like_boxes_with_deepsort(meva_s
     # the tracker found the vehicles: about as many vehicle-frames as the annotations hold
     clean, _ = meva_run
     assert 0.5 * clean["vehicle_frames"] < result["vehicle_frames"] <= 1.1 * clean["vehicle_frames"]
+
+
+@pytest.mark.parametrize(
+    "given, applied",
+    [
+        ("tracker.iou.max_age=20", "tracker.iou.max_age=20"),
+        ("run.tracker.iou.max_age=20", "tracker.iou.max_age=20"),  # as the template spells it
+        ("output.run_dir=x", "output.run_dir=x"),
+    ],
+)
+def test_a_template_setting_may_name_the_run_it_sits_in(given, applied):
+    parser = argparse.ArgumentParser()
+    add_template(parser, "roadtrack.yaml")
+    assert parser.parse_args(["--set", given]).overrides == [applied]

@@ -65,10 +65,23 @@ def add_dataset(parser: argparse.ArgumentParser, flag: str, folder: str) -> None
     )
 
 
+def _run_setting(text: str) -> str:
+    """A template override names a key under the template's `run`, with or without `run.`."""
+    return text.removeprefix("run.")
+
+
 def add_template(parser: argparse.ArgumentParser, name: str) -> None:
     """`--config` (a run template, default: configs/<name>) and `--set KEY=VALUE` overrides."""
     parser.add_argument("--config", type=Path, default=configs_default() / name, help="the run template")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        type=_run_setting,
+        metavar="KEY=VALUE",
+        help="a setting of the template's run, as tracker.iou.max_age=20 (or run.tracker.iou.max_age=20)",
+    )
 
 
 def write_result(out: Path, name: str, result: dict) -> dict:

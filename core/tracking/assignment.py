@@ -11,24 +11,20 @@ def assign(cost: np.ndarray, max_cost: float) -> tuple[list[tuple[int, int]], li
     rows, cols = cost.shape
     if rows == 0 or cols == 0:
         return [], list(range(rows)), list(range(cols))
-    feasible = cost <= max_cost
-    if not feasible.any():  # common for the cascade's older levels: nothing to solve
+    r, c = np.nonzero(cost <= max_cost)
+    if not len(r):  # common for the cascade's older levels: nothing to solve
         return [], list(range(rows)), list(range(cols))
-    if feasible.sum(axis=0).max() <= 1 and feasible.sum(axis=1).max() <= 1:
-        # no row or column has a choice (most frames of sparse traffic): the feasible pairs are
-        # the optimum, as the solver would find them, in the same row order
-        r, c = np.nonzero(feasible)
-    else:
-        gated = np.where(feasible, cost, INFEASIBLE)
+    pairs_r, pairs_c = r.tolist(), c.tolist()
+    if len(set(pairs_r)) < len(pairs_r) or len(set(pairs_c)) < len(pairs_c):
+        # some row or column has a choice: solve. Otherwise (most frames of sparse traffic) the
+        # feasible pairs are the optimum, as the solver would find them, in the same row order
+        gated = np.where(cost <= max_cost, cost, INFEASIBLE)
         r, c = linear_sum_assignment(gated)
         ok = gated[r, c] < INFEASIBLE
-        r, c = r[ok], c[ok]
-    free_r = np.ones(rows, bool)
-    free_r[r] = False
-    free_c = np.ones(cols, bool)
-    free_c[c] = False
+        pairs_r, pairs_c = r[ok].tolist(), c[ok].tolist()
+    taken_r, taken_c = set(pairs_r), set(pairs_c)
     return (
-        list(zip(r.tolist(), c.tolist(), strict=True)),
-        np.flatnonzero(free_r).tolist(),
-        np.flatnonzero(free_c).tolist(),
+        list(zip(pairs_r, pairs_c, strict=True)),
+        [i for i in range(rows) if i not in taken_r],
+        [j for j in range(cols) if j not in taken_c],
     )
