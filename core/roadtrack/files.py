@@ -5,6 +5,15 @@
     <data>/cameras.json               per camera: image_to_bev, bev_px_per_m, ignore_regions_xyxy
 
 Frames are converted to the project's 0-based frames here and nowhere else.
+
+The ground truth runs one frame behind the detections and the video. Its boxes were drawn from
+the detections: 104,170 of the 113,485 boxes in gt.txt (92 %) are exactly the box that det.txt
+gives one frame earlier (62,446, 55 %, at the same frame: most of these vehicles are at rest).
+det.txt itself counts from 1, as the README says: on the one video, YOLOX-nano's boxes of the
+moving vehicles match det.txt's at the next frame number (mean IoU 0.62 against 0.34 and 0.39
+at the same and the second). Both files are read as they are, frames as written, because that is
+how the benchmark scores every method, the published one included; scored one frame later, our
+DEV result has one false positive fewer and a latency 0.45 frames longer.
 """
 
 import math
