@@ -94,8 +94,13 @@ BAD_CONFIGS = [
     ),
     pytest.param(
         _with("detector.plugin", "no_such_plugin"),
-        "unknown plugin 'no_such_plugin' (known:",
-        id="an unknown plugin lists the known ones",
+        "unknown plugin 'no_such_plugin' (known detector plugins: bgsub, kpf_detections, maskrcnn, none, ray_pool, replay, yolox;",
+        id="an unknown plugin lists the known ones of its stage",
+    ),
+    pytest.param(
+        _with("tracker.plugin", "no_such_plugin"),
+        "(known tracker plugins: deepsort, iou, kpf_tracks;",
+        id="an unknown tracker lists the trackers, not every plugin",
     ),
     pytest.param(_with("source.kind", "tape"), "source", id="an unknown source kind is refused"),
     pytest.param(

@@ -171,8 +171,26 @@ def resolve(ref: str, base_dir: Path | None = None) -> PluginSpec:
     raise PluginError(f"unknown plugin '{ref}' (known: {known}; or give a path to a .py file)")
 
 
+def names_for_stage(stage: Stage) -> list[str]:
+    """The known plugins (built in or installed) that implement the stage's hook; those that
+    fail to import are left out (naming them is an error of its own)."""
+    out = []
+    for name in known_names():
+        try:
+            if resolve(name).implements(stage):
+                out.append(name)
+        except PluginError:
+            continue
+    return out
+
+
 def resolve_for_stage(ref: str, stage: Stage, base_dir: Path | None = None) -> PluginSpec:
     """Resolve a plugin and check that it implements the hook of the stage it is named for."""
+    if not _is_path(ref) and ref not in known_names():
+        known = ", ".join(names_for_stage(stage)) or "none"
+        raise PluginError(
+            f"unknown plugin '{ref}' (known {stage.name} plugins: {known}; or give a path to a .py file)"
+        )
     spec = resolve(ref, base_dir)
     if not spec.implements(stage):
         raise PluginError(
