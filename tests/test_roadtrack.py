@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from traffic3d.core.bench.roadtrack import bench_roadtrack
+from traffic3d.core.bench.roadtrack import bench_roadtrack, stopped_reports
 from traffic3d.core.errors import FormatError
 from traffic3d.core.roadtrack.files import camera_of, read_cameras, read_ground_truth
 from traffic3d.core.roadtrack.scoring import (
@@ -125,3 +125,10 @@ def test_the_bench_scores_real_sequences(shared, tmp_path):
     assert result["tp"] == 2 and result["fp"] == 0, "both stopped vehicles found, nothing in normal traffic"
     assert result["latency_frames"] < 40
     assert set(result["per_camera"]) == {"K204", "K295"}
+    for name in ("04-14_09_K295_179", "04-12_15_K295_1087"):
+        run = tmp_path / "out" / "runs" / name
+        reported, tracks = stopped_reports(run)
+        assert reported and len(tracks) > len(reported)
+        assert stopped_reports(run, all_tracks=False) == (reported, {}), (
+            "the stopped boxes alone, as reported"
+        )

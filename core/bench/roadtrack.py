@@ -22,6 +22,9 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import pyarrow as pa
+import pyarrow.compute as pc
+
 from traffic3d.core.actev.names import STATIONARY
 from traffic3d.core.bench import add_dataset, add_template
 from traffic3d.core.errors import ConfigError, FormatError
@@ -74,10 +77,22 @@ def sequence_config(
     return apply_overrides(config, overrides)
 
 
-def stopped_reports(run_dir: Path) -> tuple[dict[int, dict[int, tuple]], dict[int, dict[int, tuple]]]:
+def stopped_reports(
+    run_dir: Path, all_tracks: bool = True
+) -> tuple[dict[int, dict[int, tuple]], dict[int, dict[int, tuple]]]:
     """(the boxes the run reported as stopped, every confirmed track's boxes), identity -> frame -> box.
-    The tracks log is read as columns: it holds every box of every track."""
+    The tracks log is read as columns: it holds every box of every track. Without `all_tracks`
+    (a sequence with no ground truth to measure the tracks against), only the stopped ones'
+    boxes are gathered, and the second mapping is empty."""
+    events = [
+        e
+        for e in read_records(run_dir / "events.arrow", Event)
+        if e.event_type == STATIONARY and not e.ongoing
+    ]
     table = read_table(run_dir / "tracks.arrow", Track)
+    if not all_tracks:
+        named = pa.array(sorted({e.track_ids[0] for e in events}), pa.int64())
+        table = table.filter(pc.is_in(table.column("track_id"), value_set=named))
     frames = table.column("frame").to_numpy()
     ids = table.column("track_id").to_numpy()
     boxes = table.column("box_px").combine_chunks().flatten().to_numpy().reshape(-1, 4)
@@ -88,12 +103,10 @@ def stopped_reports(run_dir: Path) -> tuple[dict[int, dict[int, tuple]], dict[in
         ids.tolist(), frames.tolist(), map(tuple, boxes.tolist()), confirmed.tolist(), strict=True
     ):
         everything[track_id][frame] = box
-        if kept:
+        if kept and all_tracks:
             tracks[track_id][frame] = box
     reported: dict[int, dict[int, tuple]] = defaultdict(dict)
-    for event in read_records(run_dir / "events.arrow", Event):
-        if event.event_type != STATIONARY or event.ongoing:
-            continue
+    for event in events:
         track_id = event.track_ids[0]
         vehicle = int(event.attributes.get(VEHICLE, track_id))  # one identity per stopped vehicle
         first = int(event.attributes["confirmed_frame"])
@@ -110,8 +123,8 @@ def _run_sequence(job: tuple[dict, str | None]) -> dict:
     start = time.perf_counter()
     manifest = run(loaded, run_dir, force=True)
     seconds = time.perf_counter() - start
-    reported, tracks = stopped_reports(run_dir)
     truth = read_ground_truth(Path(truth_file)) if truth_file else {}
+    reported, tracks = stopped_reports(run_dir, all_tracks=bool(truth))
     score = score_sequence(truth, reported)
     return {
         "score": score.__dict__,
