@@ -6,6 +6,7 @@ import textwrap
 import pytest
 
 from traffic3d.core.errors import PluginError
+from traffic3d.core.runtime import loader
 from traffic3d.core.runtime.loader import builtin_names, resolve, resolve_for_stage
 from traffic3d.core.runtime.stages import DETECTOR, TRACKER
 
@@ -71,3 +72,19 @@ def test_builtin_names_are_the_files_of_the_plugins_folder():
 
     files = sorted(p.stem for p in Path(package.__file__).parent.glob("*.py") if not p.stem.startswith("_"))
     assert builtin_names() == files
+
+
+def test_a_builtin_plugin_resolves_without_reading_the_entry_points(monkeypatch):
+    """Every run resolves its plugins: the scan of the installed distributions' entry points
+    (tens of milliseconds) is for names that are not built in."""
+
+    def no_scan():
+        raise AssertionError("entry points read for a built-in plugin")
+
+    monkeypatch.setattr(loader, "_entry_points", no_scan)
+    assert resolve_for_stage("iou", TRACKER).cls.__name__ == "IouTracker"
+
+
+def test_an_unknown_plugin_lists_the_plugins_of_its_stage():
+    with pytest.raises(PluginError, match=r"known tracker plugins: deepsort, iou, kpf_tracks;"):
+        resolve_for_stage("no_such_tracker", TRACKER)

@@ -43,6 +43,7 @@ class KinematicsParams:
     speed_sigma_max_mps: float  # 0: any; else a speed known worse than this is no speed
     # sigma at which the velocity half-window grows from each size to the next (see below)
     _steps_m: tuple[float, ...] = field(default=(), init=False, compare=False, repr=False)
+    _min_half: int = field(default=1, init=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         # the half-window round(T(sigma) fps / 2), T = (12 sigma^2 dt / speed_sigma^2)^(1/3)
@@ -54,13 +55,14 @@ class KinematicsParams:
             for h in range(self._half_of_span(self.velocity_min_span_s), self.max_velocity_half)
         ]
         object.__setattr__(self, "_steps_m", tuple(steps))
+        object.__setattr__(self, "_min_half", self._half_of_span(self.velocity_min_span_s))
 
     def _half_of_span(self, span_s: float) -> int:
         return max(1, round(span_s * self.fps / 2))
 
     def velocity_half_samples(self, sigma_m: float) -> int:
         """Half-window in samples for a position error sigma_m (metres)."""
-        return self._half_of_span(self.velocity_min_span_s) + bisect_left(self._steps_m, sigma_m)
+        return self._min_half + bisect_left(self._steps_m, sigma_m)
 
     @property
     def max_velocity_half(self) -> int:

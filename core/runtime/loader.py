@@ -136,6 +136,10 @@ def _class_of(obj: object, where: str, attribute: str = MODULE_ATTRIBUTE) -> typ
     return cls
 
 
+class UnknownPluginError(PluginError):
+    """A plugin named by a short name that no built-in plugin or entry point has."""
+
+
 def resolve(ref: str, base_dir: Path | None = None) -> PluginSpec:
     """Find the plugin a config names, or fail with a one-line error."""
     if _is_path(ref):
@@ -168,7 +172,7 @@ def resolve(ref: str, base_dir: Path | None = None) -> PluginSpec:
         dist = ep.dist.name if ep.dist else "?"
         return PluginSpec(ref, _class_of(obj, f"entry point plugin '{ref}'"), f"entry point of {dist}")
     known = ", ".join(known_names()) or "none"
-    raise PluginError(f"unknown plugin '{ref}' (known: {known}; or give a path to a .py file)")
+    raise UnknownPluginError(f"unknown plugin '{ref}' (known: {known}; or give a path to a .py file)")
 
 
 def names_for_stage(stage: Stage) -> list[str]:
@@ -186,12 +190,13 @@ def names_for_stage(stage: Stage) -> list[str]:
 
 def resolve_for_stage(ref: str, stage: Stage, base_dir: Path | None = None) -> PluginSpec:
     """Resolve a plugin and check that it implements the hook of the stage it is named for."""
-    if not _is_path(ref) and ref not in known_names():
+    try:
+        spec = resolve(ref, base_dir)
+    except UnknownPluginError:
         known = ", ".join(names_for_stage(stage)) or "none"
-        raise PluginError(
+        raise UnknownPluginError(
             f"unknown plugin '{ref}' (known {stage.name} plugins: {known}; or give a path to a .py file)"
-        )
-    spec = resolve(ref, base_dir)
+        ) from None
     if not spec.implements(stage):
         raise PluginError(
             f"plugin '{ref}' is named for the {stage.name} stage but implements no {stage.hook} hook"
