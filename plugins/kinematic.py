@@ -344,9 +344,7 @@ class KinematicEvents:
                 # a track there from the stream's first moments began before the stream did
                 track.linear.begins_with_stream = now - self.stream_first_s <= self.config.track_gap_s
             track.last_seen_s = now
-            candidates = track.add(
-                state.frame, now, state.x_m, state.y_m, state.position_sigma_m
-            )  # valid: positioned
+            candidates = track.add(state.frame, now, *state.position_m, state.position_sigma_m)
             if candidates:
                 found += [(state.track_id, c) for c in candidates]
         # look for ended tracks a few times a second, not at every frame
