@@ -50,12 +50,12 @@ class KinematicsParams:
         # clamped to [min, max] span, is a step function of sigma: h(sigma) = h_min + the number of
         # steps at or below sigma, where the step to h + 1 is at T = (2h + 1) / fps
         dt = 1.0 / self.fps
+        object.__setattr__(self, "_min_half", self._half_of_span(self.velocity_min_span_s))
         steps = [
             math.sqrt(((2 * h + 1) * dt) ** 3 * self.speed_sigma_mps**2 / (12.0 * dt))
-            for h in range(self._half_of_span(self.velocity_min_span_s), self.max_velocity_half)
+            for h in range(self._min_half, self.max_velocity_half)
         ]
         object.__setattr__(self, "_steps_m", tuple(steps))
-        object.__setattr__(self, "_min_half", self._half_of_span(self.velocity_min_span_s))
 
     def _half_of_span(self, span_s: float) -> int:
         return max(1, round(span_s * self.fps / 2))

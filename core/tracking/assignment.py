@@ -11,14 +11,15 @@ def assign(cost: np.ndarray, max_cost: float) -> tuple[list[tuple[int, int]], li
     rows, cols = cost.shape
     if rows == 0 or cols == 0:
         return [], list(range(rows)), list(range(cols))
-    r, c = np.nonzero(cost <= max_cost)
+    feasible = cost <= max_cost
+    r, c = np.nonzero(feasible)
     if not len(r):  # common for the cascade's older levels: nothing to solve
         return [], list(range(rows)), list(range(cols))
     pairs_r, pairs_c = r.tolist(), c.tolist()
     if len(set(pairs_r)) < len(pairs_r) or len(set(pairs_c)) < len(pairs_c):
         # some row or column has a choice: solve. Otherwise (most frames of sparse traffic) the
         # feasible pairs are the optimum, as the solver would find them, in the same row order
-        gated = np.where(cost <= max_cost, cost, INFEASIBLE)
+        gated = np.where(feasible, cost, INFEASIBLE)
         r, c = linear_sum_assignment(gated)
         ok = gated[r, c] < INFEASIBLE
         pairs_r, pairs_c = r[ok].tolist(), c[ok].tolist()
