@@ -25,14 +25,7 @@ def _buffers(plugin: KinematicEvents) -> int:
         held += len(runs.history) + sum(len(r.before) + len(r.after) for r in runs.pending)
         if runs.run is not None:
             held += len(runs.run.before)
-    return (
-        len(kinematics._frames)
-        + len(kinematics._positions.t)
-        + len(kinematics._polar.t)
-        + held
-        + len(track.linear.held)
-        + len(track.linear.held_starts)
-    )
+    return kinematics.held_samples + held + len(track.linear.held) + len(track.linear.held_starts)
 
 
 def test_a_long_stop_and_go_track_streams_with_bounded_memory():

@@ -10,31 +10,26 @@ speed and heading; the arithmetic is written out for them, as this is the event 
 
 
 class RunningFit:
-    """A series of samples (t, (a, b), (wa, wb)) with prefix sums for window fits."""
+    """A series of samples (t, a, b, wa, wb) with prefix sums for window fits."""
 
-    __slots__ = ("_origin", "_sums", "end", "first", "t", "values", "weights")
+    __slots__ = ("_origin", "_sums", "end", "first", "samples")
 
     def __init__(self):
-        self.first = 0  # absolute index of t[0]
+        self.first = 0  # absolute index of samples[0]
         self.end = 0  # absolute index one past the last sample
         self._origin: float | None = None
-        self.t: list[float] = []
-        self.values: list[tuple[float, float]] = []
-        self.weights: list[tuple[float, float]] = []
+        self.samples: list[tuple[float, float, float, float, float]] = []  # (t, a, b, wa, wb)
         self._sums: list[tuple[float, ...]] = [(0.0,) * 10]
 
     def __len__(self) -> int:
         return self.end
 
-    def append(
-        self, t: float, values: tuple[float, float], weights: tuple[float, float] = (1.0, 1.0)
-    ) -> None:
+    def append(self, t: float, a: float, b: float, wa: float = 1.0, wb: float = 1.0) -> None:
+        """Add the sample (t, (a, b)) with weights (wa, wb)."""
         if self._origin is None:
             self._origin = t
         n0, t0, tt0, y0, ty0, n1, t1, tt1, y1, ty1 = self._sums[-1]
         r = t - self._origin
-        wa, wb = weights
-        a, b = values
         ra, rb = wa * r, wb * r
         self._sums.append(
             (
@@ -51,12 +46,14 @@ class RunningFit:
             )
         )
         self.end += 1
-        self.t.append(t)
-        self.values.append(values)
-        self.weights.append(weights)
+        self.samples.append((t, a, b, wa, wb))
+
+    def sample(self, index: int) -> tuple[float, float, float, float, float]:
+        """Sample `index` (absolute) as it was added: (t, a, b, wa, wb)."""
+        return self.samples[index - self.first]
 
     def time(self, index: int) -> float:
-        return self.t[index - self.first]
+        return self.samples[index - self.first][0]
 
     def slopes(self, lo: int, hi: int) -> tuple[float | None, float | None]:
         """Slope of each channel's least-squares line over samples lo..hi (inclusive); None for
@@ -76,12 +73,12 @@ class RunningFit:
     def trim(self, keep_from: int) -> None:
         """Forget samples before absolute index `keep_from` (in large steps, amortised)."""
         drop = keep_from - self.first
-        if drop < 64 or drop * 2 < len(self.t):
+        if drop < 64 or drop * 2 < len(self.samples):
             return
-        kept = list(zip(self.t[drop:], self.values[drop:], self.weights[drop:], strict=True))
+        kept = self.samples[drop:]
         self.first = self.end = keep_from
         self._origin = None
-        self.t, self.values, self.weights = [], [], []
+        self.samples = []
         self._sums = [(0.0,) * 10]
         for sample in kept:
             self.append(*sample)

@@ -92,13 +92,10 @@ class TrackKinematics:
         self.p = params
         self._positions = RunningFit()
         self._polar = RunningFit()  # speed (weight 0 without a velocity), heading (weight 0 when undefined)
-        self._base = 0  # absolute index of the first entry of the lists below
-        self._frames: list[int] = []
-        self._half: list[int] = []
-        self._sigma: list[float] = []
-        self._speed: list[float | None] = []
-        self._heading: list[float | None] = []
+        self._base = 0  # absolute index of _inputs[0]
+        self._inputs: list[tuple[int, int, float]] = []  # (frame, velocity half-window, sigma_m)
         self._last_heading: float | None = None
+        self._heading_from: int | None = None  # index of the first sample with a heading
         self._next_velocity = 0
         self._next_slope = 0
         self._accel_half = params.accel_half
@@ -106,12 +103,15 @@ class TrackKinematics:
 
     def add(self, frame: int, t: float, x: float, y: float, sigma_m: float | None = None) -> list[Sample]:
         """Add a ground position; return the samples whose kinematics became final."""
-        self._positions.append(t, (x, y))
-        self._frames.append(frame)
+        self._positions.append(t, x, y)
         sigma_m = sigma_m or self.p.default_sigma_m
-        self._half.append(self.p.velocity_half_samples(sigma_m))
-        self._sigma.append(sigma_m)
+        self._inputs.append((frame, self.p.velocity_half_samples(sigma_m), sigma_m))
         return self._advance(final=False)
+
+    @property
+    def held_samples(self) -> int:
+        """How many samples its buffers hold (bounded by the windows and the trim step)."""
+        return len(self._inputs) + len(self._positions.samples) + len(self._polar.samples)
 
     def finish(self) -> list[Sample]:
         """The track ended: release every remaining sample, with truncated windows."""
@@ -122,11 +122,11 @@ class TrackKinematics:
         positions, polar, base = self._positions, self._polar, self._base
         full = self.p.full_windows
         sigma_max = self.p.speed_sigma_max_mps
-        halves = self._half
+        inputs = self._inputs
         n, first = positions.end, positions.first
         j = self._next_velocity
         while j < n:
-            half = halves[j - base]
+            half = inputs[j - base][1]
             lo, hi = j - half, j + half
             if hi >= n and not final:
                 break
@@ -145,8 +145,8 @@ class TrackKinematics:
         out = []
         w = self._accel_half
         m = self._next_slope
-        first = polar.first
-        frames, speeds, headings = self._frames, self._speed, self._heading
+        first, polar_samples = polar.first, polar.samples
+        heading_from = ready if self._heading_from is None else self._heading_from
         while m < ready:
             if m + w >= ready and not final:
                 break
@@ -160,8 +160,17 @@ class TrackKinematics:
                     turn_rate = None
                 elif turn_rate is None:
                     turn_rate = 0.0
-            i = m - base
-            out.append(Sample(frames[i], polar.time(m), speeds[i], headings[i], accel, turn_rate))
+            t, speed, heading, speed_weight, _ = polar_samples[m - first]
+            out.append(
+                Sample(
+                    inputs[m - base][0],
+                    t,
+                    speed if speed_weight else None,
+                    heading if m >= heading_from else None,
+                    accel,
+                    turn_rate,
+                )
+            )
             m += 1
         self._next_slope = m
         if m - base > 256 + w + self._max_velocity_half:
@@ -172,7 +181,7 @@ class TrackKinematics:
         """The speed's standard error from `points` positions of error sigma, one frame apart:
         sigma sqrt(12 / (N (N^2 - 1))) / dt (a track's first and last moments, where the window
         is cut short)."""
-        return self._sigma[i] * math.sqrt(12.0 / (points * (points * points - 1))) * self.p.fps
+        return self._inputs[i][2] * math.sqrt(12.0 / (points * (points * points - 1))) * self.p.fps
 
     def _push_polar(self, t: float, velocity) -> None:
         speed = None
@@ -184,13 +193,13 @@ class TrackKinematics:
                 measured = math.atan2(vy, vx)
                 if self._last_heading is None:
                     self._last_heading = measured
+                    self._heading_from = self._polar.end
                 else:
                     self._last_heading += math.remainder(measured - self._last_heading, math.tau)
                 heading_weight = 1.0
-        self._speed.append(speed)
-        self._heading.append(self._last_heading)
+        # a speed of weight 0 is no speed, a heading before _heading_from none
         self._polar.append(
-            t, (speed or 0.0, self._last_heading or 0.0), (0.0 if speed is None else 1.0, heading_weight)
+            t, speed or 0.0, self._last_heading or 0.0, 0.0 if speed is None else 1.0, heading_weight
         )
 
     def _trim(self) -> None:
@@ -200,11 +209,5 @@ class TrackKinematics:
         self._positions.trim(keep)
         self._polar.trim(keep)
         drop = keep - self._base
-        del (
-            self._frames[:drop],
-            self._half[:drop],
-            self._sigma[:drop],
-            self._speed[:drop],
-            self._heading[:drop],
-        )
+        del self._inputs[:drop]
         self._base = keep

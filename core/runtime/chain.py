@@ -43,7 +43,11 @@ class Chain:
                 self.plugins[chosen.stage].append(instance)
         self.pm.check_pending()
         self._calls = [getattr(self.pm.hook, s.hook) for s in self.stages]
-        self._firstresult = [not s.many for s in self.stages]
+        # what `step` needs of each stage, read once: its hook, keyword, and how its result is read
+        self._steps = [
+            (call, s, s.argument, s.many, s.record is Event)
+            for call, s in zip(self._calls, self.stages, strict=True)
+        ]
         self.clock = FrameClock(0.0)
 
     def start(self, stream: StreamInfo) -> None:
@@ -64,17 +68,16 @@ class Chain:
         outputs: list[list[Record]] = []
         value = upstream
         self.clock.see(frame.frame, frame.timestamp_s)
-        for i in range(first, len(self.stages)):
-            stage = self.stages[i]
-            result = self._calls[i](**{"frame": frame, stage.argument: value})
-            if not self._firstresult[i]:
+        for call, stage, argument, many, stamped in self._steps[first:]:
+            result = call(**{"frame": frame, argument: value})
+            if many:
                 result = [record for part in result for record in part]
             elif not isinstance(result, list):
                 raise TypeError(
                     f"{stage.name} plugin returned {type(result).__name__} for frame {frame.frame}, "
                     f"expected a list of {stage.record.__name__}"
                 )
-            if stage.record is Event:
+            if stamped and result:
                 result = self._stamped(result)
             outputs.append(result)
             value = result

@@ -19,10 +19,15 @@ class FrameClock:
         return self.times[k] + (frame - self.frames[k]) * self.period_s
 
     def see(self, frame: int, timestamp_s: float) -> None:
-        """Record a frame's timestamp (frames in increasing order)."""
-        predicted = self._predicted(frame)
+        """Record a frame's timestamp (frames in increasing order: a frame at or after the last
+        anchor is predicted from it, without a search; this runs at every frame)."""
+        frames = self.frames
+        if frames and frame >= frames[-1]:
+            predicted: float | None = self.times[-1] + (frame - frames[-1]) * self.period_s
+        else:
+            predicted = self._predicted(frame)
         if predicted is None or abs(timestamp_s - predicted) > 0.25 * self.period_s:
-            self.frames.append(frame)
+            frames.append(frame)
             self.times.append(timestamp_s)
 
     def time_s(self, frame: int) -> float:
