@@ -66,19 +66,23 @@ def test_a_trim_forgets_the_old_samples_and_keeps_their_indices():
     assert math.isclose(a, 20.0) and math.isclose(b, -10.0)
 
 
-def test_a_straight_drive_reads_its_speed_and_heading_at_every_sample():
-    params = KinematicsParams(
+def _params(max_span_s: float) -> KinematicsParams:
+    """10 fps, velocity windows of 0.4 s up to `max_span_s`, accel windows of +-0.5 s."""
+    return KinematicsParams(
         fps=10.0,
         accel_window_s=0.5,
         velocity_min_span_s=0.4,
-        velocity_max_span_s=2.0,
+        velocity_max_span_s=max_span_s,
         speed_sigma_mps=0.25,
         heading_min_speed_mps=1.0,
         full_windows=False,
         default_sigma_m=0.1,
         speed_sigma_max_mps=0.0,
     )
-    kinematics, out = TrackKinematics(params), []
+
+
+def test_a_straight_drive_reads_its_speed_and_heading_at_every_sample():
+    kinematics, out = TrackKinematics(_params(max_span_s=2.0)), []
     speed, heading = 12.0, math.radians(30)
     for frame in range(400):  # long enough to be trimmed
         t = frame / 10.0
@@ -94,18 +98,7 @@ def test_a_straight_drive_reads_its_speed_and_heading_at_every_sample():
 
 
 def test_a_vehicle_at_rest_has_a_speed_and_no_heading():
-    params = KinematicsParams(
-        fps=10.0,
-        accel_window_s=0.5,
-        velocity_min_span_s=0.4,
-        velocity_max_span_s=0.4,
-        speed_sigma_mps=0.25,
-        heading_min_speed_mps=1.0,
-        full_windows=False,
-        default_sigma_m=0.1,
-        speed_sigma_max_mps=0.0,
-    )
-    kinematics, out = TrackKinematics(params), []
+    kinematics, out = TrackKinematics(_params(max_span_s=0.4)), []
     for frame in range(50):
         out += kinematics.add(frame, frame / 10.0, 5.0, 5.0)
     out += kinematics.finish()
