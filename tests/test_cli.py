@@ -1,11 +1,15 @@
 """The command line: bad input of every kind is one line on stderr and exit code 2."""
 
+import importlib
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import yaml
+
+from traffic3d.core.commands import COMMANDS
 
 from .conftest import PLUGINS, chain_config, write_yaml
 
@@ -278,3 +282,20 @@ def test_a_path_given_with_set_is_taken_from_the_working_directory(tmp_path):
     assert code == 0, err
     assert (tmp_path / "work" / "out" / "here" / "manifest.json").is_file()
     assert not (tmp_path / "configs" / "out").exists()
+
+
+def test_every_command_module_is_listed_and_has_its_three_parts():
+    folder = Path(importlib.import_module("traffic3d.core.commands").__file__).parent
+    modules = sorted(p.stem for p in folder.glob("*.py") if p.stem != "__init__")
+    assert sorted(COMMANDS) == modules
+    for name in COMMANDS:
+        module = importlib.import_module(f"traffic3d.core.commands.{name}")
+        assert isinstance(module.HELP, str) and module.HELP
+        assert callable(module.add_arguments) and callable(module.main)
+
+
+def test_the_help_lists_every_command_in_order():
+    code, out, _ = cli("--help")
+    assert code == 0
+    listed = out.split("{", 1)[1].split("}", 1)[0].split(",")
+    assert listed == list(COMMANDS)

@@ -1,0 +1,27 @@
+"""`traffic3d bench NAME [OPTIONS]`: a benchmark, with its own parser and entry point from its
+module (`core/bench/<name>.py`); `traffic3d bench NAME --help` lists its options."""
+
+import argparse
+import importlib
+from pathlib import Path
+
+from traffic3d.core.bench import BENCHES
+from traffic3d.core.runtime.config import paths_from
+
+HELP = "benchmarks that print their figures"
+DESCRIPTION = "Each benchmark has its own options: traffic3d bench NAME --help."
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("name", choices=sorted(BENCHES), metavar="NAME", help=", ".join(sorted(BENCHES)))
+    p.add_argument("options", nargs=argparse.REMAINDER, help="the benchmark's own options")
+
+
+def main(args: argparse.Namespace) -> int:
+    module = importlib.import_module(f"traffic3d.core.bench.{BENCHES[args.name]}")
+    parser = argparse.ArgumentParser(prog=f"traffic3d bench {args.name}", description=module.HELP)
+    module.add_arguments(parser)
+    options = parser.parse_args(args.options)
+    if getattr(options, "overrides", None):
+        options.overrides = paths_from(options.overrides, Path.cwd())
+    return module.main(options)

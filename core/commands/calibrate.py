@@ -1,0 +1,81 @@
+"""`traffic3d calibrate LINES.yaml -o CAMERA.yaml` (hand-labelled lines, four points) or
+`traffic3d calibrate --auto RUN_DIR|VIDEO -o CAMERA.yaml` (from the traffic); `--show` draws the
+metre grid, the horizon and each segment with its residual (`core/tools/calibrate.py`)."""
+
+import argparse
+import json
+from pathlib import Path
+
+from traffic3d.core.errors import ConfigError
+
+HELP = "a camera from hand-labelled lines, or from a run's traffic (--auto RUN_DIR)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("lines", type=Path, nargs="?", help="the labelled lines (YAML)")
+    p.add_argument(
+        "--auto",
+        type=Path,
+        metavar="RUN_DIR|VIDEO",
+        help="calibrate from a run's tracks (or a video's, tracked first)",
+    )
+    p.add_argument("--minutes", type=float, default=5.0, help="--auto: minutes of the run's traffic to use")
+    p.add_argument("--level", action="store_true", help="--auto: the camera has no roll (horizon level)")
+    p.add_argument(
+        "--known",
+        action="append",
+        default=[],
+        metavar="X1,Y1,X2,Y2=METRES",
+        help="--auto: two road points of the frame and their distance, for the scale (repeatable)",
+    )
+    p.add_argument(
+        "--lane-width-m",
+        type=float,
+        default=3.5,
+        help="--auto: the lane width that fixes the scale without --known or vehicle boxes",
+    )
+    p.add_argument(
+        "--fleet-width-m",
+        type=float,
+        default=1.8,
+        help="--auto: the local fleet's car width (1.8 m in Europe, 1.9 m in the US) that fixes "
+        "the scale from the vehicles' boxes without --known",
+    )
+    p.add_argument("-o", "--output", type=Path, required=True, help="the camera file to write (YAML)")
+    p.add_argument("--frame", type=Path, help="an image, or a video (with --frame-index), to draw over")
+    p.add_argument("--frame-index", type=int, default=0)
+    p.add_argument("--show", type=Path, help="write the grid and the segments over the frame to this PNG")
+    p.add_argument(
+        "--range",
+        dest="show_range_m",
+        type=float,
+        default=60.0,
+        help="metres of road the grid covers, from the nearest road in view",
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    from traffic3d.core.tools.calibrate import run_calibrate, run_calibrate_auto
+
+    if (args.lines is None) == (args.auto is None):
+        raise ConfigError("calibrate needs either a lines file or --auto RUN_DIR")
+    if args.auto is not None:
+        report = run_calibrate_auto(
+            args.auto,
+            args.output,
+            args.frame,
+            args.frame_index,
+            args.show,
+            args.minutes,
+            args.level,
+            args.known,
+            args.lane_width_m,
+            args.show_range_m,
+            fleet_width_m=args.fleet_width_m,
+        )
+    else:
+        report = run_calibrate(
+            args.lines, args.output, args.frame, args.frame_index, args.show, args.show_range_m
+        )
+    print(json.dumps(report, indent=1))
+    return 0

@@ -1,0 +1,32 @@
+"""`traffic3d inspect RUN_DIR [--json]`: what a run directory holds: status, frames, the frame
+every log is committed through, and each log's stage, records, size, config hash and schema."""
+
+import argparse
+import json
+from pathlib import Path
+
+from traffic3d.core.runtime.inspect import inspect_run
+
+HELP = "what a run directory holds"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run_dir", type=Path)
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+def main(args: argparse.Namespace) -> int:
+    info = inspect_run(args.run_dir)
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(
+        f"{info['run_dir']}: {info['status']}, {info['frames']} frames, committed through frame {info['committed_frame']}"
+    )
+    for log, entry in info["logs"].items():
+        print(
+            f"  {log}.arrow  stage {entry['stage']}  {entry['records']} records  {entry['bytes']} bytes  config {entry['config_hash']}"
+        )
+        for line in entry["schema"]:
+            print(f"      {line}")
+    return 0

@@ -1,0 +1,70 @@
+"""`traffic3d run CONFIG [-o RUN_DIR] [--set KEY=VALUE ...] [--force]`: a config through the whole
+chain; `--resume RUN_DIR` continues a killed run, `--inputs GLOB ...` makes one run per file."""
+
+import argparse
+from pathlib import Path
+
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.runtime.config import load_config
+from traffic3d.core.runtime.manifest import Manifest
+from traffic3d.core.runtime.runner import resume, run
+
+HELP = "run a config through the whole chain"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", nargs="?", type=Path, help="the run config (YAML)")
+    p.add_argument("-o", "--output", type=Path, help="the run directory (default: output.dir)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--force", action="store_true", help="replace a run already in the directory")
+    p.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a killed run")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress line")
+    p.add_argument("--inputs", nargs="+", metavar="GLOB", help="one run per matching file, in OUTPUT/<stem>")
+    p.add_argument(
+        "--engine", choices=["local", "ray"], default="local", help="--inputs: in turn, or as Ray tasks"
+    )
+    p.add_argument("--workers", type=int, help="--engine ray: the local Ray's CPUs (default: all)")
+
+
+def summary(manifest: Manifest, run_dir: Path) -> str:
+    """The one line a finished run prints: status, frames and speed, records per log, latency,
+    and any gaps, dropped or failed frames."""
+    counts = ", ".join(f"{k} {v}" for k, v in manifest.counts.items())
+    fps = manifest.frames / manifest.seconds if manifest.seconds else 0.0
+    text = f"{run_dir}: {manifest.status.value}, {manifest.frames} frames in {manifest.seconds:.2f} s ({fps:.0f} fps); {counts}"
+    r = manifest.runtime
+    if "latency_p50_s" in r:
+        text += f"; latency p50 {r['latency_p50_s']:.3f} s, p95 {r['latency_p95_s']:.3f} s, max {r['latency_max_s']:.3f} s"
+    if r.get("stream_gap_count"):
+        text += f"; {r['stream_gap_count']} gaps in the source (see the manifest)"
+    if r.get("dropped_frames") or r.get("failed_frames"):
+        text += f"; dropped {r.get('dropped_frames', 0)}, failed {r.get('failed_frames', 0)} frames"
+    return text
+
+
+def main(args: argparse.Namespace) -> int:
+    if args.resume is not None:
+        if args.config is not None or args.overrides:
+            raise ConfigError("--resume takes only the run directory (its config is in the manifest)")
+        manifest = resume(args.resume)
+        print(summary(manifest, args.resume))
+        return 0
+    if args.config is None:
+        raise ConfigError("run needs a CONFIG (or --resume RUN_DIR)")
+    if args.inputs:
+        from traffic3d.core.fleet.batch import run_inputs
+
+        if args.output is None:
+            raise ConfigError("run --inputs needs -o OUTPUT (one run directory per input inside it)")
+        for result in run_inputs(
+            args.config, args.inputs, args.output, args.overrides, args.engine, args.workers
+        ):
+            print(f"{result['run_dir']}: {result['status']}, {result['frames']} frames")
+        return 0
+    loaded = load_config(args.config, args.overrides)
+    run_dir = args.output or loaded.config.output.dir
+    if run_dir is None:
+        raise ConfigError(f"{args.config}: no output.dir in the config; give -o RUN_DIR")
+    manifest = run(loaded, run_dir, force=args.force, quiet=args.quiet)
+    print(summary(manifest, run_dir))
+    return 0

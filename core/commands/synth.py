@@ -1,0 +1,25 @@
+"""`traffic3d synth OUT [--scenario NAME] [--size WxH]`: a synthetic scene rendered as a video,
+with its camera and its exact truth (`core/synth/`)."""
+
+import argparse
+from pathlib import Path
+
+HELP = "render a synthetic scene with its camera and exact truth"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("output", type=Path)
+    p.add_argument(
+        "--scenario",
+        default="intersection",
+        help="straight, left_turn, right_turn, u_turn, stop, start, rear_end, t_bone, near_miss, intersection",
+    )
+    p.add_argument("--size", default="1280x720", help="WIDTHxHEIGHT")
+
+
+def main(args: argparse.Namespace) -> int:
+    from traffic3d.core.synth.world import parse_size, synthesize
+
+    result = synthesize(args.scenario, args.output, parse_size(args.size))
+    print(f"{result.out_dir}: {args.scenario}, {result.frames} frames, {result.events} true events")
+    return 0
