@@ -104,8 +104,10 @@ class TrackKinematics:
     def add(self, frame: int, t: float, x: float, y: float, sigma_m: float | None = None) -> list[Sample]:
         """Add a ground position; return the samples whose kinematics became final."""
         self._positions.append(t, x, y)
-        sigma_m = sigma_m or self.p.default_sigma_m
-        self._inputs.append((frame, self.p.velocity_half_samples(sigma_m), sigma_m))
+        p = self.p
+        sigma_m = sigma_m or p.default_sigma_m
+        # p.velocity_half_samples(sigma_m), written out: this runs for every sample
+        self._inputs.append((frame, p._min_half + bisect_left(p._steps_m, sigma_m), sigma_m))
         return self._advance(final=False)
 
     @property
@@ -139,7 +141,7 @@ class TrackKinematics:
                     sigma_max and b - a < 2 * half and self._truncated_error(b - a + 1, j - base) > sigma_max
                 ):
                     velocity = None
-            self._push_polar(positions.time(j), velocity)
+            self._push_polar(positions.samples[j - first][0], velocity)
             j += 1
         self._next_velocity = ready = j
         out = []
