@@ -2,6 +2,8 @@
 event with the times of its first and last frames."""
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.eventlog import read_records
@@ -33,6 +35,25 @@ def test_the_clock_keeps_anchors_only_at_gaps(seen, anchors, asked, expected):
     assert len(clock.frames) == anchors
     for frame, t in asked.items():
         assert clock.time_s(frame) == pytest.approx(t)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    steps=st.lists(
+        st.tuples(st.integers(0, 3), st.sampled_from([0.0, 0.0, 0.0, 0.013, -0.02, 1.5])), max_size=80
+    )
+)
+def test_every_frame_seen_reads_back_its_own_time(steps):
+    """Frames in order, some repeated or skipped, some off the constant rate by more or less than a
+    quarter period: every one reads back the time it was seen with."""
+    clock, frame, t, seen = FrameClock(25.0), 0, 0.0, {}
+    for skip, jitter_s in steps:
+        frame += skip
+        t += skip / 25.0 + jitter_s
+        clock.see(frame, t)
+        seen[frame] = t  # a frame seen again takes its latest time
+    for f, expected in seen.items():
+        assert clock.time_s(f) == pytest.approx(max(expected, 0.0), abs=0.25 / 25.0 + 1e-9)
 
 
 def test_a_runs_events_carry_the_media_times_of_their_frames(tmp_path):
