@@ -198,31 +198,11 @@ def calibrate_from_traffic(
     speeds do not), but lengths across it do, so the scale must then come from a known
     distance."""
     diagonal = float(np.hypot(width_px, height_px))
-    used = [(t, s) for t in trajectories if (s := motion_segment(t, diagonal)) is not None]
-    found = [s for _, s in used]
-    if len(found) < MIN_TRACKS:
-        raise CalibrationError(
-            f"only {len(found)} of {len(trajectories)} trajectories are straight and long enough "
-            f"(at least {MIN_TRACKS} needed): use a longer stretch of traffic"
-        )
-    segs = np.array(found)
+    used = _straight_trajectories(trajectories, diagonal)
+    segs = np.array([s for _, s in used])
     p = np.array(principal_point_px or ((width_px - 1) / 2, (height_px - 1) / 2), np.float64)
-    road = robust_vanishing_point(segs, MOTION_INLIER_DEG, min_inliers=MIN_TRACKS // 2)
-    if not road.point.finite:
-        raise CalibrationError(
-            "the trajectories are parallel in the image: the road's vanishing point is at infinity"
-        )
-    motion_u = road.point.pixel
-    if road.spread_px > MAX_SPREAD * np.linalg.norm(motion_u - p):
-        raise CalibrationError(
-            f"the trajectories meet too loosely to place the road's vanishing point (spread "
-            f"{road.spread_px:.0f} px at {np.linalg.norm(motion_u - p):.0f} px from the centre): "
-            "traffic in one lane only?"
-        )
     lines = frame_segments(frame) if frame is not None else np.zeros((0, 4))
-    refined = refined_by_road_lines(lines, road, diagonal) if len(lines) else None
-    if refined is not None:
-        road = RobustVanishingPoint(refined.point, road.inliers, refined.spread_px)
+    road, motion_u, refined = _road_vanishing_point(segs, lines, p, diagonal)
     u = road.point.pixel
     report: dict = {
         "trajectories": len(trajectories),
@@ -235,21 +215,7 @@ def calibrate_from_traffic(
         "road_vanishing_point_inliers": road.count,
         "road_vanishing_point_spread_px": round(road.spread_px, 2),
     }
-    reasons: list[str] = []
-    v = _second_direction(segs[~road.inliers], u, p, report, reasons)
-    if v is None:
-        v = _from_vertical_edges(lines, frame is not None, road, u, p, width_px, report, reasons)
-    focal_known = v is not None
-    if level:
-        focal = float(np.sqrt(-(u - p) @ (v - p))) if v is not None else ASSUMED_FOCAL_IMAGE_WIDTHS * width_px
-        v = across_on_horizon(u, np.array([1.0, 0.0]), p, focal)
-        report["horizon"] = "level (given)"
-        if not focal_known:
-            report["focal_from"] = f"assumed ({ASSUMED_FOCAL_IMAGE_WIDTHS:g} image width)"
-    if v is None:
-        raise CalibrationError(
-            f"the focal length is unknown: {'; '.join(reasons)} (or allow a level horizon)"
-        )
+    v, focal_known = _across_vanishing_point(segs, lines, frame is not None, road, p, width_px, level, report)
     unit = camera_from_vanishing_points(u, v, width_px, height_px, p, camera_height_m=1.0)
     report["focal_px"] = float(unit.K[0, 0])
     if known_distances:
@@ -267,6 +233,76 @@ def calibrate_from_traffic(
         )
     report["camera_height_m"] = float(camera.centre_m[2])
     return camera, report
+
+
+def _straight_trajectories(
+    trajectories: Sequence[Trajectory], diagonal_px: float
+) -> list[tuple[Trajectory, np.ndarray]]:
+    """Each trajectory straight and long enough, with its motion segment; refused below MIN_TRACKS."""
+    used = [(t, s) for t in trajectories if (s := motion_segment(t, diagonal_px)) is not None]
+    if len(used) < MIN_TRACKS:
+        raise CalibrationError(
+            f"only {len(used)} of {len(trajectories)} trajectories are straight and long enough "
+            f"(at least {MIN_TRACKS} needed): use a longer stretch of traffic"
+        )
+    return used
+
+
+def _road_vanishing_point(
+    segs: np.ndarray, lines: np.ndarray, p: np.ndarray, diagonal_px: float
+) -> tuple[RobustVanishingPoint, np.ndarray, bool]:
+    """Step 1: where the trajectories meet (refused when at infinity or too loose), refined by the
+    frame's road lines where they place it better; also the motion's own point, and whether the
+    lines refined it."""
+    road = robust_vanishing_point(segs, MOTION_INLIER_DEG, min_inliers=MIN_TRACKS // 2)
+    if not road.point.finite:
+        raise CalibrationError(
+            "the trajectories are parallel in the image: the road's vanishing point is at infinity"
+        )
+    motion_u = road.point.pixel
+    if road.spread_px > MAX_SPREAD * np.linalg.norm(motion_u - p):
+        raise CalibrationError(
+            f"the trajectories meet too loosely to place the road's vanishing point (spread "
+            f"{road.spread_px:.0f} px at {np.linalg.norm(motion_u - p):.0f} px from the centre): "
+            "traffic in one lane only?"
+        )
+    refined = refined_by_road_lines(lines, road, diagonal_px) if len(lines) else None
+    if refined is None:
+        return road, motion_u, False
+    return RobustVanishingPoint(refined.point, road.inliers, refined.spread_px), motion_u, True
+
+
+def _across_vanishing_point(
+    segs: np.ndarray,
+    lines: np.ndarray,
+    have_frame: bool,
+    road: RobustVanishingPoint,
+    p: np.ndarray,
+    width_px: int,
+    level: bool,
+    report: dict,
+) -> tuple[np.ndarray, bool]:
+    """Step 2: the vanishing point across the road, which fixes the focal length and the horizon:
+    from a second direction of motion, else the frame's vertical edges, else (`level`) on a level
+    horizon at an assumed focal length; and whether the focal length is measured, not assumed.
+    Refused, with every reason, when nothing gives it."""
+    u = road.point.pixel
+    reasons: list[str] = []
+    v = _second_direction(segs[~road.inliers], u, p, report, reasons)
+    if v is None:
+        v = _from_vertical_edges(lines, have_frame, road, u, p, width_px, report, reasons)
+    focal_known = v is not None
+    if level:
+        focal = float(np.sqrt(-(u - p) @ (v - p))) if v is not None else ASSUMED_FOCAL_IMAGE_WIDTHS * width_px
+        v = across_on_horizon(u, np.array([1.0, 0.0]), p, focal)
+        report["horizon"] = "level (given)"
+        if not focal_known:
+            report["focal_from"] = f"assumed ({ASSUMED_FOCAL_IMAGE_WIDTHS:g} image width)"
+    if v is None:
+        raise CalibrationError(
+            f"the focal length is unknown: {'; '.join(reasons)} (or allow a level horizon)"
+        )
+    return v, focal_known
 
 
 def _scaled_by_traffic(
