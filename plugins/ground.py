@@ -201,33 +201,14 @@ class GroundProjector:
 
     @hookimpl
     def traffic3d_project(self, frame, tracks: list[Track]) -> list[GroundState]:
-        camera = self.camera
+        camera = self.camera if self.camera is not None else self._calibrated(frame, tracks)
         if camera is None:
-            if self.calibrator is None:  # camera: auto only, which stream start set up
-                raise ConfigError("projector.ground: no camera and no calibrator; was the stream started?")
-            camera = self.camera = self.calibrator.add(frame.frame, frame.timestamp_s, tracks)
-            if camera is None:
-                return []
-            if self.config.auto_write is not None:
-                write_camera_yaml(
-                    self.config.auto_write, camera, "traffic", notes="projector.ground camera: auto"
-                )
-            self._leave(self.run_dir, camera, "traffic", "projector.ground camera: auto")
+            return []
         confirmed = [t for t in tracks if t.state is TrackState.CONFIRMED]
         self._forget_stale(frame.timestamp_s)
         if not confirmed:
             return []
-        if self.config.box_point == "centre":
-            # the image of a box's centre is (to first order) the centre of its image box, from
-            # any side: the ray through it meets the plane at half the vehicle's height above the
-            # road point under the vehicle's centre, whatever the vehicle's orientation
-            anchors = np.array(
-                [((t.box_px[0] + t.box_px[2]) / 2, (t.box_px[1] + t.box_px[3]) / 2) for t in confirmed]
-            )
-            height = self.config.vehicle_height_m / 2
-        else:
-            anchors = np.array([((t.box_px[0] + t.box_px[2]) / 2, t.box_px[3]) for t in confirmed])
-            height = 0.0
+        anchors, height = self._anchors(confirmed)
         points, codes = camera.back_project(anchors, height)
         jacobians, jac_codes = camera.ground_jacobian(anchors, height)
         # a pixel of image noise moves the ground point by up to the Jacobian's largest stretch
@@ -236,32 +217,13 @@ class GroundProjector:
         foot = camera.centre_m[:2]
         states = []
         for i, track in enumerate(confirmed):
-            memory = self.memory.setdefault(track.track_id, PositionHistory())
+            memory = self.memory.get(track.track_id)
+            if memory is None:
+                memory = self.memory[track.track_id] = PositionHistory()
             memory.last_seen_s = frame.timestamp_s
-            code = int(codes[i])
-            if self._cut_by_border(track.box_px):
-                states.append(self._invalid(frame.frame, track.track_id, "box cut by the image border"))
-                continue
-            if code == Invalid.OK and np.hypot(*(points[i, :2] - foot)) > self.config.max_range_m:
-                states.append(
-                    self._invalid(frame.frame, track.track_id, f"farther than {self.config.max_range_m:g} m")
-                )
-                continue
-            if (
-                code == Invalid.OK
-                and self.config.max_position_sigma_m
-                and sigmas[i] > self.config.max_position_sigma_m
-            ):
-                states.append(
-                    self._invalid(
-                        frame.frame,
-                        track.track_id,
-                        f"position uncertain by more than {self.config.max_position_sigma_m:g} m",
-                    )
-                )
-                continue
-            if code != Invalid.OK:
-                states.append(self._invalid(frame.frame, track.track_id, reason_text(code)))
+            reason = self._invalid_reason(track, int(codes[i]), points[i, :2], foot, float(sigmas[i]))
+            if reason is not None:
+                states.append(self._invalid(frame.frame, track.track_id, reason))
                 continue
             states.append(
                 self._state(
@@ -275,6 +237,48 @@ class GroundProjector:
                 )
             )
         return states
+
+    def _calibrated(self, frame, tracks: list[Track]) -> Camera | None:
+        """`camera: auto`: this frame's tracks to the calibrator; the camera once it is fixed
+        (written to `auto_write` and left in the run directory), else None."""
+        if self.calibrator is None:  # camera: auto only, which stream start set up
+            raise ConfigError("projector.ground: no camera and no calibrator; was the stream started?")
+        camera = self.camera = self.calibrator.add(frame.frame, frame.timestamp_s, tracks)
+        if camera is None:
+            return None
+        if self.config.auto_write is not None:
+            write_camera_yaml(
+                self.config.auto_write, camera, "traffic", notes="projector.ground camera: auto"
+            )
+        self._leave(self.run_dir, camera, "traffic", "projector.ground camera: auto")
+        return camera
+
+    def _anchors(self, confirmed: list[Track]) -> tuple[np.ndarray, float]:
+        """The image point projected of each box, and its height above the road."""
+        if self.config.box_point == "centre":
+            # the image of a box's centre is (to first order) the centre of its image box, from
+            # any side: the ray through it meets the plane at half the vehicle's height above the
+            # road point under the vehicle's centre, whatever the vehicle's orientation
+            anchors = np.array(
+                [((t.box_px[0] + t.box_px[2]) / 2, (t.box_px[1] + t.box_px[3]) / 2) for t in confirmed]
+            )
+            return anchors, self.config.vehicle_height_m / 2
+        return np.array([((t.box_px[0] + t.box_px[2]) / 2, t.box_px[3]) for t in confirmed]), 0.0
+
+    def _invalid_reason(
+        self, track: Track, code: int, xy: np.ndarray, foot: np.ndarray, sigma_m: float
+    ) -> str | None:
+        """Why a track's state is not valid (the first reason that applies), or None."""
+        c = self.config
+        if self._cut_by_border(track.box_px):
+            return "box cut by the image border"
+        if code != Invalid.OK:
+            return reason_text(code)
+        if np.hypot(*(xy - foot)) > c.max_range_m:
+            return f"farther than {c.max_range_m:g} m"
+        if c.max_position_sigma_m and sigma_m > c.max_position_sigma_m:
+            return f"position uncertain by more than {c.max_position_sigma_m:g} m"
+        return None
 
     def _state(
         self,
