@@ -61,7 +61,7 @@ def test_a_trim_forgets_the_old_samples_and_keeps_their_indices():
         fit.append(0.1 * i, 2.0 * i, -1.0 * i)
     fit.trim(200)
     assert fit.first == 200 and len(fit) == 300
-    assert fit.time(250) == 0.1 * 250
+    assert fit.sample(250)[0] == 0.1 * 250
     a, b = fit.slopes(210, 290)
     assert math.isclose(a, 20.0) and math.isclose(b, -10.0)
 

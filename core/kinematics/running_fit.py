@@ -52,9 +52,6 @@ class RunningFit:
         """Sample `index` (absolute) as it was added: (t, a, b, wa, wb)."""
         return self.samples[index - self.first]
 
-    def time(self, index: int) -> float:
-        return self.samples[index - self.first][0]
-
     def slopes(self, lo: int, hi: int) -> tuple[float | None, float | None]:
         """Slope of each channel's least-squares line over samples lo..hi (inclusive); None for
         a channel whose window holds too little weight or too few distinct times."""

@@ -104,10 +104,8 @@ class TrackKinematics:
     def add(self, frame: int, t: float, x: float, y: float, sigma_m: float | None = None) -> list[Sample]:
         """Add a ground position; return the samples whose kinematics became final."""
         self._positions.append(t, x, y)
-        p = self.p
-        sigma_m = sigma_m or p.default_sigma_m
-        # p.velocity_half_samples(sigma_m), written out: this runs for every sample
-        self._inputs.append((frame, p._min_half + bisect_left(p._steps_m, sigma_m), sigma_m))
+        sigma_m = sigma_m or self.p.default_sigma_m
+        self._inputs.append((frame, self.p.velocity_half_samples(sigma_m), sigma_m))
         return self._advance(final=False)
 
     @property

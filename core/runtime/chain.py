@@ -42,11 +42,9 @@ class Chain:
                 self.pm.register(instance, name=f"{chosen.stage.name}:{chosen.spec.name}")
                 self.plugins[chosen.stage].append(instance)
         self.pm.check_pending()
-        self._calls = [getattr(self.pm.hook, s.hook) for s in self.stages]
         # what `step` needs of each stage, read once: its hook, keyword, and how its result is read
         self._steps = [
-            (call, s, s.argument, s.many, s.record is Event)
-            for call, s in zip(self._calls, self.stages, strict=True)
+            (getattr(self.pm.hook, s.hook), s, s.argument, s.many, s.record is Event) for s in self.stages
         ]
         self.clock = FrameClock(0.0)
 
@@ -90,7 +88,7 @@ class Chain:
 
     def step_stage(self, index: int, frame: FrameMeta, upstream: object) -> list[Record]:
         stage = self.stages[index]
-        return self._calls[index](**{"frame": frame, stage.argument: upstream})
+        return self._steps[index][0](**{"frame": frame, stage.argument: upstream})
 
     def end(self, last_frame: FrameMeta | None) -> list[Event]:
         """Tell every plugin the stream ended; return the events still open."""
