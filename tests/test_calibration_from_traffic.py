@@ -247,3 +247,23 @@ def test_the_vehicles_widths_give_the_scale_beside_the_lanes():
     assert report["vehicles"] == {"refused": "the tracks carry no boxes"}
     with pytest.raises(CalibrationError, match="only 0 vehicles' boxes give a width"):
         scale_from_vehicles(at_height(TRUTH, 1.0), [], 0.0, 1280, 720)
+
+
+@pytest.mark.parametrize(
+    ("lane_width_m", "fleet_width_m", "refused"),
+    [
+        (3.5, 1.8, False),  # the truth
+        (3.75, 1.9, False),  # another design standard and fleet: within what they explain
+        (3.5, 1.1, True),  # vehicles taken 40 % narrower than they are
+        (7.0, 1.8, True),  # two lanes taken as one: the heights are twice apart
+    ],
+)
+def test_lanes_and_vehicles_that_disagree_on_the_scale_are_refused(lane_width_m, fleet_width_m, refused):
+    trajectories = lane_traffic(TRUTH, np.random.default_rng(5), boxes=True, noise_px=0.5)
+    kwargs = {"lane_width_m": lane_width_m, "fleet_width_m": fleet_width_m}
+    if refused:
+        with pytest.raises(CalibrationError, match=r"the scale is inconsistent: lanes .* m above the road"):
+            calibrate_from_traffic(trajectories, 1280, 720, **kwargs)
+    else:
+        camera, _ = calibrate_from_traffic(trajectories, 1280, 720, **kwargs)
+        assert camera.centre_m[2] == pytest.approx(TRUTH.centre_m[2] * lane_width_m / 3.5, rel=0.05)

@@ -14,6 +14,12 @@ traffic understanding"): no labelled line, no known distance needed.
    lane width. `LANE_WIDTH_M` is 3.5 m, the usual lane of European motorways and main roads (EU
    TEN-T and most national standards give 3.5 to 3.75 m): the scale is as good as that figure,
    so give the local one when it is known.
+   Where the tracks carry boxes, the vehicles' widths give the scale too
+   (`vehicle_size.py`); when both do, they must agree within `SCALE_AGREEMENT` (1.5 times):
+   lane widths of 3.0-3.75 m, the fleet's spread of widths (about 5 %) and a detector's box
+   held wide by mirrors and shadow (up to about 20 %) part them by less, so a wider gap means
+   the vanishing points are wrong (the road's directions are not parallel, or the vertical
+   edges lean), and the calibration is refused rather than given.
 
 It refuses, with a one-line reason, when the evidence is not enough: too few usable tracks,
 one direction of motion and no frame with vertical edges, fewer than two lanes.
@@ -51,6 +57,7 @@ MAX_SPREAD = 0.2  # bootstrap spread of a vanishing point, as a fraction of its 
 LANE_WIDTH_M = 3.5
 LANE_PEAK_SHARE = 0.12
 LANE_VALLEY_SHARE = 0.5
+SCALE_AGREEMENT = 1.5  # the lanes' and the vehicles' camera heights may differ by this factor
 FOCAL_RANGE_IMAGE_WIDTHS = (0.3, 10.0)  # focal lengths a vertical vanishing point may give
 ASSUMED_FOCAL_IMAGE_WIDTHS = 1.0  # the focal length taken when nothing fixes it (level: true)
 
@@ -334,6 +341,13 @@ def _scaled_by_traffic(
         report["vehicles"] = {"refused": "the tracks carry no boxes"}
     for name, height in heights.items():
         report[name]["camera_height_m"] = round(height, 3)
+    if len(heights) == 2 and max(heights.values()) > SCALE_AGREEMENT * min(heights.values()):
+        raise CalibrationError(
+            f"the scale is inconsistent: lanes {lane_width_m:g} m wide put the camera "
+            f"{heights['lanes']:.2f} m above the road, vehicles {fleet_width_m:g} m wide "
+            f"{heights['vehicles']:.2f} m; the vanishing points are wrong or the lanes are not "
+            f"{lane_width_m:g} m: give a known distance"
+        )
     if "lanes" in heights:
         report["scale_from"] = f"{report['lanes']['lanes']} lanes taken as {lane_width_m} m wide"
         return at_height(unit, heights["lanes"])
