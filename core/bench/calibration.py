@@ -3,8 +3,8 @@
 (a) **synthetic**: the synthetic world's camera seeing lane traffic on two roads at right
     angles (`core/synth/lane_traffic.py`), at 0 to 2 px of noise, three seeds each; and one road
     with a level horizon and one known distance;
-(b) **MEVA DEV**: each camera's annotated vehicle tracks (all its clips pooled, no frame: the
-    videos are not in the set) against its KRTD model;
+(b) **MEVA DEV**: each camera's annotated vehicle tracks (all its clips pooled) and its one
+    frame (`frames/<camera>.png`) against its KRTD model (`core/bench/meva_calibration.py`);
 (c) **real clips**: each clip run as a user runs it (its config: bgsub, deepsort), then
     `calibrate --auto` on the run with its first frame, against the hand calibration.
 
@@ -16,55 +16,27 @@ Refusals are reported with their reason. Writes `OUT/calibration.json`.
 
 import argparse
 import time
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from traffic3d.core.bench import add_configs, add_shared, write_result
 from traffic3d.core.bench.clips import CLIPS, run_clip
-from traffic3d.core.calibration.from_traffic import Trajectory, calibrate_from_traffic
+from traffic3d.core.bench.meva_calibration import calibrate_cameras
+from traffic3d.core.bench.meva_clips import discover
+from traffic3d.core.calibration.against_truth import GROUND_DISTANCES_M, compare
+from traffic3d.core.calibration.from_traffic import calibrate_from_traffic
 from traffic3d.core.calibration.known_distances import Distance
 from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
 from traffic3d.core.errors import CalibrationError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
-from traffic3d.core.formats.kpf import read_geom, read_types
-from traffic3d.core.formats.krtd import read_krtd
 from traffic3d.core.geometry.camera import Camera
+from traffic3d.core.runtime.config import read_yaml
 from traffic3d.core.synth.lane_traffic import lane_traffic
 from traffic3d.core.synth.world import world_camera
 
 NOISE_PX = (0.0, 0.5, 1.0, 2.0)
 SEEDS = 3
-GROUND_DISTANCES_M = (10.0, 30.0, 50.0)
-
-
-def _pose(camera: Camera) -> tuple[float, float]:
-    """Tilt below the horizon and roll of the horizon in the image, degrees."""
-    forward = camera.R[2]
-    a, b, _ = camera.horizon()
-    return float(np.degrees(np.arcsin(-forward[2]))), float(np.degrees(np.arctan2(-a, b)))
-
-
-def compare(truth: Camera, estimate: Camera) -> dict:
-    (tilt_t, roll_t), (tilt_e, roll_e) = _pose(truth), _pose(estimate)
-    forward = truth.R[2, :2] / np.linalg.norm(truth.R[2, :2])
-    ground = {}
-    for d in GROUND_DISTANCES_M:
-        point = np.append(truth.centre_m[:2] + d * forward, 0.0)
-        pixel, seen = truth.project(point[None])
-        measured, codes = estimate.back_project(pixel)
-        ok = seen[0] and not codes[0]
-        ground[f"{d:g}"] = (
-            round(abs(np.linalg.norm(measured[0, :2] - estimate.centre_m[:2]) - d), 3) if ok else None
-        )
-    return {
-        "focal_rel_error": round(abs(estimate.K[0, 0] / truth.K[0, 0] - 1), 4),
-        "tilt_error_deg": round(abs(tilt_e - tilt_t), 3),
-        "roll_error_deg": round(abs(roll_e - roll_t), 3),
-        "height_rel_error": round(abs(estimate.centre_m[2] / truth.centre_m[2] - 1), 4),
-        "ground_distance_error_m": ground,
-    }
 
 
 def _attempt(truth: Camera | None, calibrate) -> dict:
@@ -155,25 +127,12 @@ def _worst(runs: list[dict]) -> dict:
     return worst
 
 
-def meva(data: Path) -> dict:
-    by_camera: dict[str, list[Path]] = defaultdict(list)
-    for folder in sorted(p for p in Path(data).iterdir() if (p / "geom.yml").is_file()):
-        by_camera[folder.name.rsplit(".", 1)[-1]].append(folder)
-    out = {}
-    for name, clips in by_camera.items():
-        trajectories: list[Trajectory] = []
-        for clip in clips:
-            types = read_types(clip / "types.yml")
-            for track_id, track in read_geom(clip / "geom.yml").items():
-                if types.get(track_id) == "vehicle":
-                    b = track.boxes
-                    points = np.column_stack([(b[:, 0] + b[:, 2]) / 2, b[:, 3]])
-                    trajectories.append(Trajectory(len(trajectories), track.frames, points, b))
-        truth = read_krtd(clips[0] / "camera.krtd", 1920, 1072)
-        entry = _attempt(truth, lambda t=trajectories: calibrate_from_traffic(t, 1920, 1072))
-        entry.update({"clips": len(clips), "vehicle_tracks": len(trajectories)})
-        out[name] = entry
-    return out
+def meva(data: Path, out: Path, configs: Path) -> dict:
+    """Each camera from its annotated tracks and its frame, against its KRTD model (the cameras
+    written to `out`; `configs/meva.yaml` says which cameras were annotated turned)."""
+    settings = read_yaml(configs / "meva.yaml").get("cameras") or {}
+    turns = {name: int(s.get("quarter_turns", 0)) for name, s in settings.items()}
+    return calibrate_cameras(data, discover(data), out, turns)
 
 
 def real_clips(configs: Path, shared: Path, out: Path) -> dict:
@@ -193,7 +152,7 @@ def real_clips(configs: Path, shared: Path, out: Path) -> dict:
 def bench_calibration(out: Path, shared: Path, configs: Path) -> dict:
     result = {
         "synthetic": synthetic(),
-        "meva": meva(shared / "data" / "meva"),
+        "meva": meva(shared / "data" / "meva", out / "meva-cameras", configs),
         "real_clips": real_clips(configs, shared, out),
     }
     return write_result(out, "calibration", result)

@@ -24,7 +24,7 @@ from scipy.signal import savgol_filter
 
 from traffic3d.core.actev.names import MOTION_ACTIVITIES
 from traffic3d.core.bench import add_dataset, configs_default
-from traffic3d.core.bench.meva import FPS, discover
+from traffic3d.core.bench.meva_clips import FPS, discover
 from traffic3d.core.bench.one_stage import stage_chain, stage_step
 from traffic3d.core.errors import CalibrationError, FormatError
 from traffic3d.core.formats.camera_yaml import load_camera, write_camera_yaml

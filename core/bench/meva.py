@@ -12,16 +12,20 @@ report them (`kpf_detections`: misses in runs, suppression of overlapping boxes,
 false boxes; the model and its measured parameters are in `core/detection/degraded_boxes.py`)
 and tracked by `deepsort`, so the events are decided on tracks with the identity switches,
 fragments and noise of real perception; everything else, and the scoring, is unchanged.
+
+With `--calibration auto` each camera is calibrated from its own traffic instead of its KRTD
+model (`meva_calibration.py`: all its clips' annotated tracks and, where the folder has it,
+`frames/<camera>.png`), written to `OUT/cameras/`, with what each gave in `OUT/calibration.json`.
+The clips of the cameras it calibrates are run with those cameras and again, in `OUT/krtd/`,
+with their KRTD models, and both are scored (`krtd_on_the_same_clips`); a camera it refuses is
+left out with its reason, and when it refuses them all the bench stops with the first reason.
 """
 
 import argparse
-import csv
 import json
-import re
 import time
 import zlib
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -42,15 +46,16 @@ from traffic3d.core.actev.nist_frames import selected_all
 from traffic3d.core.actev.report import format_summary, summary, write_report
 from traffic3d.core.actev.scoring import score
 from traffic3d.core.bench import add_dataset, add_template
+from traffic3d.core.bench.meva_calibration import calibrate_cameras
+from traffic3d.core.bench.meva_clips import FPS, Clip, discover
 from traffic3d.core.bench.one_core import on_one_core
-from traffic3d.core.errors import ConfigError, FormatError
+from traffic3d.core.errors import CalibrationError, ConfigError, FormatError
 from traffic3d.core.formats.kpf import read_activities
 from traffic3d.core.runtime.config import apply_overrides, read_yaml, validate_config
 from traffic3d.core.runtime.eventlog import read_records
 from traffic3d.core.runtime.runner import run
 from traffic3d.schemas import Event
 
-FPS = 30.0
 PAPER = {  # DESIGN.md §4: the paper's training-free system on MEVA
     "vehicle_turns_left": (0.36, 0.68, 0.24),
     "vehicle_turns_right": (0.47, 0.85, 0.25),
@@ -59,55 +64,17 @@ PAPER = {  # DESIGN.md §4: the paper's training-free system on MEVA
     "vehicle_stops": (0.68, 0.12, 0.12),
 }
 PAPER_MEAN_PMISS = 0.60
-_CLIP_TIME = re.compile(r"\.(\d\d)-(\d\d)-(\d\d)\.(\d\d)-(\d\d)-(\d\d)\.")
-
-
-@dataclass
-class Clip:
-    name: str
-    folder: Path
-    camera: str
-    width_px: int
-    height_px: int
-    frames: int
-
-
-def clip_seconds(name: str) -> float:
-    match = _CLIP_TIME.search(name)
-    if not match:
-        raise FormatError(
-            f"clip name {name!r} has no start and end time (date.HH-MM-SS.HH-MM-SS.site.camera)"
-        )
-    h0, m0, s0, h1, m1, s1 = map(int, match.groups())
-    return (h1 * 3600 + m1 * 60 + s1) - (h0 * 3600 + m0 * 60 + s0)
-
-
-def discover(data: Path) -> list[Clip]:
-    table = data / "clips.csv"
-    if not table.is_file():
-        raise FormatError(f"{data} has no clips.csv (one row per clip with its frame_size)")
-    sizes = {}
-    with table.open() as f:
-        for row in csv.DictReader(f):
-            match = re.match(r"\s*(\d+)x(\d+)", row.get("frame_size", ""))
-            if not match:
-                raise FormatError(f"{table}: clip {row.get('clip')} has no frame_size WxH")
-            sizes[row["clip"]] = (int(match.group(1)), int(match.group(2)))
-    clips = []
-    for folder in sorted(p for p in data.iterdir() if (p / "geom.yml").is_file()):
-        if folder.name not in sizes:
-            raise FormatError(f"{table} has no row for clip {folder.name}")
-        width, height = sizes[folder.name]
-        frames = round(clip_seconds(folder.name) * FPS)
-        clips.append(Clip(folder.name, folder, folder.name.rsplit(".", 1)[-1], width, height, frames))
-    if not clips:
-        raise FormatError(f"{data} holds no clip folders (with geom.yml)")
-    return clips
 
 
 def clip_config(
-    clip: Clip, template: dict[str, Any], out: Path, overrides: list[str], perception: str = "clean"
+    clip: Clip,
+    template: dict[str, Any],
+    out: Path,
+    overrides: list[str],
+    perception: str = "clean",
+    camera_file: str | None = None,
 ) -> dict[str, Any]:
+    """The clip's run: its camera the KRTD model in its folder, or `camera_file`."""
     run_template = json.loads(json.dumps(template.get("run", {})))
     camera_settings = dict((template.get("cameras") or {}).get(clip.camera, {}))
     config = {
@@ -124,8 +91,10 @@ def clip_config(
         "output": {"dir": str(out / "runs" / clip.name), "batch_frames": 900},
     }
     ground = config.setdefault("projector", {"plugin": "ground"}).setdefault("ground", {})
-    ground["camera"] = str(clip.folder / "camera.krtd")
+    ground["camera"] = camera_file or str(clip.folder / "camera.krtd")
     ground.update(camera_settings)
+    if camera_file:
+        ground["quarter_turns"] = 0  # a camera calibrated on the clip's own image
     return apply_overrides(config, overrides)
 
 
@@ -160,6 +129,7 @@ def bench_meva(
     protocol: str = "ActEV19_AD_V2",
     engine: str = "local",
     perception: str = "clean",
+    calibration: str = "krtd",
 ) -> dict:
     start = time.perf_counter()
     data, out = data.resolve(), out.resolve()
@@ -169,15 +139,61 @@ def bench_meva(
         raise ConfigError(f"{config_path}: {sorted(unknown)[0]}: unknown key (known: cameras, run)")
     clips = discover(data)
     out.mkdir(parents=True, exist_ok=True)
-    configs = [clip_config(c, template, out, overrides, perception) for c in clips]
+    cameras: dict[str, dict] = {}
+    if calibration == "auto":
+        cameras = _auto_cameras(data, clips, out, template.get("cameras") or {})
+        clips = [c for c in clips if "camera_file" in cameras[c.camera]]
+    configs = [
+        clip_config(c, template, out, overrides, perception, cameras.get(c.camera, {}).get("camera_file"))
+        for c in clips
+    ]
     validate_config(configs[0], str(config_path), config_path.parent)  # fail fast on a bad template
+    krtd_out = out / "krtd"
+    compared = [clip_config(c, template, krtd_out, overrides, perception) for c in clips] if cameras else []
+    everything = configs + compared
     if engine == "ray":
         from traffic3d.core.fleet.tasks import map_on_ray
 
-        results = map_on_ray(_run_clip, configs, local_cpus=workers)
+        results = map_on_ray(_run_clip, everything, local_cpus=workers)
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            results = list(pool.map(_run_clip, configs))
+            results = list(pool.map(_run_clip, everything))
+    data_summary = _score_runs(data, clips, results[: len(configs)], out, protocol)
+    data_summary["seconds"] = round(time.perf_counter() - start, 2)
+    data_summary["event_stage"] = event_stage_speed(out, clips, configs)
+    data_summary["engine"] = engine
+    data_summary["perception"] = perception
+    data_summary["calibration"] = calibration
+    if cameras:
+        krtd = _score_runs(data, clips, results[len(configs) :], krtd_out, protocol)
+        data_summary["cameras"] = cameras
+        data_summary["krtd_on_the_same_clips"] = {"mean": krtd["mean"], "activities": krtd["activities"]}
+    data_summary["config"] = str(config_path)
+    data_summary["overrides"] = overrides
+    (out / "scores.json").write_text(json.dumps(data_summary, indent=2))
+    (out / "table.md").write_text(table_markdown(data_summary))
+    return data_summary
+
+
+def _auto_cameras(data: Path, clips: list[Clip], out: Path, settings: dict) -> dict[str, dict]:
+    """Each camera calibrated from its own traffic (`meva_calibration.py`), written to
+    `OUT/cameras/` and reported in `OUT/calibration.json`; an error when none calibrates.
+    `settings` are the template's per-camera ground settings (their `quarter_turns`)."""
+    turns = {name: int(s.get("quarter_turns", 0)) for name, s in settings.items()}
+    cameras = calibrate_cameras(data, clips, out / "cameras", turns)
+    (out / "calibration.json").write_text(json.dumps(cameras, indent=2))
+    if not any("camera_file" in c for c in cameras.values()):
+        name, first = next(iter(cameras.items()))
+        raise CalibrationError(
+            f"{data}: none of its {len(cameras)} cameras calibrates from its traffic "
+            f"(every reason in {out / 'calibration.json'}; {name}: {first['refused']})"
+        )
+    return cameras
+
+
+def _score_runs(data: Path, clips: list[Clip], results: list, out: Path, protocol: str) -> dict:
+    """The clips' events against their annotated activities, with the ActEV metrics: the
+    scorer's files and report written to `out`, its summary returned with the runs' counts."""
     names = set(TARGET_ACTIVITIES)
     refs: list[Instance] = []
     systems: list[Instance] = []
@@ -207,17 +223,9 @@ def bench_meva(
     result = score(refs, systems, index, list(TARGET_ACTIVITIES), protocol, files)
     write_report(result, out / "scoring")
     data_summary = summary(result)
-    data_summary["seconds"] = round(time.perf_counter() - start, 2)
     data_summary["clips"] = len(clips)
     data_summary["vehicle_frames"] = int(vehicle_frames)
     data_summary["run_seconds_summed_over_workers"] = round(run_seconds, 2)
-    data_summary["event_stage"] = event_stage_speed(out, clips, configs)
-    data_summary["engine"] = engine
-    data_summary["perception"] = perception
-    data_summary["config"] = str(config_path)
-    data_summary["overrides"] = overrides
-    (out / "scores.json").write_text(json.dumps(data_summary, indent=2))
-    (out / "table.md").write_text(table_markdown(data_summary))
     return data_summary
 
 
@@ -318,6 +326,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="clean",
         help="degraded: the annotated boxes as a detector reports them (plugins/kpf_detections.py), tracked by deepsort",
     )
+    parser.add_argument(
+        "--calibration",
+        choices=["krtd", "auto"],
+        default="krtd",
+        help="auto: each camera calibrated from its own tracks and frame, its clips scored beside the KRTD cameras' (uncalibrated cameras left out)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -329,11 +343,22 @@ def main(args: argparse.Namespace) -> int:
         args.workers,
         engine=args.engine,
         perception=args.perception,
+        calibration=args.calibration,
     )
     print(format_summary(result))
     print(
         f"meva: {result['clips']} clips, {result['minutes']:.1f} min of video, {result['vehicle_frames']} vehicle-frames in {result['seconds']:.1f} s"
     )
+    for name, camera in result.get("cameras", {}).items():
+        print(
+            f"meva: camera {name}: "
+            + (f"refused: {camera['refused']}" if "refused" in camera else "calibrated")
+        )
+    if "krtd_on_the_same_clips" in result:
+        krtd = result["krtd_on_the_same_clips"]["mean"]
+        print(
+            f"meva: the KRTD cameras on the same clips: mean Pmiss {krtd['p_miss']:.3f} at {krtd['rfa']:.3f} false alarms/min"
+        )
     stage = result["event_stage"]
     print(
         f"meva: the event stage alone: {stage['vehicle_frames']} vehicle-frames in {stage['seconds']:.2f} s = {stage['vehicle_frames_per_s']:.0f} vehicle-frames/s"

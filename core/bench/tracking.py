@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from traffic3d.core.bench import shared_default
-from traffic3d.core.bench.meva import discover
+from traffic3d.core.bench.meva_clips import discover
 from traffic3d.core.bench.one_core import on_one_core
 from traffic3d.core.bench.one_stage import stage_chain, stage_step
 from traffic3d.core.errors import ConfigError
