@@ -31,6 +31,7 @@ run:
       speed_move_mps: 4.2    # under way again: above 15 km/h (half as fast again: noise does not toggle it)
       confidence_sigmas: 2.0 # a speed must clear a threshold by two standard errors (97.7 %, one-sided)
       require_motion_before: true   # a box that never moved may be a sign detected as a truck
+      robust_rest: true      # the median slope must show the rest too: a far box swapped along a column is no stop
       handover_m: 3.0        # a new track this close to where a moving one ended is that vehicle again
       handover_s: 30.0
       track_gap_s: 3.0       # the tracker's max_age: a vehicle unseen longer has gone

@@ -51,6 +51,15 @@ under way, so the bound holds across the break too: a box that a braking vehicle
 seems to become must outlast the braking it skipped. Where several vehicles could have become
 the track, the strictest of their bounds holds (any of them may be it).
 
+With `robust_rest` (the default), a rest is confirmed only if the window's median slope says so
+too: the speed from the medians of the slopes between every pair of its samples (Theil and Sen's
+estimator, one per road axis), judged with the same standard error. A box that moves back and
+forth between two vehicles driving in a column (a far pair the tracker swaps) draws a sawtooth
+whose least-squares slope can be near zero; the pairwise slopes of each vehicle's stretch
+outnumber those across the jumps, so their median stays at the driving speed. On a vehicle that
+is at rest the two agree. The check runs only when the least squares call a new rest, so it
+costs nothing while a track drives.
+
 Two records per stop, both `vehicle_stationary` naming the track:
 * when the rest is confirmed, the early report, with the `ongoing` attribute 1, from the
   first frame of the window that showed it (`start_frame`) to this frame; its latency
@@ -104,6 +113,9 @@ class StationaryConfig(BaseModel):
         3.0, gt=0, description="a new track born this close to where a moving track ended continues it"
     )
     handover_s: float = Field(30.0, gt=0, le=3600, description="how long a place remembers that track")
+    robust_rest: bool = Field(
+        True, description="confirm a rest only if the median of the window's pairwise slopes agrees"
+    )
     max_decel_mps2: float = Field(
         9.81, gt=0, description="tyre friction (about 1 g) bounds how fast a vehicle can come to rest"
     )
@@ -160,6 +172,21 @@ def window_speed(
         if span >= window_max_s or now - samples[0, 1] < span:
             return None
         span = min(2 * span, window_max_s)
+
+
+def median_slope_speed(window: np.ndarray) -> float:
+    """The speed from the median slopes (Theil-Sen) of x and y against t over every pair of the
+    window's samples, rows (frame, t, x, y, sigma); pairs at the same time are left out."""
+    t, x, y = window[:, 1], window[:, 2], window[:, 3]
+    i, j = np.triu_indices(len(t), 1)
+    dt = t[j] - t[i]
+    apart = dt > 0
+    if not apart.any():
+        return 0.0
+    dt = dt[apart]
+    vx = float(np.median((x[j] - x[i])[apart] / dt))
+    vy = float(np.median((y[j] - y[i])[apart] / dt))
+    return math.hypot(vx, vy)
 
 
 class _Track:
@@ -358,6 +385,8 @@ class StationaryEvents:
             return None
         if track.cruise is not None and window_t < _earliest_rest_s(track.cruise, c.max_decel_mps2):
             return None  # halted faster than tyres allow: wait until the halt outlasts that
+        if c.robust_rest and not self._at_rest(median_slope_speed(samples[first:]), sigma):
+            return None  # the positions jump about: a box swapped between moving vehicles
         onset = int(samples[first, 0])
         track.onset_frame, track.confirmed_frame, track.last_rest_frame = onset, frame.frame, frame.frame
         rest_s = frame.timestamp_s - window_t

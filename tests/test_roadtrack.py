@@ -132,3 +132,22 @@ def test_the_bench_scores_real_sequences(shared, tmp_path):
         assert stopped_reports(run, all_tracks=False) == (reported, {}), (
             "the stopped boxes alone, as reported"
         )
+
+
+@pytest.mark.parametrize("robust_rest, fp", [("true", 0), ("false", 1)])
+def test_two_far_vehicles_swapped_by_the_tracker_are_no_stop(shared, tmp_path, robust_rest, fp):
+    """Normal traffic on K221 in which the tracker swaps a far car for the one behind it: the
+    least-squares speed over the swap reads as a rest, the median slope does not
+    (`stationary`'s `robust_rest`)."""
+    source = shared / "data" / "roadtrack"
+    data = tmp_path / "data"
+    for kind in ("P", "N"):
+        (data / "sequences" / kind).mkdir(parents=True)
+    (data / "cameras.json").write_text((source / "cameras.json").read_text())
+    name = "04-24_13_K221_2000"
+    (data / "sequences" / "N" / name).symlink_to(source / "sequences" / "N" / name)
+    overrides = [f"events.stationary.robust_rest={robust_rest}"]
+    result = bench_roadtrack(
+        data, tmp_path / "out", REPO / "configs" / "roadtrack.yaml", overrides, workers=1
+    )
+    assert result["fp"] == fp

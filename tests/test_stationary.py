@@ -36,6 +36,9 @@ def _run(positions, noise_m=0.0, sigma_m=0.1, seed=0, first_frame=0, **settings)
     for i, x in enumerate(positions):
         f = first_frame + i
         last = FrameMeta(frame=f, source="test", timestamp_s=f / FPS, width_px=640, height_px=480)
+        if np.isnan(x):  # not seen at this frame
+            events += plugin.traffic3d_detect_events(frame=last, states=[])
+            continue
         state = GroundState(
             frame=f,
             track_id=7,
@@ -360,3 +363,37 @@ def test_where_two_vehicles_could_have_become_a_track_the_stricter_braking_holds
     plugin = StationaryEvents(StationaryConfig(min_duration_s=3.0, track_gap_s=3.0))
     early = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if e.ongoing]
     assert [e.track_ids for e in early] == ([[2]] if reported else [])
+
+
+def _swapped_back(
+    speed_mps: float = 15.0, on_first_s: float = 1.3, unseen_s: float = 0.5, back_m: float = 25.0
+):
+    """A far box on one vehicle for `on_first_s`, unseen for `unseen_s`, then on the next vehicle
+    of the column, found `back_m` behind where the first was last seen (2.3 s of headway), which
+    drives on: a tracker swapping two far vehicles (as on RoadTrack's K221)."""
+    first = 100.0 + speed_mps * np.arange(round(on_first_s * FPS)) / FPS
+    second = first[-1] - back_m + speed_mps * np.arange(1, round(15 * FPS)) / FPS
+    return np.concatenate([first, np.full(round(unseen_s * FPS), np.nan), second])
+
+
+@pytest.mark.parametrize("robust_rest, reported", [(True, False), (False, True)])
+def test_a_box_swapped_back_along_a_column_of_moving_vehicles_is_not_at_rest(robust_rest, reported):
+    """The least-squares slope over the swap is near zero; the median slope is the drive's."""
+    settings = {"speed_max_mps": 2.8, "speed_move_mps": 4.2, "min_duration_s": 3.0, "window_max_s": 6.0}
+    events = _run(
+        _swapped_back(), sigma_m=3.0, robust_rest=robust_rest, require_motion_before=False, **settings
+    )
+    assert bool([e for e in events if e.ongoing]) == reported
+
+
+def test_the_median_slope_speed_reads_a_drive_through_a_jump():
+    from traffic3d.plugins.stationary import median_slope_speed
+
+    t = np.arange(30) / FPS
+    x, y = 5.0 + 3.0 * t, 2.0 - 4.0 * t  # 5 m/s
+    window = np.column_stack([np.arange(30), t, x, y, np.ones(30)])
+    assert median_slope_speed(window) == pytest.approx(5.0)
+    window[20:, 2] -= 12.0  # the box jumps 12 m back onto the vehicle behind
+    assert median_slope_speed(window) == pytest.approx(5.0, rel=0.05)
+    at_rest = window[:1].repeat(5, axis=0)  # five samples at one time and place
+    assert median_slope_speed(at_rest) == 0.0
