@@ -31,8 +31,10 @@ A vehicle at rest takes part with its footprint: the fitted one, else a default 
 the heading of its last motion, else a default square (the box alone says no more). Left out of
 the frame: states faster than `max_speed_mps` and footprints no single road vehicle has
 (`max_length_m`, `max_width_m`: merged blobs); left out of predictions and contacts: velocities
-not measured yet, and velocities that swing further than tyres allow within `accel_span_s` (a
-jumping box). Pairs are found with one vectorised distance test per frame; only pairs within
+not measured yet, velocities that swing further than tyres allow within `accel_span_s` (a
+jumping box), and velocities first measured less than `accel_span_s` ago, which cannot be
+checked yet (a far car's new track reads 60 m/s behind a car at 37 m/s on CDnet's highway with
+YOLOX, converging over a second: a near miss with nothing near). Pairs are found with one vectorised distance test per frame; only pairs within
 reach of each other are examined.
 """
 
@@ -224,13 +226,16 @@ class CollisionEvents:
         return _Shape(footprint, velocity, predictable, heading, s.position_sigma_m or 0.0)
 
     def _accel_plausible(self, vehicle: _Vehicle, now_s: float, velocity: np.ndarray) -> bool:
-        """Whether every velocity of the last `accel_span_s` is within reach of this one at
-        `max_accel_mps2` (a jumping box swings its velocity faster than any vehicle can)."""
+        """Whether the velocity has been measured for `accel_span_s` and every velocity of that
+        span is within reach of this one at `max_accel_mps2` (a jumping box swings its velocity
+        faster than any vehicle can; a velocity younger than the span cannot be checked yet)."""
         c = self.config
         history = vehicle.velocities
         history.append((now_s, velocity))
         while now_s - history[0][0] > max(c.accel_span_s, c.impulse_window_s):
             history.popleft()
+        if now_s - history[0][0] < c.accel_span_s - 1e-9:
+            return False
         recent = [v for t, v in history if now_s - t <= c.accel_span_s]
         change = max(float(np.linalg.norm(velocity - v)) for v in recent)
         return change <= c.max_accel_mps2 * c.accel_span_s

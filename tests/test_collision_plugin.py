@@ -201,3 +201,36 @@ def test_pair_state_is_forgotten_with_its_tracks():
             meta, [_state(2 * k, f % 60, 0.0, 10.0), _state(2 * k + 1, f % 60, 8.0, 10.0)]
         )
     assert len(plugin.vehicles) <= 6 and len(plugin.first_gap) <= 3 and len(plugin.pairs) <= 3
+
+
+def _new_far_track(f, born=30, first_mps=60.0, true_mps=37.0, settle_s=1.5):
+    """A car in the leader's lane whose track is born at frame `born`, 26 m behind a leader at
+    37 m/s: its first velocities read `first_mps` and converge to the truth over `settle_s`
+    (15 m/s^2: a far box growing as the car nears), its positions those of the true drive."""
+    if f < born:
+        return None
+    age_s = (f - born) / FPS
+    reported = true_mps + (first_mps - true_mps) * max(0.0, 1.0 - age_s / settle_s)
+    centre = np.array([-26.0 + true_mps * f / FPS, 0.0])
+    return _at(2, f, centre, np.array([reported, 0.0]), 0.0)
+
+
+@pytest.mark.parametrize(
+    ("first_mps", "warned"),
+    [(60.0, 0), (37.0, 0)],
+    ids=["its first velocities 23 m/s too fast, converging", "its velocity right from the start"],
+)
+def test_a_new_tracks_velocity_is_not_predicted_from_before_it_can_be_checked(first_mps, warned):
+    events = _events(lambda f: [_state(1, f, 0.0, 37.0), _new_far_track(f, first_mps=first_mps)], frames=90)
+    assert len(_of(events, NEAR_MISS)) == warned
+
+
+def test_a_conflict_seen_by_a_new_track_is_warned_once_its_velocity_has_held():
+    """Head-on traffic (contact after 1.8 s) whose second track is born 0.3 s in: warned once
+    its velocity has held for accel_span_s, still before the contact."""
+    events = _events(
+        lambda f: [_state(1, f, **HEAD_ON["a"]), _state(2, f, **HEAD_ON["b"]) if f >= 9 else None], frames=60
+    )
+    near = _of(events, NEAR_MISS)
+    assert len(near) == 1
+    assert near[0].frame >= 9 + round(0.25 * FPS), "not before the velocity was seen for 0.25 s"
