@@ -30,7 +30,8 @@ within `ttc_max_s`, closing faster than `min_closing_speed_mps`, is a `vehicle_c
 A vehicle at rest takes part with its footprint: the fitted one, else a default rectangle along
 the heading of its last motion, else a default square (the box alone says no more). Left out of
 the frame: states faster than `max_speed_mps` and footprints no single road vehicle has
-(`max_length_m`, `max_width_m`: merged blobs); left out of predictions and contacts: velocities
+(`max_length_m`, `max_width_m`: merged blobs); left out of predictions, crossings (the
+post-encroachment time's angle) and contacts: velocities
 not measured yet, velocities that swing further than tyres allow within `accel_span_s` (a
 jumping box), and velocities first measured less than `accel_span_s` ago, which cannot be
 checked yet (a far car's new track reads 60 m/s behind a car at 37 m/s on CDnet's highway with
@@ -384,6 +385,8 @@ class CollisionEvents:
         c = self.config
         if c.pet_max_s == 0 or a.heading_rad is None or b.heading_rad is None:
             return None
+        if not (a.predictable and b.predictable):
+            return None  # a crossing angle from a velocity not yet checked is no crossing
         if crossing_angle_rad(a.heading_rad, b.heading_rad) < math.radians(c.crossing_angle_min_deg):
             return None
         times = []

@@ -90,6 +90,9 @@ class KinematicConfig(BaseModel):
     cut_u_turn_min_deg: float = Field(
         90.0, gt=0, le=180, description="a turn cut short past this angle may be a U-turn (cut_turns)"
     )
+    turn_start_seen: bool = Field(
+        False, description="a turn already under way at its track's first sample is none"
+    )
     slow_ends: bool = Field(
         False,
         description="starts from and stops to a slow speed (under move_speed_min) count too, ranked lowest",
@@ -130,6 +133,8 @@ class KinematicConfig(BaseModel):
             raise ValueError("stop_speed_max_mps must be below move_speed_min_mps")
         if self.velocity_span_min_s > self.velocity_span_max_s:
             raise ValueError("velocity_span_min_s must not exceed velocity_span_max_s")
+        if self.cut_turns and self.turn_start_seen:
+            raise ValueError("cut_turns and turn_start_seen contradict each other: choose one")
         return self
 
     def turn_params(self) -> TurnParams:
@@ -147,6 +152,7 @@ class KinematicConfig(BaseModel):
             lateral_accel_max_mps2=self.lateral_accel_max_mps2,
             cut_turns=self.cut_turns,
             cut_u_turn_min_deg=self.cut_u_turn_min_deg,
+            turn_start_seen=self.turn_start_seen,
         )
 
     def linear_params(self) -> LinearParams:

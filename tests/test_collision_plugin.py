@@ -234,3 +234,22 @@ def test_a_conflict_seen_by_a_new_track_is_warned_once_its_velocity_has_held():
     near = _of(events, NEAR_MISS)
     assert len(near) == 1
     assert near[0].frame >= 9 + round(0.25 * FPS), "not before the velocity was seen for 0.25 s"
+
+
+def test_a_crossing_is_not_judged_on_a_velocity_not_yet_checked():
+    """Post-encroachment time needs both paths' directions: a car entering at the image's side
+    whose new track's first velocity points 60 degrees off the street, just behind a car that
+    passed, is no crossing until that velocity has held for accel_span_s (by when it points
+    along the street)."""
+
+    def states(f):
+        passer = _state(1, f, 0.0, 10.0)  # along the street at 10 m/s
+        if f < 20:
+            return [passer]
+        age = (f - 20) / FPS
+        skew = math.radians(60.0) * max(0.0, 1.0 - age / 0.2)  # settles within 0.2 s
+        centre = np.array([0.0 + 10.0 * 20 / FPS - 6.0, 0.0])  # entering where the passer was
+        velocity = 8.0 * np.array([math.cos(skew), -math.sin(skew)])
+        return [passer, _at(2, f, centre + 8.0 * age * np.array([1.0, 0.0]), velocity, -skew)]
+
+    assert _of(_events(states, frames=60), NEAR_MISS) == []

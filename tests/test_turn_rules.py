@@ -1,5 +1,6 @@
 """The turning model on hand-made paths: a turn cut short by its track's start or end turned at
-least as far as seen (`cut_turns`), so its class is open upwards."""
+least as far as seen (`cut_turns`), so its class is open upwards; or a turn already under way at
+the track's first sample is none (`turn_start_seen`)."""
 
 import math
 
@@ -59,3 +60,29 @@ def test_a_turn_cut_short_is_a_lower_bound(case, phases, cut_turns, expected):
             assert angle >= 90 and event.score <= 0.5  # ranked below every U-turn seen whole
         elif angle <= 30:
             assert event.score <= 0.5 * 30 / 90  # below every turn seen whole
+
+
+@pytest.mark.parametrize(
+    ("case", "phases", "turn_start_seen", "expected"),
+    [
+        ("40 deg under way at the track's first sample", [(1.0, 40.0), (3.0, 0.0)], True, set()),
+        ("the same, turns from any start", [(1.0, 40.0), (3.0, 0.0)], False, {TURNS_LEFT}),
+        (
+            "40 deg begun 1 s after the track's start",
+            [(1.0, 0.0), (1.0, 40.0), (3.0, 0.0)],
+            True,
+            {TURNS_LEFT},
+        ),
+        ("60 deg begun after 2 s", [STRAIGHT, (2.0, 30.0), STRAIGHT], True, {TURNS_LEFT}),
+    ],
+)
+def test_a_turn_must_be_seen_to_begin(case, phases, turn_start_seen, expected):
+    found = _events(_path(*phases), turn_start_seen=turn_start_seen)
+    assert {e.event_type for e in found} == expected, case
+
+
+def test_a_turn_seen_to_begin_and_one_cut_short_are_not_both_asked_for():
+    from traffic3d.plugins.kinematic import KinematicConfig
+
+    with pytest.raises(ValueError, match="cut_turns and turn_start_seen contradict each other"):
+        KinematicConfig(cut_turns=True, turn_start_seen=True)

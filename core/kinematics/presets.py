@@ -7,7 +7,8 @@ not in any preset; they keep their defaults unless a config sets them.
 * `meva-annotations`: `extended` plus what hand-annotated tracks need, which begin and end with
   the activity and come from boxes interpolated between key frames.
 * `video`: `extended` plus what a real detector and tracker need: tracks cut where their motion
-  is no vehicle's, and badly known first and last speeds kept from counting as motion.
+  is no vehicle's, badly known first and last speeds kept from counting as motion, and no turn
+  measured from a track's first heading.
 """
 
 from typing import Any
@@ -38,5 +39,6 @@ PRESETS: dict[str, dict[str, Any]] = {
         **EXTENDED,
         "split_on_artefacts": True,  # an identity handed to another object is no vehicle's motion
         "speed_sigma_max_mps": 0.5,  # a speed known worse than rest's bound tells nothing of rest
+        "turn_start_seen": True,  # a track's first heading is no heading to measure a turn from
     },
 }

@@ -20,6 +20,13 @@ noise can flip the rate's sign inside one turn.
   that jumps, heading noise at walking pace). Such a sample cannot trigger a turn; it may
   continue one a drivable sample began. (The kinematic plugin's `split_on_artefacts` goes
   further and cuts the track's kinematics in two at it; see `core/kinematics/pieces.py`.)
+* `turn_start_seen`: a turn must be seen to begin. A run already open at the track's first
+  sample measures its angle from the track's first heading, the least known of all: a vehicle
+  emerging at a side of the image, whose detector box falls short of the border and grows round
+  it as it comes in (YOLOX on a city street: a car entering at the side read as a 39 degree left
+  turn). Such a run is no turn. A turn under way when its track begins (a vehicle entering the
+  view while turning, or found again mid-turn) is lost with it; `cut_turns` makes the opposite
+  choice, for annotated tracks that begin with their activity, and the two cannot be combined.
 * `cut_turns`: a run already open at the track's first sample or still open at its last turned
   at least as far as seen, so the valid condition |theta| > theta_min cannot refute it and its
   class is open upwards. Under theta_min it is a turn scored at half the paper's score (below
@@ -55,6 +62,7 @@ class TurnParams:
     lateral_accel_max_mps2: float  # 0: no limit
     cut_turns: bool
     cut_u_turn_min_deg: float
+    turn_start_seen: bool = False
 
 
 def drivable(p: TurnParams, speed_mps: float, rate_radps: float) -> bool:
@@ -112,6 +120,8 @@ class TurnDetector:
         out = []
         p = self.p
         for run in runs:
+            if p.turn_start_seen and run.at_track_start:
+                continue
             duration = run.last.t - run.start.t
             angle = turn_angle_deg(p, run)
             if angle is None or duration < p.turn_duration_min_s:
