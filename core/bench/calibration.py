@@ -138,6 +138,8 @@ def meva(data: Path, out: Path, configs: Path) -> dict:
 def real_clips(configs: Path, shared: Path, out: Path) -> dict:
     result = {}
     for clip in CLIPS:
+        if clip.lines is None:
+            continue  # a homography, not a camera, to compare with
         run_dir = out / "runs" / clip.name
         run_clip(clip, configs, shared, run_dir)
         hand, _ = read_camera_yaml(configs / clip.lines.replace("-lines.yaml", ".yaml"))

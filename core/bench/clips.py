@@ -8,7 +8,9 @@ A speed that looks wrong can come from the calibration or from the clip's time b
 second speed is measured without the calibration: the frames a vehicle's box bottom takes from
 one image row to another, the rows being the two ends of the calibration's own scale marking
 (a known distance along the road, `scale` in the lines file). If both speeds agree, the
-geometry is consistent and the doubt is about the frame rate the clip is tagged with.
+geometry is consistent and the doubt is about the frame rate the clip is tagged with. A clip
+calibrated from four points of its markings (the city street) has no such second measure: its
+markings are its calibration.
 """
 
 import argparse
@@ -35,7 +37,7 @@ class Clip:
     name: str
     config: str  # relative to the repository's configs/
     video: str  # relative to shared/data/videos/
-    lines: str  # the calibration's lines file, relative to configs/
+    lines: str | None  # the calibration's lines file, relative to configs/; None: four points
 
 
 CLIPS = (
@@ -43,6 +45,7 @@ CLIPS = (
         "motorway-cctv", "motorway-cctv.yaml", "motorway_cctv_320x240.avi", "cameras/motorway-cctv-lines.yaml"
     ),
     Clip("cdnet-highway", "cdnet-highway.yaml", "cdnet2014_highway.avi", "cameras/cdnet-highway-lines.yaml"),
+    Clip("street-overhead", "street-overhead.yaml", "street_overhead_traffic.mp4", None),
 )
 FALSE_ON_A_STRAIGHT_ROAD = (TURNS_LEFT, TURNS_RIGHT, U_TURN, COLLISION)
 
@@ -80,7 +83,7 @@ def bench_clips(configs: Path, shared: Path, out: Path) -> dict:
             "events": dict(events),
             "turn_and_collision_false_alarms_per_min": round(false / minutes, 2),
             "speed_kmh": _speeds(run_dir),
-            "marking_speed_kmh": _marking_speed(run_dir, configs / clip.lines, fps),
+            "marking_speed_kmh": _marking_speed(run_dir, configs / clip.lines, fps) if clip.lines else None,
         }
     out.mkdir(parents=True, exist_ok=True)
     (out / "clips.json").write_text(json.dumps(result, indent=2))
