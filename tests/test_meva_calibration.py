@@ -86,3 +86,14 @@ def test_when_no_camera_calibrates_the_bench_stops_with_the_first_reason(shared,
         bench_meva(data, tmp_path / "out", REPO / "configs" / "meva.yaml", [], workers=1, calibration="auto")
     reasons = json.loads((tmp_path / "out" / "calibration.json").read_text())
     assert set(reasons) == {"G639"} and reasons["G639"]["refused"]
+
+
+def test_a_camera_frame_that_is_no_image_is_a_one_line_error_naming_it(tmp_path):
+    from traffic3d.core.bench.meva_calibration import camera_frame
+    from traffic3d.core.errors import FormatError
+
+    (tmp_path / "frames").mkdir()
+    assert camera_frame(tmp_path, "G000") is None  # no frame: calibrated from the tracks alone
+    (tmp_path / "frames" / "G000.png").write_bytes(b"not a png")
+    with pytest.raises(FormatError, match=r"frames/G000.png: not a readable image"):
+        camera_frame(tmp_path, "G000")
