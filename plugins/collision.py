@@ -31,12 +31,12 @@ A vehicle at rest takes part with its footprint: the fitted one, else a default 
 the heading of its last motion, else a default square (the box alone says no more). Left out of
 the frame: states faster than `max_speed_mps` and footprints no single road vehicle has
 (`max_length_m`, `max_width_m`: merged blobs); left out of predictions, crossings (the
-post-encroachment time's angle) and contacts: velocities
-not measured yet, velocities that swing further than tyres allow within `accel_span_s` (a
-jumping box), and velocities first measured less than `accel_span_s` ago, which cannot be
-checked yet (a far car's new track reads 60 m/s behind a car at 37 m/s on CDnet's highway with
-YOLOX, converging over a second: a near miss with nothing near). Pairs are found with one vectorised distance test per frame; only pairs within
-reach of each other are examined.
+post-encroachment time's angle) and contacts: velocities not measured yet, velocities that
+swing further than tyres allow within `accel_span_s` (a jumping box), and velocities first
+measured less than `accel_span_s` ago, which cannot be checked yet (a far car's new track read
+60 m/s behind a car at 37 m/s on CDnet's highway with YOLOX, converging over a second: a near
+miss with nothing near). Pairs are found with one vectorised distance test per frame; only
+pairs within reach of each other are examined.
 """
 
 import math

@@ -53,12 +53,12 @@ the track, the strictest of their bounds holds (any of them may be it).
 
 With `robust_rest` (the default), a rest is confirmed only if the window's median slope says so
 too: the speed from the medians of the slopes between every pair of its samples (Theil and Sen's
-estimator, one per road axis), judged with the same standard error. A box that moves back and
-forth between two vehicles driving in a column (a far pair the tracker swaps) draws a sawtooth
-whose least-squares slope can be near zero; the pairwise slopes of each vehicle's stretch
-outnumber those across the jumps, so their median stays at the driving speed. On a vehicle that
-is at rest the two agree. The check runs only when the least squares call a new rest, so it
-costs nothing while a track drives.
+estimator, one per road axis), judged with the same standard error. A box that jumps back from
+one vehicle of a column to the next (a far pair the tracker swaps) draws a sawtooth whose
+least-squares slope can be near zero; the pairs across the jump pull the median far less (on
+RoadTrack's K221, a far car swapped for the one 17 m behind it: 2.4 m/s against 0.4 m/s, which
+with its standard error is no rest). On a vehicle at rest the two agree. The check runs only
+when the least squares call a new rest, so it costs nothing while a track drives.
 
 Two records per stop, both `vehicle_stationary` naming the track:
 * when the rest is confirmed, the early report, with the `ongoing` attribute 1, from the
