@@ -131,8 +131,7 @@ def meva(data: Path, out: Path, configs: Path) -> dict:
     """Each camera from its annotated tracks and its frame, against its KRTD model (the cameras
     written to `out`; `configs/meva.yaml` says which cameras were annotated turned)."""
     settings = read_yaml(configs / "meva.yaml").get("cameras") or {}
-    turns = {name: int(s.get("quarter_turns", 0)) for name, s in settings.items()}
-    return calibrate_cameras(data, discover(data), out, turns)
+    return calibrate_cameras(data, discover(data), out, settings)
 
 
 def real_clips(configs: Path, shared: Path, out: Path) -> dict:

@@ -179,8 +179,7 @@ def _auto_cameras(data: Path, clips: list[Clip], out: Path, settings: dict) -> d
     """Each camera calibrated from its own traffic (`meva_calibration.py`), written to
     `OUT/cameras/` and reported in `OUT/calibration.json`; an error when none calibrates.
     `settings` are the template's per-camera ground settings (their `quarter_turns`)."""
-    turns = {name: int(s.get("quarter_turns", 0)) for name, s in settings.items()}
-    cameras = calibrate_cameras(data, clips, out / "cameras", turns)
+    cameras = calibrate_cameras(data, clips, out / "cameras", settings)
     (out / "calibration.json").write_text(json.dumps(cameras, indent=2))
     if not any("camera_file" in c for c in cameras.values()):
         name, first = next(iter(cameras.items()))

@@ -57,19 +57,20 @@ def camera_frame(data: Path, camera: str, quarter_turns: int = 0) -> np.ndarray 
 
 
 def calibrate_cameras(
-    data: Path, clips: Sequence[Clip], out: Path, quarter_turns: Mapping[str, int] | None = None
+    data: Path, clips: Sequence[Clip], out: Path, settings: Mapping[str, Mapping] | None = None
 ) -> dict[str, dict]:
     """Camera name -> what its calibration gave: `camera_file` (written under `out`) with the
     figures against its KRTD model, or `refused` with the reason; both with the evidence used.
 
-    A camera whose annotations are on its KRTD image turned clockwise `quarter_turns[camera]`
-    times (MEVA's G639, filmed sideways and annotated upright) is calibrated on the annotations'
-    image: its frame is turned to match, and so is its KRTD model before the comparison."""
+    `settings` are a MEVA template's per-camera ground settings (`cameras:`). A camera whose
+    annotations are on its KRTD image turned clockwise `quarter_turns` times (MEVA's G639, filmed
+    sideways and annotated upright) is calibrated on the annotations' image: its frame is turned
+    to match, and so is its KRTD model before the comparison."""
     out.mkdir(parents=True, exist_ok=True)
     result = {}
     for name, clips_of_camera in sorted(by_camera(clips).items()):
         first = clips_of_camera[0]
-        turns = (quarter_turns or {}).get(name, 0)
+        turns = int((settings or {}).get(name, {}).get("quarter_turns", 0))
         trajectories = camera_trajectories(clips_of_camera)
         frame = camera_frame(data, name, turns)
         entry: dict = {
