@@ -114,6 +114,16 @@ def test_the_straight_road_clips_give_no_turn_or_collision_and_speeds_their_mark
         assert 0.7 < calibrated / marking < 1.3, name
 
 
+def test_the_city_street_through_yolox_gives_no_event_at_all(tmp_path, shared):
+    """The real detector in place of the config's background subtraction (`--detector yolox`)."""
+    result = bench_clips(REPO / "configs", shared, tmp_path, detector="yolox", names={"street-overhead"})
+    assert result["detector"] == "yolox" and set(result["clips"]) == {"street-overhead"}
+    clip = result["clips"]["street-overhead"]
+    assert clip["frames"] == 480 and clip["events"] == {}
+    manifest = json.loads((tmp_path / "runs" / "street-overhead" / "manifest.json").read_text())
+    assert "yolox" in json.dumps(manifest)
+
+
 def test_bench_meva_with_no_reference_in_range_is_a_one_line_error(meva_slice, tmp_path):
     import re
     import shutil

@@ -1,7 +1,7 @@
 """`traffic3d bench clips`: the real straight-road clips end to end, as negative tests.
 
 Each clip of `CLIPS` runs through its shipped config (bgsub, Deep SORT, its hand calibration,
-the event rules). On these straight roads every turn is a false alarm, and so is every
+the event rules), or, with `--detector yolox`, the same with the YOLOX network detecting. On these straight roads every turn is a false alarm, and so is every
 collision; starts and stops are counted too. Speeds are summarised over the valid ground states.
 
 A speed that looks wrong can come from the calibration or from the clip's time base, so a
@@ -25,7 +25,7 @@ import numpy as np
 from traffic3d.core.actev.names import COLLISION, TURNS_LEFT, TURNS_RIGHT, U_TURN
 from traffic3d.core.bench import add_configs, add_shared
 from traffic3d.core.errors import FormatError
-from traffic3d.core.runtime.config import load_config, read_yaml
+from traffic3d.core.runtime.config import apply_overrides, read_yaml, validate_config
 from traffic3d.core.runtime.eventlog import read_records, read_table
 from traffic3d.core.runtime.manifest import Manifest
 from traffic3d.core.runtime.runner import run
@@ -50,25 +50,42 @@ CLIPS = (
 FALSE_ON_A_STRAIGHT_ROAD = (TURNS_LEFT, TURNS_RIGHT, U_TURN, COLLISION)
 
 
-def run_clip(clip: Clip, configs: Path, shared: Path, run_dir: Path) -> tuple[Manifest, float]:
-    """A clip through its shipped config, as a user runs it; its manifest and wall seconds."""
-    loaded = load_config(
-        configs / clip.config,
+def run_clip(
+    clip: Clip, configs: Path, shared: Path, run_dir: Path, detector: dict | None = None
+) -> tuple[Manifest, float]:
+    """A clip through its shipped config, as a user runs it (with `detector` in place of the
+    config's, if given); its manifest and wall seconds."""
+    path = configs / clip.config
+    raw = apply_overrides(
+        read_yaml(path),
         [
             f"source.path={(shared / 'data' / 'videos' / clip.video).resolve()}",
             f"output.dir={run_dir.resolve()}",
         ],
     )
+    if detector is not None:
+        raw["detector"] = detector
+    loaded = validate_config(raw, str(path), path.resolve().parent)
     start = time.perf_counter()
     manifest = run(loaded, run_dir, force=True, quiet=True)
     return manifest, time.perf_counter() - start
 
 
-def bench_clips(configs: Path, shared: Path, out: Path) -> dict:
-    result: dict[str, dict] = {"clips": {}}
+def bench_clips(
+    configs: Path, shared: Path, out: Path, detector: str = "config", model: Path | None = None, names=None
+) -> dict:
+    """Every clip (or those `names`d) through its config, or with `detector: yolox` through the
+    YOLOX network (`model`, else the shared folder's yolox-nano, else the models directory's) in
+    place of its detector."""
+    shared_model = shared / "models" / "yolox_nano" / "yolox_nano.onnx"
+    model = model or (shared_model if shared_model.is_file() else None)
+    chosen = {"plugin": "yolox", "yolox": {"model": str(model.resolve())} if model else {}}
+    result: dict[str, dict] = {"clips": {}, "detector": detector}
     for clip in CLIPS:
+        if names is not None and clip.name not in names:
+            continue
         run_dir = out / "runs" / clip.name
-        manifest, seconds = run_clip(clip, configs, shared, run_dir)
+        manifest, seconds = run_clip(clip, configs, shared, run_dir, chosen if detector == "yolox" else None)
         if manifest.source is None:
             raise FormatError(f"{run_dir}: the clip's run names no source")
         fps = manifest.source.fps
@@ -142,8 +159,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_shared(parser)
     add_configs(parser)
+    parser.add_argument(
+        "--detector",
+        choices=["config", "yolox"],
+        default="config",
+        help="config: each clip's own (bgsub); yolox: the YOLOX network instead",
+    )
+    parser.add_argument(
+        "--model",
+        type=Path,
+        help="--detector yolox: the ONNX file (default: the models directory's yolox-nano)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
-    print(json.dumps(bench_clips(args.configs, args.shared, args.output), indent=2))
+    result = bench_clips(args.configs, args.shared, args.output, args.detector, args.model)
+    print(json.dumps(result, indent=2))
     return 0
