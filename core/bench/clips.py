@@ -17,6 +17,7 @@ import argparse
 import json
 import time
 from collections import Counter, defaultdict
+from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -72,7 +73,12 @@ def run_clip(
 
 
 def bench_clips(
-    configs: Path, shared: Path, out: Path, detector: str = "config", model: Path | None = None, names=None
+    configs: Path,
+    shared: Path,
+    out: Path,
+    detector: str = "config",
+    model: Path | None = None,
+    names: Collection[str] | None = None,
 ) -> dict:
     """Every clip (or those `names`d) through its config, or with `detector: yolox` through the
     YOLOX network (`model`, else the shared folder's yolox-nano, else the models directory's) in
@@ -80,7 +86,8 @@ def bench_clips(
     shared_model = shared / "models" / "yolox_nano" / "yolox_nano.onnx"
     model = model or (shared_model if shared_model.is_file() else None)
     chosen = {"plugin": "yolox", "yolox": {"model": str(model.resolve())} if model else {}}
-    result: dict[str, dict] = {"clips": {}, "detector": detector}
+    clips: dict[str, dict] = {}
+    result = {"clips": clips, "detector": detector}
     for clip in CLIPS:
         if names is not None and clip.name not in names:
             continue
@@ -92,7 +99,7 @@ def bench_clips(
         minutes = manifest.frames / fps / 60
         events = Counter(e.event_type for e in read_records(run_dir / "events.arrow", Event))
         false = sum(events[k] for k in FALSE_ON_A_STRAIGHT_ROAD)
-        result["clips"][clip.name] = {
+        clips[clip.name] = {
             "frames": manifest.frames,
             "tagged_fps": fps,
             "minutes": round(minutes, 3),
