@@ -340,3 +340,33 @@ def test_straight_lines_give_the_lens_distortion_and_the_camera_under_it():
     )
     ground, codes = camera.back_project(truth.project(np.array([[20.0, 4.0, 0.0]]))[0])
     assert not codes.any() and np.linalg.norm(ground[0, :2] - [20.0, 9.0]) < 0.2  # from the foot
+
+
+@pytest.mark.parametrize("write", ["homography", "camera"])
+def test_four_points_show_their_road_grid_and_their_residuals(tmp_path, write):
+    """`--show` in the four-point mode draws the grid of the points' road frame over the frame:
+    the road line y = 0 (the rectangle's near side at y = -2 m, 2 m beyond it) runs where the
+    true camera sees it, and every point is ringed."""
+    import cv2
+
+    truth = look_at_camera(np.array([0, 0, 8.0]), 0.2, 0.35, 1100, 1280, 720)
+    path = _points_file(tmp_path, truth, RECTANGLE, write=write)
+    frame = tmp_path / "frame.png"
+    cv2.imwrite(str(frame), np.zeros((720, 1280, 3), np.uint8))
+    run_calibrate(path, tmp_path / "out.yaml", frame, 0, tmp_path / "show.png")
+    drawn = cv2.imread(str(tmp_path / "show.png"))
+    scale = drawn.shape[1] // 1280
+    grid = (drawn[..., 2] > 100) & (drawn[..., 1] > 100) & (drawn[..., 0] < 50)  # the yellow lines
+    assert grid.mean() > 0.01
+    u, v = truth.project(np.array([[17.5, 0.0, 0.0]]))[0][0]  # on the major line y = 0
+    near = grid[round(v * scale) - 3 : round(v * scale) + 4, round(u * scale) - 3 : round(u * scale) + 4]
+    assert near.any(), "the grid's y = 0 line lies where the true camera sees it"
+    rings = (drawn[..., 1] > 200) & (drawn[..., 2] < 50) & (drawn[..., 0] < 50)  # the green points
+    assert rings.sum() > 4 * 20
+
+
+def test_four_points_show_needs_a_frame(tmp_path):
+    truth = look_at_camera(np.array([0, 0, 8.0]), 0.2, 0.35, 1100, 1280, 720)
+    path = _points_file(tmp_path, truth, RECTANGLE)
+    with pytest.raises(ConfigError, match="--show needs --frame"):
+        run_calibrate(path, tmp_path / "out.yaml", None, 0, tmp_path / "show.png")

@@ -1,11 +1,16 @@
 """`calibrate --show`: the road grid from the camera's foot, the horizon and the labelled
-segments with their residuals, drawn over a frame."""
+segments with their residuals, drawn over a frame; for the four-point mode, the homography's
+road grid, its horizon and each point with its residual."""
+
+from collections.abc import Callable
+from functools import partial
 
 import cv2
 import numpy as np
 
 from traffic3d.core.calibration.lines_file import LinesFile
 from traffic3d.core.geometry.camera import Camera
+from traffic3d.core.geometry.homography import Homography
 
 COLOURS = {
     "along": (255, 80, 0),
@@ -50,8 +55,8 @@ def draw_overlay(
     step = 1.0 if range_m <= 100 else 5.0
     if len(seen):
         lo, hi = seen.min(axis=0), seen.max(axis=0)
-        _draw_grid(out, camera, foot, lo, hi, step, scale, (w, h))
-    _draw_horizon(out, camera, scale)
+        _draw_grid(out, partial(_on_road, camera), foot, lo, hi, step, scale, (w, h))
+    _draw_horizon(out, camera.horizon(), scale)
     residuals = (report or {}).get("residuals_deg", {})
     for name, segs in segments.items():
         colour = COLOURS.get(name, (255, 255, 255))
@@ -66,21 +71,73 @@ def draw_overlay(
     return out
 
 
-def _draw_grid(out, camera: Camera, foot, lo, hi, step: float, scale: int, size: tuple[int, int]) -> None:
+def draw_homography_overlay(
+    homography: Homography, image: np.ndarray, points: list[dict], range_m: float = 60.0
+) -> np.ndarray:
+    """`calibrate --show` for the four-point mode: the road grid of the points' own frame (lines
+    of constant road x and y, every metre, every fifth labelled with its coordinate) over the
+    road seen within `range_m` of the points, the horizon where it crosses the image, and each
+    point with its residual in metres (`points`: the report's, with `image_px`, `road_m` and
+    `residual_m`)."""
+    out = image.copy()
+    h, w = out.shape[:2]
+    scale = max(1, round(960 / w))
+    out = cv2.resize(out, (w * scale, h * scale), interpolation=cv2.INTER_CUBIC)
+    probe = np.stack(np.meshgrid(np.linspace(0, w - 1, 48), np.linspace(0, h - 1, 48)), -1).reshape(-1, 2)
+    road, ok = homography.to_road(probe)
+    centre = np.mean([p["road_m"] for p in points], axis=0)
+    seen = road[ok & (np.linalg.norm(road - centre, axis=1) <= range_m)]
+    step = 1.0 if range_m <= 100 else 5.0
+    if len(seen):
+        lo, hi = seen.min(axis=0), seen.max(axis=0)
+        _draw_grid(out, partial(_through, homography), np.zeros(2), lo, hi, step, scale, (w, h))
+    _draw_horizon(out, homography.matrix[2], scale)  # where W = 0
+    for point in points:
+        u, v = point["image_px"]
+        at = (round(u * scale), round(v * scale))
+        cv2.circle(out, at, 5, (0, 255, 0), 2)
+        residual = point.get("residual_m")
+        _label(out, "-" if residual is None else f"{residual:.2f} m", (at[0] + 7, at[1] - 7), (0, 255, 0))
+    return out
+
+
+def _on_road(camera: Camera, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Road points (N, 2) through the camera: pixels and whether each is in front of it."""
+    return camera.project(np.column_stack([xy, np.zeros(len(xy))]))
+
+
+def _through(homography: Homography, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Road points (N, 2) through the homography (each on the road's side of its horizon)."""
+    pixels = homography.to_image(xy)
+    _, ok = homography.to_road(pixels)
+    return pixels, ok
+
+
+def _draw_grid(
+    out,
+    to_image: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    origin,
+    lo,
+    hi,
+    step: float,
+    scale: int,
+    size: tuple[int, int],
+) -> None:
     """Road lines of constant x and of constant y, from `lo` to `hi`, every `step` metres
-    counted from the camera's foot; every fifth labelled with its distance from the foot."""
+    counted from `origin` (the camera's foot, or the road frame's 0); every fifth labelled with
+    its coordinate from there."""
     w, h = size
     for axis in (0, 1):
-        first = foot[axis] + np.floor((lo[axis] - foot[axis]) / step) * step
+        first = origin[axis] + np.floor((lo[axis] - origin[axis]) / step) * step
         for k in np.arange(first, hi[axis] + step / 2, step):
             t = np.linspace(lo[1 - axis], hi[1 - axis], 400)
-            pts = np.zeros((400, 3))
+            pts = np.zeros((400, 2))
             pts[:, axis], pts[:, 1 - axis] = k, t
-            pix, ok = camera.project(pts)
+            pix, ok = to_image(pts)
             keep = ok & (pix[:, 0] > -w) & (pix[:, 0] < 2 * w) & (pix[:, 1] > -h) & (pix[:, 1] < 2 * h)
             if keep.sum() < 2:
                 continue
-            offset = round((k - foot[axis]) / step)
+            offset = round((k - origin[axis]) / step)
             major = offset % 5 == 0
             colour = (0, 220, 255) if major else (0, 140, 160)
             line = np.round(pix[keep] * scale).astype(np.int32)
@@ -94,9 +151,10 @@ def _draw_grid(out, camera: Camera, foot, lo, hi, step: float, scale: int, size:
                 _label(out, label, (int(at_u), int(at_v)), colour)
 
 
-def _draw_horizon(out, camera: Camera, scale: int) -> None:
-    """The horizon line (where the road plane vanishes), when it crosses the image."""
-    a, b, c = camera.horizon()
+def _draw_horizon(out, line: np.ndarray, scale: int) -> None:
+    """The horizon line a u + b v + c = 0 (where the road plane vanishes), when it crosses the
+    image."""
+    a, b, c = (float(v) for v in line)
     h, w = out.shape[0] / scale, out.shape[1] / scale
     if abs(b) < 1e-12:
         return

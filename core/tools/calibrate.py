@@ -24,7 +24,7 @@ from traffic3d.core.calibration.from_lines import calibrate
 from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M, calibrate_from_traffic, motion_segment
 from traffic3d.core.calibration.known_distance_argument import parse_known
 from traffic3d.core.calibration.lines_file import parse_lines, read_calibration_yaml
-from traffic3d.core.calibration.overlay import draw_overlay, lines_marks
+from traffic3d.core.calibration.overlay import draw_homography_overlay, draw_overlay, lines_marks
 from traffic3d.core.calibration.road_points import PointsFile, calibrate_points, is_points_file, parse_points
 from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
 from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
@@ -32,6 +32,7 @@ from traffic3d.core.errors import ConfigError, SourceError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.formats.homography_yaml import HomographyFile, Obtained, write_homography_file
 from traffic3d.core.geometry.camera import Camera
+from traffic3d.core.geometry.homography import Homography
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
 
@@ -58,27 +59,37 @@ def run_calibrate(
     show: Path | None,
     show_range_m: float = 60.0,
 ) -> dict:
+    if show is not None and frame is None:
+        raise ConfigError("--show needs --frame (an image, or a video with --frame-index)")
     raw = read_calibration_yaml(lines_path)
     if is_points_file(raw):
-        return _run_points(parse_points(raw, lines_path), lines_path, out)
+        points = parse_points(raw, lines_path)
+        result, report = _run_points(points, lines_path, out)
+        if show is not None and frame is not None:
+            image = read_frame(frame, frame_index)
+            if isinstance(result, Camera):
+                marks = [p.image_px for p in points.road_points]
+                image = draw_overlay(result, image, {}, marks, None, show_range_m)
+            else:
+                image = draw_homography_overlay(result, image, report["points"], show_range_m)
+            _write_image(show, image)
+        return report
     lines = parse_lines(raw, lines_path)
     camera, report = calibrate(lines)
     write_camera_yaml(out, camera, "vanishing_points", source=str(lines_path), notes=lines.note)
-    if show is not None:
-        if frame is None:
-            raise ConfigError("--show needs --frame (an image, or a video with --frame-index)")
-        segments, points = lines_marks(lines)
-        image = draw_overlay(camera, read_frame(frame, frame_index), segments, points, report, show_range_m)
+    if show is not None and frame is not None:
+        segments, marks = lines_marks(lines)
+        image = draw_overlay(camera, read_frame(frame, frame_index), segments, marks, report, show_range_m)
         _write_image(show, image)
     return report
 
 
-def _run_points(points: PointsFile, path: Path, out: Path) -> dict:
+def _run_points(points: PointsFile, path: Path, out: Path) -> tuple[Homography | Camera, dict]:
     """The four-point mode: a homography file, or a camera when the file asks for one."""
     result, report = calibrate_points(points)
     if isinstance(result, Camera):
         write_camera_yaml(out, result, "four_points", source=str(path), notes=points.notes or None)
-        return report
+        return result, report
     content = HomographyFile(
         image_to_road=result.matrix.tolist(),
         units_per_m=1.0,
@@ -86,7 +97,7 @@ def _run_points(points: PointsFile, path: Path, out: Path) -> dict:
         obtained=Obtained(method="four_points", source=str(path), notes=points.notes or None),
     )
     write_homography_file(out, content)
-    return report
+    return result, report
 
 
 def _write_image(path: Path, image: np.ndarray) -> None:
