@@ -370,3 +370,15 @@ def test_four_points_show_needs_a_frame(tmp_path):
     path = _points_file(tmp_path, truth, RECTANGLE)
     with pytest.raises(ConfigError, match="--show needs --frame"):
         run_calibrate(path, tmp_path / "out.yaml", None, 0, tmp_path / "show.png")
+
+
+@pytest.mark.parametrize(
+    "flag", [["--level"], ["--known", "1,2,3,4=5"], ["--minutes", "2"], ["--lane-width-m", "3.75"]]
+)
+def test_an_option_of_auto_given_with_a_lines_file_is_a_one_line_error(tmp_path, flag):
+    """Not silently ignored: a lines file holds its own level, distances and scale."""
+    from .test_cli import cli
+
+    code, _, err = cli("calibrate", LINES, "-o", tmp_path / "cam.yaml", *flag)
+    assert code == 2 and f"{flag[0]} applies to --auto only" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "cam.yaml").exists()

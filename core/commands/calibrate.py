@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="RUN_DIR|VIDEO",
         help="calibrate from a run's tracks (or a video's, tracked first)",
     )
-    p.add_argument("--minutes", type=float, default=5.0, help="--auto: minutes of the run's traffic to use")
+    p.add_argument("--minutes", type=float, help="--auto: minutes of the run's traffic to use (default 5)")
     p.add_argument("--level", action="store_true", help="--auto: the camera has no roll (horizon level)")
     p.add_argument(
         "--known",
@@ -31,15 +31,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--lane-width-m",
         type=float,
-        default=3.5,
-        help="--auto: the lane width that fixes the scale without --known or vehicle boxes",
+        help="--auto: the lane width that fixes the scale without --known or vehicle boxes (default 3.5)",
     )
     p.add_argument(
         "--fleet-width-m",
         type=float,
-        default=1.8,
         help="--auto: the local fleet's car width (1.8 m in Europe, 1.9 m in the US) that fixes "
-        "the scale from the vehicles' boxes without --known",
+        "the scale from the vehicles' boxes without --known (default 1.8)",
     )
     p.add_argument("-o", "--output", type=Path, required=True, help="the camera file to write (YAML)")
     p.add_argument("--frame", type=Path, help="an image, or a video (with --frame-index), to draw over")
@@ -55,10 +53,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M
+    from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
     from traffic3d.core.tools.calibrate import run_calibrate, run_calibrate_auto
 
     if (args.lines is None) == (args.auto is None):
         raise ConfigError("calibrate needs either a lines file or --auto RUN_DIR")
+    auto_only = {
+        "--minutes": args.minutes is not None,
+        "--level": args.level,
+        "--known": bool(args.known),
+        "--lane-width-m": args.lane_width_m is not None,
+        "--fleet-width-m": args.fleet_width_m is not None,
+    }
+    if args.auto is None and (given := [flag for flag, used in auto_only.items() if used]):
+        raise ConfigError(
+            f"calibrate {args.lines}: {given[0]} applies to --auto only (a lines file holds its own "
+            "level, distances and scale)"
+        )
     if args.auto is not None:
         report = run_calibrate_auto(
             args.auto,
@@ -66,12 +78,12 @@ def main(args: argparse.Namespace) -> int:
             args.frame,
             args.frame_index,
             args.show,
-            args.minutes,
+            5.0 if args.minutes is None else args.minutes,
             args.level,
             args.known,
-            args.lane_width_m,
+            LANE_WIDTH_M if args.lane_width_m is None else args.lane_width_m,
             args.show_range_m,
-            fleet_width_m=args.fleet_width_m,
+            fleet_width_m=CAR_WIDTH_M if args.fleet_width_m is None else args.fleet_width_m,
         )
     else:
         report = run_calibrate(
