@@ -115,6 +115,21 @@ BAD_INPUT = [
         "tracker.nearest.radius_px",
         id="an override of the wrong type",
     ),
+    pytest.param(
+        lambda t: ["run", _config(t), "--engine", "ray"],
+        "--engine applies to --inputs",
+        id="an engine for a single run (not silently ignored)",
+    ),
+    pytest.param(
+        lambda t: ["run", _config(t), "--workers", "3"],
+        "--workers applies to --inputs",
+        id="workers for a single run (not silently ignored)",
+    ),
+    pytest.param(
+        lambda t: ["run", "--resume", t, "-o", t / "elsewhere"],
+        "--resume takes only the run directory",
+        id="an output folder for a resumed run",
+    ),
     pytest.param(lambda t: ["inspect", t], "not a run directory", id="inspecting a folder that holds no run"),
     pytest.param(
         lambda t: ["rerun", t, "--from", "events"],

@@ -43,8 +43,14 @@ def summary(manifest: Manifest, run_dir: Path) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
+    if not args.inputs and (args.engine != "local" or args.workers is not None):
+        flag = "--engine" if args.engine != "local" else "--workers"
+        raise ConfigError(
+            f"{flag} applies to --inputs (one run per input file); a single run's parallelism is "
+            "its config's detector.workers"
+        )
     if args.resume is not None:
-        if args.config is not None or args.overrides:
+        if args.config is not None or args.overrides or args.inputs or args.output is not None:
             raise ConfigError("--resume takes only the run directory (its config is in the manifest)")
         manifest = resume(args.resume)
         print(summary(manifest, args.resume))
