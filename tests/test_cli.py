@@ -191,6 +191,10 @@ def test_run_then_inspect_then_rerun(tmp_path):
         "rerun", tmp_path / "run", "--from", "events", "-o", tmp_path / "re", "--set", "events.dwell.frames=2"
     )
     assert code == 0 and "completed" in stdout
+    code, _, stderr = cli(
+        "rerun", tmp_path / "run", "--from", "events", "-o", tmp_path / "r2", "--engine", "ray"
+    )
+    assert code == 2 and "--engine applies to an archive of runs, not to one run" in stderr
 
 
 def test_plugins_lists_each_builtin_with_its_stage_and_settings():

@@ -39,6 +39,9 @@ def main(args: argparse.Namespace) -> int:
         for result in results:
             print(f"{result['run_dir']}: {result['status']}, {result['frames']} frames")
         return 0
+    if args.engine != "local" or args.workers is not None:
+        flag = "--engine" if args.engine != "local" else "--workers"
+        raise ConfigError(f"{args.run_dir}: {flag} applies to an archive of runs, not to one run")
     out = args.output or args.run_dir.with_name(f"{args.run_dir.name}-{args.from_stage}")
     manifest = rerun(args.run_dir, args.from_stage, out, args.overrides, force=args.force)
     print(summary(manifest, out))
