@@ -175,7 +175,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--model",
         type=Path,
-        help="--detector yolox: the ONNX file (default: the models directory's yolox-nano)",
+        help="--detector yolox: the ONNX file (default: shared/models/yolox_nano, else the models directory's)",
     )
 
 
