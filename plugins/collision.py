@@ -4,11 +4,15 @@ Two event types, each on its own evidence (DESIGN.md §3 for the paper's rule):
 
 * `vehicle_near_miss`, a warning. Either the two footprints, each moved along its velocity at
   constant speed, come within `contact_margin_m` in under `ttc_max_s` (time to contact) while
-  closing faster than `near_miss_closing_mps`, on `confirm_frames` frames running; or one vehicle
-  enters the road area the other left less than `pet_max_s` ago, their paths crossing at
-  `crossing_angle_min_deg` or more (post-encroachment time: crossing traffic that passes just
-  behind, which no constant-velocity prediction sees). 1.5 s is the threshold of serious
-  conflicts in both measures' literature (Hayward 1972; Allen et al. 1978; FHWA's SSAM).
+  closing faster than `near_miss_closing_mps`, on `confirm_frames` frames running; or, for two
+  paths crossing at `crossing_angle_min_deg` or more, crossing traffic that passes just behind,
+  which no constant-velocity prediction sees: the second vehicle is predicted to enter the
+  area where the paths cross less than `gap_time_max_s` after the first clears it, within the
+  horizon, on `confirm_frames` frames running (gap time, the post-encroachment time foreseen
+  while both are still seen apart: on video the boxes of vehicles passing one behind the other
+  merge as they pass); or one vehicle enters the road area the other left less than
+  `pet_max_s` ago (post-encroachment time, measured). 1.5 s is the threshold of serious
+  conflicts in all three measures' literature (Hayward 1972; Allen et al. 1978; FHWA's SSAM).
   Closing slower than 2.5 m/s (9 km/h) is below the speeds bumpers are built to take undamaged
   (4-8 km/h: ECE R42, 49 CFR 581) plus speed noise: a queue closing up, not a conflict.
 * `vehicle_collision`, contact, then evidence of it. Contact is the current footprints (not
@@ -49,7 +53,12 @@ from pydantic import BaseModel, ConfigDict, Field
 from traffic3d.core.actev.names import COLLISION, NEAR_MISS
 from traffic3d.core.geometry.polygons import box_footprint, polygon_distance, polygon_distances
 from traffic3d.core.hooks import hookimpl
-from traffic3d.core.kinematics.conflicts import crossing_angle_rad, post_encroachment_time, times_to_contact
+from traffic3d.core.kinematics.conflicts import (
+    crossing_angle_rad,
+    gap_times,
+    post_encroachment_time,
+    times_to_contact,
+)
 from traffic3d.schemas import Event, FrameMeta, GroundState
 
 REST, IMPULSE, MERGE = 1.0, 2.0, 3.0  # the evidence of contact, in the event's attributes
@@ -68,6 +77,9 @@ class CollisionConfig(BaseModel):
     ttc_max_s: float = Field(1.5, gt=0, description="a predicted contact sooner than this is a conflict")
     pet_max_s: float = Field(
         1.5, ge=0, description="entering where another vehicle was this recently is a conflict"
+    )
+    gap_time_max_s: float = Field(
+        1.5, ge=0, description="crossing the other's path this soon after it is a conflict (0: off)"
     )
     crossing_angle_min_deg: float = Field(
         30.0, ge=0, le=90, description="paths crossing at less are following or passing"
@@ -143,6 +155,7 @@ class _Pair:
         "closing_mps",
         "contact",
         "first_frame",
+        "gap_streak",
         "imminent",
         "merged",
         "near_miss",
@@ -154,6 +167,7 @@ class _Pair:
     def __init__(self, frame: int):
         self.first_frame = frame  # of the first warning
         self.streak = 0
+        self.gap_streak = 0  # frames running with a gap time under gap_time_max_s
         self.ttc_s = math.inf
         self.closing_mps = 0.0
         self.near_miss = False  # a near miss reported
@@ -189,10 +203,12 @@ class CollisionEvents:
         events = []
         pairs = self._near_pairs(shapes)
         if pairs:
-            gaps, ttcs = self._measure(pairs, shapes)
-            for (a_id, b_id), gap, ttc in zip(pairs, gaps.tolist(), ttcs.tolist(), strict=True):
-                ttc = None if math.isnan(ttc) else ttc
-                events += self._pair(frame, a_id, b_id, shapes[a_id], shapes[b_id], gap, ttc)
+            gaps, ttcs, gap_s = self._measure(pairs, shapes)
+            for (a_id, b_id), gap, ttc, gap_time in zip(
+                pairs, gaps.tolist(), ttcs.tolist(), gap_s.tolist(), strict=True
+            ):
+                a, b = shapes[a_id], shapes[b_id]
+                events += self._pair(frame, a_id, b_id, a, b, gap, _known(ttc), _known(gap_time))
         events += self._decide_contacts(frame, shapes)
         self._forget(now)
         return events
@@ -269,9 +285,9 @@ class CollisionEvents:
 
     def _measure(
         self, pairs: list[tuple[int, int]], shapes: dict[int, _Shape]
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """For every pair at once: the gap between the footprints now, and the time to contact
-        (NaN where there is none, or where a velocity cannot be predicted from)."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For every pair at once: the gap between the footprints now, the time to contact and
+        the gap time (NaN where there is none, or where a velocity cannot be predicted from)."""
         c = self.config
         a = np.array([shapes[i].footprint for i, _ in pairs])
         b = np.array([shapes[j].footprint for _, j in pairs])
@@ -282,10 +298,35 @@ class CollisionEvents:
             va = np.array([shapes[pairs[k][0]].velocity for k in both])
             vb = np.array([shapes[pairs[k][1]].velocity for k in both])
             ttcs[both] = times_to_contact(a[both], va, b[both], vb, c.horizon_s, c.step_s, c.contact_margin_m)
-        return gaps, ttcs
+        gap_s = np.full(len(pairs), np.nan)
+        if c.rule == "contact" and c.gap_time_max_s > 0:
+            crossing = [k for k in both if self._crossing(shapes[pairs[k][0]], shapes[pairs[k][1]])]
+            if crossing:
+                va = np.array([shapes[pairs[k][0]].velocity for k in crossing])
+                vb = np.array([shapes[pairs[k][1]].velocity for k in crossing])
+                gap_s[crossing] = gap_times(a[crossing], va, b[crossing], vb, c.horizon_s)[0]
+        return gaps, ttcs, gap_s
+
+    def _crossing(self, a: _Shape, b: _Shape) -> bool:
+        """Whether two vehicles move on paths that cross at `crossing_angle_min_deg` or more."""
+        c = self.config
+        if a.velocity is None or b.velocity is None:
+            return False
+        if min(np.hypot(*a.velocity), np.hypot(*b.velocity)) < c.heading_min_speed_mps:
+            return False
+        angle = crossing_angle_rad(*(float(np.arctan2(v[1], v[0])) for v in (a.velocity, b.velocity)))
+        return angle >= math.radians(c.crossing_angle_min_deg)
 
     def _pair(
-        self, frame: FrameMeta, a_id: int, b_id: int, a: _Shape, b: _Shape, gap: float, ttc: float | None
+        self,
+        frame: FrameMeta,
+        a_id: int,
+        b_id: int,
+        a: _Shape,
+        b: _Shape,
+        gap: float,
+        ttc: float | None,
+        gap_time: float | None,
     ) -> list[Event]:
         c = self.config
         key = (a_id, b_id)
@@ -310,12 +351,20 @@ class CollisionEvents:
             pair.streak = 0
         if c.rule == "paper":
             return events
+        if gap_time is not None and gap_time <= c.gap_time_max_s:
+            pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
+            pair.gap_streak += 1
+            if pair.gap_streak >= c.confirm_frames and not pair.near_miss:
+                pair.near_miss = True
+                events.append(self._near_miss(frame, key, pair, "gap_time_s", gap_time))
+        elif pair is not None:
+            pair.gap_streak = 0
         pet = None if pair is not None and pair.near_miss else self._post_encroachment(a_id, b_id, a, b)
         if pet is not None:
             pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
             if not pair.near_miss:
                 pair.near_miss = True
-                events.append(self._near_miss(frame, key, pair, {"post_encroachment_s": pet}))
+                events.append(self._near_miss(frame, key, pair, "post_encroachment_s", pet))
         if (
             pair is not None
             and pair.streak >= c.confirm_frames  # a prediction that has held
@@ -363,13 +412,15 @@ class CollisionEvents:
         if pair.near_miss:
             return []
         pair.near_miss = True
-        return [self._near_miss(frame, key, pair, {"time_to_contact_s": ttc, "closing_speed_mps": closing})]
+        return [self._near_miss(frame, key, pair, "time_to_contact_s", ttc, closing_speed_mps=closing)]
 
-    def _near_miss(self, frame: FrameMeta, key, pair: _Pair, measures: dict[str, float]) -> Event:
-        time_s = min(
-            measures.get("time_to_contact_s", math.inf), measures.get("post_encroachment_s", math.inf)
-        )
-        limit = self.config.ttc_max_s if "time_to_contact_s" in measures else self.config.pet_max_s
+    def _near_miss(
+        self, frame: FrameMeta, key, pair: _Pair, measure: str, time_s: float, **more: float
+    ) -> Event:
+        """A near miss on the time measure `measure` (its attribute name), scored by how far
+        under its threshold it is."""
+        c = self.config
+        limit = {"time_to_contact_s": c.ttc_max_s, "gap_time_s": c.gap_time_max_s}.get(measure, c.pet_max_s)
         return Event(
             frame=frame.frame,
             event_type=NEAR_MISS,
@@ -377,7 +428,7 @@ class CollisionEvents:
             end_frame=frame.frame,
             track_ids=list(key),
             score=max(0.0, min(1.0, 1.0 - time_s / max(limit, 1e-9))),
-            attributes=measures,
+            attributes={measure: time_s, **more},
         )
 
     def _post_encroachment(self, a_id: int, b_id: int, a: _Shape, b: _Shape) -> float | None:
@@ -562,6 +613,11 @@ class CollisionEvents:
     def traffic3d_stream_end(self, last_frame):
         self.vehicles, self.pairs, self.first_gap = {}, {}, {}
         return []
+
+
+def _known(value: float) -> float | None:
+    """None for NaN, the measures' mark of no value."""
+    return None if math.isnan(value) else value
 
 
 def _closing_speed(a: _Shape, b: _Shape) -> float:

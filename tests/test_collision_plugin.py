@@ -176,19 +176,40 @@ def test_a_parked_car_without_heading_takes_part_with_a_default_square():
     assert _of(events, NEAR_MISS) and _of(events, COLLISION)
 
 
-def test_crossing_just_behind_another_vehicle_is_a_near_miss_by_post_encroachment_time():
-    # A drives east through the origin at 10 m/s; B drives north to reach A's path 1 s after
-    # A's rear has left B's lane: (0.9 + 2.25 + 20) / 10 = 2.315 s, (36 - 0.9 - 2.25) / 10 = 3.285 s
-    def states(f):
-        t = f / FPS
-        a = _at(1, f, np.array([-20.0 + 10.0 * t, 0.0]), np.array([10.0, 0.0]), 0.0)
-        b = _at(2, f, np.array([0.0, -36.0 + 10.0 * t]), np.array([0.0, 10.0]), math.pi / 2)
-        return [a, b]
+def _crossing_behind(f, b_from_m=36.0):
+    """A drives east through the origin at 10 m/s; B drives north to reach A's path 0.97 s
+    after A's rear has left B's lane: (0.9 + 2.25 + 20) / 10 = 2.315 s, (36 - 0.9 - 2.25) / 10
+    = 3.285 s."""
+    t = f / FPS
+    a = _at(1, f, np.array([-20.0 + 10.0 * t, 0.0]), np.array([10.0, 0.0]), 0.0)
+    b = _at(2, f, np.array([0.0, -b_from_m + 10.0 * t]), np.array([0.0, 10.0]), math.pi / 2)
+    return [a, b]
 
-    events = _events(states, frames=120)
+
+def test_crossing_just_behind_another_vehicle_is_warned_by_gap_time_before_either_arrives():
+    events = _events(_crossing_behind, frames=120)
+    (near,) = _of(events, NEAR_MISS)
+    assert near.attributes["gap_time_s"] == pytest.approx(0.97, abs=0.01)
+    # warned as soon as B's entry comes within the 2 s horizon and has held three frames
+    assert near.frame / FPS == pytest.approx(3.285 - 2.0 + 2 / FPS, abs=1.5 / FPS)
+    assert near.frame / FPS < 2.315, "before A has even cleared the crossing"
+    assert _of(events, COLLISION) == []
+
+
+def test_crossing_just_behind_another_vehicle_is_a_near_miss_by_post_encroachment_time():
+    events = _events(_crossing_behind, frames=120, gap_time_max_s=0)
     (near,) = _of(events, NEAR_MISS)
     assert 0.9 <= near.attributes["post_encroachment_s"] <= 1.05
     assert _of(events, COLLISION) == []
+
+
+@pytest.mark.parametrize(("delay_s", "warned"), [(1.4, 1), (1.7, 0)], ids=["1.4 s behind", "1.7 s behind"])
+def test_gap_time_warns_under_its_threshold_only(delay_s, warned):
+    """B starting further back, so that it enters A's path `delay_s` - 0.03 s after A's rear
+    clears B's lane."""
+    b_from_m = 36.0 + (delay_s - 1.0) * 10.0
+    events = _events(lambda f: _crossing_behind(f, b_from_m), frames=150, pet_max_s=0)
+    assert len(_of(events, NEAR_MISS)) == warned
 
 
 def test_pair_state_is_forgotten_with_its_tracks():

@@ -1,4 +1,4 @@
-"""Time to contact and post-encroachment time on footprints with known answers."""
+"""Time to contact, post-encroachment time and gap time on footprints with known answers."""
 
 import math
 
@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from traffic3d.core.geometry.polygons import box_footprint
-from traffic3d.core.kinematics.conflicts import crossing_angle_rad, post_encroachment_time, times_to_contact
+from traffic3d.core.kinematics.conflicts import (
+    crossing_angle_rad,
+    gap_times,
+    post_encroachment_time,
+    times_to_contact,
+)
 
 
 def _car(x, y=0.0, heading=0.0):
@@ -61,3 +66,36 @@ def test_post_encroachment_time_is_the_age_of_the_youngest_touched_footprint():
 )
 def test_crossing_angle_treats_paths_as_lines(a, b, expected_deg):
     assert math.degrees(crossing_angle_rad(math.radians(a), math.radians(b))) == pytest.approx(expected_deg)
+
+
+# A (4 m x 2 m) drives east at 10 m/s, its centre 10 m west of the origin; B drives north on
+# x = 0, its centre `b_back` m south: the area where the paths cross is the 2 m x 2 m square
+# at the origin, which A occupies from 0.7 s to 1.3 s and B from (b_back - 3) / vb on
+@pytest.mark.parametrize(
+    ("b_back", "vb", "expected_gap", "expected_entry"),
+    [
+        (20.0, 10.0, 0.4, 1.7),  # enters 0.4 s after A clears
+        (19.0, 5.0, None, None),  # slower: enters in 3.2 s, beyond a 3 s horizon
+        (12.0, 10.0, None, None),  # in the square while A is: a contact, not a gap
+        (-8.0, 10.0, None, None),  # north of the square and driving away
+    ],
+    ids=["just behind", "beyond the horizon", "overlapping", "gone"],
+)
+def test_gap_time_is_the_predicted_time_between_one_clearing_and_the_other_entering(
+    b_back, vb, expected_gap, expected_entry
+):
+    a, b = _car(-10.0)[None], _car(0.0, -b_back, math.pi / 2)[None]
+    (gap,), (entry,) = gap_times(a, np.array([[10.0, 0.0]]), b, np.array([[0.0, vb]]), 3.0)
+    if expected_gap is None:
+        assert math.isnan(gap) and math.isnan(entry)
+    else:
+        assert (gap, entry) == pytest.approx((expected_gap, expected_entry))
+
+
+def test_gap_time_is_the_same_for_either_order_and_any_rotation_of_the_road():
+    a, b = _car(-10.0), _car(0.0, -20.0, math.pi / 2)
+    va, vb = np.array([10.0, 0.0]), np.array([0.0, 10.0])
+    turn = np.array([[math.cos(0.7), -math.sin(0.7)], [math.sin(0.7), math.cos(0.7)]])
+    cases = [(a, va, b, vb), (b, vb, a, va), (a @ turn.T, turn @ va, b @ turn.T, turn @ vb)]
+    gaps = [gap_times(p[None], vp[None], q[None], vq[None], 3.0)[0][0] for p, vp, q, vq in cases]
+    assert gaps == pytest.approx([0.4, 0.4, 0.4])

@@ -97,7 +97,8 @@ def test_a_collision_is_warned_half_a_second_ahead_and_reported_at_contact(scena
 def test_a_near_miss_is_warned_and_is_no_collision():
     found, _ = detect("near_miss")
     (warning,) = [f for f in found if f.event_type == NEAR_MISS]
-    assert warning.attributes.get("post_encroachment_s", warning.attributes.get("time_to_contact_s")) <= 1.5
+    (measure,) = set(warning.attributes) & {"gap_time_s", "post_encroachment_s", "time_to_contact_s"}
+    assert warning.attributes[measure] <= 1.5
     assert not [f for f in found if f.event_type == COLLISION]
 
 

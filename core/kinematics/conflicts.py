@@ -6,6 +6,10 @@ post-encroachment time, on footprint quadrangles.
 * Post-encroachment time (PET, Allen et al. 1978): how long ago the other vehicle occupied the
   road area one vehicle occupies now. It measures crossing conflicts, where the paths meet but
   the vehicles pass one after the other and no constant-velocity prediction ever overlaps.
+* Gap time (Allen et al. 1978): the post-encroachment time predicted before either vehicle
+  arrives, both moving on at constant velocity: from the first vehicle clearing the area where
+  the paths cross to the second entering it. It warns of the crossing conflict while both
+  vehicles are still seen apart (on video their boxes often merge as they pass).
 """
 
 import numpy as np
@@ -61,6 +65,54 @@ def post_encroachment_time(
     near = polygon_distances(np.broadcast_to(now, (int(older.sum()), *now.shape)), past[older])
     ages = past_ages_s[older][near <= margin_m]
     return float(ages.min()) if len(ages) else None
+
+
+def gap_times(
+    a: np.ndarray, va: np.ndarray, b: np.ndarray, vb: np.ndarray, horizon_s: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """For P crossing pairs at once (footprints (P, 4, 2), velocities (P, 2), neither zero nor
+    parallel): the gap time (s) and the time (s from now) the second vehicle enters the area
+    where the two swept paths cross; NaN where there is none: the predicted occupations
+    overlap (a contact, the time to contact's case), the first vehicle has cleared the area
+    already (the post-encroachment time's), or the second enters later than `horizon_s`.
+
+    Each path is the strip its footprint sweeps along its velocity; the area both strips cover is
+    a parallelogram. A vehicle occupies it while its footprint's extent along its own direction
+    overlaps the parallelogram's, an interval of time at constant speed."""
+    speed_a = np.linalg.norm(va, axis=1)
+    speed_b = np.linalg.norm(vb, axis=1)
+    ua, ub = va / speed_a[:, None], vb / speed_b[:, None]
+    na, nb = ua @ _PERP, ub @ _PERP
+    # the strips' edges: each footprint's extent across its own direction
+    across_a = np.einsum("pkd,pd->pk", a, na)
+    across_b = np.einsum("pkd,pd->pk", b, nb)
+    edges_a = np.stack([across_a.min(1), across_a.max(1)], axis=1)
+    edges_b = np.stack([across_b.min(1), across_b.max(1)], axis=1)
+    # the parallelogram's four corners: n_a . p = edge of a, n_b . p = edge of b
+    normals = np.stack([na, nb], axis=1)  # (P, 2, 2)
+    rhs = np.stack(np.broadcast_arrays(edges_a[:, :, None], edges_b[:, None, :]), axis=-1).reshape(-1, 4, 2)
+    corners = np.linalg.solve(normals[:, None], rhs[..., None])[..., 0]  # (P, 4, 2)
+    entry_a, exit_a = _occupation(a, ua, speed_a, corners)
+    entry_b, exit_b = _occupation(b, ub, speed_b, corners)
+    a_first = exit_a <= entry_b
+    first_exit = np.where(a_first, exit_a, exit_b)
+    second_entry = np.where(a_first, entry_b, entry_a)
+    gap = second_entry - first_exit
+    valid = (gap > 0) & (first_exit >= 0) & (second_entry <= horizon_s)
+    return np.where(valid, gap, np.nan), np.where(valid, second_entry, np.nan)
+
+
+_PERP = np.array([[0.0, 1.0], [-1.0, 0.0]])  # row vector @ _PERP turns it a quarter to the left
+
+
+def _occupation(
+    footprint: np.ndarray, direction: np.ndarray, speed: np.ndarray, corners: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """When (s from now) footprints (P, 4, 2) moving along unit `direction` at `speed` enter and
+    leave the areas with `corners` (P, 4, 2)."""
+    own = np.einsum("pkd,pd->pk", footprint, direction)
+    area = np.einsum("pkd,pd->pk", corners, direction)
+    return (area.min(1) - own.max(1)) / speed, (area.max(1) - own.min(1)) / speed
 
 
 def crossing_angle_rad(heading_a: float, heading_b: float) -> float:

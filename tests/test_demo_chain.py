@@ -1,0 +1,34 @@
+"""The main job's whole chain (rendered video, background subtraction, Deep SORT, the ground
+projector, the event rules) on the synthetic world's near miss: warned between the two
+vehicles that cross, before their blobs merge, and never a collision."""
+
+import math
+
+import pytest
+
+from traffic3d.core.actev.names import COLLISION, NEAR_MISS
+from traffic3d.core.runtime.eventlog import read_records
+from traffic3d.core.tools.demo import run_demo
+from traffic3d.schemas import Event, GroundState
+
+
+@pytest.fixture(scope="module")
+def near_miss_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    run_demo(out, scenario="near_miss", render=False)
+    run = out / "run"
+    return read_records(run / "events.arrow", Event), read_records(run / "ground.arrow", GroundState)
+
+
+def test_the_crossing_pair_is_warned_while_both_are_seen_and_is_no_collision(near_miss_run):
+    events, states = near_miss_run
+    assert not [e for e in events if e.event_type == COLLISION]
+    (warning,) = [e for e in events if e.event_type == NEAR_MISS]
+    assert warning.attributes["gap_time_s"] <= 1.5
+    at_warning = {s.track_id: s for s in states if s.frame == warning.frame and s.valid}
+    a, b = (at_warning[i] for i in warning.track_ids)  # both tracks still seen
+    # the two crossing vehicles (east and north), not one vehicle and its own broken track
+    turn = abs(math.remainder(a.heading_rad - b.heading_rad, math.pi))
+    assert turn > math.radians(60)
+    last_seen = {i: max(s.frame for s in states if s.track_id == i) for i in warning.track_ids}
+    assert min(last_seen.values()) > warning.frame, "warned before either track ends"
