@@ -293,29 +293,23 @@ class CollisionEvents:
         b = np.array([shapes[j].footprint for _, j in pairs])
         gaps = polygon_distances(a, b)
         ttcs = np.full(len(pairs), np.nan)
-        both = [k for k, (i, j) in enumerate(pairs) if shapes[i].predictable and shapes[j].predictable]
-        if both:
-            va = np.array([shapes[pairs[k][0]].velocity for k in both])
-            vb = np.array([shapes[pairs[k][1]].velocity for k in both])
-            ttcs[both] = times_to_contact(a[both], va, b[both], vb, c.horizon_s, c.step_s, c.contact_margin_m)
         gap_s = np.full(len(pairs), np.nan)
+        both = [k for k, (i, j) in enumerate(pairs) if shapes[i].predictable and shapes[j].predictable]
+        if not both:
+            return gaps, ttcs, gap_s
+        va = np.array([shapes[pairs[k][0]].velocity for k in both])
+        vb = np.array([shapes[pairs[k][1]].velocity for k in both])
+        ttcs[both] = times_to_contact(a[both], va, b[both], vb, c.horizon_s, c.step_s, c.contact_margin_m)
         if c.rule == "contact" and c.gap_time_max_s > 0:
-            crossing = [k for k in both if self._crossing(shapes[pairs[k][0]], shapes[pairs[k][1]])]
-            if crossing:
-                va = np.array([shapes[pairs[k][0]].velocity for k in crossing])
-                vb = np.array([shapes[pairs[k][1]].velocity for k in crossing])
-                gap_s[crossing] = gap_times(a[crossing], va, b[crossing], vb, c.horizon_s)[0]
+            # crossing paths: both moving, at crossing_angle_min_deg or more to each other
+            speed_a, speed_b = np.linalg.norm(va, axis=1), np.linalg.norm(vb, axis=1)
+            moving = np.minimum(speed_a, speed_b) >= max(c.heading_min_speed_mps, 1e-6)
+            cosine = np.abs(np.einsum("pd,pd->p", va, vb)) / np.where(moving, speed_a * speed_b, 1.0)
+            crossing = moving & (cosine <= math.cos(math.radians(c.crossing_angle_min_deg)))
+            k = np.asarray(both)[crossing]
+            if len(k):
+                gap_s[k] = gap_times(a[k], va[crossing], b[k], vb[crossing], c.horizon_s)[0]
         return gaps, ttcs, gap_s
-
-    def _crossing(self, a: _Shape, b: _Shape) -> bool:
-        """Whether two vehicles move on paths that cross at `crossing_angle_min_deg` or more."""
-        c = self.config
-        if a.velocity is None or b.velocity is None:
-            return False
-        if min(np.hypot(*a.velocity), np.hypot(*b.velocity)) < c.heading_min_speed_mps:
-            return False
-        angle = crossing_angle_rad(*(float(np.arctan2(v[1], v[0])) for v in (a.velocity, b.velocity)))
-        return angle >= math.radians(c.crossing_angle_min_deg)
 
     def _pair(
         self,
