@@ -11,7 +11,8 @@ Two event types, each on its own evidence (DESIGN.md §3 for the paper's rule):
   horizon, on `confirm_frames` frames running (gap time, the post-encroachment time foreseen
   while both are still seen apart: on video the boxes of vehicles passing one behind the other
   merge as they pass); or one vehicle enters the road area the other left less than
-  `pet_max_s` ago (post-encroachment time, measured). 1.5 s is the threshold of serious
+  `pet_max_s` ago (post-encroachment time, measured; a track born on that road entered
+  nothing: a blob split off the other, or a vehicle's new track at a crash). 1.5 s is the threshold of serious
   conflicts in all three measures' literature (Hayward 1972; Allen et al. 1978; FHWA's SSAM).
   Closing slower than 2.5 m/s (9 km/h) is below the speeds bumpers are built to take undamaged
   (4-8 km/h: ECE R42, 49 CFR 581) plus speed noise: a queue closing up, not a conflict.
@@ -195,6 +196,7 @@ class CollisionEvents:
         self.vehicles: dict[int, _Vehicle] = {}
         self.pairs: dict[tuple[int, int], _Pair] = {}
         self.first_gap: dict[tuple[int, int], float] = {}
+        self.born_in_wake: set[tuple[int, int]] = set()
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
@@ -328,6 +330,8 @@ class CollisionEvents:
             # two tracks that overlap the first time they are seen together are one vehicle
             # seen twice (a split or merged blob), not two vehicles that can collide
             self.first_gap[key] = gap
+            if self._born_in_wake(a_id, b_id) or self._born_in_wake(b_id, a_id):
+                self.born_in_wake.add(key)
         if self.first_gap[key] <= c.contact_margin_m:
             return []
         pair = self.pairs.get(key)
@@ -353,7 +357,8 @@ class CollisionEvents:
                 events.append(self._near_miss(frame, key, pair, "gap_time_s", gap_time))
         elif pair is not None:
             pair.gap_streak = 0
-        pet = None if pair is not None and pair.near_miss else self._post_encroachment(a_id, b_id, a, b)
+        measured_pet = not (pair is not None and pair.near_miss) and key not in self.born_in_wake
+        pet = self._post_encroachment(a_id, b_id, a, b) if measured_pet else None
         if pet is not None:
             pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
             if not pair.near_miss:
@@ -451,6 +456,18 @@ class CollisionEvents:
             if pet is not None:
                 times.append(pet)
         return min(times) if times else None
+
+    def _born_in_wake(self, new_id: int, other_id: int) -> bool:
+        """Whether track `new_id` was born this frame on road the other has just left: a
+        fragment of the other's blob, or its own new track, which appeared there and entered
+        nothing (after a collision, the blobs at the scene split and merge)."""
+        history = self.vehicles[new_id].history
+        if len(history) != 1 or (past := self._past(other_id)) is None:
+            return False
+        footprints, ages, _, _ = past
+        return (
+            post_encroachment_time(history[0][1], footprints, ages, self.config.contact_margin_m) is not None
+        )
 
     def _past(self, track_id: int):
         """A vehicle's footprints of the last `pet_max_s` as arrays (built once a frame): the
@@ -601,11 +618,12 @@ class CollisionEvents:
             del self.vehicles[track_id]
         alive = self.vehicles.keys()
         self.first_gap = {k: g for k, g in self.first_gap.items() if k[0] in alive and k[1] in alive}
+        self.born_in_wake = {k for k in self.born_in_wake if k[0] in alive and k[1] in alive}
         self.pairs = {k: p for k, p in self.pairs.items() if k[0] in alive and k[1] in alive}
 
     @hookimpl
     def traffic3d_stream_end(self, last_frame):
-        self.vehicles, self.pairs, self.first_gap = {}, {}, {}
+        self.vehicles, self.pairs, self.first_gap, self.born_in_wake = {}, {}, {}, set()
         return []
 
 

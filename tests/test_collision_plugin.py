@@ -274,3 +274,23 @@ def test_a_crossing_is_not_judged_on_a_velocity_not_yet_checked():
         return [passer, _at(2, f, centre + 8.0 * age * np.array([1.0, 0.0]), velocity, -skew)]
 
     assert _of(_events(states, frames=60), NEAR_MISS) == []
+
+
+@pytest.mark.parametrize(
+    ("born_at_m", "warned"), [(-4.0, 1), (0.0, 0)], ids=["drives in", "born in the wake"]
+)
+def test_a_track_born_where_another_just_drove_encroached_on_nothing(born_at_m, warned):
+    """A drives east at 10 m/s; from 1 s on, a second track drives north at 5 m/s across A's
+    path at x = 4 m, which A's rear left at 0.7 s: either entering it from 4 m south (an
+    encroachment: a near miss), or born on the road A has just left (a blob split off A, or a
+    vehicle's new track after a crash: it entered nothing)."""
+
+    def states(f):
+        a = _state(1, f, 0.0, 10.0)
+        if f < 30:
+            return [a]
+        t = (f - 30) / FPS
+        return [a, _at(2, f, np.array([4.0, born_at_m + 5.0 * t]), np.array([0.0, 5.0]), math.pi / 2)]
+
+    events = _events(states, frames=90, gap_time_max_s=0)
+    assert len(_of(events, NEAR_MISS)) == warned
