@@ -12,10 +12,13 @@ Two event types, each on its own evidence (DESIGN.md §3 for the paper's rule):
   while both are still seen apart: on video the boxes of vehicles passing one behind the other
   merge as they pass); or one vehicle enters the road area the other left less than
   `pet_max_s` ago (post-encroachment time, measured; a track born on that road entered
-  nothing: a blob split off the other, or a vehicle's new track at a crash). 1.5 s is the threshold of serious
-  conflicts in all three measures' literature (Hayward 1972; Allen et al. 1978; FHWA's SSAM).
-  Closing slower than 2.5 m/s (9 km/h) is below the speeds bumpers are built to take undamaged
-  (4-8 km/h: ECE R42, 49 CFR 581) plus speed noise: a queue closing up, not a conflict.
+  nothing: a blob split off the other, or a vehicle's new track at a crash). 1.5 s is the
+  threshold of serious conflicts in all three measures' literature (Hayward 1972; Allen et al.
+  1978; FHWA's SSAM). Closing slower than 2.5 m/s (9 km/h) is below the speeds bumpers are
+  built to take undamaged (4-8 km/h: ECE R42, 49 CFR 581) plus speed noise: a queue closing
+  up, not a conflict. The closing speed is the relative velocity against the sides that meet
+  (the contact's normal, where the prediction puts it): two cars in neighbouring lanes, one
+  drawing level while its box drifts sideways, would meet side to side at the drift's speed.
 * `vehicle_collision`, contact, then evidence of it. Contact is the current footprints (not
   predicted ones) within `contact_margin_m` plus twice their combined position uncertainty,
   both velocities measured and closing faster than `impact_closing_mps`; or, since boxes merge
@@ -52,7 +55,12 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.actev.names import COLLISION, NEAR_MISS
-from traffic3d.core.geometry.polygons import box_footprint, polygon_distance, polygon_distances
+from traffic3d.core.geometry.polygons import (
+    box_footprint,
+    contact_normal,
+    polygon_distance,
+    polygon_distances,
+)
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.kinematics.conflicts import (
     crossing_angle_rad,
@@ -335,7 +343,7 @@ class CollisionEvents:
         if self.first_gap[key] <= c.contact_margin_m:
             return []
         pair = self.pairs.get(key)
-        closing = _closing_speed(a, b)
+        closing = _closing_speed(a, b) if c.rule == "paper" else _closing_at_contact(a, b, ttc or 0.0)
         events = []
         least_closing = c.min_closing_speed_mps if c.rule == "paper" else c.near_miss_closing_mps
         if ttc is not None and ttc <= c.ttc_max_s and (closing >= least_closing or ttc == 0):
@@ -633,13 +641,25 @@ def _known(value: float) -> float | None:
 
 
 def _closing_speed(a: _Shape, b: _Shape) -> float:
-    """How fast the two close in along the line between them (an unmeasured velocity counts as
-    none)."""
+    """How fast the two close in along the line between their centres, the paper's falling
+    distance (an unmeasured velocity counts as none)."""
     va = a.velocity if a.velocity is not None else np.zeros(2)
     vb = b.velocity if b.velocity is not None else np.zeros(2)
     direction = b.footprint.mean(0) - a.footprint.mean(0)
     gap = float(np.linalg.norm(direction))
     return float(-(vb - va) @ direction / gap) if gap > 1e-9 else float(np.linalg.norm(vb - va))
+
+
+def _closing_at_contact(a: _Shape, b: _Shape, after_s: float) -> float:
+    """How fast the two close in against the sides where they meet, once each has moved on for
+    `after_s` at constant velocity: the relative velocity along that contact's normal (an
+    unmeasured velocity counts as none). Cars side by side in neighbouring lanes, one drawing
+    level with the other while its box drifts sideways, meet side to side at the drift's speed,
+    not at the speed it draws level at."""
+    va = a.velocity if a.velocity is not None else np.zeros(2)
+    vb = b.velocity if b.velocity is not None else np.zeros(2)
+    normal = contact_normal(a.footprint + va * after_s, b.footprint + vb * after_s)
+    return float(-(vb - va) @ normal)
 
 
 def _radius(footprint: np.ndarray) -> float:

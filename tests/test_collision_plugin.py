@@ -294,3 +294,24 @@ def test_a_track_born_where_another_just_drove_encroached_on_nothing(born_at_m, 
 
     events = _events(states, frames=90, gap_time_max_s=0)
     assert len(_of(events, NEAR_MISS)) == warned
+
+
+@pytest.mark.parametrize(
+    ("lane_y_m", "drift_mps", "warned"),
+    [(0.0, 0.0, 1), (3.2, 0.7, 0)],
+    ids=["from behind in its lane", "drawing level in the next lane, drifting toward it"],
+)
+def test_the_closing_speed_is_taken_against_the_sides_that_would_meet(lane_y_m, drift_mps, warned):
+    """A car at 4 m/s with one 6 m behind at 7 m/s: in the same lane they meet nose to tail at
+    3 m/s (a near miss); in the next lane, 3.2 m over and drifting toward it at 0.7 m/s (a box
+    growing sideways), they would meet side to side at 0.7 m/s after 1.6 s, under the 2.5 m/s a
+    conflict needs, however fast the one draws level (the first 1.3 s are fed: no contact)."""
+
+    def states(f):
+        t = f / FPS
+        ahead = _at(1, f, np.array([6.0 + 4.0 * t, 0.0]), np.array([4.0, 0.0]), 0.0)
+        centre = np.array([7.0 * t, lane_y_m - drift_mps * t])
+        velocity = np.array([7.0, -drift_mps])
+        return [ahead, _at(2, f, centre, velocity, float(np.arctan2(velocity[1], velocity[0])))]
+
+    assert len(_of(_events(states, frames=40), NEAR_MISS)) == warned

@@ -61,6 +61,21 @@ def polygon_distance(p: np.ndarray, q: np.ndarray) -> float:
     return float(polygon_distances(p[None], q[None])[0])
 
 
+def contact_normal(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """The unit normal from convex polygon p (N, 2) toward q (K, 2) of the side where they meet
+    or would: of the edge normals of both, the axis along which they are furthest apart (the
+    separating axis; for overlapping ones, the one of least overlap)."""
+    edges = np.concatenate([_next(p[None])[0] - p, _next(q[None])[0] - q])
+    normals = np.column_stack([edges[:, 1], -edges[:, 0]])
+    normals /= np.maximum(np.linalg.norm(normals, axis=1), 1e-12)[:, None]
+    on_p, on_q = p @ normals.T, q @ normals.T  # (N, axes), (K, axes)
+    ahead = on_q.min(0) - on_p.max(0)  # q beyond p along the axis
+    behind = on_p.min(0) - on_q.max(0)  # q before p
+    separation = np.maximum(ahead, behind)
+    best = int(np.argmax(separation))
+    return normals[best] if ahead[best] >= behind[best] else -normals[best]
+
+
 def box_footprint(centre: np.ndarray, heading_rad: float, length_m: float, width_m: float) -> np.ndarray:
     """The (4, 2) corners of a rectangle on the road, counter-clockwise."""
     a = np.array([np.cos(heading_rad), np.sin(heading_rad)])
