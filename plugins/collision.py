@@ -35,20 +35,18 @@ Two event types, each on its own evidence (DESIGN.md §3 for the paper's rule):
 `rule: paper` keeps the paper's rule instead, which the paper evaluated: a predicted contact
 within `ttc_max_s`, closing faster than `min_closing_speed_mps`, is a `vehicle_collision`.
 
-A vehicle at rest takes part with its footprint: the fitted one, else a default rectangle along
-the heading of its last motion, else a default square (the box alone says no more). Left out of
-the frame: states faster than `max_speed_mps` and footprints no single road vehicle has
-(`max_length_m`, `max_width_m`: merged blobs); left out of predictions, crossings (the
-post-encroachment time's angle) and contacts: velocities not measured yet, velocities that
-swing further than tyres allow within `accel_span_s` (a jumping box), and velocities first
-measured less than `accel_span_s` ago, which cannot be checked yet (a far car's new track read
-60 m/s behind a car at 37 m/s on CDnet's highway with YOLOX, converging over a second: a near
-miss with nothing near). Pairs are found with one vectorised distance test per frame; only
-pairs within reach of each other are examined.
+Each vehicle of a frame is its shape (`core/kinematics/road_vehicles.py`): its footprint (a
+vehicle at rest takes part with it), its velocity, and whether that velocity may be predicted
+from. Left out of the frame: states faster than `max_speed_mps` and footprints no single road
+vehicle has (`max_length_m`, `max_width_m`: merged blobs); left out of predictions, crossings
+and contacts: velocities not measured yet, swinging further than tyres allow within
+`accel_span_s` (a jumping box), or first measured less than `accel_span_s` ago (a far car's
+new track converging from 60 m/s to 37 m/s on CDnet's highway: a near miss with nothing near).
+Pairs are found with one vectorised distance test per frame; only pairs within reach of each
+other are examined.
 """
 
 import math
-from collections import deque
 from typing import Literal
 
 import numpy as np
@@ -56,7 +54,6 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.actev.names import COLLISION, NEAR_MISS
 from traffic3d.core.geometry.polygons import (
-    box_footprint,
     contact_normal,
     polygon_distance,
     polygon_distances,
@@ -68,6 +65,7 @@ from traffic3d.core.kinematics.conflicts import (
     post_encroachment_time,
     times_to_contact,
 )
+from traffic3d.core.kinematics.road_vehicles import RoadVehicles, Shape, VehicleLimits
 from traffic3d.schemas import Event, FrameMeta, GroundState
 
 REST, IMPULSE, MERGE = 1.0, 2.0, 3.0  # the evidence of contact, in the event's attributes
@@ -135,30 +133,6 @@ class CollisionConfig(BaseModel):
     default_width_m: float = Field(1.8, gt=0, description="footprint width when none was fitted")
 
 
-class _Vehicle:
-    """What the plugin remembers of one track: its recent footprints and velocities."""
-
-    __slots__ = ("heading_rad", "history", "last_s", "past", "velocities")
-
-    def __init__(self) -> None:
-        self.history: deque[tuple[float, np.ndarray]] = deque()  # (time, footprint)
-        self.velocities: deque[tuple[float, np.ndarray]] = deque()  # (time, measured velocity)
-        self.heading_rad: float | None = None
-        self.last_s = -math.inf
-        self.past: tuple | None = None  # (time built, arrays of the history): see _past
-
-
-class _Shape:
-    """One vehicle in this frame: footprint, velocity (None: not measured), and whether its
-    velocity may be used for a prediction."""
-
-    __slots__ = ("footprint", "heading_rad", "predictable", "sigma_m", "velocity")
-
-    def __init__(self, footprint, velocity, predictable, heading_rad, sigma_m) -> None:
-        self.footprint, self.velocity, self.predictable = footprint, velocity, predictable
-        self.heading_rad, self.sigma_m = heading_rad, sigma_m
-
-
 class _Pair:
     __slots__ = (
         "closing_mps",
@@ -201,7 +175,7 @@ class CollisionEvents:
     @hookimpl
     def traffic3d_stream_start(self, stream):
         self.fps = stream.fps
-        self.vehicles: dict[int, _Vehicle] = {}
+        self.road = RoadVehicles(_limits(self.config))
         self.pairs: dict[tuple[int, int], _Pair] = {}
         self.first_gap: dict[tuple[int, int], float] = {}
         self.born_in_wake: set[tuple[int, int]] = set()
@@ -209,7 +183,9 @@ class CollisionEvents:
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
         now = frame.timestamp_s
-        shapes = {s.track_id: shape for s in states if s.valid and (shape := self._shape(s, now)) is not None}
+        shapes = {
+            s.track_id: shape for s in states if s.valid and (shape := self.road.shape(s, now)) is not None
+        }
         events = []
         pairs = self._near_pairs(shapes)
         if pairs:
@@ -225,49 +201,7 @@ class CollisionEvents:
 
     # -- the vehicles of a frame ------------------------------------------------------------
 
-    def _shape(self, s: GroundState, now_s: float) -> _Shape | None:
-        c = self.config
-        vehicle = self.vehicles.setdefault(s.track_id, _Vehicle())
-        velocity = None if s.vx_mps is None or s.vy_mps is None else np.array([s.vx_mps, s.vy_mps])
-        if velocity is not None and float(np.hypot(*velocity)) > c.max_speed_mps:
-            return None
-        predictable = velocity is not None and self._accel_plausible(vehicle, now_s, velocity)
-        if velocity is not None and float(np.hypot(*velocity)) >= c.heading_min_speed_mps:
-            vehicle.heading_rad = float(np.arctan2(velocity[1], velocity[0]))
-        heading = s.heading_rad if s.heading_rad is not None else vehicle.heading_rad
-        if s.footprint_m is not None:
-            footprint = np.array(s.footprint_m)
-            length, width = _extent(footprint)
-            if length > c.max_length_m or width > c.max_width_m:
-                return None
-        elif heading is not None:
-            footprint = box_footprint(
-                np.array([s.x_m, s.y_m]), heading, c.default_length_m, c.default_width_m
-            )
-        else:
-            footprint = box_footprint(np.array([s.x_m, s.y_m]), 0.0, c.default_width_m, c.default_width_m)
-        vehicle.last_s = now_s
-        vehicle.history.append((now_s, footprint))
-        while now_s - vehicle.history[0][0] > c.pet_max_s:
-            vehicle.history.popleft()
-        return _Shape(footprint, velocity, predictable, heading, s.position_sigma_m or 0.0)
-
-    def _accel_plausible(self, vehicle: _Vehicle, now_s: float, velocity: np.ndarray) -> bool:
-        """Whether the velocity has been measured for `accel_span_s` and every velocity of that
-        span is within reach of this one at `max_accel_mps2` (a jumping box swings its velocity
-        faster than any vehicle can; a velocity younger than the span cannot be checked yet)."""
-        c = self.config
-        history = vehicle.velocities
-        history.append((now_s, velocity))
-        while now_s - history[0][0] > max(c.accel_span_s, c.impulse_window_s):
-            history.popleft()
-        if now_s - history[0][0] < c.accel_span_s - 1e-9:
-            return False
-        recent = [v for t, v in history if now_s - t <= c.accel_span_s]
-        change = max(float(np.linalg.norm(velocity - v)) for v in recent)
-        return change <= c.max_accel_mps2 * c.accel_span_s
-
-    def _near_pairs(self, shapes: dict[int, _Shape]) -> list[tuple[int, int]]:
+    def _near_pairs(self, shapes: dict[int, Shape]) -> list[tuple[int, int]]:
         """The pairs that could be in contact, or in conflict by time to contact or by
         post-encroachment time: one vectorised test over all pairs (two footprints a gap apart
         meet within the horizon only if their relative speed covers the gap; one enters where
@@ -294,7 +228,7 @@ class CollisionEvents:
     # -- one pair ---------------------------------------------------------------------------
 
     def _measure(
-        self, pairs: list[tuple[int, int]], shapes: dict[int, _Shape]
+        self, pairs: list[tuple[int, int]], shapes: dict[int, Shape]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For every pair at once: the gap between the footprints now, the time to contact and
         the gap time (NaN where there is none, or where a velocity cannot be predicted from)."""
@@ -326,8 +260,8 @@ class CollisionEvents:
         frame: FrameMeta,
         a_id: int,
         b_id: int,
-        a: _Shape,
-        b: _Shape,
+        a: Shape,
+        b: Shape,
         gap: float,
         ttc: float | None,
         gap_time: float | None,
@@ -438,7 +372,7 @@ class CollisionEvents:
             attributes={measure: time_s, **more},
         )
 
-    def _post_encroachment(self, a_id: int, b_id: int, a: _Shape, b: _Shape) -> float | None:
+    def _post_encroachment(self, a_id: int, b_id: int, a: Shape, b: Shape) -> float | None:
         """The post-encroachment time of a crossing pair under `pet_max_s`, else None."""
         c = self.config
         if c.pet_max_s == 0 or a.heading_rad is None or b.heading_rad is None:
@@ -449,18 +383,18 @@ class CollisionEvents:
             return None
         times = []
         for now, other_id in ((a, b_id), (b, a_id)):
-            past = self._past(other_id)
+            past = self.road.vehicles[other_id].past()
             if past is None:
                 continue
-            footprints, ages, centres, radius = past
             # only the past footprints whose circles reach this one's can touch it
             reach = (
-                np.linalg.norm(centres - now.footprint.mean(0), axis=1)
-                <= radius + _radius(now.footprint) + c.contact_margin_m
+                np.linalg.norm(past.centres - now.footprint.mean(0), axis=1)
+                <= past.radius_m + _radius(now.footprint) + c.contact_margin_m
             )
             if not reach.any():
                 continue
-            pet = post_encroachment_time(now.footprint, footprints[reach], ages[reach], c.contact_margin_m)
+            footprints, ages = past.footprints[reach], past.ages_s[reach]
+            pet = post_encroachment_time(now.footprint, footprints, ages, c.contact_margin_m)
             if pet is not None:
                 times.append(pet)
         return min(times) if times else None
@@ -469,31 +403,15 @@ class CollisionEvents:
         """Whether track `new_id` was born this frame on road the other has just left: a
         fragment of the other's blob, or its own new track, which appeared there and entered
         nothing (after a collision, the blobs at the scene split and merge)."""
-        history = self.vehicles[new_id].history
-        if len(history) != 1 or (past := self._past(other_id)) is None:
+        history = self.road.vehicles[new_id].history
+        if len(history) != 1 or (past := self.road.vehicles[other_id].past()) is None:
             return False
-        footprints, ages, _, _ = past
-        return (
-            post_encroachment_time(history[0][1], footprints, ages, self.config.contact_margin_m) is not None
-        )
-
-    def _past(self, track_id: int):
-        """A vehicle's footprints of the last `pet_max_s` as arrays (built once a frame): the
-        footprints, their ages, their centres and the largest circumradius; None under two."""
-        vehicle = self.vehicles[track_id]
-        if len(vehicle.history) < 2:
-            return None
-        if vehicle.past is None or vehicle.past[0] != vehicle.last_s:
-            footprints = np.array([f for _, f in vehicle.history])
-            stamps = np.array([t for t, _ in vehicle.history])
-            centres = footprints.mean(axis=1)
-            radius = float(np.linalg.norm(footprints - centres[:, None], axis=2).max())
-            vehicle.past = (vehicle.last_s, (footprints, stamps[-1] - stamps, centres, radius))
-        return vehicle.past[1]
+        margin = self.config.contact_margin_m
+        return post_encroachment_time(history[0][1], past.footprints, past.ages_s, margin) is not None
 
     # -- contact and its evidence -------------------------------------------------------------
 
-    def _decide_contacts(self, frame: FrameMeta, shapes: dict[int, _Shape]) -> list[Event]:
+    def _decide_contacts(self, frame: FrameMeta, shapes: dict[int, Shape]) -> list[Event]:
         c = self.config
         now = frame.timestamp_s
         events = []
@@ -548,7 +466,7 @@ class CollisionEvents:
             },
         )
 
-    def _at_rest(self, track_id: int, shapes: dict[int, _Shape]) -> bool:
+    def _at_rest(self, track_id: int, shapes: dict[int, Shape]) -> bool:
         shape = shapes.get(track_id)
         return (
             shape is not None
@@ -556,14 +474,14 @@ class CollisionEvents:
             and float(np.hypot(*shape.velocity)) <= self.config.rest_speed_mps
         )
 
-    def _impulse(self, track_id: int, shapes: dict[int, _Shape], contact_s: float, before) -> bool:
+    def _impulse(self, track_id: int, shapes: dict[int, Shape], contact_s: float, before) -> bool:
         """Whether the vehicle's velocity changed since the contact by more than `impulse_dv_mps`,
         faster than tyres allow, and stayed changed for `IMPULSE_FRAMES` frames (a box that
         jumps for a frame changes nothing)."""
         shape = shapes.get(track_id)
         if shape is None or shape.velocity is None or before is None:
             return False
-        after = [(t, v) for t, v in self.vehicles[track_id].velocities if t > contact_s][-IMPULSE_FRAMES:]
+        after = self.road.vehicles[track_id].velocities_after(contact_s, IMPULSE_FRAMES)
         if len(after) < IMPULSE_FRAMES:
             return False
         c = self.config
@@ -575,30 +493,23 @@ class CollisionEvents:
         self, key: tuple[int, int], now_s: float
     ) -> tuple[np.ndarray | None, np.ndarray | None]:
         """Each vehicle's velocity if it has held steady for `SETTLED_S` (within half of
-        `impulse_dv_mps`), else None: a change can only be measured from a velocity that was
-        known (a young track's is still converging)."""
-        out: list[np.ndarray | None] = []
-        for track_id in key:
-            recent = [(t, v) for t, v in self.vehicles[track_id].velocities if now_s - t <= SETTLED_S]
-            steady = len(recent) >= 2 and recent[-1][0] - recent[0][0] >= 0.8 * SETTLED_S
-            if steady:
-                mean = np.mean([v for _, v in recent], axis=0)
-                steady = (
-                    max(float(np.linalg.norm(v - mean)) for _, v in recent) <= self.config.impulse_dv_mps / 2
-                )
-            out.append(recent[-1][1] if steady else None)
-        return out[0], out[1]
+        `impulse_dv_mps`), else None."""
+        a, b = (
+            self.road.vehicles[i].settled_velocity(now_s, SETTLED_S, self.config.impulse_dv_mps / 2)
+            for i in key
+        )
+        return a, b
 
     def _changed(self, key: tuple[int, int], contact_s: float, before) -> bool:
         """Whether a vehicle of the pair still seen has moved off its velocity before the contact
         by `impulse_dv_mps` or more, and stayed off it `IMPULSE_FRAMES` frames (a merged box
         that drives on at its speed was two vehicles passing close)."""
         for track_id, velocity in zip(key, before, strict=True):
-            vehicle = self.vehicles.get(track_id)
+            vehicle = self.road.vehicles.get(track_id)
             if vehicle is None or velocity is None:
                 continue
-            after = [v for t, v in vehicle.velocities if t > contact_s][-IMPULSE_FRAMES:]
-            changes = [float(np.linalg.norm(v - velocity)) for v in after]
+            after = vehicle.velocities_after(contact_s, IMPULSE_FRAMES)
+            changes = [float(np.linalg.norm(v - velocity)) for _, v in after]
             if len(changes) == IMPULSE_FRAMES and min(changes) >= self.config.impulse_dv_mps:
                 return True
         return False
@@ -606,10 +517,10 @@ class CollisionEvents:
     def _merged(self, key: tuple[int, int], now_s: float, contact_s: float) -> bool:
         """One of the pair unseen for a few frames while the other goes on over the place the
         lost one had reached by the contact: their boxes merged into one."""
-        gone = [now_s - self.vehicles[i].last_s > 3.0 / self.fps for i in key]
+        gone = [now_s - self.road.vehicles[i].last_s > 3.0 / self.fps for i in key]
         if gone[0] == gone[1]:
             return False
-        lost, kept = (self.vehicles[i] for i in (key if gone[0] else key[::-1]))
+        lost, kept = (self.road.vehicles[i] for i in (key if gone[0] else key[::-1]))
         if not lost.history or not kept.history or kept.last_s < now_s:
             return False
         footprint = lost.history[-1][1]
@@ -619,19 +530,16 @@ class CollisionEvents:
 
     def _forget(self, now_s: float) -> None:
         keep_s = max(self.config.horizon_s, self.config.pet_max_s, self.config.impulse_window_s) + 1.0
-        gone = [k for k, v in self.vehicles.items() if now_s - v.last_s > keep_s]
-        if not gone:
+        if not self.road.forget(now_s, keep_s):
             return
-        for track_id in gone:
-            del self.vehicles[track_id]
-        alive = self.vehicles.keys()
+        alive = self.road.vehicles.keys()
         self.first_gap = {k: g for k, g in self.first_gap.items() if k[0] in alive and k[1] in alive}
         self.born_in_wake = {k for k in self.born_in_wake if k[0] in alive and k[1] in alive}
         self.pairs = {k: p for k, p in self.pairs.items() if k[0] in alive and k[1] in alive}
 
     @hookimpl
     def traffic3d_stream_end(self, last_frame):
-        self.vehicles, self.pairs, self.first_gap, self.born_in_wake = {}, {}, {}, set()
+        self.road.vehicles, self.pairs, self.first_gap, self.born_in_wake = {}, {}, {}, set()
         return []
 
 
@@ -640,7 +548,7 @@ def _known(value: float) -> float | None:
     return None if math.isnan(value) else value
 
 
-def _closing_speed(a: _Shape, b: _Shape) -> float:
+def _closing_speed(a: Shape, b: Shape) -> float:
     """How fast the two close in along the line between their centres, the paper's falling
     distance (an unmeasured velocity counts as none)."""
     va = a.velocity if a.velocity is not None else np.zeros(2)
@@ -650,7 +558,7 @@ def _closing_speed(a: _Shape, b: _Shape) -> float:
     return float(-(vb - va) @ direction / gap) if gap > 1e-9 else float(np.linalg.norm(vb - va))
 
 
-def _closing_at_contact(a: _Shape, b: _Shape, after_s: float) -> float:
+def _closing_at_contact(a: Shape, b: Shape, after_s: float) -> float:
     """How fast the two close in against the sides where they meet, once each has moved on for
     `after_s` at constant velocity: the relative velocity along that contact's normal (an
     unmeasured velocity counts as none). Cars side by side in neighbouring lanes, one drawing
@@ -666,10 +574,19 @@ def _radius(footprint: np.ndarray) -> float:
     return float(np.linalg.norm(footprint - footprint.mean(0), axis=1).max())
 
 
-def _extent(footprint: np.ndarray) -> tuple[float, float]:
-    """(length, width) of a footprint quadrangle: its longer and shorter side."""
-    sides = np.linalg.norm(np.roll(footprint, -1, axis=0) - footprint, axis=1)
-    return float(sides.max()), float(sides.min())
+def _limits(c: CollisionConfig) -> VehicleLimits:
+    return VehicleLimits(
+        max_speed_mps=c.max_speed_mps,
+        max_length_m=c.max_length_m,
+        max_width_m=c.max_width_m,
+        max_accel_mps2=c.max_accel_mps2,
+        accel_span_s=c.accel_span_s,
+        heading_min_speed_mps=c.heading_min_speed_mps,
+        default_length_m=c.default_length_m,
+        default_width_m=c.default_width_m,
+        footprints_s=c.pet_max_s,
+        velocities_s=c.impulse_window_s,
+    )
 
 
 traffic3d_plugin = CollisionEvents

@@ -221,7 +221,7 @@ def test_pair_state_is_forgotten_with_its_tracks():
         plugin.traffic3d_detect_events(
             meta, [_state(2 * k, f % 60, 0.0, 10.0), _state(2 * k + 1, f % 60, 8.0, 10.0)]
         )
-    assert len(plugin.vehicles) <= 6 and len(plugin.first_gap) <= 3 and len(plugin.pairs) <= 3
+    assert len(plugin.road.vehicles) <= 6 and len(plugin.first_gap) <= 3 and len(plugin.pairs) <= 3
 
 
 def _new_far_track(f, born=30, first_mps=60.0, true_mps=37.0, settle_s=1.5):
