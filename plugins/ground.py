@@ -16,7 +16,9 @@ For each confirmed track and frame (DESIGN.md section 2):
 
 `camera: auto` calibrates the camera from the stream's own traffic over its first
 `auto_minutes` (`core/calibration/traffic_calibrator.py`), then fixes it and writes it to
-`auto_write` if given; until then the projector reports no ground state.
+`auto_write` if given; until then the projector reports no ground state. A stream that ends
+first is calibrated at its end from all it gave, for a rerun of the projector, and a warning
+says so (or why it could not be).
 """
 
 import warnings
@@ -244,13 +246,8 @@ class GroundProjector:
         if self.calibrator is None:  # camera: auto only, which stream start set up
             raise ConfigError("projector.ground: no camera and no calibrator; was the stream started?")
         camera = self.camera = self.calibrator.add(frame.frame, frame.timestamp_s, tracks)
-        if camera is None:
-            return None
-        if self.config.auto_write is not None:
-            write_camera_yaml(
-                self.config.auto_write, camera, "traffic", notes="projector.ground camera: auto"
-            )
-        self._leave(self.run_dir, camera, "traffic", "projector.ground camera: auto")
+        if camera is not None:
+            self._keep_calibrated(camera)
         return camera
 
     def _anchors(self, confirmed: list[Track]) -> tuple[np.ndarray, float]:
@@ -331,6 +328,19 @@ class GroundProjector:
     @hookimpl
     def traffic3d_stream_end(self, last_frame):
         self.memory = {}
+        if self.calibrator is not None and self.camera is None:
+            # camera: auto, never fixed: said so, and a camera made at the end is kept for a rerun
+            camera = self.calibrator.finish(last_frame.timestamp_s if last_frame is not None else 0.0)
+            if camera is not None:
+                self._keep_calibrated(camera)
+
+    def _keep_calibrated(self, camera: Camera) -> None:
+        """The camera `camera: auto` fixed, written to `auto_write` and left in the run directory."""
+        if self.config.auto_write is not None:
+            write_camera_yaml(
+                self.config.auto_write, camera, "traffic", notes="projector.ground camera: auto"
+            )
+        self._leave(self.run_dir, camera, "traffic", "projector.ground camera: auto")
 
 
 traffic3d_plugin = GroundProjector

@@ -174,6 +174,37 @@ def test_a_projector_with_camera_auto_calibrates_then_projects(tmp_path):
     assert sum(s.valid for s in states) > 0.9 * len(states)
 
 
+def test_a_stream_that_ends_before_its_camera_is_fixed_is_calibrated_at_its_end(tmp_path):
+    """A stream of 9 minutes with `auto_minutes` 60: nothing could be projected, and a warning
+    says so; the camera made from all the stream gave is written for a rerun of the projector."""
+    from traffic3d.core.formats.camera_yaml import read_camera_yaml
+    from traffic3d.core.runtime.eventlog import read_records
+    from traffic3d.schemas import GroundState
+
+    ground = {"camera": "auto", "auto_minutes": 60.0, "auto_write": str(tmp_path / "auto.yaml")}
+    with pytest.warns(UserWarning) as caught:
+        run_dir = _synthetic_run(tmp_path, {"plugin": "ground", "ground": ground})
+    (ended,) = [str(w.message) for w in caught if "the stream ended" in str(w.message)]
+    assert "calibrated at its end" in ended and "rerun the projector" in ended
+    assert not [s for s in read_records(run_dir / "ground.arrow", GroundState) if s.valid]
+    camera, _ = read_camera_yaml(tmp_path / "auto.yaml")
+    assert camera.K[0, 0] == pytest.approx(TRUTH.K[0, 0], rel=0.02)
+    assert (run_dir / "camera.yaml").exists()
+
+
+def test_a_stream_too_poor_to_calibrate_says_why_at_its_end(tmp_path):
+    from traffic3d.core.calibration.traffic_calibrator import TrafficCalibrator
+    from traffic3d.schemas import Track, TrackState
+
+    calibrator = TrafficCalibrator(1280, 720, minutes=5.0)
+    for f in range(30):  # one car for 3 s
+        box = (100.0 + 10 * f, 400.0, 200.0 + 10 * f, 460.0)
+        track = Track(frame=f, track_id=1, box_px=box, state=TrackState.CONFIRMED, class_name="car")
+        calibrator.add(f, f / 10, [track])
+    with pytest.warns(UserWarning, match=r"ended after 3 s with no camera fixed, so no ground state: only"):
+        assert calibrator.finish(2.9) is None
+
+
 def test_the_calibration_bench_finds_the_synthetic_world_camera_exactly_without_noise():
     from traffic3d.core.bench.calibration import synthetic
 

@@ -4,7 +4,9 @@ camera; until then there is none, and the projector reports nothing.
 
 A try that fails (too little traffic yet) says why in a warning and is made again after as long
 again, with everything gathered so far. Each try sees only tracks up to its frame, so a resumed
-or rerun stream calibrates at the same frame to the same camera.
+or rerun stream calibrates at the same frame to the same camera. A stream that ends before a
+camera is fixed is tried once more with all it gave (`finish`): that camera comes too late for
+the stream's own ground states, but a rerun of the projector can use it.
 """
 
 import warnings
@@ -50,18 +52,45 @@ class TrafficCalibrator:
             self._try(timestamp_s)
         return self.camera
 
-    def _try(self, timestamp_s: float) -> None:
+    def finish(self, timestamp_s: float) -> Camera | None:
+        """At the stream's end, with no camera fixed: one more try with all the traffic gathered
+        since the last (none if nothing came since), and a warning saying what came of it."""
+        if self.camera is not None:
+            return self.camera
+        ended = f"camera: auto: the stream ended after {timestamp_s:.0f} s with no camera fixed"
+        if not self.boxes:
+            reason = "no confirmed track to calibrate from"
+        else:
+            try:
+                self.camera, self.report = self._calibrate()
+            except CalibrationError as exc:
+                reason = str(exc)
+            else:
+                warnings.warn(
+                    f"{ended} (calibrated at its end, from {self.report['usable_trajectories']} "
+                    "trajectories, too late for its ground states: rerun the projector with it)",
+                    Traffic3dWarning,
+                    stacklevel=3,
+                )
+                return self.camera
+        warnings.warn(f"{ended}, so no ground state: {reason}", Traffic3dWarning, stacklevel=3)
+        return None
+
+    def _calibrate(self) -> tuple[Camera, dict]:
         trajectories = [trajectory_of_boxes(track_id, rows) for track_id, rows in self.boxes.items()]
+        return calibrate_from_traffic(
+            trajectories,
+            *self.size,
+            None,
+            self.known,
+            self.lane_width_m,
+            level=self.level,
+            fleet_width_m=self.fleet_width_m,
+        )
+
+    def _try(self, timestamp_s: float) -> None:
         try:
-            self.camera, self.report = calibrate_from_traffic(
-                trajectories,
-                *self.size,
-                None,
-                self.known,
-                self.lane_width_m,
-                level=self.level,
-                fleet_width_m=self.fleet_width_m,
-            )
+            self.camera, self.report = self._calibrate()
         except CalibrationError as exc:
             self.next_try_s = timestamp_s + self.window_s
             warnings.warn(
