@@ -17,8 +17,8 @@ For each confirmed track and frame (DESIGN.md section 2):
 `camera: auto` calibrates the camera from the stream's own traffic over its first
 `auto_minutes` (`core/calibration/traffic_calibrator.py`), then fixes it and writes it to
 `auto_write` if given; until then the projector reports no ground state. A stream that ends
-first is calibrated at its end from all it gave, for a rerun of the projector, and a warning
-says so (or why it could not be).
+first is calibrated at its end from all it gave, for a rerun of the projector (`auto_at_end`),
+and a warning says so (or why it could not be).
 """
 
 import warnings
@@ -65,6 +65,9 @@ class GroundConfig(BaseModel):
         description="camera: auto: the local fleet's car width that fixes the scale from the boxes",
     )
     auto_write: ConfigPath | None = Field(None, description="camera: auto: write the calibrated camera here")
+    auto_at_end: bool = Field(
+        True, description="camera: auto: a stream that ends first is calibrated at its end, for a rerun"
+    )
 
     @field_validator("auto_known")
     @classmethod
@@ -328,7 +331,7 @@ class GroundProjector:
     @hookimpl
     def traffic3d_stream_end(self, last_frame):
         self.memory = {}
-        if self.calibrator is not None and self.camera is None:
+        if self.calibrator is not None and self.camera is None and self.config.auto_at_end:
             # camera: auto, never fixed: said so, and a camera made at the end is kept for a rerun
             camera = self.calibrator.finish(last_frame.timestamp_s if last_frame is not None else 0.0)
             if camera is not None:

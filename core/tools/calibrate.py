@@ -114,7 +114,10 @@ def _track_video(video: Path, minutes: float, run_dir: Path) -> Path:
         "source": {"kind": "video", "path": str(video.resolve()), "seconds": minutes * 60},
         "detector": {"plugin": "bgsub"},
         "tracker": {"plugin": "iou"},
-        "projector": {"plugin": "ground", "ground": {"camera": "auto", "auto_minutes": 1e9}},
+        "projector": {
+            "plugin": "ground",
+            "ground": {"camera": "auto", "auto_minutes": 1e9, "auto_at_end": False},
+        },
         "output": {"dir": str(run_dir)},
     }
     run(validate_config(config, f"calibrate --auto {video}", Path.cwd()), run_dir, quiet=True)
