@@ -3,13 +3,16 @@ a scale), the form of RoadTrack's cameras and of supervision's four-point transf
 
 For each confirmed track and frame, the same output and validity rules as `ground`, without
 the 3D box (a homography knows the road plane and nothing above it):
-* position: the box's bottom centre through the homography, in metres;
+* position: the box's bottom centre through the homography, in metres (`box_point: centre`: the
+  box's centre, for a camera looking straight down, whose boxes are the vehicles' outlines seen
+  from above: there the bottom edge is the vehicle's rear or front, not where it meets the road);
 * velocity: the tracker's image velocity of the bottom centre through the homography's
   Jacobian, or (`velocity: positions`) the least-squares slope of the last `velocity_window_s`
   of road positions;
 * heading: the direction of the velocity above `heading_min_speed_mps`, else the last one;
 * position_sigma_m: `pixel_sigma_px` of image noise through the Jacobian's largest stretch;
-* validity: a point beyond the horizon, a box whose bottom edge the image border cuts, a box
+* validity: a point beyond the horizon, a box whose bottom edge the image border cuts (any edge,
+  with `box_point: centre`: a cut box's centre slides along its visible part), a box
   centred in one of the file's `ignore_regions_px` (an operator's mask of what is off the
   carriageway), a point farther than `max_range_m` from the image's bottom centre, or one less
   certain than `max_position_sigma_m`, is invalid with the reason.
@@ -18,7 +21,7 @@ the 3D box (a homography knows the road plane and nothing above it):
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.homography_yaml import load_homography
@@ -38,6 +41,10 @@ class HomographyConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     homography: ConfigFile = Field(
         description="homography file (YAML or JSON): image_to_road, units_per_m, image"
+    )
+    box_point: Literal["bottom_centre", "centre"] = Field(
+        "bottom_centre",
+        description="the box point that is on the road: bottom_centre, or centre (a camera looking straight down)",
     )
     velocity: Literal["tracker", "positions"] = Field(
         "tracker", description="from the tracker's image velocity, or from road positions"
@@ -65,6 +72,14 @@ class HomographyConfig(BaseModel):
     pixel_sigma_px: float = Field(
         0.5, gt=0, description="image noise of a box edge; scaled by the Jacobian into position_sigma_m"
     )
+
+    @model_validator(mode="after")
+    def _centre_needs_positions(self) -> "HomographyConfig":
+        if self.box_point == "centre" and self.velocity == "tracker":
+            raise ValueError(
+                "box_point: centre needs velocity: positions (the tracker's image velocity is the bottom centre's)"
+            )
+        return self
 
 
 def centred_in_regions(boxes_px: np.ndarray, regions: list[tuple[float, float, float, float]]) -> np.ndarray:
@@ -107,8 +122,9 @@ class HomographyProjector:
         if not confirmed:
             return []
         boxes = np.array([t.box_px for t in confirmed])
-        bottoms = np.stack(((boxes[:, 0] + boxes[:, 2]) / 2, boxes[:, 3]), axis=1)
-        points, jacobians, ok = self.homography.to_road_with_jacobian(bottoms)
+        rows = boxes[:, 3] if c.box_point == "bottom_centre" else (boxes[:, 1] + boxes[:, 3]) / 2
+        anchors = np.stack(((boxes[:, 0] + boxes[:, 2]) / 2, rows), axis=1)
+        points, jacobians, ok = self.homography.to_road_with_jacobian(anchors)
         sigmas = c.pixel_sigma_px * spectral_norms(jacobians)
         ranges = np.hypot(*(points - self.origin_m).T)
         ignored = centred_in_regions(boxes, self.regions)
@@ -132,8 +148,9 @@ class HomographyProjector:
         if ignored:
             return "in an ignore region"
         sides = c.side_cuts == "invalid"
+        centre = c.box_point == "centre"
         if bottom_cut_by_border(
-            track.box_px, self.image_size_px, c.border_margin_px, any_edge=False, sides=sides
+            track.box_px, self.image_size_px, c.border_margin_px, any_edge=centre, sides=sides
         ):
             return "box cut by the image border"
         if c.max_range_m is not None and range_m > c.max_range_m:

@@ -101,12 +101,12 @@ def test_the_straight_road_clips_give_no_turn_or_collision_and_speeds_their_mark
 ):
     result = bench_clips(REPO / "configs", shared, tmp_path)
     assert json.loads((tmp_path / "clips.json").read_text()) == result
-    assert set(result["clips"]) == {"motorway-cctv", "cdnet-highway", "street-overhead"}
+    assert set(result["clips"]) == {"motorway-cctv", "cdnet-highway", "street-overhead", "intel-parking"}
     for name, clip in result["clips"].items():
-        assert clip["frames"] >= 480 and clip["turn_and_collision_false_alarms_per_min"] == 0, name
-        if clip["marking_speed_kmh"] is None:
-            assert name == "street-overhead"  # calibrated from its markings: no second measure
-            assert 10 < clip["speed_kmh"]["median"] < 60, "city-street speeds"
+        assert clip["frames"] >= 377 and clip["turn_and_collision_false_alarms_per_min"] == 0, name
+        if clip["marking_speed_kmh"] is None:  # calibrated from four points: no second measure
+            low, high = {"street-overhead": (10, 60), "intel-parking": (3, 30)}[name]  # street, car park
+            assert low < clip["speed_kmh"]["median"] < high, name
             continue
         # the calibrated speeds and the calibration-free marking-crossing speeds tell the same story
         calibrated, marking = clip["speed_kmh"]["median"], clip["marking_speed_kmh"]["median_at_tagged_fps"]

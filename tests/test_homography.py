@@ -168,3 +168,30 @@ def test_closed_form_spectral_norm_matches_the_svd(entries):
 
     matrix = np.array(entries).reshape(1, 2, 2)
     assert spectral_norms(matrix)[0] == pytest.approx(np.linalg.norm(matrix[0], ord=2), rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("box_point", "box", "valid"),
+    [
+        ("bottom_centre", (300, 1, 340, 200), True),  # a top cut does not move the bottom edge
+        ("centre", (300, 1, 340, 200), False),  # it moves the centre: invalid
+        ("centre", (300, 150, 340, 250), True),
+    ],
+    ids=["bottom centre, top cut", "centre, top cut", "centre, whole box"],
+)
+def test_a_box_seen_from_straight_above_is_placed_by_its_centre(tmp_path, box_point, box, valid):
+    """`box_point: centre`: the road point is the box's centre (a camera looking straight down
+    sees each vehicle's outline), and a box the border cuts on any edge is invalid."""
+    projector = _projector(tmp_path, box_point=box_point, velocity="positions")
+    track = Track(frame=0, track_id=3, box_px=box, state=TrackState.CONFIRMED, class_name="car")
+    (state,) = projector.traffic3d_project(frame=_meta(0), tracks=[track])
+    assert state.valid == valid
+    if valid:
+        row = box[3] if box_point == "bottom_centre" else (box[1] + box[3]) / 2
+        expected = _homography().to_road(np.array([[(box[0] + box[2]) / 2, row]]))[0][0]
+        assert (state.x_m, state.y_m) == pytest.approx(tuple(expected))
+
+
+def test_the_centre_with_the_trackers_velocity_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="box_point: centre needs velocity: positions"):
+        HomographyConfig(homography=_file(tmp_path), box_point="centre", velocity="tracker")

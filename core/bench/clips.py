@@ -47,6 +47,7 @@ CLIPS = (
     ),
     Clip("cdnet-highway", "cdnet-highway.yaml", "cdnet2014_highway.avi", "cameras/cdnet-highway-lines.yaml"),
     Clip("street-overhead", "street-overhead.yaml", "street_overhead_traffic.mp4", None),
+    Clip("intel-parking", "intel-parking.yaml", "intel_car-detection.mp4", None),
 )
 FALSE_ON_A_STRAIGHT_ROAD = (TURNS_LEFT, TURNS_RIGHT, U_TURN, COLLISION)
 
