@@ -33,6 +33,11 @@ class BgSubConfig(BaseModel):
     )
     shadows: bool = Field(True, description="detect shadows and drop them")
     warmup_frames: int = Field(30, ge=0, description="frames that only train the background")
+    hold_s: float = Field(
+        0.0,
+        ge=0,
+        description="a pixel seen as foreground is not learned for this long (a stopped vehicle stays one)",
+    )
     min_area_px: float = Field(150.0, ge=1, description="smallest blob, in full-frame pixels")
     open_px: int = Field(3, ge=1, description="opening kernel, in processed pixels")
     close_px: int = Field(7, ge=1, description="closing kernel, in processed pixels")
@@ -75,6 +80,7 @@ class BackgroundSubtraction:
             c.open_px,
             c.close_px,
             roi,
+            hold_frames=round(c.hold_s * stream.fps),
         )
         self.size = self.background.size
         self.seen = 0
@@ -89,7 +95,7 @@ class BackgroundSubtraction:
             raise ConfigError(f"detector bgsub needs pixels; the source gave none at frame {frame.frame}")
         if image.ndim != 3 or image.shape[0] == 0 or image.shape[1] == 0:
             raise ConfigError(f"detector bgsub: frame {frame.frame} is empty or not a colour image")
-        mask = self.foreground(image)
+        mask = self.background.apply(image, hold=self.seen >= self.config.warmup_frames)
         self.seen += 1
         if self.seen <= self.config.warmup_frames:
             return []

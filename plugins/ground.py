@@ -45,6 +45,8 @@ from traffic3d.core.kinematics.position_history import (
 from traffic3d.core.runtime.config_paths import ConfigFile, ConfigPath
 from traffic3d.schemas import GroundState, Track, TrackState
 
+FOOTPRINT_SWITCH_S = 1.0  # how long into a track its point may change to the footprint centre
+
 
 class GroundConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
@@ -296,7 +298,12 @@ class GroundProjector:
         if outline is None and self.config.box_as_outline:
             x1, y1, x2, y2 = track.box_px
             outline = [(x1, y1), (x2, y1), (x2, y2), (x1, y2)]
-        if self.config.position == "auto" and outline and memory.heading_rad is not None:
+        if (
+            self.config.position == "auto"
+            and outline
+            and memory.heading_rad is not None
+            and self._may_fit(frame, memory)
+        ):
             box = fit_box(camera, np.array(outline), memory.heading_rad)
             if box is not None:
                 footprint = [(float(x), float(y)) for x, y in box.footprint()]
@@ -320,6 +327,16 @@ class GroundProjector:
             sigma_m,
             footprint,
         )
+
+    @staticmethod
+    def _may_fit(frame, memory: PositionHistory) -> bool:
+        """Whether a track's position may come from its footprint: once one did, or in its first
+        `FOOTPRINT_SWITCH_S`, while its speed is still being measured. A vehicle first seen at
+        rest has no heading to fit its box to until it drives off; moving its point from the
+        bottom centre to the footprint centre then (half the vehicle's depth away) would read
+        as a jump no vehicle makes, just as it starts, so it keeps the bottom centre."""
+        young = memory.born_s is None or frame.timestamp_s - memory.born_s <= FOOTPRINT_SWITCH_S
+        return memory.had_footprint or young
 
     @staticmethod
     def _invalid(frame: int, track_id: int, reason: str) -> GroundState:

@@ -1,5 +1,6 @@
 """The `ground` projector on a known camera: positions, velocities, headings, footprints, validity."""
 
+import itertools
 import math
 
 import numpy as np
@@ -186,3 +187,26 @@ def test_render_draws_with_the_camera_the_run_left_and_a_rerun_from_events_keeps
     assert (tmp_path / "again" / RUN_CAMERA).read_bytes() == (tmp_path / "run" / RUN_CAMERA).read_bytes()
     assert run_camera(tmp_path / "again") is not None
     assert render_run(tmp_path / "again", tmp_path / "out.mp4", "0:10") == 10
+
+
+@pytest.mark.parametrize("rest_frames", [60, 0], ids=["seen at rest 2 s", "born moving"])
+def test_a_car_first_seen_at_rest_drives_off_without_a_jump(camera_file, rest_frames):
+    """A car seen at rest has no heading to fit its 3D box to, so it is placed by its box's
+    bottom centre; when it drives off after 2 s, its point stays the bottom centre (moving it
+    to the footprint centre, half the car's depth away, would be a jump no car makes). A car
+    born moving takes the footprint centre within its first second, as before."""
+    projector = _projector(camera_file, velocity="positions")
+    states = []
+    start = (18.0, -4.0)
+    parked = list(_drive(0.0, 0.0, rest_frames, start))
+    driving = list(_drive(0.0, 3.0, 60, start))
+    for k, (_, pixels, _) in enumerate(parked + driving):
+        frame = FrameMeta(frame=k, source="t", timestamp_s=k / FPS, width_px=1280, height_px=720)
+        track, _ = _track(frame, pixels, None)
+        states += projector.traffic3d_project(frame, [track])
+    steps = [math.hypot(b.x_m - a.x_m, b.y_m - a.y_m) for a, b in itertools.pairwise(states)]
+    if rest_frames:
+        assert max(steps) < 0.5  # 3 m/s moves 0.1 m a frame: no jump of metres
+        assert not projector.memory[7].from_footprint
+    else:
+        assert projector.memory[7].from_footprint  # the footprint centre, once the heading was known

@@ -14,15 +14,20 @@ from traffic3d.schemas import GroundState
 
 
 class PositionHistory:
-    __slots__ = ("from_footprint", "heading_rad", "last_seen_s", "positions")
+    __slots__ = ("born_s", "from_footprint", "had_footprint", "heading_rad", "last_seen_s", "positions")
 
     def __init__(self) -> None:
         self.positions: deque[tuple[float, float, float]] = deque()  # (t, x, y) of one kind of point
         self.from_footprint = False  # which kind: footprint centres or bottom centres
+        self.had_footprint = False  # whether any position was a footprint centre
         self.heading_rad: float | None = None
         self.last_seen_s = 0.0
+        self.born_s: float | None = None  # when the first position came
 
     def add(self, t: float, xy: np.ndarray, from_footprint: bool, window_s: float) -> None:
+        if self.born_s is None:
+            self.born_s = t
+        self.had_footprint |= from_footprint
         if from_footprint != self.from_footprint:
             self.positions.clear()  # two kinds of point do not make one trajectory
             self.from_footprint = from_footprint

@@ -32,6 +32,10 @@ from traffic3d.schemas import Event
 # The demo's chain: the event settings a real detector and tracker need (the `video` preset of
 # core/kinematics/presets.py), nothing tuned to the synthetic world.
 DEMO_KINEMATIC = {"preset": "video"}
+# Background subtraction that holds a stopped vehicle as foreground for 10 s (`hold_s`) instead
+# of learning it into the background within a second: this rendered world has no sensor noise to
+# hold with it (on the real clips the hold keeps their noise too: README, `bench clips`).
+DEMO_BGSUB = {"scale": 0.5, "min_area_px": 400, "warmup_frames": 30, "history": 300, "hold_s": 10.0}
 
 
 def demo_config(world: Path, run_dir: Path) -> dict:
@@ -39,7 +43,7 @@ def demo_config(world: Path, run_dir: Path) -> dict:
         "source": {"kind": "video", "path": str(world / "video.mp4")},
         "detector": {
             "plugin": "bgsub",
-            "bgsub": {"scale": 0.5, "min_area_px": 400, "warmup_frames": 30, "history": 300},
+            "bgsub": DEMO_BGSUB,
         },
         "tracker": {"plugin": "deepsort", "deepsort": {"n_init": 3, "max_age": 15}},
         "projector": {
