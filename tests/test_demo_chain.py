@@ -1,6 +1,7 @@
 """The main job's whole chain (rendered video, background subtraction, Deep SORT, the ground
-projector, the event rules) on the synthetic world's near miss: warned between the two
-vehicles that cross, before their blobs merge, and never a collision."""
+projector, the event rules) on the synthetic world's conflicts: the near miss warned between
+the two vehicles that cross, before their blobs merge, and never a collision; the T-bone warned
+half a second ahead and reported at its contact."""
 
 import math
 
@@ -32,3 +33,26 @@ def test_the_crossing_pair_is_warned_while_both_are_seen_and_is_no_collision(nea
     assert turn > math.radians(60)
     last_seen = {i: max(s.frame for s in states if s.track_id == i) for i in warning.track_ids}
     assert min(last_seen.values()) > warning.frame, "warned before either track ends"
+
+
+@pytest.fixture(scope="module")
+def t_bone_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    run_demo(out, scenario="t_bone", render=False)
+    return read_records(out / "run" / "events.arrow", Event), out / "world"
+
+
+def test_the_t_bone_is_warned_half_a_second_ahead_and_reported_at_contact(t_bone_run):
+    import json
+
+    events, world = t_bone_run
+    (collision,) = [e for e in events if e.event_type == COLLISION]
+    warnings = [
+        e for e in events if e.event_type == NEAR_MISS and set(e.track_ids) == set(collision.track_ids)
+    ]
+    assert warnings, "the pair that collides was warned"
+    truth = json.loads((world / "scene.json").read_text())
+    (contact,) = [e for e in truth["events"] if e["type"] == COLLISION]
+    contact_frame = round(contact["end_s"] * truth["fps"])
+    assert contact_frame - warnings[0].frame >= 0.5 * truth["fps"]
+    assert abs(collision.end_frame - contact_frame) <= 0.2 * truth["fps"]  # the contact, within 0.2 s
