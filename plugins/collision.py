@@ -575,6 +575,8 @@ def _radius(footprint: np.ndarray) -> float:
 
 
 def _limits(c: CollisionConfig) -> VehicleLimits:
+    """What the settings say a road vehicle can be and do, and how long its past is kept (as
+    long as a post-encroachment time and an impact's evidence look back)."""
     return VehicleLimits(
         max_speed_mps=c.max_speed_mps,
         max_length_m=c.max_length_m,
