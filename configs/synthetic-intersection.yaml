@@ -3,8 +3,8 @@
 source: {kind: video, path: ../runs/synth-intersection/video.mp4}
 detector:
   plugin: bgsub
-  # a stopped vehicle stays foreground for 10 s (this rendered world has no sensor noise to hold)
-  bgsub: {scale: 0.5, min_area_px: 400, warmup_frames: 30, history: 300, hold_s: 10.0}
+  # a history of 100 s: a stopped vehicle stays foreground for a tenth to a quarter of it
+  bgsub: {scale: 0.5, min_area_px: 400, warmup_frames: 30, history: 3000}
 tracker:
   plugin: deepsort
   deepsort: {n_init: 3, max_age: 15}

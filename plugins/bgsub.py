@@ -6,6 +6,14 @@ vehicle; connected components larger than `min_area_px` (in full-frame pixels) b
 detections with their outline polygon (which feeds the 3D box) and, for Deep SORT, a colour
 histogram of the masked region as appearance vector. The first `warmup_frames` frames only
 teach the background. An optional region-of-interest mask (white = keep) restricts detection.
+
+A model learns what stands still: MOG2 takes a new colour for background once its weight
+has grown past a tenth or so, so a vehicle that stops fades into the background after a tenth
+to a quarter of `history` frames (about 1 s at the default 500 and 30 fps), or of the frames
+seen so far while fewer (MOG2 learns its first frames at 1/n, so a warm-up is as quick at any
+history). To see stops, starts and stopped vehicles, give it a longer history: 3000 keeps a
+stopped vehicle for 10-25 s once the stream is that old, and adapts to a change of light as
+much more slowly.
 """
 
 from typing import Literal
@@ -25,7 +33,11 @@ class BgSubConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     method: Literal["mog2", "knn"] = Field("mog2", description="OpenCV background model")
     scale: float = Field(0.5, gt=0, le=1, description="processing scale of the frame")
-    history: int = Field(500, ge=1, description="frames the background model remembers")
+    history: int = Field(
+        500,
+        ge=1,
+        description="frames the background model remembers; a stopped vehicle fades into it after a tenth to a quarter",
+    )
     var_threshold: float = Field(
         25.0,
         gt=0,
@@ -33,11 +45,6 @@ class BgSubConfig(BaseModel):
     )
     shadows: bool = Field(True, description="detect shadows and drop them")
     warmup_frames: int = Field(30, ge=0, description="frames that only train the background")
-    hold_s: float = Field(
-        0.0,
-        ge=0,
-        description="a pixel seen as foreground is not learned for this long (a stopped vehicle stays one)",
-    )
     min_area_px: float = Field(150.0, ge=1, description="smallest blob, in full-frame pixels")
     open_px: int = Field(3, ge=1, description="opening kernel, in processed pixels")
     close_px: int = Field(7, ge=1, description="closing kernel, in processed pixels")
@@ -80,7 +87,6 @@ class BackgroundSubtraction:
             c.open_px,
             c.close_px,
             roi,
-            hold_frames=round(c.hold_s * stream.fps),
         )
         self.size = self.background.size
         self.seen = 0
@@ -95,7 +101,7 @@ class BackgroundSubtraction:
             raise ConfigError(f"detector bgsub needs pixels; the source gave none at frame {frame.frame}")
         if image.ndim != 3 or image.shape[0] == 0 or image.shape[1] == 0:
             raise ConfigError(f"detector bgsub: frame {frame.frame} is empty or not a colour image")
-        mask = self.background.apply(image, hold=self.seen >= self.config.warmup_frames)
+        mask = self.foreground(image)
         self.seen += 1
         if self.seen <= self.config.warmup_frames:
             return []

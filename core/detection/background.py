@@ -1,23 +1,9 @@
 """A background model of a fixed camera's frames (OpenCV MOG2 or KNN), with shadows dropped and
 the mask cleaned by morphology. Used by `bgsub` for its blobs and by `yolox` for the outlines of
-its boxes.
-
-A model learns every pixel at its rate, so a vehicle that stops fades into the background:
-MOG2 takes a new colour for background once its weight passes 1 - its background ratio (0.9),
-after about a tenth of `history` frames (1 s at 300 frames and 30 fps). With `hold_frames`, a
-pixel seen as foreground is not learned for that many frames running: the model learns the
-frame with those pixels replaced by its own background image, and the mask comes from the frame
-as it is (unlearned). A stopped vehicle then stays a vehicle for `hold_frames`, and a vehicle
-that leaves before then leaves no ghost (the road under it was never unlearned); one that stays
-longer is learned from then on, as before. The model's background image, which costs as much as
-a frame's update, is taken afresh every `BACKGROUND_REFRESH_FRAMES` (half a second at 30 fps: the
-road under a stopped vehicle does not change faster).
-"""
+its boxes."""
 
 import cv2
 import numpy as np
-
-BACKGROUND_REFRESH_FRAMES = 15
 
 
 class Background:
@@ -33,7 +19,6 @@ class Background:
         open_px: int = 3,
         close_px: int = 7,
         roi: np.ndarray | None = None,
-        hold_frames: int = 0,
     ):
         self.model: cv2.BackgroundSubtractor
         if method == "mog2":
@@ -49,43 +34,18 @@ class Background:
         )
         self.open_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px))
         self.close_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px))
-        self.hold_frames = hold_frames
-        self.foreground_run = np.zeros(self.size[::-1], np.int32)  # frames each pixel has been foreground
-        self.background_image: np.ndarray | None = None
-        self.background_age = 0  # frames since background_image was taken
 
     def resized(self, image: np.ndarray) -> np.ndarray:
         return image if self.scale == 1 else cv2.resize(image, self.size, interpolation=cv2.INTER_AREA)
 
-    def apply(self, image: np.ndarray, hold: bool = True) -> np.ndarray:
-        """The cleaned foreground mask at processing scale (uint8, 0 or 255); 127 (shadow) is
-        dropped. Without `hold` (a warm-up, which should learn the whole scene) every pixel is
-        learned whatever `hold_frames` says."""
-        small = self.resized(image)
-        if not (hold and self.hold_frames):
-            raw = self.model.apply(small)
-        else:
-            raw = self.model.apply(small, learningRate=0.0)
-            foreground = raw == 255
-            self.foreground_run = np.where(foreground, self.foreground_run + 1, 0)
-            held = foreground & (self.foreground_run <= self.hold_frames)
-            learned = small
-            if held.any():
-                learned = small.copy()
-                learned[held] = self._background()[held]
-            self.model.apply(learned)
+    def apply(self, image: np.ndarray) -> np.ndarray:
+        """The cleaned foreground mask at processing scale (uint8, 0 or 255); 127 (shadow) is dropped."""
+        raw = self.model.apply(self.resized(image))
         mask = np.where(raw == 255, 255, 0).astype(np.uint8)
         if self.roi is not None:
             mask[~self.roi] = 0
         opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self.open_kernel)
         return cv2.morphologyEx(opened, cv2.MORPH_CLOSE, self.close_kernel)
-
-    def _background(self) -> np.ndarray:
-        """The model's background image, taken afresh every `BACKGROUND_REFRESH_FRAMES` calls."""
-        if self.background_image is None or self.background_age >= BACKGROUND_REFRESH_FRAMES:
-            self.background_image, self.background_age = self.model.getBackgroundImage(), 0
-        self.background_age += 1
-        return self.background_image
 
     def raw(self, image: np.ndarray) -> np.ndarray:
         """The model's own mask at processing scale: 255 foreground, 127 shadow, 0 background."""

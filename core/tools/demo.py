@@ -32,10 +32,11 @@ from traffic3d.schemas import Event
 # The demo's chain: the event settings a real detector and tracker need (the `video` preset of
 # core/kinematics/presets.py), nothing tuned to the synthetic world.
 DEMO_KINEMATIC = {"preset": "video"}
-# Background subtraction that holds a stopped vehicle as foreground for 10 s (`hold_s`) instead
-# of learning it into the background within a second: this rendered world has no sensor noise to
-# hold with it (on the real clips the hold keeps their noise too: README, `bench clips`).
-DEMO_BGSUB = {"scale": 0.5, "min_area_px": 400, "warmup_frames": 30, "history": 300, "hold_s": 10.0}
+# Background subtraction with a history of 100 s: a stopped vehicle fades into the background
+# after a tenth to a quarter of the history (or of the frames seen, while fewer), so it stays a
+# vehicle for seconds (at 300 frames, the demo's history before, it was gone within a second,
+# and with it the start and a stop).
+DEMO_BGSUB = {"scale": 0.5, "min_area_px": 400, "warmup_frames": 30, "history": 3000}
 
 
 def demo_config(world: Path, run_dir: Path) -> dict:
