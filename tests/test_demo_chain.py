@@ -16,13 +16,14 @@ from traffic3d.schemas import Event, GroundState
 @pytest.fixture(scope="module")
 def near_miss_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo")
-    run_demo(out, scenario="near_miss", render=False)
+    data = run_demo(out, scenario="near_miss", render=False)
     run = out / "run"
-    return read_records(run / "events.arrow", Event), read_records(run / "ground.arrow", GroundState)
+    return read_records(run / "events.arrow", Event), read_records(run / "ground.arrow", GroundState), data
 
 
 def test_the_crossing_pair_is_warned_while_both_are_seen_and_is_no_collision(near_miss_run):
-    events, states = near_miss_run
+    events, states, data = near_miss_run
+    assert data["near_miss_warnings"] == 1  # what the demo prints beside the scores
     assert not [e for e in events if e.event_type == COLLISION]
     (warning,) = [e for e in events if e.event_type == NEAR_MISS]
     assert warning.attributes["gap_time_s"] <= 1.5

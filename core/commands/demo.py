@@ -26,7 +26,11 @@ def main(args: argparse.Namespace) -> int:
     true = sum(int(a.get("n_ref") or 0) for a in activities)
     found = sum(round(int(a.get("n_ref") or 0) * (1 - (a.get("p_miss") or 0))) for a in activities)
     reported = sum(int(a.get("n_sys") or 0) for a in activities)
-    print(f"demo: {found} of the {true} true events found; {reported} events reported in all")
+    warnings = data["near_miss_warnings"]
+    print(
+        f"demo: {found} of the {true} true events found; {reported} events reported in all, "
+        f"and {warnings} near-miss warning{'' if warnings == 1 else 's'} (not scored)"
+    )
     print(
         f"demo: {data['scenario']}, {data['frames']} frames, chain at {data['chain_fps']} fps, {data['seconds']} s in all"
     )

@@ -19,7 +19,7 @@ from traffic3d.core.actev.files import (
     write_json,
 )
 from traffic3d.core.actev.instances import event_instances
-from traffic3d.core.actev.names import COLLISION, TARGET_ACTIVITIES
+from traffic3d.core.actev.names import COLLISION, NEAR_MISS, TARGET_ACTIVITIES
 from traffic3d.core.actev.report import summary, write_report
 from traffic3d.core.actev.scoring import score
 from traffic3d.core.runtime.config import validate_config
@@ -96,6 +96,8 @@ def run_demo(
         frames=manifest.frames,
         chain_fps=round(manifest.frames / manifest.seconds, 1),
         rendered_frames=rendered,
+        # warnings are not scored (the scene's truth holds events, not conflicts), but shown
+        near_miss_warnings=sum(e.event_type == NEAR_MISS for e in events),
         seconds=round(time.perf_counter() - start, 1),
         out=str(out),
     )
