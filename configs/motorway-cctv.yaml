@@ -4,7 +4,8 @@
 source: {kind: video, path: ../../shared/data/videos/motorway_cctv_320x240.avi}
 detector:
   plugin: bgsub
-  bgsub: {scale: 1.0, min_area_px: 80, warmup_frames: 50}
+  # a history of 3000 frames keeps a stopped vehicle in sight for seconds, not one (plugins/bgsub.py)
+  bgsub: {scale: 1.0, min_area_px: 80, warmup_frames: 50, history: 3000}
 tracker:
   plugin: deepsort
 projector:
@@ -13,6 +14,7 @@ projector:
   # measure speed over a 1 s baseline of positions (a jittering box edge is metres a frame there)
   ground: {camera: cameras/motorway-cctv.yaml, velocity: positions, velocity_window_s: 1.0, max_range_m: 150, max_position_sigma_m: 1.0}
 events:
-  plugins: [kinematic, collision]
+  plugins: [kinematic, collision, stationary]
   kinematic: {preset: video}   # see core/kinematics/presets.py
+  stationary: {min_duration_s: 3.0}   # at rest 3 s on a motorway lane is not traffic (as configs/roadtrack.yaml)
 output: {dir: ../runs/motorway-cctv}

@@ -104,6 +104,9 @@ def test_the_straight_road_clips_give_no_turn_or_collision_and_speeds_their_mark
     assert set(result["clips"]) == {"motorway-cctv", "cdnet-highway", "street-overhead", "intel-parking"}
     for name, clip in result["clips"].items():
         assert clip["frames"] >= 377 and clip["turn_and_collision_false_alarms_per_min"] == 0, name
+        # nor any other event: no vehicle stops on the two highways (whose configs watch for
+        # stopped vehicles too) or anywhere else in these clips
+        assert clip["events"] == {}, name
         if clip["marking_speed_kmh"] is None:  # calibrated from four points: no second measure
             low, high = {"street-overhead": (10, 60), "intel-parking": (3, 30)}[name]  # street, car park
             assert low < clip["speed_kmh"]["median"] < high, name
