@@ -214,9 +214,7 @@ class CollisionEvents:
         footprints = np.array([shapes[i].footprint for i in ids])
         centres = footprints.mean(axis=1)
         radii = np.linalg.norm(footprints - centres[:, None], axis=2).max(axis=1)
-        velocities = np.array(
-            [np.zeros(2) if shapes[i].velocity is None else shapes[i].velocity for i in ids]
-        )
+        velocities = np.array([_velocity(shapes[i]) for i in ids])
         speeds = np.hypot(velocities[:, 0], velocities[:, 1])
         gaps = np.linalg.norm(centres[:, None] - centres[None], axis=2) - radii[:, None] - radii[None]
         relative = np.linalg.norm(velocities[:, None] - velocities[None], axis=2)
@@ -548,11 +546,15 @@ def _known(value: float) -> float | None:
     return None if math.isnan(value) else value
 
 
+def _velocity(shape: Shape) -> np.ndarray:
+    """A shape's velocity; an unmeasured one counts as none."""
+    return shape.velocity if shape.velocity is not None else np.zeros(2)
+
+
 def _closing_speed(a: Shape, b: Shape) -> float:
     """How fast the two close in along the line between their centres, the paper's falling
     distance (an unmeasured velocity counts as none)."""
-    va = a.velocity if a.velocity is not None else np.zeros(2)
-    vb = b.velocity if b.velocity is not None else np.zeros(2)
+    va, vb = _velocity(a), _velocity(b)
     direction = b.footprint.mean(0) - a.footprint.mean(0)
     gap = float(np.linalg.norm(direction))
     return float(-(vb - va) @ direction / gap) if gap > 1e-9 else float(np.linalg.norm(vb - va))
@@ -564,8 +566,7 @@ def _closing_at_contact(a: Shape, b: Shape, after_s: float) -> float:
     unmeasured velocity counts as none). Cars side by side in neighbouring lanes, one drawing
     level with the other while its box drifts sideways, meet side to side at the drift's speed,
     not at the speed it draws level at."""
-    va = a.velocity if a.velocity is not None else np.zeros(2)
-    vb = b.velocity if b.velocity is not None else np.zeros(2)
+    va, vb = _velocity(a), _velocity(b)
     normal = contact_normal(a.footprint + va * after_s, b.footprint + vb * after_s)
     return float(-(vb - va) @ normal)
 
