@@ -5,7 +5,7 @@ import json
 import pytest
 
 from traffic3d.core.bench.roadtrack import bench_roadtrack, stopped_reports
-from traffic3d.core.errors import FormatError
+from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.roadtrack.files import camera_of, read_cameras, read_ground_truth
 from traffic3d.core.roadtrack.scoring import (
     box_iou,
@@ -56,6 +56,29 @@ def test_protocol_on_one_stopped_vehicle_of_100_frames(reported, tp, misses, fp,
     score = score_sequence({0: _frames(0, 100)}, reported)
     assert (score.tp, score.misses, score.fp) == (tp, misses, fp)
     assert score.latencies_frames == ([] if latency is None else [latency])
+
+
+def test_each_miss_and_false_positive_is_listed_with_what_it_came_short_by():
+    # the truth 0-99; identity 1 matches it on 90-99 only (10 %, a miss), and is reported
+    # over 90-129, 10 of 40 frames matching (a false positive); identity 2 overlaps nothing
+    reported = {1: {**_frames(90, 100), **_frames(100, 130)}, 2: _frames(0, 10, FAR)}
+    score = score_sequence({0: _frames(0, 100)}, reported)
+    assert (score.tp, score.misses, score.fp) == (0, 1, 2)
+    miss, first, second = score.errors
+    assert miss == {
+        "kind": "miss",
+        "identity": 0,
+        "frames": [0, 99],
+        "count": 100,
+        "matched": 10,
+        "needed": 20,
+        "nearest": {"identity": 1, "frames": [90, 129], "matched_frames": 10},
+    }
+    assert first["kind"] == "false_positive" and first["identity"] == 1
+    assert (first["count"], first["matched"], first["needed"]) == (40, 10, 36)
+    assert first["nearest"] == {"identity": 0, "frames": [0, 99], "matched_frames": 10}
+    assert second["nearest"] is None, "a report that overlaps no vehicle has no nearest"
+    assert score_sequence({0: _frames(0, 100)}, {1: _frames(0, 100)}).errors == []
 
 
 def test_every_report_on_a_sequence_without_stopped_vehicles_is_false():
@@ -151,3 +174,23 @@ def test_two_far_vehicles_swapped_by_the_tracker_are_no_stop(shared, tmp_path, r
         data, tmp_path / "out", REPO / "configs" / "roadtrack.yaml", overrides, workers=1
     )
     assert result["fp"] == fp
+    errors = [json.loads(line) for line in (tmp_path / "out" / "errors.jsonl").read_text().splitlines()]
+    assert [(e["sequence"], e["camera"], e["kind"]) for e in errors] == [
+        (name, "K221", "false_positive")
+    ] * fp
+
+
+def test_the_bench_runs_only_the_sequences_a_pattern_names(shared, tmp_path):
+    source = shared / "data" / "roadtrack"
+    data = tmp_path / "data"
+    (data / "sequences" / "N").mkdir(parents=True)
+    (data / "sequences" / "P").mkdir(parents=True)
+    (data / "cameras.json").write_text((source / "cameras.json").read_text())
+    for name in ("04-11_17_K204_2000", "04-24_13_K221_2000"):
+        (data / "sequences" / "N" / name).symlink_to(source / "sequences" / "N" / name)
+    template = REPO / "configs" / "roadtrack.yaml"
+    result = bench_roadtrack(data, tmp_path / "out", template, [], workers=1, pattern="*_K204_*")
+    assert result["sequences"] == 1 and set(result["per_camera"]) == {"K204"}
+    assert not (tmp_path / "out" / "runs" / "04-24_13_K221_2000").exists()
+    with pytest.raises(ConfigError, match="'K999': no sequence"):
+        bench_roadtrack(data, tmp_path / "out", template, [], workers=1, pattern="K999")

@@ -10,11 +10,17 @@ reported) to its `end_frame`, with the track's box at each, under the stopped ve
 protocol (`core/roadtrack/scoring.py`). Only what was known at a frame counts at that frame, so
 the latency is the latency a live user would see.
 
+Every miss and false positive is written to `OUT/errors.jsonl`, one a line with its sequence and
+camera (`core/roadtrack/scoring.py` says what each holds), so that the errors can be read, and
+looked at in their runs, without rerunning anything. `--sequences` runs only the sequences whose
+names match a pattern (`'*_K295_*'`, one camera; `'04-23_*'`, one day), to look at a few again.
+
 Besides the protocol, the recall of every confirmed track against the ground-truth vehicles at
 event-IoU thresholds 0-0.3 (as Table I of Yu et al.) measures the tracker alone.
 """
 
 import argparse
+import fnmatch
 import json
 import time
 from collections import defaultdict
@@ -134,14 +140,23 @@ def _run_sequence(job: tuple[dict, str | None]) -> dict:
     }
 
 
-def bench_roadtrack(data: Path, out: Path, config_path: Path, overrides: list[str], workers: int = 2) -> dict:
+def bench_roadtrack(
+    data: Path,
+    out: Path,
+    config_path: Path,
+    overrides: list[str],
+    workers: int = 2,
+    pattern: str = "*",
+) -> dict:
     start = time.perf_counter()
     data, out = data.resolve(), out.resolve()
     template = read_yaml(config_path)
     unknown = set(template) - {"run"}
     if unknown:
         raise ConfigError(f"{config_path}: {sorted(unknown)[0]}: unknown key (known: run)")
-    sequences = discover(data)
+    sequences = [s for s in discover(data) if fnmatch.fnmatchcase(s.name, pattern)]
+    if not sequences:
+        raise ConfigError(f"--sequences {pattern!r}: no sequence of {data} has a name that matches")
     cameras = out / "cameras"
     cameras.mkdir(parents=True, exist_ok=True)
     for camera, content in read_cameras(data / "cameras.json", WIDTH_PX, HEIGHT_PX).items():
@@ -161,8 +176,10 @@ def bench_roadtrack(data: Path, out: Path, config_path: Path, overrides: list[st
     ious: list[float] = []
     frames = 0
     run_seconds = 0.0
+    errors = []
     for seq, result in zip(sequences, results, strict=True):
         score = SequenceScore(**result["score"])
+        errors += [{"sequence": seq.name, "camera": seq.camera, **e} for e in score.errors]
         total.add(score)
         per_camera[seq.camera].add(score)
         ious += result["event_ious"]
@@ -180,10 +197,13 @@ def bench_roadtrack(data: Path, out: Path, config_path: Path, overrides: list[st
         "track_recall_at_event_iou": recall_at(ious),
         "stopped_vehicles": len(ious),
         "anchor": ANCHOR,
+        "errors_file": str(out / "errors.jsonl"),
         "config": str(config_path),
         "overrides": overrides,
+        "sequences_pattern": pattern,
     }
     out.mkdir(parents=True, exist_ok=True)
+    (out / "errors.jsonl").write_text("".join(json.dumps(e) + "\n" for e in errors))
     (out / "roadtrack.json").write_text(json.dumps(summary, indent=2))
     return summary
 
@@ -196,9 +216,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_template(parser, "roadtrack.yaml")
     parser.add_argument("--workers", type=int, default=2, help="sequences run in this many processes")
+    parser.add_argument(
+        "--sequences",
+        default="*",
+        metavar="PATTERN",
+        help="only the sequences whose names match this shell pattern (e.g. '*_K295_*')",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
-    result = bench_roadtrack(args.data, args.output, args.config, args.overrides, args.workers)
+    result = bench_roadtrack(
+        args.data, args.output, args.config, args.overrides, args.workers, args.sequences
+    )
     print(json.dumps(result, indent=2))
     return 0

@@ -8,12 +8,18 @@ own track identities. Boxes match at IoU >= 0.5.
 * A reported identity is a false positive when fewer than 90 % of the frames it is reported in
   hold a matching ground-truth box.
 
+Each miss and false positive is also listed (`SequenceScore.errors`) with what it came short
+by: its frames, how many of them matched and how many were needed, and the counterpart it
+overlapped most (the reported identity for a miss, the ground-truth vehicle for a false
+positive) with that one's frames, so that a benchmark's errors can be read without rerunning it.
+
 Besides the protocol, `track_recall` gives the recall of a tracker's tracks against the
 ground-truth vehicles at event-IoU thresholds, as Table I of Yu et al. does: a vehicle's event
 IoU with a track is the mean box IoU over the vehicle's annotated frames (a frame without the
 track counts 0), and vehicles and tracks are paired one to one by the Hungarian method.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,12 +61,14 @@ class SequenceScore:
     misses: int = 0
     fp: int = 0
     latencies_frames: list[int] = field(default_factory=list)
+    errors: list[dict] = field(default_factory=list)  # one per miss and false positive (`_error`)
 
     def add(self, other: "SequenceScore") -> None:
         self.tp += other.tp
         self.misses += other.misses
         self.fp += other.fp
         self.latencies_frames += other.latencies_frames
+        self.errors += other.errors
 
     def summary(self) -> dict:
         precision = self.tp / (self.tp + self.fp) if self.tp + self.fp else 0.0
@@ -84,7 +92,7 @@ def score_sequence(truth: Boxes, reported: Boxes) -> SequenceScore:
     result = SequenceScore()
     reported_at = _by_frame(reported)
     truth_at = _by_frame(truth)
-    for frames in truth.values():
+    for vehicle, frames in truth.items():
         ordered = sorted(frames)
         hits = [i for i, f in enumerate(ordered) if _matches_any(frames[f], reported_at.get(f, []))]
         if ordered and len(hits) >= TP_FRAME_FRACTION * len(ordered):
@@ -92,13 +100,40 @@ def score_sequence(truth: Boxes, reported: Boxes) -> SequenceScore:
             result.latencies_frames.append(hits[0])
         else:
             result.misses += 1
-    for frames in reported.values():
+            result.errors.append(_error("miss", vehicle, frames, len(hits), TP_FRAME_FRACTION, reported))
+    for identity, frames in reported.items():
         if not frames:
             continue
         good = sum(_matches_any(box, truth_at.get(f, [])) for f, box in frames.items())
         if good < FP_FRAME_FRACTION * len(frames):
             result.fp += 1
+            result.errors.append(_error("false_positive", identity, frames, good, FP_FRAME_FRACTION, truth))
     return result
+
+
+def _error(
+    kind: str, identity: int, frames: dict[int, Box], matched: int, fraction: float, others: Boxes
+) -> dict:
+    """One miss or false positive: its frames, how many matched and were needed, and the
+    identity of `others` whose boxes matched it in the most frames (none if no frame did)."""
+    overlaps = {
+        other: sum(f in theirs and box_iou(box, theirs[f]) >= IOU_MIN for f, box in frames.items())
+        for other, theirs in others.items()
+    }
+    best = max(overlaps, key=lambda k: overlaps[k], default=None)
+    nearest = None
+    if best is not None and overlaps[best]:
+        theirs = others[best]
+        nearest = {"identity": best, "frames": [min(theirs), max(theirs)], "matched_frames": overlaps[best]}
+    return {
+        "kind": kind,
+        "identity": identity,
+        "frames": [min(frames), max(frames)],
+        "count": len(frames),
+        "matched": matched,
+        "needed": math.ceil(fraction * len(frames) - 1e-9),
+        "nearest": nearest,
+    }
 
 
 def event_iou_matrix(truth: Boxes, tracks: Boxes) -> np.ndarray:
