@@ -12,7 +12,9 @@ For each confirmed track and frame (DESIGN.md section 2):
 * heading: the direction of the velocity when the vehicle moves faster than
   `heading_min_speed_mps`, else the last heading it had (a stopped vehicle keeps its heading);
 * validity: a point at or above the horizon, behind the camera, or farther than `max_range_m`
-  from the camera's foot is reported invalid with the reason.
+  from the camera's foot is reported invalid with the reason; so is every state of a frame whose
+  camera has left the view it was calibrated in (the source's view guard,
+  `core/sources/view_guard.py`), and `camera: auto` gathers no traffic from such a frame.
 
 `camera: auto` calibrates the camera from the stream's own traffic over its first
 `auto_minutes` (`core/calibration/traffic_calibrator.py`), then fixes it and writes it to
@@ -43,6 +45,7 @@ from traffic3d.core.kinematics.position_history import (
     slope_velocity,
 )
 from traffic3d.core.runtime.config_paths import ConfigFile, ConfigPath
+from traffic3d.core.sources.view_guard import withheld_states
 from traffic3d.schemas import GroundState, Track, TrackState
 
 FOOTPRINT_SWITCH_S = 1.0  # how long into a track its point may change to the footprint centre
@@ -208,6 +211,8 @@ class GroundProjector:
 
     @hookimpl
     def traffic3d_project(self, frame, tracks: list[Track]) -> list[GroundState]:
+        if (withheld := withheld_states(frame, tracks)) is not None:
+            return withheld  # the camera has moved: this camera model is not its view's
         camera = self.camera if self.camera is not None else self._calibrated(frame, tracks)
         if camera is None:
             return []

@@ -15,7 +15,9 @@ the 3D box (a homography knows the road plane and nothing above it):
   with `box_point: centre`: a cut box's centre slides along its visible part), a box
   centred in one of the file's `ignore_regions_px` (an operator's mask of what is off the
   carriageway), a point farther than `max_range_m` from the image's bottom centre, or one less
-  certain than `max_position_sigma_m`, is invalid with the reason.
+  certain than `max_position_sigma_m`, is invalid with the reason; so is every state of a frame
+  whose camera has left the view it was calibrated in (the source's view guard,
+  `core/sources/view_guard.py`).
 """
 
 from typing import Literal
@@ -34,6 +36,7 @@ from traffic3d.core.kinematics.position_history import (
     spectral_norms,
 )
 from traffic3d.core.runtime.config_paths import ConfigFile
+from traffic3d.core.sources.view_guard import withheld_states
 from traffic3d.schemas import GroundState, Track, TrackState
 
 
@@ -116,6 +119,8 @@ class HomographyProjector:
 
     @hookimpl
     def traffic3d_project(self, frame, tracks: list[Track]) -> list[GroundState]:
+        if (withheld := withheld_states(frame, tracks)) is not None:
+            return withheld  # the camera has moved: this homography is not its view's
         c = self.config
         forget_stale(self.memory, frame.timestamp_s, 4 * c.velocity_window_s + 2.0)
         confirmed = [t for t in tracks if t.state is TrackState.CONFIRMED]

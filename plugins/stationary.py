@@ -60,6 +60,12 @@ RoadTrack's K221, a far car swapped for the one 17 m behind it: 2.4 m/s against 
 with its standard error is no rest). On a vehicle at rest the two agree. The check runs only
 when the least squares call a new rest, so it costs nothing while a track drives.
 
+While the camera has left the view it was calibrated in (the source's view guard: a PTZ camera
+zoomed onto the incident, say), the projector withholds every road position; a track the tracker
+still follows then keeps its state, at rest or under way, and is not ended by `track_gap_s`: the
+vehicle is in the image, only its place on the road is unknown. Its positions resume, in the
+same calibration, when the view is back.
+
 Two records per stop, both `vehicle_stationary` naming the track:
 * when the rest is confirmed, the early report, with the `ongoing` attribute 1, from the
   first frame of the window that showed it (`start_frame`) to this frame; its latency
@@ -82,6 +88,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from traffic3d.core.actev.names import STATIONARY
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.kinematics.sample_buffer import SampleBuffer
+from traffic3d.core.sources.view_guard import VIEW_MOVED
 from traffic3d.schemas import Event, FrameMeta, GroundState
 from traffic3d.schemas.event import ONGOING
 
@@ -294,6 +301,8 @@ class StationaryEvents:
         events = []
         for s in states:
             if not s.valid:
+                if s.invalid_reason == VIEW_MOVED and (held := self.tracks.get(s.track_id)) is not None:
+                    held.last_frame = frame.frame  # still in the image: its state holds
                 continue
             x, y = s.position_m
             sigma = s.position_sigma_m if s.position_sigma_m is not None else c.default_position_sigma_m

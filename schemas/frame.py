@@ -12,3 +12,13 @@ class FrameMeta(Record):
     timestamp_s: float = Field(ge=0, description="media time of the frame from the stream start")
     width_px: int = Field(gt=0)
     height_px: int = Field(gt=0)
+    camera_moved: bool | None = Field(
+        None,
+        description="whether the camera has left the view it held at the stream's start (the view it "
+        "was calibrated in); None where the view was not checked (`core/sources/view_guard.py`)",
+    )
+    view_zoom: float | None = Field(
+        None, gt=0, description="the last check's zoom against that view (1: none)"
+    )
+    view_shift_px: float | None = Field(None, ge=0, description="the last check's shift of the image centre")
+    view_rotation_deg: float | None = Field(None, description="the last check's turn about the optical axis")

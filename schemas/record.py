@@ -6,7 +6,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 # Bumped whenever a record's fields change meaning or type; logs written with another version
 # are refused by the reader rather than misread.
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 BoxPx = tuple[float, float, float, float]
 """An axis-aligned image box (x1, y1, x2, y2) in pixels, origin at the top-left."""

@@ -24,6 +24,7 @@ from traffic3d.core.sources.images import ImageFolderSource, ImagesSourceConfig
 from traffic3d.core.sources.synthetic import SyntheticSource, SyntheticSourceConfig
 from traffic3d.core.sources.timeline import TimelineSource, TimelineSourceConfig
 from traffic3d.core.sources.video import VideoFileSource, VideoSourceConfig
+from traffic3d.core.sources.view_guard import GuardedSourceConfig, ViewGuard
 
 SourceConfig = Annotated[
     VideoSourceConfig
@@ -37,7 +38,15 @@ SourceConfig = Annotated[
 
 
 def open_source(config: SourceConfig) -> Source:
-    """Open the source a config describes; raises SourceError naming it when it cannot."""
+    """Open the source a config describes, with its view guard where it has pixels and the
+    guard is on; raises SourceError naming it when it cannot."""
+    source = _opened(config)
+    if isinstance(config, GuardedSourceConfig) and config.view_guard.enabled:
+        source.view_guard = ViewGuard(config.view_guard, source.description)
+    return source
+
+
+def _opened(config: SourceConfig) -> Source:
     match config:
         case VideoSourceConfig():
             return VideoFileSource(config)

@@ -16,22 +16,23 @@ from typing import Literal
 
 import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from traffic3d.core.errors import SourceError, Traffic3dWarning
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.sources.base import Source
+from traffic3d.core.sources.view_guard import GuardedSourceConfig
 from traffic3d.schemas import FrameMeta
 
 
-class CameraSourceConfig(BaseModel):
+class CameraSourceConfig(GuardedSourceConfig):
     model_config = ConfigDict(extra="forbid")
     kind: Literal["camera"]
     index: int = Field(0, ge=0, description="the camera's device index")
     fps: float | None = Field(None, gt=0, description="frame rate, when the device does not report one")
 
 
-class UrlSourceConfig(BaseModel):
+class UrlSourceConfig(GuardedSourceConfig):
     model_config = ConfigDict(extra="forbid")
     kind: Literal["url"]
     url: str = Field(min_length=1)
@@ -100,7 +101,7 @@ class LiveCaptureSource(Source):
         total = self._capture.get(cv2.CAP_PROP_FRAME_COUNT)
         return 0 < total < 1e12 and self._capture.get(cv2.CAP_PROP_POS_FRAMES) >= total - 1
 
-    def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
+    def read(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         start = time.monotonic()
         previous = -1
         fps = self.info.fps

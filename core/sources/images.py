@@ -6,19 +6,20 @@ from typing import Literal
 
 import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from traffic3d.core.errors import SourceError, Traffic3dWarning
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.config_paths import ConfigPath
 from traffic3d.core.sources.base import Source
 from traffic3d.core.sources.native_stderr import captured_stderr
+from traffic3d.core.sources.view_guard import GuardedSourceConfig
 from traffic3d.schemas import FrameMeta
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
 
 
-class ImagesSourceConfig(BaseModel):
+class ImagesSourceConfig(GuardedSourceConfig):
     model_config = ConfigDict(extra="forbid")
     kind: Literal["images"]
     path: ConfigPath
@@ -55,7 +56,7 @@ class ImageFolderSource(Source):
             )
         return image
 
-    def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
+    def read(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         for index in range(len(self.files)):
             image = self._read(index)
             height, width = image.shape[:2]

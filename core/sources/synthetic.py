@@ -46,7 +46,7 @@ class SyntheticSource(Source):
         self.info = StreamInfo(self.description, config.fps, config.width_px, config.height_px)
         self.frames_total = config.frames
 
-    def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
+    def read(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         c = self.config
         for index in range(c.frames):
             if c.delay_s:

@@ -30,7 +30,7 @@ class TimelineSource(Source):
         self.info = StreamInfo(self.description, config.fps, config.width_px, config.height_px)
         self.frames_total = config.frames
 
-    def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray | None]]:
+    def read(self) -> Iterator[tuple[FrameMeta, np.ndarray | None]]:
         c = self.config
         for index in range(c.frames):
             yield (

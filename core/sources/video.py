@@ -17,12 +17,13 @@ from typing import Literal
 
 import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from traffic3d.core.errors import SourceError, Traffic3dWarning
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.config_paths import ConfigPath
 from traffic3d.core.sources.base import Source
+from traffic3d.core.sources.view_guard import GuardedSourceConfig
 from traffic3d.schemas import FrameMeta
 
 COUNT_SLACK_FRAMES = 3
@@ -30,7 +31,7 @@ COUNT_SLACK_FRAMES = 3
 shortfall against the container's count is damage."""
 
 
-class VideoSourceConfig(BaseModel):
+class VideoSourceConfig(GuardedSourceConfig):
     model_config = ConfigDict(extra="forbid")
     kind: Literal["video"]
     path: ConfigPath
@@ -78,7 +79,7 @@ class VideoFileSource(Source):
         if self.stop_frame is not None and self.frames_total is not None:
             self.frames_total = min(self.frames_total, self.stop_frame)
 
-    def frames(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
+    def read(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         previous: int | None = None
         first_time_s: float | None = None
         tagged, fps = self.tagged_fps, self.info.fps

@@ -1,0 +1,208 @@
+"""The view guard (`core/sources/view_guard.py`): known zooms, shifts and turns applied to real
+frames are measured; the four real fixed-camera clips never read as moved; a camera that zooms
+in and comes back is flagged and cleared with a warning each time, its ground states are
+withheld, and a vehicle at rest stays at rest across it."""
+
+import math
+import re
+import warnings
+
+import cv2
+import pytest
+from pydantic import TypeAdapter
+
+from traffic3d.core.errors import Traffic3dWarning
+from traffic3d.core.sources import SourceConfig, open_source
+from traffic3d.core.sources.view_guard import (
+    VIEW_MOVED,
+    ViewGuard,
+    ViewGuardConfig,
+    _Features,
+    measure_view,
+    withheld_states,
+)
+from traffic3d.core.testing import feed_events
+from traffic3d.plugins.stationary import StationaryConfig, StationaryEvents
+from traffic3d.schemas import FrameMeta, GroundState, Track, TrackState
+
+CLIPS = (
+    "motorway_cctv_320x240.avi",
+    "cdnet2014_highway.avi",
+    "street_overhead_traffic.mp4",
+    "intel_car-detection.mp4",
+)
+
+
+def _first_frame(shared, clip="motorway_cctv_320x240.avi", index=0):
+    capture = cv2.VideoCapture(str(shared / "data" / "videos" / clip))
+    for _ in range(index + 1):
+        ok, image = capture.read()
+    capture.release()
+    assert ok
+    return image
+
+
+def _moved_view(image, zoom=1.0, rotation_deg=0.0, shift=(0.0, 0.0)):
+    """The image as a camera zoomed by `zoom` and turned by `rotation_deg` about the image
+    centre, then shifted, would see it."""
+    h, w = image.shape[:2]
+    M = cv2.getRotationMatrix2D((w / 2, h / 2), rotation_deg, zoom)
+    M[:, 2] += shift
+    return cv2.warpAffine(image, M, (w, h), borderMode=cv2.BORDER_REFLECT)
+
+
+@pytest.mark.parametrize(
+    "zoom, rotation_deg, shift",
+    [
+        (1.0, 0.0, (0.0, 0.0)),
+        (1.1, 0.0, (0.0, 0.0)),
+        (0.9, 0.0, (0.0, 0.0)),
+        (1.0, 2.0, (0.0, 0.0)),
+        (1.0, 0.0, (12.0, -5.0)),
+    ],
+    ids=["unmoved", "zoomed in 10 %", "zoomed out 10 %", "turned 2 degrees", "panned 12 px, tilted 5 px"],
+)
+def test_a_known_camera_motion_of_a_real_frame_is_measured(shared, zoom, rotation_deg, shift):
+    image = _first_frame(shared)
+    check = measure_view(_Features(image, 320), _moved_view(image, zoom, rotation_deg, shift), 320)
+    assert check is not None and check.matches >= 50
+    assert check.zoom == pytest.approx(zoom, abs=0.003)
+    assert check.rotation_deg == pytest.approx(rotation_deg, abs=0.2)
+    assert check.shift_px == pytest.approx(math.hypot(*shift), abs=0.5)
+
+
+@pytest.mark.parametrize("clip", CLIPS)
+def test_no_frame_of_a_real_fixed_camera_reads_as_moved(shared, clip):
+    config = TypeAdapter(SourceConfig).validate_python(
+        {"kind": "video", "path": shared / "data" / "videos" / clip}
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", Traffic3dWarning)  # a move would warn
+        with open_source(config) as source:
+            metas = [meta for meta, _ in source.frames()]
+    assert all(meta.camera_moved is False for meta in metas)
+    assert sum(meta.view_zoom is not None for meta in metas) > len(metas) / 2, (
+        "most checks find the background"
+    )
+
+
+def test_the_guard_can_be_switched_off_and_a_timeline_has_none(shared):
+    path = shared / "data" / "videos" / CLIPS[0]
+    off = TypeAdapter(SourceConfig).validate_python(
+        {"kind": "video", "path": path, "view_guard": {"enabled": False}}
+    )
+    with open_source(off) as source:
+        assert source.view_guard is None
+        meta, _ = next(iter(source.frames()))
+    assert meta.camera_moved is None and meta.view_zoom is None
+    timeline = TypeAdapter(SourceConfig).validate_python(
+        {"kind": "timeline", "name": "t", "frames": 3, "fps": 10.0, "width_px": 64, "height_px": 48}
+    )
+    with open_source(timeline) as source:
+        assert source.view_guard is None
+
+
+def _zoom_in_and_back(shared, guard: ViewGuard, fps=10.0):
+    """Ten seconds of a real frame: held for 3 s, zoomed in 20 % for 4 s (an operator looking
+    closer), then back; each frame's meta as the guard stamps it."""
+    image = _first_frame(shared)
+    zoomed = _moved_view(image, 1.2)
+    h, w = image.shape[:2]
+    out = []
+    for f in range(100):
+        meta = FrameMeta(frame=f, source="test", timestamp_s=f / fps, width_px=w, height_px=h)
+        out.append(guard.stamp(meta, zoomed if 30 <= f < 70 else image))
+    return out
+
+
+def test_a_camera_zoomed_in_and_back_is_flagged_then_cleared_with_a_warning_each(shared):
+    guard = ViewGuard(ViewGuardConfig(every_s=0.5, confirm_checks=2), "video:test.mp4")
+    with pytest.warns(Traffic3dWarning) as caught:
+        metas = _zoom_in_and_back(shared, guard)
+    moved = [m.frame for m in metas if m.camera_moved]
+    # checks every 5 frames: the zoom is seen at frames 30 and 35, so flagged from 35 to 74
+    assert moved == list(range(35, 75))
+    assert metas[50].view_zoom == pytest.approx(1.2, abs=0.01)
+    messages = [str(w.message) for w in caught]
+    assert len(messages) == 2
+    assert "video:test.mp4: frame 35 (3.5 s): the camera has moved" in messages[0]
+    assert re.search(r"\(zoom 1\.(19|20)\d, shift", messages[0])
+    assert "frame 75 (7.5 s): the camera is back" in messages[1]
+
+
+def test_a_frame_whose_camera_moved_gets_every_confirmed_track_withheld():
+    tracks = [
+        Track(frame=4, track_id=i, box_px=(10, 10, 30, 30), state=state, class_name="car")
+        for i, state in enumerate([TrackState.CONFIRMED, TrackState.TENTATIVE, TrackState.CONFIRMED])
+    ]
+    meta = FrameMeta(frame=4, source="test", timestamp_s=0.4, width_px=64, height_px=64)
+    assert withheld_states(meta, tracks) is None
+    assert withheld_states(meta.model_copy(update={"camera_moved": False}), tracks) is None
+    states = withheld_states(meta.model_copy(update={"camera_moved": True}), tracks)
+    assert [(s.track_id, s.valid, s.invalid_reason) for s in states] == [
+        (0, False, VIEW_MOVED),
+        (2, False, VIEW_MOVED),
+    ]
+
+
+@pytest.mark.parametrize(
+    "reason, rests",
+    [(VIEW_MOVED, 1), ("the box is cut by the image border", 2)],
+    ids=["camera moved: the rest holds", "another invalid state: the track is lost, its rest ends"],
+)
+def test_a_vehicle_at_rest_stays_at_rest_while_the_camera_is_away(reason, rests):
+    """A vehicle brakes to rest and stays 30 s; for 8 s in the middle (longer than track_gap_s)
+    its states are invalid."""
+    fps = 10.0
+    frames = []
+    x = 0.0
+    for f in range(400):
+        speed = max(0.0, 20.0 - 4.0 * f / fps)  # brakes from 20 m/s to rest in 5 s
+        x += speed / fps
+        if 150 <= f < 230:
+            frames.append([GroundState(frame=f, track_id=3, valid=False, invalid_reason=reason)])
+        else:
+            frames.append(
+                [GroundState(frame=f, track_id=3, valid=True, x_m=x, y_m=0.0, position_sigma_m=0.1)]
+            )
+    plugin = StationaryEvents(StationaryConfig(min_duration_s=3.0, track_gap_s=3.0))
+    complete = [e for e in feed_events(plugin, frames, fps, (640, 480)) if not e.ongoing]
+    assert len(complete) == rests
+    if rests == 1:
+        assert complete[0].end_frame == 399, "one rest, from the halt to the stream's end"
+
+
+def test_the_source_stamps_frames_with_the_view_and_a_run_withholds_their_states(shared, tmp_path):
+    """A real clip whose camera zooms in 20 % for 4 s, run through the chain with the motorway
+    camera's calibration: the frames log says when, the ground states of those frames are
+    withheld, and both warnings are given."""
+    from traffic3d.core.runtime.config import read_yaml, validate_config
+    from traffic3d.core.runtime.eventlog import read_records
+    from traffic3d.core.runtime.runner import run
+
+    from .conftest import REPO
+
+    capture = cv2.VideoCapture(str(shared / "data" / "videos" / CLIPS[0]))
+    fps = capture.get(cv2.CAP_PROP_FPS)
+    clip = tmp_path / "zoomed.avi"
+    writer = cv2.VideoWriter(str(clip), cv2.VideoWriter_fourcc(*"MJPG"), fps, (320, 240))
+    for f in range(250):
+        ok, image = capture.read()
+        assert ok
+        writer.write(_moved_view(image, 1.2) if 100 <= f < 200 else image)
+    writer.release()
+    config = read_yaml(REPO / "configs" / "motorway-cctv.yaml")
+    config["source"] = {"kind": "video", "path": str(clip)}
+    config["events"] = {"plugins": []}
+    loaded = validate_config(config, "test", REPO / "configs")
+    with pytest.warns(Traffic3dWarning) as caught:
+        run(loaded, tmp_path / "run")
+    metas = read_records(tmp_path / "run" / "frames.arrow", FrameMeta)
+    moved = [m.frame for m in metas if m.camera_moved]
+    assert moved and 100 < moved[0] <= 125 and 200 < moved[-1] < 225
+    states = read_records(tmp_path / "run" / "ground.arrow", GroundState)
+    during = [s for s in states if moved[0] <= s.frame <= moved[-1]]
+    assert during and all(s.invalid_reason == VIEW_MOVED for s in during)
+    assert any(s.valid for s in states if s.frame < 100)
+    messages = " ".join(str(w.message) for w in caught)
+    assert "the camera has moved" in messages and "the camera is back" in messages
