@@ -40,6 +40,7 @@ def test_the_page_and_its_data(run_dir):
     assert jpeg.headers["content-type"] == "image/jpeg" and jpeg.content[:2] == b"\xff\xd8"
     ground = client.get("/api/ground/60").json()
     assert ground["vehicles"] and all(len(t) >= 1 for t in ground["trails"].values())
+    assert ground["camera_moved"] is None, "a synthetic source's view is not checked"
     events = client.get("/api/events").json()
     lines = [json.loads(x) for x in (run_dir / "events.jsonl").read_text().splitlines()]
     assert events == lines and events

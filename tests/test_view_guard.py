@@ -179,6 +179,7 @@ def test_the_source_stamps_frames_with_the_view_and_a_run_withholds_their_states
     from traffic3d.core.runtime.config import read_yaml, validate_config
     from traffic3d.core.runtime.eventlog import read_records
     from traffic3d.core.runtime.runner import run
+    from traffic3d.core.serve.run_view import RunView
 
     from .conftest import REPO
 
@@ -206,3 +207,7 @@ def test_the_source_stamps_frames_with_the_view_and_a_run_withholds_their_states
     assert any(s.valid for s in states if s.frame < 100)
     messages = " ".join(str(w.message) for w in caught)
     assert "the camera has moved" in messages and "the camera is back" in messages
+    view = RunView(tmp_path / "run")  # the operator's page says why the road is empty
+    away, before = view.ground_at(moved[0] + 10), view.ground_at(50)
+    assert away["camera_moved"] is True and away["vehicles"] == [] and away["view_zoom"] > 1.1
+    assert before["camera_moved"] is False

@@ -4,7 +4,8 @@ bird's-eye view's data, and the event feed as server-sent events.
     GET /                      the page (served from the package: no CDN)
     GET /api/run               the run: status, frames, fps, size
     GET /api/frame/{n}.jpg     frame n with boxes, ids, km/h, 3D boxes and event labels
-    GET /api/ground/{n}        the vehicles on the road at frame n, and their trails
+    GET /api/ground/{n}        the vehicles on the road at frame n, their trails, and whether the
+                               camera had left its calibrated view (`camera_moved`, `view_zoom`)
     GET /api/events            every event so far (?type= to filter)
     GET /api/events/stream     the events as server-sent events, each as soon as it is written
     GET /api/alerts            the alerts sent so far

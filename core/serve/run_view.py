@@ -20,9 +20,9 @@ from traffic3d.core.errors import Traffic3dError
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, read_manifest
 from traffic3d.core.runtime.run_logs import read_log
-from traffic3d.core.runtime.stages import PROJECTOR, TRACKER
+from traffic3d.core.runtime.stages import FRAMES_LOG, PROJECTOR, TRACKER
 from traffic3d.core.tools.render import draw_overlays, run_camera
-from traffic3d.schemas import GroundState, Record, Track
+from traffic3d.schemas import FrameMeta, GroundState, Record, Track
 from traffic3d.schemas.arrow import from_table
 
 RELOAD_S = 0.5
@@ -43,6 +43,7 @@ class RunView:
         self.manifest: Manifest = read_manifest(self.run_dir)
         self.tracks: dict[int, list[Track]] = defaultdict(list)
         self.ground: dict[int, list[GroundState]] = defaultdict(list)
+        self.frames: dict[int, list[FrameMeta]] = defaultdict(list)  # one each: the view's state
         self._rows: dict[str, int] = {}
         self.camera: Camera | None
         try:
@@ -71,6 +72,7 @@ class RunView:
             self.manifest = manifest
             self._load(TRACKER.log, Track, self.tracks)
             self._load(PROJECTOR.log, GroundState, self.ground)
+            self._load(FRAMES_LOG, FrameMeta, self.frames)
             self._loaded_through = manifest.committed_frame
 
     def _load(self, log: str, model: type[R], into: dict[int, list[R]]) -> None:
@@ -103,7 +105,8 @@ class RunView:
         }
 
     def ground_at(self, frame: int) -> dict:
-        """The vehicles on the road at a frame, with their trails over the last TRAIL_S."""
+        """The vehicles on the road at a frame, with their trails over the last TRAIL_S, and
+        whether the camera had left its calibrated view then (no road positions: `view_guard`)."""
         self.refresh()
         fps = self.manifest.source.fps if self.manifest.source else 10.0
         span = max(1, int(TRAIL_S * fps))
@@ -125,7 +128,14 @@ class RunView:
             for s in self.ground.get(frame, [])
             if s.valid
         ]
-        return {"frame": frame, "vehicles": now, "trails": {str(k): v for k, v in trails.items()}}
+        meta = next(iter(self.frames.get(frame, [])), None)
+        return {
+            "frame": frame,
+            "vehicles": now,
+            "trails": {str(k): v for k, v in trails.items()},
+            "camera_moved": None if meta is None else meta.camera_moved,
+            "view_zoom": None if meta is None else meta.view_zoom,
+        }
 
     def positions(self, event: dict) -> list[tuple[float, float]]:
         """Where the event's vehicles were on the road, over its frames."""
