@@ -176,8 +176,10 @@ def test_the_source_stamps_frames_with_the_view_and_a_run_withholds_their_states
     """A real clip whose camera zooms in 20 % for 4 s, run through the chain with the motorway
     camera's calibration: the frames log says when, the ground states of those frames are
     withheld, and both warnings are given."""
+    from traffic3d.core.commands.run import summary
     from traffic3d.core.runtime.config import read_yaml, validate_config
     from traffic3d.core.runtime.eventlog import read_records
+    from traffic3d.core.runtime.manifest import read_manifest
     from traffic3d.core.runtime.runner import run
     from traffic3d.core.serve.run_view import RunView
 
@@ -207,6 +209,11 @@ def test_the_source_stamps_frames_with_the_view_and_a_run_withholds_their_states
     assert any(s.valid for s in states if s.frame < 100)
     messages = " ".join(str(w.message) for w in caught)
     assert "the camera has moved" in messages and "the camera is back" in messages
+    changes = read_manifest(tmp_path / "run").runtime["view_changes"]
+    assert [(c["frame"], c["camera_moved"]) for c in changes] == [(moved[0], True), (moved[-1] + 1, False)]
+    assert "left or regained its calibrated view 2 times" in summary(
+        read_manifest(tmp_path / "run"), tmp_path / "run"
+    )
     view = RunView(tmp_path / "run")  # the operator's page says why the road is empty
     away, before = view.ground_at(moved[0] + 10), view.ground_at(50)
     assert away["camera_moved"] is True and away["vehicles"] == [] and away["view_zoom"] > 1.1

@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def summary(manifest: Manifest, run_dir: Path) -> str:
     """The one line a finished run prints: status, frames and speed, records per log, latency,
-    and any gaps, dropped or failed frames."""
+    and any gaps, camera moves, dropped or failed frames."""
     counts = ", ".join(f"{k} {v}" for k, v in manifest.counts.items())
     fps = manifest.frames / manifest.seconds if manifest.seconds else 0.0
     text = f"{run_dir}: {manifest.status.value}, {manifest.frames} frames in {manifest.seconds:.2f} s ({fps:.0f} fps); {counts}"
@@ -37,6 +37,8 @@ def summary(manifest: Manifest, run_dir: Path) -> str:
         text += f"; latency p50 {r['latency_p50_s']:.3f} s, p95 {r['latency_p95_s']:.3f} s, max {r['latency_max_s']:.3f} s"
     if r.get("stream_gap_count"):
         text += f"; {r['stream_gap_count']} gaps in the source (see the manifest)"
+    if r.get("view_change_count"):
+        text += f"; the camera left or regained its calibrated view {r['view_change_count']} times (see the manifest)"
     if r.get("dropped_frames") or r.get("failed_frames"):
         text += f"; dropped {r.get('dropped_frames', 0)}, failed {r.get('failed_frames', 0)} frames"
     return text

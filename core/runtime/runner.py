@@ -221,7 +221,7 @@ def _run_source(
         try:
             _loop(chain, logs, _stamped(feed, captured), run_dir, captured=captured, progress=progress)
         finally:
-            _record_gaps(source, manifest, run_dir)
+            _record_source_notes(source, manifest, run_dir)
         return
     (detector,) = loaded.for_stage(DETECTOR)
     chain = Chain(loaded.plugins, STAGES[1:])
@@ -249,7 +249,7 @@ def _run_source(
         for key in ("dropped_frames", "failed_frames", "worker_restarts", "retried_frames"):
             runtime[key] = int(runtime.get(key, 0)) + getattr(stats, key)
         runtime["worker_messages"] = (list(runtime.get("worker_messages", [])) + stats.messages)[:20]
-        _record_gaps(source, manifest, run_dir)
+        _record_source_notes(source, manifest, run_dir)
 
 
 def warmup_frames(loaded: LoadedConfig) -> int | None:
@@ -275,11 +275,16 @@ def _replay(chain: Chain, carried: dict[str, pa.Table] | None, through: int, fir
         chain.step(frame, records, first=first)
 
 
-def _record_gaps(source, manifest: Manifest, run_dir: Path) -> None:
-    """Frames the source did not give (outages, damage), into the manifest."""
+def _record_source_notes(source, manifest: Manifest, run_dir: Path) -> None:
+    """Frames the source did not give (outages, damage), and the camera's moves away from its
+    calibrated view and back (the view guard), into the manifest."""
     if source.gap_count:
         manifest.runtime["stream_gaps"] = list(source.gaps)
         manifest.runtime["stream_gap_count"] = source.gap_count
+    guard = getattr(source, "view_guard", None)
+    if guard is not None and guard.change_count:
+        manifest.runtime["view_changes"] = list(guard.changes)
+        manifest.runtime["view_change_count"] = guard.change_count
     write_manifest(run_dir, manifest)
 
 

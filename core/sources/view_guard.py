@@ -49,6 +49,7 @@ from traffic3d.schemas import FrameMeta, GroundState, Track, TrackState
 VIEW_MOVED = "the camera has left the view it was calibrated in"
 """The invalid reason of a ground state withheld because the camera moved."""
 
+MAX_CHANGES = 100  # the moves and returns a run's manifest lists (all are in its frames log)
 ORB_FEATURES = 500  # a check of a 720p frame in about 4 ms; the background needs far fewer
 FAST_THRESHOLD = 10  # corner contrast (OpenCV's default 20 finds 24 corners on a wet car park at 320 px)
 RANSAC_PX = 2.0  # a match agrees with the background's motion within this, at the check's width
@@ -135,6 +136,8 @@ class ViewGuard:
         self.moved = False
         self.streak = 0  # checks in a row that disagree with the state
         self.last: ViewCheck | None = None
+        self.changes: list[dict] = []  # the first MAX_CHANGES moves and returns, for the manifest
+        self.change_count = 0
 
     def stamp(self, meta: FrameMeta, image: np.ndarray) -> FrameMeta:
         c = self.config
@@ -175,6 +178,17 @@ class ViewGuard:
         if self.streak < self.config.confirm_checks:
             return
         self.moved, self.streak = not self.moved, 0
+        self.change_count += 1
+        if len(self.changes) < MAX_CHANGES:
+            self.changes.append(
+                {
+                    "frame": meta.frame,
+                    "camera_moved": self.moved,
+                    "zoom": round(check.zoom, 4),
+                    "shift_px": round(check.shift_px, 2),
+                    "rotation_deg": round(check.rotation_deg, 3),
+                }
+            )
         figures = (
             f"zoom {check.zoom:.3f}, shift {check.shift_px:.1f} px, rotation {check.rotation_deg:.2f} deg"
         )
