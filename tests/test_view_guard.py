@@ -8,6 +8,7 @@ import re
 import warnings
 
 import cv2
+import numpy as np
 import pytest
 from pydantic import TypeAdapter
 
@@ -21,6 +22,7 @@ from traffic3d.core.sources.view_guard import (
     measure_view,
     withheld_states,
 )
+from traffic3d.core.synth.camera_motion import CameraPose, dimmed, moved_view
 from traffic3d.core.testing import feed_events
 from traffic3d.plugins.stationary import StationaryConfig, StationaryEvents
 from traffic3d.schemas import FrameMeta, GroundState, Track, TrackState
@@ -43,12 +45,7 @@ def _first_frame(shared, clip="motorway_cctv_320x240.avi", index=0):
 
 
 def _moved_view(image, zoom=1.0, rotation_deg=0.0, shift=(0.0, 0.0)):
-    """The image as a camera zoomed by `zoom` and turned by `rotation_deg` about the image
-    centre, then shifted, would see it."""
-    h, w = image.shape[:2]
-    M = cv2.getRotationMatrix2D((w / 2, h / 2), rotation_deg, zoom)
-    M[:, 2] += shift
-    return cv2.warpAffine(image, M, (w, h), borderMode=cv2.BORDER_REFLECT)
+    return moved_view(image, CameraPose(zoom, rotation_deg, shift))
 
 
 @pytest.mark.parametrize(
@@ -69,6 +66,17 @@ def test_a_known_camera_motion_of_a_real_frame_is_measured(shared, zoom, rotatio
     assert check.zoom == pytest.approx(zoom, abs=0.003)
     assert check.rotation_deg == pytest.approx(rotation_deg, abs=0.2)
     assert check.shift_px == pytest.approx(math.hypot(*shift), abs=0.5)
+
+
+def test_a_burned_in_overlay_that_stays_still_does_not_hide_a_zoom(shared):
+    """The motorway camera's text (counters, date, site labels) is drawn on the image and does
+    not zoom with the scene: the scene's features outnumber it."""
+    image, later = _first_frame(shared), _first_frame(shared, index=100)
+    zoomed = _moved_view(later, 1.1)
+    for x1, y1, x2, y2 in [(0, 0, 62, 30), (32, 29, 95, 38), (142, 6, 200, 14), (222, 29, 255, 38)]:
+        zoomed[y1:y2, x1:x2] = later[y1:y2, x1:x2]
+    check = measure_view(_Features(image, 320), zoomed, 320)
+    assert check is not None and check.zoom == pytest.approx(1.1, abs=0.005)
 
 
 @pytest.mark.parametrize("clip", CLIPS)
@@ -128,6 +136,60 @@ def test_a_camera_zoomed_in_and_back_is_flagged_then_cleared_with_a_warning_each
     assert "video:test.mp4: frame 35 (3.5 s): the camera has moved" in messages[0]
     assert re.search(r"\(zoom 1\.(19|20)\d, shift", messages[0])
     assert "frame 75 (7.5 s): the camera is back" in messages[1]
+
+
+def _played(shared, clip, change, fps=None):
+    """A real clip through a guard, each frame changed by `change(t_s, image)`: the stamped metas."""
+    capture = cv2.VideoCapture(str(shared / "data" / "videos" / clip))
+    fps = fps or capture.get(cv2.CAP_PROP_FPS)
+    guard = ViewGuard(ViewGuardConfig(), clip)
+    metas, f = [], 0
+    while True:
+        ok, image = capture.read()
+        if not ok:
+            break
+        h, w = image.shape[:2]
+        meta = FrameMeta(frame=f, source=clip, timestamp_s=f / fps, width_px=w, height_px=h)
+        metas.append(guard.stamp(meta, change(f / fps, image)))
+        f += 1
+    capture.release()
+    return metas, guard
+
+
+@pytest.mark.parametrize("clip", CLIPS)
+def test_dusk_is_no_move(shared, clip):
+    """The light falls to a tenth over 10 s and stays: on the highway the reference then matches
+    by 7-20 features only (at no move), and on the wet car park the frames end up with too few
+    corners to tell anything, the cars passing being most of what is seen."""
+    metas, _ = _played(shared, clip, lambda t, image: dimmed(image, 1.0 - 0.9 * min(1.0, t / 10.0)))
+    assert not any(m.camera_moved for m in metas)
+
+
+def test_a_change_of_light_the_reference_stops_matching_renews_it(shared):
+    """The dark tones crushed over 10 s (a gamma of 1 to 8, as night falls and the lamps take
+    over): the highway's frames stop matching the first one but each matches the one before,
+    unmoved, so the reference follows the light and nothing reads as moved."""
+    curves = [
+        np.array([255 * (i / 255) ** (1 + 7 * k / 20) for i in range(256)], np.uint8) for k in range(21)
+    ]
+    metas, guard = _played(
+        shared, "cdnet2014_highway.avi", lambda t, image: cv2.LUT(image, curves[round(20 * min(1.0, t / 10))])
+    )
+    assert guard.renewed > 0 and not any(m.camera_moved for m in metas)
+
+
+def test_a_cut_to_another_road_is_a_move_once_it_lasts_lost_s(shared):
+    """From 5 s to 13 s the motorway camera shows another road (a preset); its frames match
+    neither the calibrated view nor, across the cut, the frame before."""
+    other = cv2.resize(_first_frame(shared, "street_overhead_traffic.mp4"), (320, 240))
+    with pytest.warns(Traffic3dWarning) as caught:
+        metas, _ = _played(
+            shared, "motorway_cctv_320x240.avi", lambda t, image: other if 5 <= t < 13 else image
+        )
+    moved_s = [m.timestamp_s for m in metas if m.camera_moved]
+    lost_s = ViewGuardConfig().lost_s
+    assert moved_s and 5 + lost_s - 0.5 <= moved_s[0] <= 5 + lost_s + 0.5 and 13 <= moved_s[-1] < 14
+    assert "its view no longer matches the calibrated one" in str(caught[0].message)
 
 
 def test_a_frame_whose_camera_moved_gets_every_confirmed_track_withheld():

@@ -30,6 +30,7 @@ BENCHES = {
     "kill": "kill",
     "junction": "junction",
     "soak": "soak",
+    "view-guard": "view_guard",
 }
 
 CHECKOUT = Path(__file__).resolve().parents[2]

@@ -15,11 +15,10 @@ features (Rublee et al. 2011) and a similarity transform (zoom, rotation, shift)
 the matches by RANSAC, so that moving vehicles, whose features move on their own, are outliers
 of the background's one motion. The view has moved when the zoom is off by more than
 `max_zoom`, the image centre has shifted by more than `max_shift` of the image width, or it has
-turned by more than `max_rotation_deg`, on `confirm_checks` checks in a row (one frame's blur or
-a passing truck filling the view does not move the camera); it is back when all three are within
-their tolerances on as many checks. A check that finds fewer than `min_matches` background
-matches (night, fog, a lens covered) decides nothing: the state stays, and the frame's figures
-are left empty.
+turned by more than `max_rotation_deg`, on `confirm_checks` checks in a row (one frame's blur
+does not move the camera); it is back when all three are within their tolerances on as many
+checks. A frame that does not match the reference at all is told apart by `ViewGuard` (below):
+a change of light, a passing vehicle, a cut to another view.
 
 Measured on the four real fixed-camera clips in `../shared/data/videos` (every half second
 against the first frame): zoom within 0.41 %, rotation within 0.46 degrees, and shift within
@@ -27,12 +26,13 @@ against the first frame): zoom within 0.41 %, rotation within 0.46 degrees, and 
 13 px in 24 s, as phase correlation of the whole frames confirms: a sway that moves its road
 points by centimetres). The default tolerances (2 % of zoom, 5 % of the width, 1 degree) leave
 all four unmoved and catch what an operator does to a PTZ camera (zooms of tens of per cent,
-pans of many degrees); `tests/test_view_guard.py` checks both on those clips.
-Between checks a frame carries the last check's answer, so a move is known one to two checks
-after it passes the tolerances (0.7 s after a 20 % zoom begins on the motorway clip; 2 s after a
-zoom that ramps to 30 % over 4 s begins on the city street, whose few corners match less under
-zoom). A check costs about 4 ms on a 720p frame (0.25 ms a frame at 30 fps, checked twice a
-second).
+pans of many degrees). `traffic3d bench view-guard` plays the four clips as they are, at dusk
+(the light falling to a tenth) and through six camera changes each (zooms of 10 and 30 % over
+2 s, a cut to a preset 20 % closer, a pan of 10 % of the width, a turn of 3 degrees, a cut to
+another road): no frame of a still camera reads as moved, all 24 changes are flagged, half of
+them within 1.4 s and all within 5.1 s (a cut on the wet car park, whose few corners match
+nothing under zoom, waits out `lost_s`), and every return is cleared within 1.5 s. A check
+costs about 4.6 ms (two comparisons when the reference fails), 0.37 ms a frame at 25 fps.
 """
 
 import math
@@ -52,6 +52,7 @@ VIEW_MOVED = "the camera has left the view it was calibrated in"
 MAX_CHANGES = 100  # the moves and returns a run's manifest lists (all are in its frames log)
 ORB_FEATURES = 500  # a check of a 720p frame in about 4 ms; the background needs far fewer
 FAST_THRESHOLD = 10  # corner contrast (OpenCV's default 20 finds 24 corners on a wet car park at 320 px)
+STILL_SHARE = 0.25  # between two checks, a view within a quarter of the tolerances has not moved
 RANSAC_PX = 2.0  # a match agrees with the background's motion within this, at the check's width
 
 
@@ -65,8 +66,16 @@ class ViewGuardConfig(BaseModel):
         0.05, gt=0, lt=1, description="a shift of the image centre, as a share of the width"
     )
     max_rotation_deg: float = Field(1.0, gt=0, lt=90, description="a turn about the optical axis")
-    min_matches: int = Field(20, ge=4, description="fewer background matches decide nothing")
+    min_matches: int = Field(
+        20, ge=8, description="background matches that can show a move (half as many can show none)"
+    )
     confirm_checks: int = Field(2, ge=1, le=20, description="checks in a row that change the state")
+    lost_s: float = Field(
+        5.0,
+        gt=0,
+        le=3600,
+        description="no check matching the calibrated view this long: the view has changed",
+    )
 
 
 class GuardedSourceConfig(BaseModel):
@@ -100,10 +109,9 @@ class _Features:
         self.points = np.array([k.pt for k in keypoints], np.float32).reshape(-1, 2)
 
 
-def measure_view(reference: _Features, image: np.ndarray, width_px: int) -> ViewCheck | None:
-    """The similarity that carries the reference's background onto `image`, or None when too
-    few features match to tell (fewer than four)."""
-    current = _Features(image, width_px)
+def compare_views(reference: _Features, current: _Features) -> ViewCheck | None:
+    """The similarity that carries the reference's background onto the current frame's, or None
+    when too few features match to tell (fewer than four)."""
     if reference.descriptors is None or current.descriptors is None:
         return None
     matches = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(
@@ -124,30 +132,52 @@ def measure_view(reference: _Features, image: np.ndarray, width_px: int) -> View
     return ViewCheck(zoom, rotation, shift, int(inliers.sum()))
 
 
+def measure_view(reference: _Features, image: np.ndarray, width_px: int) -> ViewCheck | None:
+    """`compare_views` of the reference and an image."""
+    return compare_views(reference, _Features(image, width_px))
+
+
 class ViewGuard:
     """The view state of one stream: checks at `every_s`, decided with hysteresis, stamped on
-    every frame (`stamp`), with a warning when the camera moves and when it is back."""
+    every frame (`stamp`), with a warning when the camera moves and when it is back.
+
+    Each check compares the frame with the calibrated view, and with the last check's frame.
+    Matched to the calibrated view, the figures decide. Not matched to it:
+    * if the last check was in the calibrated view and this one is the same view, unmoved (a
+      quarter of the tolerances), the light has changed (dusk, fog, a cloud), not the camera:
+      the frame becomes the calibrated view's reference, step by step as the light goes;
+    * otherwise the view is unknown (a vehicle filling a close view, a cut to another preset, a
+      move past where the calibrated view matches, a covered lens); unknown for `lost_s` (a
+      vehicle passes in a few seconds), the camera has moved, until a check matches again.
+    A frame with fewer than `min_matches` features in all (night on a plain road) tells nothing:
+    the state stays, an unknown view must last `lost_s` again after it, and the next check is
+    compared with the last one that could be told.
+    """
 
     def __init__(self, config: ViewGuardConfig, description: str):
         self.config = config
         self.description = description
         self.reference: _Features | None = None
+        self.previous: _Features | None = None
         self.next_check_s = 0.0
         self.moved = False
+        self.in_view = True  # the last check was known to show the calibrated view
+        self.unmatched = 0  # checks in a row that could be told, since the view was last known
         self.streak = 0  # checks in a row that disagree with the state
         self.last: ViewCheck | None = None
+        self.renewed = 0  # times the reference was renewed under a change of light
         self.changes: list[dict] = []  # the first MAX_CHANGES moves and returns, for the manifest
         self.change_count = 0
 
     def stamp(self, meta: FrameMeta, image: np.ndarray) -> FrameMeta:
         c = self.config
         if self.reference is None:
-            self.reference = _Features(image, c.width_px)
+            self.reference = self.previous = _Features(image, c.width_px)
             self.next_check_s = meta.timestamp_s + c.every_s
             self.last = ViewCheck(1.0, 0.0, 0.0, len(self.reference.points))
         elif meta.timestamp_s >= self.next_check_s - 1e-9:
             self.next_check_s = meta.timestamp_s + c.every_s
-            self._decide(meta, measure_view(self.reference, image, c.width_px))
+            self._check(meta, _Features(image, c.width_px))
         last = self.last
         return meta.model_copy(
             update={
@@ -158,20 +188,55 @@ class ViewGuard:
             }
         )
 
-    def is_off(self, check: ViewCheck, width_px: int) -> bool:
+    def is_off(self, check: ViewCheck, width_px: int, share: float = 1.0) -> bool:
+        """Whether the check is beyond the tolerances (`share` of them)."""
         c = self.config
         return (
-            abs(check.zoom - 1.0) > c.max_zoom
-            or check.shift_px > c.max_shift * width_px
-            or abs(check.rotation_deg) > c.max_rotation_deg
+            abs(check.zoom - 1.0) > share * c.max_zoom
+            or check.shift_px > share * c.max_shift * width_px
+            or abs(check.rotation_deg) > share * c.max_rotation_deg
         )
 
-    def _decide(self, meta: FrameMeta, check: ViewCheck | None) -> None:
-        if check is None or check.matches < self.config.min_matches:
-            self.last = None  # nothing measured: the state stays
+    def _matched(self, reference: _Features | None, current: _Features, width_px: int) -> ViewCheck | None:
+        """The comparison, if enough matches agree to believe it: `min_matches` for a move, half
+        as many for no move (features agreeing within RANSAC_PX of where they were are no chance
+        matches; those of a dark frame are few)."""
+        check = None if reference is None else compare_views(reference, current)
+        if check is None or check.matches < self.config.min_matches // 2:
+            return None
+        if check.matches < self.config.min_matches and self.is_off(check, width_px):
+            return None
+        return check
+
+    def _check(self, meta: FrameMeta, current: _Features) -> None:
+        if len(current.points) < self.config.min_matches:
+            self.last, self.unmatched = None, 0  # too dark or plain to tell anything (night)
             return
-        self.last = check
-        if self.is_off(check, meta.width_px) == self.moved:
+        to_reference = self._matched(self.reference, current, meta.width_px)
+        previous, self.previous = self.previous, current
+        self.last = to_reference
+        if to_reference is not None:
+            off = self.is_off(to_reference, meta.width_px)
+            self.in_view, self.unmatched = not off, 0
+            self._vote(meta, off, to_reference)
+            return
+        to_previous = self._matched(previous, current, meta.width_px)
+        unmoved = to_previous is not None and not self.is_off(to_previous, meta.width_px, STILL_SHARE)
+        if self.in_view and unmoved and not self.moved:
+            self.reference = current  # the light changed, not the camera: its view seen anew
+            self.renewed += 1
+            self.streak = 0
+            return
+        self.in_view = False
+        self.unmatched += 1
+        if self.unmatched * self.config.every_s >= self.config.lost_s - 1e-9 and not self.moved:
+            self.streak = self.config.confirm_checks - 1  # the lost checks have confirmed it
+            self._vote(meta, True, None)
+
+    def _vote(self, meta: FrameMeta, off: bool, check: ViewCheck | None) -> None:
+        """One check's say: `off` the calibrated view or not; the state turns after
+        `confirm_checks` in a row."""
+        if off == self.moved:
             self.streak = 0
             return
         self.streak += 1
@@ -184,22 +249,26 @@ class ViewGuard:
                 {
                     "frame": meta.frame,
                     "camera_moved": self.moved,
-                    "zoom": round(check.zoom, 4),
-                    "shift_px": round(check.shift_px, 2),
-                    "rotation_deg": round(check.rotation_deg, 3),
+                    "zoom": None if check is None else round(check.zoom, 4),
+                    "shift_px": None if check is None else round(check.shift_px, 2),
+                    "rotation_deg": None if check is None else round(check.rotation_deg, 3),
                 }
             )
-        figures = (
-            f"zoom {check.zoom:.3f}, shift {check.shift_px:.1f} px, rotation {check.rotation_deg:.2f} deg"
-        )
+        if check is None:
+            figures = "its view no longer matches the calibrated one"
+        else:
+            figures = (
+                f"zoom {check.zoom:.3f}, shift {check.shift_px:.1f} px, rotation {check.rotation_deg:.2f} deg"
+            )
+        where = f"{self.description}: frame {meta.frame} ({meta.timestamp_s:.1f} s)"
         if self.moved:
             message = (
-                f"{self.description}: frame {meta.frame} ({meta.timestamp_s:.1f} s): the camera has moved "
-                f"from the view it was calibrated in ({figures}); ground positions are withheld until it is back"
+                f"{where}: the camera has moved from the view it was calibrated in ({figures}); "
+                "ground positions are withheld until it is back"
             )
         else:
-            message = f"{self.description}: frame {meta.frame} ({meta.timestamp_s:.1f} s): the camera is back in its calibrated view ({figures})"
-        warnings.warn(message, Traffic3dWarning, stacklevel=2)
+            message = f"{where}: the camera is back in its calibrated view ({figures})"
+        warnings.warn(message, Traffic3dWarning, stacklevel=3)
 
 
 def withheld_states(frame: FrameMeta, tracks: list[Track]) -> list[GroundState] | None:
