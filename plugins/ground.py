@@ -20,7 +20,10 @@ For each confirmed track and frame (DESIGN.md section 2):
 `auto_minutes` (`core/calibration/traffic_calibrator.py`), then fixes it and writes it to
 `auto_write` if given; until then the projector reports no ground state. A stream that ends
 first is calibrated at its end from all it gave, for a rerun of the projector (`auto_at_end`),
-and a warning says so (or why it could not be).
+and a warning says so (or why it could not be). On a PTZ camera whose source's view guard adopts
+the new views it settles on (`view_guard: {adopt_after_s: S}`), each new view is calibrated
+afresh from its own traffic (written as `<auto_write>.view<k>.yaml`); a camera file fits only
+the first view, and the states of any other are withheld.
 """
 
 import warnings
@@ -137,9 +140,25 @@ class GroundProjector:
     def __init__(self, config: GroundConfig):
         self.config = config
         self.camera: Camera | None = None
+        self.view_epoch = 0  # the camera's view this projector's calibration is for (view guard)
+
+    def _new_calibrator(self, known: list, start_s: float) -> TrafficCalibrator:
+        width, height = self.image_size_px
+        c = self.config
+        return TrafficCalibrator(
+            width,
+            height,
+            c.auto_minutes,
+            known,
+            c.auto_level,
+            c.auto_lane_width_m,
+            c.auto_fleet_width_m,
+            start_s,
+        )
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
+        self.view_epoch = 0
         self.run_dir = stream.run_dir
         self.memory: dict[int, PositionHistory] = {}
         self.image_size_px = (stream.width_px, stream.height_px)
@@ -149,16 +168,7 @@ class GroundProjector:
                 raise ConfigError(
                     "projector.ground.quarter_turns: camera: auto calibrates the image as it comes"
                 )
-            known = [parse_known(k) for k in self.config.auto_known]
-            self.calibrator = TrafficCalibrator(
-                stream.width_px,
-                stream.height_px,
-                self.config.auto_minutes,
-                known,
-                self.config.auto_level,
-                self.config.auto_lane_width_m,
-                self.config.auto_fleet_width_m,
-            )
+            self.calibrator = self._new_calibrator([parse_known(k) for k in self.config.auto_known], 0.0)
             self.camera = None
             return
         turns = self.config.quarter_turns
@@ -211,7 +221,9 @@ class GroundProjector:
 
     @hookimpl
     def traffic3d_project(self, frame, tracks: list[Track]) -> list[GroundState]:
-        if (withheld := withheld_states(frame, tracks)) is not None:
+        if self.calibrator is not None and frame.view_epoch not in (None, self.view_epoch):
+            self._new_view(frame)
+        if (withheld := withheld_states(frame, tracks, self.view_epoch)) is not None:
             return withheld  # the camera has moved: this camera model is not its view's
         camera = self.camera if self.camera is not None else self._calibrated(frame, tracks)
         if camera is None:
@@ -249,6 +261,22 @@ class GroundProjector:
                 )
             )
         return states
+
+    def _new_view(self, frame) -> None:
+        """`camera: auto` on a PTZ camera that settled on a new view (the view guard's
+        `adopt_after_s`): the old camera fits it no more, so calibrate the new view afresh from
+        its traffic, over `auto_minutes` from here; the known distances, image points of the
+        first view, are left out."""
+        self.view_epoch = frame.view_epoch
+        self.camera, self.memory = None, {}
+        self.calibrator = self._new_calibrator([], frame.timestamp_s)
+        warnings.warn(
+            f"projector.ground camera: auto: the camera holds view {self.view_epoch} from frame {frame.frame}: "
+            f"calibrating it afresh from its traffic over {self.config.auto_minutes:g} min"
+            + (" (without auto_known, whose points are in view 0)" if self.config.auto_known else ""),
+            Traffic3dWarning,
+            stacklevel=3,
+        )
 
     def _calibrated(self, frame, tracks: list[Track]) -> Camera | None:
         """`camera: auto`: this frame's tracks to the calibrator; the camera once it is fixed
@@ -360,12 +388,22 @@ class GroundProjector:
                 self._keep_calibrated(camera)
 
     def _keep_calibrated(self, camera: Camera) -> None:
-        """The camera `camera: auto` fixed, written to `auto_write` and left in the run directory."""
+        """The camera `camera: auto` fixed, written to `auto_write` and left in the run directory
+        (a later view k's as `<name>.view<k>.yaml` beside them)."""
+        notes = "projector.ground camera: auto" + (f", view {self.view_epoch}" if self.view_epoch else "")
         if self.config.auto_write is not None:
             write_camera_yaml(
-                self.config.auto_write, camera, "traffic", notes="projector.ground camera: auto"
+                _of_view(self.config.auto_write, self.view_epoch), camera, "traffic", notes=notes
             )
-        self._leave(self.run_dir, camera, "traffic", "projector.ground camera: auto")
+        if self.run_dir is not None:
+            write_camera_yaml(
+                _of_view(self.run_dir / RUN_CAMERA, self.view_epoch), camera, "traffic", notes=notes
+            )
+
+
+def _of_view(path: Path, epoch: int) -> Path:
+    """The file of view `epoch`'s camera: `path` itself for the first view."""
+    return path if epoch == 0 else path.with_name(f"{path.stem}.view{epoch}{path.suffix}")
 
 
 traffic3d_plugin = GroundProjector

@@ -17,6 +17,9 @@ class FrameMeta(Record):
         description="whether the camera has left the view it held at the stream's start (the view it "
         "was calibrated in); None where the view was not checked (`core/sources/view_guard.py`)",
     )
+    view_epoch: int | None = Field(
+        None, ge=0, description="the view the camera holds: 0 its first, one more for each new view adopted"
+    )
     view_zoom: float | None = Field(
         None, gt=0, description="the last check's zoom against that view (1: none)"
     )

@@ -192,6 +192,67 @@ def test_a_cut_to_another_road_is_a_move_once_it_lasts_lost_s(shared):
     assert "its view no longer matches the calibrated one" in str(caught[0].message)
 
 
+def test_a_new_view_held_for_adopt_after_s_becomes_view_1(shared):
+    """The camera zooms in 20 % at 3 s and stays: moved from 3.5 s, and 5 s after it holds still
+    there the new view is view 1, in which it has not moved."""
+    image = _first_frame(shared)
+    zoomed = _moved_view(image, 1.2)
+    guard = ViewGuard(ViewGuardConfig(adopt_after_s=5.0), "video:ptz.mp4")
+    h, w = image.shape[:2]
+    with pytest.warns(Traffic3dWarning) as caught:
+        metas = [
+            guard.stamp(
+                FrameMeta(frame=f, source="t", timestamp_s=f / 10, width_px=w, height_px=h),
+                zoomed if f >= 30 else image,
+            )
+            for f in range(150)
+        ]
+    moved = [m.frame for m in metas if m.camera_moved]
+    assert moved[0] == 35 and 80 <= moved[-1] < 95
+    assert metas[moved[-1] + 1].view_epoch == 1 and not metas[-1].camera_moved
+    assert [m.view_epoch for m in metas[: moved[-1] + 1]] == [0] * (moved[-1] + 1)
+    assert "it is view 1 from here on" in str(caught[-1].message)
+    without = ViewGuard(ViewGuardConfig(), "video:ptz.mp4")
+    with pytest.warns(Traffic3dWarning):
+        last = [
+            without.stamp(m.model_copy(update={"camera_moved": None}), zoomed if m.frame >= 30 else image)
+            for m in metas
+        ][-1]
+    assert last.camera_moved and last.view_epoch == 0, "by default a moved camera stays moved"
+
+
+def test_only_the_calibrated_view_is_projected():
+    tracks = [
+        Track(frame=9, track_id=1, box_px=(10, 10, 30, 30), state=TrackState.CONFIRMED, class_name="car")
+    ]
+    meta = FrameMeta(frame=9, source="t", timestamp_s=0.9, width_px=64, height_px=64, camera_moved=False)
+    assert withheld_states(meta.model_copy(update={"view_epoch": 0}), tracks) is None
+    assert withheld_states(meta.model_copy(update={"view_epoch": 1}), tracks)[0].invalid_reason == VIEW_MOVED
+    assert withheld_states(meta.model_copy(update={"view_epoch": 1}), tracks, epoch=1) is None
+
+
+def test_camera_auto_calibrates_a_new_view_afresh(tmp_path):
+    from traffic3d.core.hooks import StreamInfo
+    from traffic3d.plugins.ground import GroundConfig, GroundProjector, _of_view
+
+    projector = GroundProjector(
+        GroundConfig(camera="auto", auto_minutes=1.0, auto_write=tmp_path / "cam.yaml")
+    )
+    projector.traffic3d_stream_start(stream=StreamInfo("t", 10.0, 640, 480))
+    first = projector.calibrator
+    meta = FrameMeta(
+        frame=600, source="t", timestamp_s=60.0, width_px=640, height_px=480, camera_moved=False, view_epoch=1
+    )
+    with pytest.warns(Traffic3dWarning, match="holds view 1 from frame 600: calibrating it afresh"):
+        assert projector.traffic3d_project(frame=meta, tracks=[]) == []
+    assert projector.calibrator is not first and projector.calibrator.next_try_s == 120.0
+    assert projector.view_epoch == 1
+    assert _of_view(tmp_path / "cam.yaml", 0) == tmp_path / "cam.yaml"
+    assert _of_view(tmp_path / "cam.yaml", 2) == tmp_path / "cam.view2.yaml", (
+        "each view's camera beside the first"
+    )
+
+
 def test_a_frame_whose_camera_moved_gets_every_confirmed_track_withheld():
     tracks = [
         Track(frame=4, track_id=i, box_px=(10, 10, 30, 30), state=state, class_name="car")

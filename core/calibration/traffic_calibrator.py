@@ -31,13 +31,16 @@ class TrafficCalibrator:
         level: bool = False,
         lane_width_m: float = 3.5,
         fleet_width_m: float = CAR_WIDTH_M,
+        start_s: float = 0.0,
     ):
+        """`start_s`: when the view to calibrate began (the stream's start, or when a PTZ camera
+        settled on a new view); the first try is `minutes` after it."""
         self.size = (width_px, height_px)
         self.window_s = minutes * 60.0
         self.known, self.level, self.lane_width_m = list(known), level, lane_width_m
         self.fleet_width_m = fleet_width_m
         self.boxes: dict[int, list[tuple[int, float, float, float, float]]] = defaultdict(list)
-        self.next_try_s = self.window_s
+        self.next_try_s = start_s + self.window_s
         self.camera: Camera | None = None
         self.report: dict | None = None
 

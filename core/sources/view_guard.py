@@ -70,6 +70,12 @@ class ViewGuardConfig(BaseModel):
         20, ge=8, description="background matches that can show a move (half as many can show none)"
     )
     confirm_checks: int = Field(2, ge=1, le=20, description="checks in a row that change the state")
+    adopt_after_s: float | None = Field(
+        None,
+        gt=0,
+        description="a new view held still this long becomes the reference (view_epoch + 1), for a "
+        "projector with camera: auto to calibrate afresh; null (the default): a moved camera stays moved",
+    )
     lost_s: float = Field(
         5.0,
         gt=0,
@@ -166,6 +172,8 @@ class ViewGuard:
         self.streak = 0  # checks in a row that disagree with the state
         self.last: ViewCheck | None = None
         self.renewed = 0  # times the reference was renewed under a change of light
+        self.epoch = 0  # the view held: 0 the first, one more for each adopted (`adopt_after_s`)
+        self.held_since_s: float | None = None  # away and holding still since
         self.changes: list[dict] = []  # the first MAX_CHANGES moves and returns, for the manifest
         self.change_count = 0
 
@@ -182,6 +190,7 @@ class ViewGuard:
         return meta.model_copy(
             update={
                 "camera_moved": self.moved,
+                "view_epoch": self.epoch,
                 "view_zoom": None if last is None else last.zoom,
                 "view_shift_px": None if last is None else last.shift_px,
                 "view_rotation_deg": None if last is None else last.rotation_deg,
@@ -215,23 +224,50 @@ class ViewGuard:
         to_reference = self._matched(self.reference, current, meta.width_px)
         previous, self.previous = self.previous, current
         self.last = to_reference
+        off = to_reference is None or self.is_off(to_reference, meta.width_px)
+        to_previous = self._matched(previous, current, meta.width_px) if off else None
+        unmoved = to_previous is not None and not self.is_off(to_previous, meta.width_px, STILL_SHARE)
+        if self.moved and off and unmoved:  # away, and holding still where it is
+            self.held_since_s = meta.timestamp_s if self.held_since_s is None else self.held_since_s
+        else:
+            self.held_since_s = None
         if to_reference is not None:
-            off = self.is_off(to_reference, meta.width_px)
             self.in_view, self.unmatched = not off, 0
             self._vote(meta, off, to_reference)
-            return
-        to_previous = self._matched(previous, current, meta.width_px)
-        unmoved = to_previous is not None and not self.is_off(to_previous, meta.width_px, STILL_SHARE)
-        if self.in_view and unmoved and not self.moved:
+        elif self.in_view and unmoved and not self.moved:
             self.reference = current  # the light changed, not the camera: its view seen anew
             self.renewed += 1
             self.streak = 0
-            return
-        self.in_view = False
-        self.unmatched += 1
-        if self.unmatched * self.config.every_s >= self.config.lost_s - 1e-9 and not self.moved:
-            self.streak = self.config.confirm_checks - 1  # the lost checks have confirmed it
-            self._vote(meta, True, None)
+        else:
+            self.in_view = False
+            self.unmatched += 1
+            if self.unmatched * self.config.every_s >= self.config.lost_s - 1e-9 and not self.moved:
+                self.streak = self.config.confirm_checks - 1  # the lost checks have confirmed it
+                self._vote(meta, True, None)
+        adopt_s = self.config.adopt_after_s
+        if (
+            adopt_s is not None
+            and self.held_since_s is not None
+            and meta.timestamp_s - self.held_since_s >= adopt_s - 1e-9
+        ):
+            self._adopt(meta, current)
+
+    def _adopt(self, meta: FrameMeta, current: _Features) -> None:
+        """The new view the camera has held for `adopt_after_s` becomes the reference: view
+        `epoch` + 1, in which the camera is not moved (a `camera: auto` projector calibrates it
+        afresh; a fixed calibration fits only view 0)."""
+        self.reference, self.epoch = current, self.epoch + 1
+        self.moved, self.in_view, self.streak, self.unmatched, self.held_since_s = False, True, 0, 0, None
+        self.change_count += 1
+        if len(self.changes) < MAX_CHANGES:
+            self.changes.append({"frame": meta.frame, "camera_moved": False, "view_epoch": self.epoch})
+        warnings.warn(
+            f"{self.description}: frame {meta.frame} ({meta.timestamp_s:.1f} s): the camera has held a new "
+            f"view for {self.config.adopt_after_s:g} s; it is view {self.epoch} from here on (a projector "
+            "with camera: auto calibrates it afresh; a fixed calibration fits view 0 only)",
+            Traffic3dWarning,
+            stacklevel=3,
+        )
 
     def _vote(self, meta: FrameMeta, off: bool, check: ViewCheck | None) -> None:
         """One check's say: `off` the calibrated view or not; the state turns after
@@ -271,11 +307,13 @@ class ViewGuard:
         warnings.warn(message, Traffic3dWarning, stacklevel=3)
 
 
-def withheld_states(frame: FrameMeta, tracks: list[Track]) -> list[GroundState] | None:
-    """The ground states of a frame whose camera has moved: every confirmed track's, invalid
+def withheld_states(frame: FrameMeta, tracks: list[Track], epoch: int = 0) -> list[GroundState] | None:
+    """The ground states of a frame whose camera has moved, or holds another view than view
+    `epoch` (the one the projector's calibration was made in): every confirmed track's, invalid
     with the reason VIEW_MOVED (its box is still in the image; only its place on the road is
-    unknown). None when the camera holds its view (or no guard ran): project as usual."""
-    if not frame.camera_moved:
+    unknown). None when the camera holds that view (or no guard ran): project as usual."""
+    other_view = frame.view_epoch is not None and frame.view_epoch != epoch
+    if not (frame.camera_moved or other_view):
         return None
     return [
         GroundState(frame=frame.frame, track_id=t.track_id, valid=False, invalid_reason=VIEW_MOVED)
