@@ -298,3 +298,58 @@ def test_lanes_and_vehicles_that_disagree_on_the_scale_are_refused(lane_width_m,
     else:
         camera, _ = calibrate_from_traffic(trajectories, 1280, 720, **kwargs)
         assert camera.centre_m[2] == pytest.approx(TRUTH.centre_m[2] * lane_width_m / 3.5, rel=0.05)
+
+
+def test_camera_auto_follows_a_ptz_camera_to_a_new_view(tmp_path):
+    """Nine minutes of traffic seen by TRUTH (view 0), then as many by the same camera zoomed 30 %
+    (view 1, as the view guard marks it once the new view has held): each view is calibrated
+    from its own traffic, the second with the longer focal length, and written beside the first."""
+    import dataclasses
+
+    from traffic3d.core.formats.camera_yaml import read_camera_yaml
+    from traffic3d.core.hooks import StreamInfo
+    from traffic3d.plugins.ground import GroundConfig, GroundProjector
+    from traffic3d.schemas import FrameMeta, Track, TrackState
+
+    K = TRUTH.K.copy()
+    K[0, 0] *= 1.3
+    K[1, 1] *= 1.3  # zoomed about the principal point
+    zoomed = dataclasses.replace(TRUTH, K=K)
+    projector = GroundProjector(
+        GroundConfig(camera="auto", auto_minutes=1.0, auto_write=tmp_path / "auto.yaml")
+    )
+    projector.traffic3d_stream_start(stream=StreamInfo("ptz", 10.0, 1280, 720))
+    frame, track_id, valid = 0, 0, {0: 0, 1: 0}
+    with pytest.warns(UserWarning) as caught:
+        for epoch, camera, seed in ((0, TRUTH, 4), (1, zoomed, 5)):
+            for trajectory in _traffic(np.random.default_rng(seed), per_lane=25, camera=camera):
+                track_id += 1
+                for k, (u, v) in zip(trajectory.frames, trajectory.points_px, strict=True):
+                    meta = FrameMeta(
+                        frame=frame + k,
+                        source="ptz",
+                        timestamp_s=(frame + k) / 10.0,
+                        width_px=1280,
+                        height_px=720,
+                        camera_moved=False,
+                        view_epoch=epoch,
+                    )
+                    box = (u - 50.0, v - 60.0, u + 50.0, v)
+                    track = Track(
+                        frame=meta.frame,
+                        track_id=track_id,
+                        box_px=box,
+                        state=TrackState.CONFIRMED,
+                        class_name="car",
+                    )
+                    valid[epoch] += sum(
+                        s.valid for s in projector.traffic3d_project(frame=meta, tracks=[track])
+                    )
+                frame += 45
+    messages = [str(w.message) for w in caught]
+    assert any("holds view 1" in m and "calibrating it afresh" in m for m in messages)
+    first, _ = read_camera_yaml(tmp_path / "auto.yaml")
+    second, _ = read_camera_yaml(tmp_path / "auto.view1.yaml")
+    assert first.K[0, 0] == pytest.approx(TRUTH.K[0, 0], rel=0.05)
+    assert second.K[0, 0] == pytest.approx(1.3 * TRUTH.K[0, 0], rel=0.05)
+    assert valid[0] > 0 and valid[1] > 0, "each view projected once calibrated"
