@@ -337,6 +337,16 @@ def test_the_source_stamps_frames_with_the_view_and_a_run_withholds_their_states
     assert "left or regained its calibrated view 2 times" in summary(
         read_manifest(tmp_path / "run"), tmp_path / "run"
     )
+    from traffic3d.core.tools.render import render_run
+
+    def banner_red(span):  # red pixels at the foot of the first drawn frame
+        render_run(tmp_path / "run", tmp_path / "drawn.mp4", span)
+        ok, drawn = cv2.VideoCapture(str(tmp_path / "drawn.mp4")).read()
+        assert ok
+        foot = drawn[-24:, :320].astype(int)
+        return int(((foot[..., 2] > 150) & (foot[..., 1] < 100) & (foot[..., 0] < 100)).sum())
+
+    assert banner_red(f"{moved[0] + 5}:{moved[0] + 6}") > 50 and banner_red("50:51") == 0, "the video says so"
     view = RunView(tmp_path / "run")  # the operator's page says why the road is empty
     away, before = view.ground_at(moved[0] + 10), view.ground_at(50)
     assert away["camera_moved"] is True and away["vehicles"] == [] and away["view_zoom"] > 1.1

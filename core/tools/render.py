@@ -5,7 +5,8 @@ Left: boxes and track ids, each vehicle's footprint on the road and a box raised
 3D box, at a nominal height where none was measured), its ground speed in km/h, and the labels
 of the events in progress. Right: the road plane in metres, north up: trajectories of the last
 `trail_s`, each vehicle's footprint and its constant-velocity prediction `predict_s` ahead, and
-vehicles of a collision event shaded red while it lasts.
+vehicles of a collision event shaded red while it lasts. A frame whose camera had left its
+calibrated view (the view guard) says so in red at its foot: its road is empty for that reason.
 """
 
 import math
@@ -20,11 +21,12 @@ from traffic3d.core.formats.camera_yaml import RUN_CAMERA, load_camera
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.manifest import read_manifest
 from traffic3d.core.runtime.run_logs import read_log
-from traffic3d.core.runtime.stages import EVENTS, PROJECTOR, TRACKER
-from traffic3d.schemas import Event, GroundState, Track, TrackState
+from traffic3d.core.runtime.stages import EVENTS, FRAMES_LOG, PROJECTOR, TRACKER
+from traffic3d.schemas import Event, FrameMeta, GroundState, Track, TrackState
 from traffic3d.schemas.arrow import from_table
 
 BEV_PX = 480
+MOVED_BANNER = "camera moved from its calibrated view: road positions withheld"
 NOMINAL_HEIGHT_M = 1.5
 PALETTE = [
     (230, 160, 40),
@@ -120,6 +122,8 @@ def render_run(
     ground_list = from_table(GroundState, read_log(run_dir, PROJECTOR.log, GroundState, manifest))
     ground = _by_frame(ground_list)
     events = from_table(Event, read_log(run_dir, EVENTS.log, Event, manifest))
+    metas = from_table(FrameMeta, read_log(run_dir, FRAMES_LOG, FrameMeta, manifest))
+    moved = {m.frame for m in metas if m.camera_moved}
     fps = manifest.source.fps
     capture = cv2.VideoCapture(source["path"]) if source["kind"] == "video" else None
     if capture is not None and not capture.isOpened():
@@ -146,6 +150,17 @@ def render_run(
         active = [e for e in events if e.start_frame <= f <= max(e.end_frame, e.frame)]
         crashing = {t for e in active if e.event_type == "vehicle_collision" for t in e.track_ids}
         draw_overlays(image, camera, tracks.get(f, []), states, active, crashing)
+        if f in moved:  # the view guard: no road position for this frame, and why
+            cv2.putText(
+                image,
+                MOVED_BANNER,
+                (8, height - 12),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.5,
+                (40, 40, 255),
+                1,
+                cv2.LINE_AA,
+            )
         panel = panel_base.copy()
         for s in states:
             trails[s.track_id].append(s.position_m)
