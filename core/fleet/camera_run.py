@@ -23,6 +23,7 @@ def summary(name: str, run_dir: Path, manifest: Manifest) -> dict:
         "latency_p50_s": runtime.get("latency_p50_s"),
         "latency_p95_s": runtime.get("latency_p95_s"),
         "dropped_frames": runtime.get("dropped_frames"),
+        "view_changes": runtime.get("view_change_count", 0),  # the camera left or regained its view
     }
 
 
