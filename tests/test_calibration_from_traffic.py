@@ -353,3 +353,24 @@ def test_camera_auto_follows_a_ptz_camera_to_a_new_view(tmp_path):
     assert first.K[0, 0] == pytest.approx(TRUTH.K[0, 0], rel=0.05)
     assert second.K[0, 0] == pytest.approx(1.3 * TRUTH.K[0, 0], rel=0.05)
     assert valid[0] > 0 and valid[1] > 0, "each view projected once calibrated"
+
+
+@pytest.mark.parametrize("noise_px", [0.5, 2.0])
+def test_the_focal_lengths_stated_spread_covers_its_error(noise_px):
+    """The bootstrap spread of the focal length (`focal_spread.py`) on the synthetic world's
+    junction: each seed's error within three of it, and it grows with the noise."""
+    from traffic3d.core.synth.world import world_camera
+
+    truth = world_camera()
+    w, h = truth.image_size("test")
+    spreads = []
+    for seed in range(3):
+        traffic = lane_traffic(
+            truth, np.random.default_rng(seed), noise_px=noise_px, along_per_lane=20, across_per_lane=20
+        )
+        camera, report = calibrate_from_traffic(traffic, w, h)
+        error = abs(camera.K[0, 0] / truth.K[0, 0] - 1)
+        assert report["focal_from"].startswith("a second direction")
+        assert error <= 3 * report["focal_rel_spread"]
+        spreads.append(report["focal_rel_spread"])
+    assert (min(spreads) > 0.005 and max(spreads) < 0.03) if noise_px == 0.5 else min(spreads) > 0.03

@@ -48,6 +48,7 @@ def _attempt(truth: Camera | None, calibrate) -> dict:
     entry = {
         "seconds": round(time.perf_counter() - started, 3),
         "focal_from": report.get("focal_from"),
+        "focal_rel_spread": report.get("focal_rel_spread"),
         "scale_from": report.get("scale_from"),
         "usable_trajectories": report.get("usable_trajectories"),
     }
@@ -118,8 +119,16 @@ def _worst(runs: list[dict]) -> dict:
     """The worst of each figure over the seeds, and how many were refused."""
     done = [r for r in runs if "refused" not in r]
     worst: dict = {"seeds": len(runs), "refused": len(runs) - len(done)}
-    for key in ("focal_rel_error", "tilt_error_deg", "roll_error_deg", "height_rel_error", "seconds"):
-        worst[key] = max(r[key] for r in done) if done else None
+    for key in (
+        "focal_rel_error",
+        "focal_rel_spread",
+        "tilt_error_deg",
+        "roll_error_deg",
+        "height_rel_error",
+        "seconds",
+    ):
+        found = [r[key] for r in done if r.get(key) is not None]
+        worst[key] = max(found) if found else None
     worst["ground_distance_error_m"] = {
         d: max((r["ground_distance_error_m"][d] or np.inf) for r in done) if done else None
         for d in (f"{g:g}" for g in GROUND_DISTANCES_M)

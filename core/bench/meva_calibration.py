@@ -99,6 +99,7 @@ def calibrate_cameras(
             **entry,
             "seconds": round(time.perf_counter() - started, 3),
             "focal_from": report.get("focal_from"),
+            "focal_rel_spread": report.get("focal_rel_spread"),
             "scale_from": report.get("scale_from"),
             "usable_trajectories": report.get("usable_trajectories"),
             **compare(truth, camera),

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from traffic3d.core.calibration.focal_spread import focal_rel_spread
 from traffic3d.core.calibration.from_lines import across_on_horizon
 from traffic3d.core.calibration.known_distances import Distance, at_height, fit_height, residuals
 from traffic3d.core.calibration.robust_vanishing import RobustVanishingPoint, robust_vanishing_point
@@ -222,9 +223,15 @@ def calibrate_from_traffic(
         "road_vanishing_point_inliers": road.count,
         "road_vanishing_point_spread_px": round(road.spread_px, 2),
     }
-    v, focal_known = _across_vanishing_point(segs, lines, frame is not None, road, p, width_px, level, report)
+    evidence: dict = {}
+    v, focal_known = _across_vanishing_point(
+        segs, lines, frame is not None, road, p, width_px, level, report, evidence
+    )
     unit = camera_from_vanishing_points(u, v, width_px, height_px, p, camera_height_m=1.0)
     report["focal_px"] = float(unit.K[0, 0])
+    if "segments" in evidence:  # the motion's segments for u, even where road lines refined it
+        spread = focal_rel_spread(segs[road.inliers], evidence["segments"], p, report["focal_px"])
+        report["focal_rel_spread"] = round(spread, 4) if np.isfinite(spread) else None
     if known_distances:
         camera = fit_height(unit, known_distances)
         report["scale_from"] = f"{len(known_distances)} known distance(s)"
@@ -288,16 +295,18 @@ def _across_vanishing_point(
     width_px: int,
     level: bool,
     report: dict,
+    evidence: dict,
 ) -> tuple[np.ndarray, bool]:
     """Step 2: the vanishing point across the road, which fixes the focal length and the horizon:
     from a second direction of motion, else the frame's vertical edges, else (`level`) on a level
     horizon at an assumed focal length; and whether the focal length is measured, not assumed.
-    Refused, with every reason, when nothing gives it."""
+    Refused, with every reason, when nothing gives it. `evidence["segments"]` gets the segments
+    that fixed the focal length with the road's point."""
     u = road.point.pixel
     reasons: list[str] = []
-    v = _second_direction(segs[~road.inliers], u, p, report, reasons)
+    v = _second_direction(segs[~road.inliers], u, p, report, reasons, evidence)
     if v is None:
-        v = _from_vertical_edges(lines, have_frame, road, u, p, width_px, report, reasons)
+        v = _from_vertical_edges(lines, have_frame, road, u, p, width_px, report, reasons, evidence)
     focal_known = v is not None
     if level:
         focal = float(np.sqrt(-(u - p) @ (v - p))) if v is not None else ASSUMED_FOCAL_IMAGE_WIDTHS * width_px
@@ -362,7 +371,7 @@ def _scaled_by_traffic(
 
 
 def _second_direction(
-    rest: np.ndarray, u: np.ndarray, p: np.ndarray, report: dict, reasons: list[str]
+    rest: np.ndarray, u: np.ndarray, p: np.ndarray, report: dict, reasons: list[str], evidence: dict
 ) -> np.ndarray | None:
     """The vanishing point of a second direction of motion at right angles to the road, if the
     trajectories that miss u hold one."""
@@ -384,6 +393,7 @@ def _second_direction(
     reasons.clear()
     report["focal_from"] = f"a second direction of motion ({second.count} trajectories)"
     report["second_vanishing_point_px"] = v.tolist()
+    evidence["segments"] = rest[second.inliers]
     return v
 
 
@@ -396,6 +406,7 @@ def _from_vertical_edges(
     width_px: int,
     report: dict,
     reasons: list[str],
+    evidence: dict,
 ) -> np.ndarray | None:
     if not have_frame:
         reasons.append("no frame was given for vertical edges")
@@ -430,4 +441,5 @@ def _from_vertical_edges(
     report["focal_from"] = f"the frame's vertical edges ({vertical.count} segments)"
     report["vertical_vanishing_point_px"] = z.tolist()
     report["vertical_vanishing_point_spread_px"] = round(vertical.spread_px, 2)
+    evidence["segments"] = segs[vertical.inliers]
     return across_on_horizon(u, np.array([-down[1], down[0]]), p, focal)
