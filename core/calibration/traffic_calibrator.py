@@ -106,9 +106,15 @@ class TrafficCalibrator:
         self.boxes.clear()
         warnings.warn(
             f"camera: auto: calibrated from {self.report['usable_trajectories']} trajectories in "
-            f"{timestamp_s:.0f} s (focal length {self.camera.K[0, 0]:.0f} px from "
+            f"{timestamp_s:.0f} s (focal length {self.camera.K[0, 0]:.0f} px{_spread(self.report)} from "
             f"{self.report.get('focal_from')}, height {self.camera.centre_m[2]:.2f} m from "
             f"{self.report['scale_from']}); the camera is fixed from here on",
             Traffic3dWarning,
             stacklevel=3,
         )
+
+
+def _spread(report: dict) -> str:
+    """The focal length's stated uncertainty, for a message (empty where none was measured)."""
+    spread = report.get("focal_rel_spread")
+    return "" if spread is None else f" +/- {100 * spread:.1f} %"
