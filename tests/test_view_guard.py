@@ -14,14 +14,8 @@ from pydantic import TypeAdapter
 
 from traffic3d.core.errors import Traffic3dWarning
 from traffic3d.core.sources import SourceConfig, open_source
-from traffic3d.core.sources.view_guard import (
-    VIEW_MOVED,
-    ViewGuard,
-    ViewGuardConfig,
-    _Features,
-    measure_view,
-    withheld_states,
-)
+from traffic3d.core.sources.view_guard import VIEW_MOVED, ViewGuard, ViewGuardConfig, withheld_states
+from traffic3d.core.sources.view_match import ViewFeatures, measure_view
 from traffic3d.core.synth.camera_motion import CameraPose, dimmed, moved_view
 from traffic3d.core.testing import feed_events
 from traffic3d.plugins.stationary import StationaryConfig, StationaryEvents
@@ -61,7 +55,7 @@ def _moved_view(image, zoom=1.0, rotation_deg=0.0, shift=(0.0, 0.0)):
 )
 def test_a_known_camera_motion_of_a_real_frame_is_measured(shared, zoom, rotation_deg, shift):
     image = _first_frame(shared)
-    check = measure_view(_Features(image, 320), _moved_view(image, zoom, rotation_deg, shift), 320)
+    check = measure_view(ViewFeatures(image, 320), _moved_view(image, zoom, rotation_deg, shift), 320)
     assert check is not None and check.matches >= 50
     assert check.zoom == pytest.approx(zoom, abs=0.003)
     assert check.rotation_deg == pytest.approx(rotation_deg, abs=0.2)
@@ -75,7 +69,7 @@ def test_a_burned_in_overlay_that_stays_still_does_not_hide_a_zoom(shared):
     zoomed = _moved_view(later, 1.1)
     for x1, y1, x2, y2 in [(0, 0, 62, 30), (32, 29, 95, 38), (142, 6, 200, 14), (222, 29, 255, 38)]:
         zoomed[y1:y2, x1:x2] = later[y1:y2, x1:x2]
-    check = measure_view(_Features(image, 320), zoomed, 320)
+    check = measure_view(ViewFeatures(image, 320), zoomed, 320)
     assert check is not None and check.zoom == pytest.approx(1.1, abs=0.005)
 
 

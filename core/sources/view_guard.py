@@ -12,7 +12,7 @@ view is back.
 
 Every `every_s` the frame, shrunk to `width_px` and grey, is matched to the reference by ORB
 features (Rublee et al. 2011) and a similarity transform (zoom, rotation, shift) is fitted to
-the matches by RANSAC, so that moving vehicles, whose features move on their own, are outliers
+the matches by RANSAC (`view_match.py`), so that moving vehicles, whose features move on their own, are outliers
 of the background's one motion. The view has moved when the zoom is off by more than
 `max_zoom`, the image centre has shifted by more than `max_shift` of the image width, or it has
 turned by more than `max_rotation_deg`, on `confirm_checks` checks in a row (one frame's blur
@@ -35,25 +35,20 @@ nothing under zoom, waits out `lost_s`), and every return is cleared within 1.5 
 costs about 4.6 ms (two comparisons when the reference fails), 0.37 ms a frame at 25 fps.
 """
 
-import math
 import warnings
-from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from traffic3d.core.errors import Traffic3dWarning
+from traffic3d.core.sources.view_match import ViewCheck, ViewFeatures, compare_views
 from traffic3d.schemas import FrameMeta, GroundState, Track, TrackState
 
 VIEW_MOVED = "the camera has left the view it was calibrated in"
 """The invalid reason of a ground state withheld because the camera moved."""
 
 MAX_CHANGES = 100  # the moves and returns a run's manifest lists (all are in its frames log)
-ORB_FEATURES = 500  # a check of a 720p frame in about 4 ms; the background needs far fewer
-FAST_THRESHOLD = 10  # corner contrast (OpenCV's default 20 finds 24 corners on a wet car park at 320 px)
 STILL_SHARE = 0.25  # between two checks, a view within a quarter of the tolerances has not moved
-RANSAC_PX = 2.0  # a match agrees with the background's motion within this, at the check's width
 
 
 class ViewGuardConfig(BaseModel):
@@ -90,59 +85,6 @@ class GuardedSourceConfig(BaseModel):
     view_guard: ViewGuardConfig = Field(default_factory=ViewGuardConfig)
 
 
-@dataclass(frozen=True)
-class ViewCheck:
-    """The view against the reference: zoom (1 = none), rotation (counter-clockwise as seen),
-    shift of the image centre in full-size pixels, and the background matches that agree."""
-
-    zoom: float
-    rotation_deg: float
-    shift_px: float
-    matches: int
-
-
-class _Features:
-    """One grey image's ORB keypoints and descriptors, at the check's width."""
-
-    def __init__(self, image: np.ndarray, width_px: int):
-        grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
-        self.scale = width_px / grey.shape[1]  # check pixels per full-size pixel
-        small = cv2.resize(grey, None, fx=self.scale, fy=self.scale, interpolation=cv2.INTER_AREA)
-        self.centre = np.array([small.shape[1], small.shape[0]], np.float64) / 2
-        keypoints, self.descriptors = cv2.ORB.create(
-            ORB_FEATURES, fastThreshold=FAST_THRESHOLD
-        ).detectAndCompute(small, None)
-        self.points = np.array([k.pt for k in keypoints], np.float32).reshape(-1, 2)
-
-
-def compare_views(reference: _Features, current: _Features) -> ViewCheck | None:
-    """The similarity that carries the reference's background onto the current frame's, or None
-    when too few features match to tell (fewer than four)."""
-    if reference.descriptors is None or current.descriptors is None:
-        return None
-    matches = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(
-        reference.descriptors, current.descriptors
-    )
-    if len(matches) < 4:
-        return None
-    a = reference.points[[m.queryIdx for m in matches]]
-    b = current.points[[m.trainIdx for m in matches]]
-    M, inliers = cv2.estimateAffinePartial2D(a, b, method=cv2.RANSAC, ransacReprojThreshold=RANSAC_PX)
-    if M is None:
-        return None
-    zoom = math.hypot(M[0, 0], M[1, 0])
-    rotation = math.degrees(math.atan2(-M[1, 0], M[0, 0]))  # counter-clockwise as seen (y runs down)
-    centre = reference.centre
-    moved_centre = M[:, :2] @ centre + M[:, 2]
-    shift = float(np.linalg.norm(moved_centre - centre)) / reference.scale
-    return ViewCheck(zoom, rotation, shift, int(inliers.sum()))
-
-
-def measure_view(reference: _Features, image: np.ndarray, width_px: int) -> ViewCheck | None:
-    """`compare_views` of the reference and an image."""
-    return compare_views(reference, _Features(image, width_px))
-
-
 class ViewGuard:
     """The view state of one stream: checks at `every_s`, decided with hysteresis, stamped on
     every frame (`stamp`), with a warning when the camera moves and when it is back.
@@ -163,8 +105,8 @@ class ViewGuard:
     def __init__(self, config: ViewGuardConfig, description: str):
         self.config = config
         self.description = description
-        self.reference: _Features | None = None
-        self.previous: _Features | None = None
+        self.reference: ViewFeatures | None = None
+        self.previous: ViewFeatures | None = None
         self.next_check_s = 0.0
         self.moved = False
         self.in_view = True  # the last check was known to show the calibrated view
@@ -180,12 +122,12 @@ class ViewGuard:
     def stamp(self, meta: FrameMeta, image: np.ndarray) -> FrameMeta:
         c = self.config
         if self.reference is None:
-            self.reference = self.previous = _Features(image, c.width_px)
+            self.reference = self.previous = ViewFeatures(image, c.width_px)
             self.next_check_s = meta.timestamp_s + c.every_s
             self.last = ViewCheck(1.0, 0.0, 0.0, len(self.reference.points))
         elif meta.timestamp_s >= self.next_check_s - 1e-9:
             self.next_check_s = meta.timestamp_s + c.every_s
-            self._check(meta, _Features(image, c.width_px))
+            self._check(meta, ViewFeatures(image, c.width_px))
         last = self.last
         return meta.model_copy(
             update={
@@ -206,9 +148,11 @@ class ViewGuard:
             or abs(check.rotation_deg) > share * c.max_rotation_deg
         )
 
-    def _matched(self, reference: _Features | None, current: _Features, width_px: int) -> ViewCheck | None:
+    def _matched(
+        self, reference: ViewFeatures | None, current: ViewFeatures, width_px: int
+    ) -> ViewCheck | None:
         """The comparison, if enough matches agree to believe it: `min_matches` for a move, half
-        as many for no move (features agreeing within RANSAC_PX of where they were are no chance
+        as many for no move (features agreeing within `view_match.RANSAC_PX` of where they were are no chance
         matches; those of a dark frame are few)."""
         check = None if reference is None else compare_views(reference, current)
         if check is None or check.matches < self.config.min_matches // 2:
@@ -217,7 +161,7 @@ class ViewGuard:
             return None
         return check
 
-    def _check(self, meta: FrameMeta, current: _Features) -> None:
+    def _check(self, meta: FrameMeta, current: ViewFeatures) -> None:
         if len(current.points) < self.config.min_matches:
             self.last, self.unmatched = None, 0  # too dark or plain to tell anything (night)
             return
@@ -252,7 +196,7 @@ class ViewGuard:
         ):
             self._adopt(meta, current)
 
-    def _adopt(self, meta: FrameMeta, current: _Features) -> None:
+    def _adopt(self, meta: FrameMeta, current: ViewFeatures) -> None:
         """The new view the camera has held for `adopt_after_s` becomes the reference: view
         `epoch` + 1, in which the camera is not moved (a `camera: auto` projector calibrates it
         afresh; a fixed calibration fits only view 0)."""
