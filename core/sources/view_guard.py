@@ -152,8 +152,8 @@ class ViewGuard:
         self, reference: ViewFeatures | None, current: ViewFeatures, width_px: int
     ) -> ViewCheck | None:
         """The comparison, if enough matches agree to believe it: `min_matches` for a move, half
-        as many for no move (features agreeing within `view_match.RANSAC_PX` of where they were are no chance
-        matches; those of a dark frame are few)."""
+        as many for no move (features that agree within `view_match.RANSAC_PX` of where they
+        were are no chance matches; a dark frame has few)."""
         check = None if reference is None else compare_views(reference, current)
         if check is None or check.matches < self.config.min_matches // 2:
             return None
