@@ -32,7 +32,7 @@ pans of many degrees). `traffic3d bench view-guard` plays the four clips as they
 another road): no frame of a still camera reads as moved, all 24 changes are flagged, half of
 them within 1.4 s and all within 5.1 s (a cut on the wet car park, whose few corners match
 nothing under zoom, waits out `lost_s`), and every return is cleared within 1.5 s. A check
-costs about 4.6 ms (two comparisons when the reference fails), 0.37 ms a frame at 25 fps.
+costs 3.7-4.6 ms (two comparisons when the reference fails), 0.29-0.37 ms a frame at 25 fps.
 """
 
 import warnings
