@@ -10,12 +10,17 @@ scenario, each from 5 s in:
   frame may read as moved).
 For each: the frames flagged while the camera was in its first view (false), the delay from the
 change's start to the first flagged frame and from its end (the view exactly back) to the first
-frame cleared; and the guard's cost, in milliseconds per check and per frame. Writes
-`OUT/view-guard.json`.
+frame cleared; and the guard's cost, in milliseconds per check and per frame.
+
+Then what it is for, with a truth to score against: the demo's synthetic junction
+(`traffic3d demo`'s world and chain) as rendered, and with its camera zoomed in 20 % from 30 s
+(over 2 s, held 6 s, back over 2 s), the guard off and on; each run's events are scored against
+the scene's truth, and those that overlap the zoom are listed. Writes `OUT/view-guard.json`.
 """
 
 import argparse
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -23,9 +28,14 @@ import cv2
 import numpy as np
 
 from traffic3d.core.bench import add_shared, write_result
+from traffic3d.core.runtime.config import validate_config
+from traffic3d.core.runtime.eventlog import read_records
+from traffic3d.core.runtime.runner import run
 from traffic3d.core.sources.view_guard import ViewGuard, ViewGuardConfig
 from traffic3d.core.synth.camera_motion import FIXED, CameraPose, dimmed, moved_view, ramped
-from traffic3d.schemas import FrameMeta
+from traffic3d.core.synth.world import synthesize
+from traffic3d.core.tools.demo import demo_config, score_against_world
+from traffic3d.schemas import Event, FrameMeta
 
 CLIPS = (
     "motorway_cctv_320x240.avi",
@@ -118,6 +128,59 @@ def _middle_frame(path: Path) -> np.ndarray:
     return image
 
 
+DEMO_ZOOM = CameraPose(zoom=1.20)
+DEMO_ZOOM_AT_S, DEMO_RAMP_S, DEMO_HOLD_S = 30.0, 2.0, 6.0
+
+
+def demo_through_a_zoom(out: Path) -> dict:
+    """The demo's world as rendered, and zoomed, the guard off and on: scores and the events
+    that overlap the zoom (from its start to 3 s after its end)."""
+    world = out / "world"
+    synthesize("intersection", world, (1280, 720))
+    capture = cv2.VideoCapture(str(world / "video.mp4"))
+    fps = capture.get(cv2.CAP_PROP_FPS)
+    zoomed = out / "zoomed.mp4"
+    writer = cv2.VideoWriter(str(zoomed), cv2.VideoWriter.fourcc(*"mp4v"), fps, (1280, 720))
+    frame = 0
+    while True:
+        ok, image = capture.read()
+        if not ok:
+            break
+        writer.write(
+            moved_view(image, ramped(DEMO_ZOOM, frame / fps, DEMO_ZOOM_AT_S, DEMO_RAMP_S, DEMO_HOLD_S))
+        )
+        frame += 1
+    capture.release()
+    writer.release()
+    first = round(DEMO_ZOOM_AT_S * fps)
+    last = round((DEMO_ZOOM_AT_S + 2 * DEMO_RAMP_S + DEMO_HOLD_S + 3.0) * fps)
+    result = {"zoom": DEMO_ZOOM.zoom, "zoom_frames": [first, last]}
+    for name, video, guard in (
+        ("as rendered", world / "video.mp4", True),
+        ("zoomed, guard off", zoomed, False),
+        ("zoomed, guard on", zoomed, True),
+    ):
+        folder = out / "demo" / name.replace(", ", "-").replace(" ", "-")
+        config = demo_config(world, folder / "run")
+        config["source"] = {"kind": "video", "path": str(video), "view_guard": {"enabled": guard}}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the guard's own warnings: counted below from the run
+            run(validate_config(config, "bench view-guard", out), folder / "run", force=True, quiet=True)
+        events = [e for e in read_records(folder / "run" / "events.arrow", Event) if not e.ongoing]
+        mean = score_against_world(world, events, folder)["mean"]
+        result[name] = {
+            "mean_p_miss": round(mean["p_miss"], 3),
+            "rfa_per_min": round(mean["rfa"], 3),
+            "events": len(events),
+            "during_the_zoom": [
+                [e.event_type, e.start_frame, e.end_frame]
+                for e in events
+                if e.end_frame >= first and e.start_frame <= last
+            ],
+        }
+    return result
+
+
 def bench_view_guard(out: Path, shared: Path) -> dict:
     config = ViewGuardConfig()
     videos = [shared / "data" / "videos" / name for name in CLIPS]
@@ -144,8 +207,9 @@ def bench_view_guard(out: Path, shared: Path) -> dict:
         "ms_per_check_mean": round(float(np.mean([r["ms_per_check"] for r in runs])), 2),
         "ms_per_frame_mean": round(float(np.mean([r["ms_per_frame"] for r in runs])), 3),
     }
+    demo = demo_through_a_zoom(out)
     return write_result(
-        out, "view-guard", {"summary": summary, "settings": config.model_dump(), "clips": clips}
+        out, "view-guard", {"summary": summary, "demo": demo, "settings": config.model_dump(), "clips": clips}
     )
 
 

@@ -56,6 +56,25 @@ def demo_config(world: Path, run_dir: Path) -> dict:
     }
 
 
+def score_against_world(world: Path, events: list[Event], out: Path) -> dict:
+    """A run's events scored against the synthetic world's truth (ActEV, every target activity
+    and collisions): the summary, with the system file and the report written under `out`."""
+    truth = world / "truth"
+    refs, files = read_instances(truth / "ref.json", system=False)
+    systems = event_instances(events, files[0], activities={*TARGET_ACTIVITIES, COLLISION})
+    write_json(out / "sys.json", system_output(systems, files))
+    result = score(
+        refs,
+        systems,
+        read_file_index(truth / "file-index.json"),
+        read_activity_index(truth / "activity-index.json"),
+        "ActEV19_AD_V2",
+        files,
+    )
+    write_report(result, out / "scoring")
+    return summary(result)
+
+
 def _say(step: str) -> None:
     """What the demo is doing, on stderr: it takes a minute, and may not run on a terminal."""
     print(f"demo: {step}", file=sys.stderr, flush=True)
@@ -75,22 +94,8 @@ def run_demo(
     manifest = run(loaded, run_dir, force=True)
     _say("scoring the events against the scene's truth" + (", then drawing demo.mp4" if render else ""))
     events = read_records(run_dir / "events.arrow", Event)
-    truth = world / "truth"
-    refs, files = read_instances(truth / "ref.json", system=False)
-    names = [*TARGET_ACTIVITIES, COLLISION]
-    systems = event_instances(events, files[0], activities=set(names))
-    write_json(out / "sys.json", system_output(systems, files))
-    result = score(
-        refs,
-        systems,
-        read_file_index(truth / "file-index.json"),
-        read_activity_index(truth / "activity-index.json"),
-        "ActEV19_AD_V2",
-        files,
-    )
-    write_report(result, out / "scoring")
+    data = score_against_world(world, events, out)
     rendered = render_run(run_dir, out / "demo.mp4") if render else 0
-    data = summary(result)
     data.update(
         scenario=scenario,
         frames=manifest.frames,
