@@ -14,6 +14,16 @@ seen so far while fewer (MOG2 learns its first frames at 1/n, so a warm-up is as
 history). To see stops, starts and stopped vehicles, give it a longer history: 3000 keeps a
 stopped vehicle for 10-25 s once the stream is that old, and adapts to a change of light as
 much more slowly.
+
+A model learns whatever it is shown, and a PTZ camera zoomed onto an incident shows it another
+view: learned for long enough (MOG2 keeps the old view as a second colour of each pixel for a
+while: 0.6 of `history` leaves it, 4 times `history` has forgotten it), that view is the
+background the camera comes back to, and the real one reads as foreground all over until it
+is learned again (`tests/test_view_guard.py`).
+So while the
+source's view guard says the camera has moved (`FrameMeta.camera_moved`), the model is not fed
+and nothing is detected: it takes up the first view where it left it. A new view the guard
+adopts (`view_epoch`) is learned from scratch, warm-up included.
 """
 
 from typing import Literal
@@ -69,6 +79,11 @@ class BackgroundSubtraction:
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
+        self.stream = stream
+        self.view_epoch = 0
+        self._new_model(stream)
+
+    def _new_model(self, stream) -> None:
         c = self.config
         roi = None
         if c.roi_mask is not None:
@@ -101,6 +116,11 @@ class BackgroundSubtraction:
             raise ConfigError(f"detector bgsub needs pixels; the source gave none at frame {frame.frame}")
         if image.ndim != 3 or image.shape[0] == 0 or image.shape[1] == 0:
             raise ConfigError(f"detector bgsub: frame {frame.frame} is empty or not a colour image")
+        if frame.camera_moved:
+            return []  # another view: not learned, nothing in it detected
+        if frame.view_epoch is not None and frame.view_epoch != self.view_epoch:
+            self.view_epoch = frame.view_epoch  # a new view adopted: learned afresh
+            self._new_model(self.stream)
         mask = self.foreground(image)
         self.seen += 1
         if self.seen <= self.config.warmup_frames:

@@ -50,6 +50,8 @@ class DeepSort(BoxTrackerBase):
 
     @hookimpl
     def traffic3d_track(self, frame, detections):
+        if self.held(frame):
+            return self.records(frame.frame)  # the camera is away: tracks wait, as they were
         c = self.config
         self.predict()
         boxes = np.array([d.box_px for d in detections]).reshape(-1, 4)

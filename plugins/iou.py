@@ -27,6 +27,8 @@ class IouTracker(BoxTrackerBase):
 
     @hookimpl
     def traffic3d_track(self, frame, detections):
+        if self.held(frame):
+            return self.records(frame.frame)  # the camera is away: tracks wait, as they were
         self.predict()
         boxes = np.array([d.box_px for d in detections]).reshape(-1, 4)
         pairs, _, new = assign(1.0 - iou_matrix(self.bank.boxes(), boxes), 1.0 - self.config.iou_min)

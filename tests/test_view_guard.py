@@ -345,3 +345,69 @@ def test_the_source_stamps_frames_with_the_view_and_a_run_withholds_their_states
     away, before = view.ground_at(moved[0] + 10), view.ground_at(50)
     assert away["camera_moved"] is True and away["vehicles"] == [] and away["view_zoom"] > 1.1
     assert before["camera_moved"] is False
+
+
+def _meta(f, moved=False, epoch=0):
+    return FrameMeta(
+        frame=f,
+        source="t",
+        timestamp_s=f / 10,
+        width_px=160,
+        height_px=120,
+        camera_moved=moved,
+        view_epoch=epoch,
+    )
+
+
+@pytest.mark.parametrize("flagged", [True, False], ids=["guarded", "unguarded"])
+def test_bgsub_does_not_learn_a_view_the_camera_has_left(flagged):
+    """A grey road for 60 frames, then 2000 frames of another view (an operator's long look at
+    an incident: four times the history), then the road again with one car: the model fed the
+    other view takes the road itself for foreground, the guarded one sees only the car."""
+    from traffic3d.core.hooks import StreamInfo
+    from traffic3d.plugins.bgsub import BackgroundSubtraction, BgSubConfig
+
+    rng = np.random.default_rng(0)
+    road = np.full((120, 160, 3), 90, np.uint8) + rng.integers(0, 3, (120, 160, 3), dtype=np.uint8)
+    other = np.full((120, 160, 3), 200, np.uint8)
+    detector = BackgroundSubtraction(BgSubConfig(history=500, warmup_frames=10, min_area_px=100))
+    detector.traffic3d_stream_start(stream=StreamInfo("t", 10.0, 160, 120))
+    for f in range(60):
+        detector.traffic3d_detect(frame=_meta(f), image=road)
+    for f in range(60, 2060):
+        assert detector.traffic3d_detect(frame=_meta(f, moved=flagged), image=other) == [] or not flagged
+    car = road.copy()
+    car[50:70, 60:100] = 20
+    found = detector.traffic3d_detect(frame=_meta(2060), image=car)
+    boxes = [d.box_px for d in found]
+    if flagged:
+        assert boxes == [(60.0, 50.0, 100.0, 70.0)], "the car alone, on the road the model still knows"
+    else:
+        assert any((b[2] - b[0]) * (b[3] - b[1]) > 4000 for b in boxes), "the whole road reads as foreground"
+
+
+def test_a_new_view_adopted_is_learned_afresh_by_bgsub_and_starts_with_no_track():
+    from traffic3d.core.hooks import StreamInfo
+    from traffic3d.plugins.bgsub import BackgroundSubtraction, BgSubConfig
+    from traffic3d.plugins.iou import IouTracker, IouTrackerConfig
+    from traffic3d.schemas import Detection
+
+    detector = BackgroundSubtraction(BgSubConfig(warmup_frames=5))
+    detector.traffic3d_stream_start(stream=StreamInfo("t", 10.0, 160, 120))
+    for f in range(20):
+        detector.traffic3d_detect(frame=_meta(f), image=np.full((120, 160, 3), 90, np.uint8))
+    assert detector.seen == 20
+    detector.traffic3d_detect(frame=_meta(20, epoch=1), image=np.full((120, 160, 3), 150, np.uint8))
+    assert detector.seen == 1 and detector.view_epoch == 1, "warm-up again on the new view"
+
+    tracker = IouTracker(IouTrackerConfig(n_init=1, max_age=5))
+    tracker.traffic3d_stream_start(stream=StreamInfo("t", 10.0, 160, 120))
+    car = [Detection(frame=0, box_px=(10, 10, 40, 30), score=0.9, class_name="car")]
+    first = tracker.traffic3d_track(frame=_meta(0), detections=car)[0].track_id
+    for f in range(1, 40):  # away for 4 s, far longer than max_age: the track waits as it was
+        held = tracker.traffic3d_track(frame=_meta(f, moved=True), detections=[])
+        assert [(t.track_id, t.box_px) for t in held] == [(first, (10.0, 10.0, 40.0, 30.0))]
+    back = tracker.traffic3d_track(frame=_meta(40), detections=car)
+    assert [t.track_id for t in back] == [first], "the vehicle still there keeps its track"
+    new_view = tracker.traffic3d_track(frame=_meta(41, epoch=1), detections=car)
+    assert [t.track_id for t in new_view] == [first + 1], "a new view starts with no track (ids never reused)"

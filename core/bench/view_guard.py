@@ -13,9 +13,10 @@ change's start to the first flagged frame and from its end (the view exactly bac
 frame cleared; and the guard's cost, in milliseconds per check and per frame.
 
 Then what it is for, with a truth to score against: the demo's synthetic junction
-(`traffic3d demo`'s world and chain) as rendered, and with its camera zoomed in 20 % from 30 s
-(over 2 s, held 6 s, back over 2 s), the guard off and on; each run's events are scored against
-the scene's truth, and those that overlap the zoom are listed. Writes `OUT/view-guard.json`.
+(`traffic3d demo`'s world and chain) with its camera zoomed in 20 % from 30 s (over 2 s, held
+6 s, back over 2 s), the guard off and on, beside the same video written again unzoomed through
+the same codec; each run's events are scored against the scene's truth, and those that overlap
+the zoom are listed. Writes `OUT/view-guard.json`.
 """
 
 import argparse
@@ -132,39 +133,45 @@ DEMO_ZOOM = CameraPose(zoom=1.20)
 DEMO_ZOOM_AT_S, DEMO_RAMP_S, DEMO_HOLD_S = 30.0, 2.0, 6.0
 
 
-def demo_through_a_zoom(out: Path) -> dict:
-    """The demo's world as rendered, and zoomed, the guard off and on: scores and the events
-    that overlap the zoom (from its start to 3 s after its end)."""
-    world = out / "world"
-    synthesize("intersection", world, (1280, 720))
+def _written(world: Path, path: Path, zoom: CameraPose) -> None:
+    """The world's video written again through the same codec, its camera zoomed to `zoom` over
+    DEMO_RAMP_S from DEMO_ZOOM_AT_S, held DEMO_HOLD_S and back (FIXED: the frames as they are)."""
     capture = cv2.VideoCapture(str(world / "video.mp4"))
     fps = capture.get(cv2.CAP_PROP_FPS)
-    zoomed = out / "zoomed.mp4"
-    writer = cv2.VideoWriter(str(zoomed), cv2.VideoWriter.fourcc(*"mp4v"), fps, (1280, 720))
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), fps, (1280, 720))
     frame = 0
     while True:
         ok, image = capture.read()
         if not ok:
             break
-        writer.write(
-            moved_view(image, ramped(DEMO_ZOOM, frame / fps, DEMO_ZOOM_AT_S, DEMO_RAMP_S, DEMO_HOLD_S))
-        )
+        writer.write(moved_view(image, ramped(zoom, frame / fps, DEMO_ZOOM_AT_S, DEMO_RAMP_S, DEMO_HOLD_S)))
         frame += 1
     capture.release()
     writer.release()
+
+
+def demo_through_a_zoom(out: Path) -> dict:
+    """The demo's world zoomed, the guard off and on, against the same video written again
+    unzoomed (a second encoding alone moves blobs by a pixel and changes events): scores, and
+    the events that overlap the zoom (from its start to 3 s after its end)."""
+    world = out / "world"
+    synthesize("intersection", world, (1280, 720))
+    _written(world, out / "unzoomed.mp4", FIXED)
+    _written(world, out / "zoomed.mp4", DEMO_ZOOM)
+    fps = cv2.VideoCapture(str(world / "video.mp4")).get(cv2.CAP_PROP_FPS)
     first = round(DEMO_ZOOM_AT_S * fps)
     last = round((DEMO_ZOOM_AT_S + 2 * DEMO_RAMP_S + DEMO_HOLD_S + 3.0) * fps)
-    result = {"zoom": DEMO_ZOOM.zoom, "zoom_frames": [first, last]}
+    result: dict = {"zoom": DEMO_ZOOM.zoom, "zoom_frames": [first, last]}
     for name, video, guard in (
-        ("as rendered", world / "video.mp4", True),
-        ("zoomed, guard off", zoomed, False),
-        ("zoomed, guard on", zoomed, True),
+        ("unzoomed", out / "unzoomed.mp4", True),
+        ("zoomed, guard off", out / "zoomed.mp4", False),
+        ("zoomed, guard on", out / "zoomed.mp4", True),
     ):
         folder = out / "demo" / name.replace(", ", "-").replace(" ", "-")
         config = demo_config(world, folder / "run")
         config["source"] = {"kind": "video", "path": str(video), "view_guard": {"enabled": guard}}
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # the guard's own warnings: counted below from the run
+            warnings.simplefilter("ignore")  # the guard's own warnings: its moves are in the run's manifest
             run(validate_config(config, "bench view-guard", out), folder / "run", force=True, quiet=True)
         events = [e for e in read_records(folder / "run" / "events.arrow", Event) if not e.ongoing]
         mean = score_against_world(world, events, folder)["mean"]

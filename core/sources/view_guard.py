@@ -32,8 +32,8 @@ pans of many degrees). `traffic3d bench view-guard` plays the four clips as they
 another road): no frame of a still camera reads as moved, all 24 changes are flagged, half of
 them within 1.4 s and all within 5.1 s (a cut on the wet car park, whose few corners match
 nothing under zoom, waits out `lost_s`), and every return is cleared within 1.5 s. On the demo's junction, scored against its truth, a
-20 % zoom held for 6 s raises 2 false starts without the guard (0.367 false alarms a minute
-against 0.122 as rendered) and none with it (0.122). A check
+20 % zoom held for 6 s raises 2 false starts without the guard (0.367 false alarms a minute,
+against 0.122 for the same video unzoomed) and none with it (0.122). A check
 costs 3.7-4.6 ms (two comparisons when the reference fails), 0.29-0.37 ms a frame at 25 fps.
 """
 

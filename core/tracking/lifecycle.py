@@ -47,9 +47,11 @@ class BoxTrackerBase:
 
     def __init__(self, config: BaseModel):
         self.config = config
+        self.view_epoch = 0  # the camera's view the tracks are in (the view guard)
 
     @hookimpl
     def traffic3d_stream_start(self, stream: StreamInfo) -> None:
+        self.view_epoch = 0
         self.start(stream.fps)
 
     def start(self, fps: float) -> None:
@@ -60,6 +62,18 @@ class BoxTrackerBase:
         self.confirmed = np.zeros(0, bool)
         self.bank = BoxFilterBank(1.0)
         self.next_id = 1
+
+    def held(self, frame) -> bool:
+        """Whether the camera has left its view (the source's view guard): then the tracks are
+        held as they are, neither predicted nor aged, and reported as they were (the projector
+        withholds their road positions; the event rules hold what they knew), so that a vehicle
+        still where it was when the camera comes back (a PTZ camera zoomed onto it and back)
+        keeps its track. A new view the guard adopts starts with no track."""
+        if frame.view_epoch is not None and frame.view_epoch != self.view_epoch:
+            self.view_epoch, next_id = frame.view_epoch, self.next_id
+            self.start(self.fps)
+            self.next_id = next_id  # ids are never given twice in a stream
+        return bool(frame.camera_moved)
 
     def spawn(self, detection: Detection, gallery_size: int) -> None:
         self.tracks.append(TrackedBox(self.next_id, detection, gallery_size))
