@@ -172,6 +172,14 @@ def test_a_change_of_light_the_reference_stops_matching_renews_it(shared):
     assert guard.renewed > 0 and not any(m.camera_moved for m in metas)
 
 
+def test_a_stream_that_begins_black_takes_its_first_visible_frame_as_its_view(shared):
+    metas, guard = _played(
+        shared, "motorway_cctv_320x240.avi", lambda t, image: image * 0 if t < 1.0 else image
+    )
+    assert not any(m.camera_moved for m in metas) and guard.reference is not None
+    assert len(guard.reference.points) >= ViewGuardConfig().min_matches
+
+
 def test_a_cut_to_another_road_is_a_move_once_it_lasts_lost_s(shared):
     """From 5 s to 13 s the motorway camera shows another road (a preset); its frames match
     neither the calibrated view nor, across the cut, the frame before."""

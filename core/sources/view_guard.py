@@ -101,7 +101,8 @@ class ViewGuard:
       vehicle passes in a few seconds), the camera has moved, until a check matches again.
     A frame with fewer than `min_matches` features in all (night on a plain road) tells nothing:
     the state stays, an unknown view must last `lost_s` again after it, and the next check is
-    compared with the last one that could be told.
+    compared with the last one that could be told. A stream that begins with such frames (a
+    black frame while a stream opens) takes the first that can be told as its view.
     """
 
     def __init__(self, config: ViewGuardConfig, description: str):
@@ -166,6 +167,9 @@ class ViewGuard:
     def _check(self, meta: FrameMeta, current: ViewFeatures) -> None:
         if len(current.points) < self.config.min_matches:
             self.last, self.unmatched = None, 0  # too dark or plain to tell anything (night)
+            return
+        if self.reference is None or len(self.reference.points) < self.config.min_matches:
+            self.reference = self.previous = current  # the stream began blank: its first view seen
             return
         to_reference = self._matched(self.reference, current, meta.width_px)
         previous, self.previous = self.previous, current
