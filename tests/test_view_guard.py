@@ -349,6 +349,11 @@ def test_the_source_stamps_frames_with_the_view_and_a_run_withholds_their_states
         return int(((foot[..., 2] > 150) & (foot[..., 1] < 100) & (foot[..., 0] < 100)).sum())
 
     assert banner_red(f"{moved[0] + 5}:{moved[0] + 6}") > 50 and banner_red("50:51") == 0, "the video says so"
+    from .test_cli import cli
+
+    code, out, _ = cli("inspect", tmp_path / "run")
+    assert code == 0 and f"frame {moved[0]}: the camera left its calibrated view" in out
+    assert f"frame {moved[-1] + 1}: the camera came back to its calibrated view" in out
     view = RunView(tmp_path / "run")  # the operator's page says why the road is empty
     away, before = view.ground_at(moved[0] + 10), view.ground_at(50)
     assert away["camera_moved"] is True and away["vehicles"] == [] and away["view_zoom"] > 1.1

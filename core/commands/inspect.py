@@ -1,5 +1,6 @@
 """`traffic3d inspect RUN_DIR [--json]`: what a run directory holds: status, frames, the frame
-every log is committed through, and each log's stage, records, size, config hash and schema."""
+every log is committed through, each log's stage, records, size, config hash and schema, and
+what its source recorded: gaps, and the camera's moves away from its calibrated view and back."""
 
 import argparse
 import json
@@ -29,4 +30,14 @@ def main(args: argparse.Namespace) -> int:
         )
         for line in entry["schema"]:
             print(f"      {line}")
+    if info["source_gaps"]:
+        print(f"  the source skipped or lost frames {info['source_gaps']} times (manifest: stream_gaps)")
+    for change in info["view_changes"]:
+        if change.get("view_epoch") is not None and not change["camera_moved"]:
+            print(f"  frame {change['frame']}: the camera's new view adopted as view {change['view_epoch']}")
+        else:
+            what = (
+                "left its calibrated view" if change["camera_moved"] else "came back to its calibrated view"
+            )
+            print(f"  frame {change['frame']}: the camera {what}")
     return 0

@@ -34,6 +34,9 @@ def inspect_run(run_dir: Path) -> dict[str, Any]:
         "committed_frame": manifest.committed_frame,
         "plugins": {k: [p.name for p in v] for k, v in manifest.plugins.items()},
         "logs": logs,
+        # what the source recorded of itself: frames that did not come, the camera's moves
+        "source_gaps": manifest.runtime.get("stream_gap_count", 0),
+        "view_changes": manifest.runtime.get("view_changes", []),
     }
 
 
