@@ -36,6 +36,7 @@ from traffic3d.core.detection.background import Background
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.runtime.config_paths import ConfigFile
+from traffic3d.core.sources.view_guard import ViewEpoch
 from traffic3d.schemas import Detection
 
 
@@ -80,7 +81,7 @@ class BackgroundSubtraction:
     @hookimpl
     def traffic3d_stream_start(self, stream):
         self.stream = stream
-        self.view_epoch = 0
+        self.view = ViewEpoch()
         self._new_model(stream)
 
     def _new_model(self, stream) -> None:
@@ -118,9 +119,8 @@ class BackgroundSubtraction:
             raise ConfigError(f"detector bgsub: frame {frame.frame} is empty or not a colour image")
         if frame.camera_moved:
             return []  # another view: not learned, nothing in it detected
-        if frame.view_epoch is not None and frame.view_epoch != self.view_epoch:
-            self.view_epoch = frame.view_epoch  # a new view adopted: learned afresh
-            self._new_model(self.stream)
+        if self.view.moved_on(frame):
+            self._new_model(self.stream)  # a new view adopted: learned afresh
         mask = self.foreground(image)
         self.seen += 1
         if self.seen <= self.config.warmup_frames:

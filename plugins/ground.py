@@ -48,7 +48,7 @@ from traffic3d.core.kinematics.position_history import (
     slope_velocity,
 )
 from traffic3d.core.runtime.config_paths import ConfigFile, ConfigPath
-from traffic3d.core.sources.view_guard import withheld_states
+from traffic3d.core.sources.view_guard import ViewEpoch, withheld_states
 from traffic3d.schemas import GroundState, Track, TrackState
 
 FOOTPRINT_SWITCH_S = 1.0  # how long into a track its point may change to the footprint centre
@@ -140,7 +140,7 @@ class GroundProjector:
     def __init__(self, config: GroundConfig):
         self.config = config
         self.camera: Camera | None = None
-        self.view_epoch = 0  # the camera's view this projector's calibration is for (view guard)
+        self.view = ViewEpoch()  # the camera's view this projector's calibration is for (view guard)
 
     def _new_calibrator(self, known: list, start_s: float) -> TrafficCalibrator:
         width, height = self.image_size_px
@@ -158,7 +158,7 @@ class GroundProjector:
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
-        self.view_epoch = 0
+        self.view = ViewEpoch()
         self.run_dir = stream.run_dir
         self.memory: dict[int, PositionHistory] = {}
         self.image_size_px = (stream.width_px, stream.height_px)
@@ -221,9 +221,9 @@ class GroundProjector:
 
     @hookimpl
     def traffic3d_project(self, frame, tracks: list[Track]) -> list[GroundState]:
-        if self.calibrator is not None and frame.view_epoch not in (None, self.view_epoch):
+        if self.calibrator is not None and self.view.moved_on(frame):
             self._new_view(frame)
-        if (withheld := withheld_states(frame, tracks, self.view_epoch)) is not None:
+        if (withheld := withheld_states(frame, tracks, self.view.epoch)) is not None:
             return withheld  # the camera has moved: this camera model is not its view's
         camera = self.camera if self.camera is not None else self._calibrated(frame, tracks)
         if camera is None:
@@ -267,11 +267,10 @@ class GroundProjector:
         `adopt_after_s`): the old camera fits it no more, so calibrate the new view afresh from
         its traffic, over `auto_minutes` from here; the known distances, image points of the
         first view, are left out."""
-        self.view_epoch = frame.view_epoch
         self.camera, self.memory = None, {}
         self.calibrator = self._new_calibrator([], frame.timestamp_s)
         warnings.warn(
-            f"projector.ground camera: auto: the camera holds view {self.view_epoch} from frame {frame.frame}: "
+            f"projector.ground camera: auto: the camera holds view {self.view.epoch} from frame {frame.frame}: "
             f"calibrating it afresh from its traffic over {self.config.auto_minutes:g} min"
             + (" (without auto_known, whose points are in view 0)" if self.config.auto_known else ""),
             Traffic3dWarning,
@@ -390,14 +389,14 @@ class GroundProjector:
     def _keep_calibrated(self, camera: Camera) -> None:
         """The camera `camera: auto` fixed, written to `auto_write` and left in the run directory
         (a later view k's as `<name>.view<k>.yaml` beside them)."""
-        notes = "projector.ground camera: auto" + (f", view {self.view_epoch}" if self.view_epoch else "")
+        notes = "projector.ground camera: auto" + (f", view {self.view.epoch}" if self.view.epoch else "")
         if self.config.auto_write is not None:
             write_camera_yaml(
-                _of_view(self.config.auto_write, self.view_epoch), camera, "traffic", notes=notes
+                _of_view(self.config.auto_write, self.view.epoch), camera, "traffic", notes=notes
             )
         if self.run_dir is not None:
             write_camera_yaml(
-                _of_view(self.run_dir / RUN_CAMERA, self.view_epoch), camera, "traffic", notes=notes
+                _of_view(self.run_dir / RUN_CAMERA, self.view.epoch), camera, "traffic", notes=notes
             )
 
 

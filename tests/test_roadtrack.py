@@ -132,16 +132,25 @@ def test_the_shared_cameras_read_as_homography_files(shared):
     assert cameras["K204"].units_per_m == 9.2
 
 
-def test_the_bench_scores_real_sequences(shared, tmp_path):
-    """Two stop sequences and one of normal traffic through the shipped template."""
-
+def _subset(shared, tmp_path, sequences: list[tuple[str, str]]):
+    """A data folder laid out like RoadTrack's holding only these (folder, name) sequences."""
     source = shared / "data" / "roadtrack"
     data = tmp_path / "data"
-    (data / "sequences" / "P").mkdir(parents=True)
-    (data / "sequences" / "N").mkdir(parents=True)
+    for kind in ("P", "N"):
+        (data / "sequences" / kind).mkdir(parents=True)
     (data / "cameras.json").write_text((source / "cameras.json").read_text())
-    for kind, name in [("P", "04-14_09_K295_179"), ("P", "04-12_15_K295_1087"), ("N", "04-11_17_K204_2000")]:
+    for kind, name in sequences:
         (data / "sequences" / kind / name).symlink_to(source / "sequences" / kind / name)
+    return data
+
+
+def test_the_bench_scores_real_sequences(shared, tmp_path):
+    """Two stop sequences and one of normal traffic through the shipped template."""
+    data = _subset(
+        shared,
+        tmp_path,
+        [("P", "04-14_09_K295_179"), ("P", "04-12_15_K295_1087"), ("N", "04-11_17_K204_2000")],
+    )
     result = bench_roadtrack(data, tmp_path / "out", REPO / "configs" / "roadtrack.yaml", [], workers=1)
     written = json.loads((tmp_path / "out" / "roadtrack.json").read_text())
     assert written["sequences"] == 3 and written["stopped_vehicles"] == result["tp"] + result["misses"]
@@ -162,13 +171,8 @@ def test_two_far_vehicles_swapped_by_the_tracker_are_no_stop(shared, tmp_path, r
     """Normal traffic on K221 in which the tracker swaps a far car for the one behind it: the
     least-squares speed over the swap reads as a rest, the median slope does not
     (`stationary`'s `robust_rest`)."""
-    source = shared / "data" / "roadtrack"
-    data = tmp_path / "data"
-    for kind in ("P", "N"):
-        (data / "sequences" / kind).mkdir(parents=True)
-    (data / "cameras.json").write_text((source / "cameras.json").read_text())
     name = "04-24_13_K221_2000"
-    (data / "sequences" / "N" / name).symlink_to(source / "sequences" / "N" / name)
+    data = _subset(shared, tmp_path, [("N", name)])
     overrides = [f"events.stationary.robust_rest={robust_rest}"]
     result = bench_roadtrack(
         data, tmp_path / "out", REPO / "configs" / "roadtrack.yaml", overrides, workers=1
@@ -181,13 +185,7 @@ def test_two_far_vehicles_swapped_by_the_tracker_are_no_stop(shared, tmp_path, r
 
 
 def test_the_bench_runs_only_the_sequences_a_pattern_names(shared, tmp_path):
-    source = shared / "data" / "roadtrack"
-    data = tmp_path / "data"
-    (data / "sequences" / "N").mkdir(parents=True)
-    (data / "sequences" / "P").mkdir(parents=True)
-    (data / "cameras.json").write_text((source / "cameras.json").read_text())
-    for name in ("04-11_17_K204_2000", "04-24_13_K221_2000"):
-        (data / "sequences" / "N" / name).symlink_to(source / "sequences" / "N" / name)
+    data = _subset(shared, tmp_path, [("N", "04-11_17_K204_2000"), ("N", "04-24_13_K221_2000")])
     template = REPO / "configs" / "roadtrack.yaml"
     result = bench_roadtrack(data, tmp_path / "out", template, [], workers=1, pattern="*_K204_*")
     assert result["sequences"] == 1 and set(result["per_camera"]) == {"K204"}

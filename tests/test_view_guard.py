@@ -248,7 +248,7 @@ def test_camera_auto_calibrates_a_new_view_afresh(tmp_path):
     with pytest.warns(Traffic3dWarning, match="holds view 1 from frame 600: calibrating it afresh"):
         assert projector.traffic3d_project(frame=meta, tracks=[]) == []
     assert projector.calibrator is not first and projector.calibrator.next_try_s == 120.0
-    assert projector.view_epoch == 1
+    assert projector.view.epoch == 1
     assert _of_view(tmp_path / "cam.yaml", 0) == tmp_path / "cam.yaml"
     assert _of_view(tmp_path / "cam.yaml", 2) == tmp_path / "cam.view2.yaml", (
         "each view's camera beside the first"
@@ -411,7 +411,7 @@ def test_a_new_view_adopted_is_learned_afresh_by_bgsub_and_starts_with_no_track(
         detector.traffic3d_detect(frame=_meta(f), image=np.full((120, 160, 3), 90, np.uint8))
     assert detector.seen == 20
     detector.traffic3d_detect(frame=_meta(20, epoch=1), image=np.full((120, 160, 3), 150, np.uint8))
-    assert detector.seen == 1 and detector.view_epoch == 1, "warm-up again on the new view"
+    assert detector.seen == 1 and detector.view.epoch == 1, "warm-up again on the new view"
 
     tracker = IouTracker(IouTrackerConfig(n_init=1, max_age=5))
     tracker.traffic3d_stream_start(stream=StreamInfo("t", 10.0, 160, 120))

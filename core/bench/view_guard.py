@@ -138,7 +138,8 @@ def _written(world: Path, path: Path, zoom: CameraPose) -> None:
     DEMO_RAMP_S from DEMO_ZOOM_AT_S, held DEMO_HOLD_S and back (FIXED: the frames as they are)."""
     capture = cv2.VideoCapture(str(world / "video.mp4"))
     fps = capture.get(cv2.CAP_PROP_FPS)
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), fps, (1280, 720))
+    size = (int(capture.get(cv2.CAP_PROP_FRAME_WIDTH)), int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), fps, size)
     frame = 0
     while True:
         ok, image = capture.read()

@@ -281,7 +281,7 @@ def _record_source_notes(source, manifest: Manifest, run_dir: Path) -> None:
     if source.gap_count:
         manifest.runtime["stream_gaps"] = list(source.gaps)
         manifest.runtime["stream_gap_count"] = source.gap_count
-    guard = getattr(source, "view_guard", None)
+    guard = source.view_guard
     if guard is not None and guard.change_count:
         manifest.runtime["view_changes"] = list(guard.changes)
         manifest.runtime["view_change_count"] = guard.change_count

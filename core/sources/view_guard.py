@@ -257,6 +257,21 @@ class ViewGuard:
         warnings.warn(message, Traffic3dWarning, stacklevel=3)
 
 
+class ViewEpoch:
+    """Which of the camera's views a stage's state was made in (0: the first; the guard's
+    `view_epoch`): `moved_on(frame)` says, once, that the frame is in a view adopted since, so
+    that the stage starts that view afresh (a background model, tracks, a calibration)."""
+
+    def __init__(self) -> None:
+        self.epoch = 0
+
+    def moved_on(self, frame: FrameMeta) -> bool:
+        if frame.view_epoch is None or frame.view_epoch == self.epoch:
+            return False
+        self.epoch = frame.view_epoch
+        return True
+
+
 def withheld_states(frame: FrameMeta, tracks: list[Track], epoch: int = 0) -> list[GroundState] | None:
     """The ground states of a frame whose camera has moved, or holds another view than view
     `epoch` (the one the projector's calibration was made in): every confirmed track's, invalid

@@ -9,6 +9,7 @@ import numpy as np
 from pydantic import BaseModel, TypeAdapter
 
 from traffic3d.core.hooks import StreamInfo, hookimpl
+from traffic3d.core.sources.view_guard import ViewEpoch
 from traffic3d.core.tracking.boxes import xyxy_to_xyah
 from traffic3d.core.tracking.kalman import BoxFilterBank
 from traffic3d.schemas import Detection, Track, TrackState
@@ -47,11 +48,11 @@ class BoxTrackerBase:
 
     def __init__(self, config: BaseModel):
         self.config = config
-        self.view_epoch = 0  # the camera's view the tracks are in (the view guard)
+        self.view = ViewEpoch()  # the camera's view the tracks are in (the view guard)
 
     @hookimpl
     def traffic3d_stream_start(self, stream: StreamInfo) -> None:
-        self.view_epoch = 0
+        self.view = ViewEpoch()
         self.start(stream.fps)
 
     def start(self, fps: float) -> None:
@@ -69,8 +70,8 @@ class BoxTrackerBase:
         withholds their road positions; the event rules hold what they knew), so that a vehicle
         still where it was when the camera comes back (a PTZ camera zoomed onto it and back)
         keeps its track. A new view the guard adopts starts with no track."""
-        if frame.view_epoch is not None and frame.view_epoch != self.view_epoch:
-            self.view_epoch, next_id = frame.view_epoch, self.next_id
+        if self.view.moved_on(frame):
+            next_id = self.next_id
             self.start(self.fps)
             self.next_id = next_id  # ids are never given twice in a stream
         return bool(frame.camera_moved)
