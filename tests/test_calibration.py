@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from traffic3d.core.calibration.robust_vanishing import robust_vanishing_point
 from traffic3d.core.errors import CalibrationError
 from traffic3d.core.geometry.box3d import Box3D, fit_box
 from traffic3d.core.geometry.calibration import KnownDistance, camera_from_vanishing_points
@@ -154,3 +155,24 @@ def test_motion_parallel_to_the_image_plane_needs_no_special_case():
     pixels, _ = camera.project(box.corners())
     fit = fit_box(camera, pixels, heading)
     assert np.abs(fit.footprint() - box.footprint()).max() < 1e-6
+
+
+def test_lines_through_one_spot_are_not_taken_for_a_vanishing_point():
+    """Vehicles of many directions driving over one spot (a junction, a gate) meet there as
+    well as a road's parallel lanes meet at its vanishing point, but each passes through the
+    spot; a segment never holds its own vanishing point, so the lanes win though fewer."""
+    rng = np.random.default_rng(4)
+    vanishing = np.array([900.0, -400.0])
+    lanes = []
+    for x in np.linspace(100, 1700, 8):
+        start = np.array([x, 1000.0])
+        end = start + rng.uniform(0.3, 0.6) * (vanishing - start)
+        lanes.append([*start, *end])
+    spot = np.array([600.0, 500.0])
+    through = []
+    for angle in np.linspace(0, np.pi, 14, endpoint=False):
+        d = np.array([np.cos(angle), np.sin(angle)])
+        through.append([*(spot - rng.uniform(100, 200) * d), *(spot + rng.uniform(300, 400) * d)])
+    found = robust_vanishing_point(np.array(lanes + through), 1.0, min_inliers=5)
+    assert found.count == len(lanes) and found.inliers[: len(lanes)].all()
+    assert np.linalg.norm(found.point.pixel - vanishing) < 1.0

@@ -3,8 +3,15 @@ pairs of segments, then least squares on the inliers (`core/geometry/vanishing.p
 spread by bootstrap.
 
 Each pair of segments proposes their intersection; a segment agrees when the line from its
-midpoint to the proposal is within `inlier_deg` of it; the proposal with the greatest agreeing
-weight (segment length) wins. The draw is seeded, so a calibration is repeatable.
+midpoint to the proposal is within `inlier_deg` of it, and the proposal does not lie between
+its ends; the proposal with the greatest agreeing weight (segment length) wins. The draw is
+seeded, so a calibration is repeatable.
+
+A visible segment of a 3D line never contains that line's vanishing point: the point is the
+image of the line's point at infinity, which the segment only approaches. Lines that cross at
+a finite point (vehicles of several directions through a car park's gate or a junction, all
+driving over one spot) meet as well as parallel ones do, but their segments run through the
+meeting point, so this test keeps them from passing for a direction.
 """
 
 from collections.abc import Callable
@@ -17,6 +24,7 @@ from traffic3d.core.geometry.vanishing import VanishingPoint, segment_residuals_
 
 RANSAC_DRAWS = 600
 BOOTSTRAP_DRAWS = 60
+INSIDE_MARGIN = 0.05  # a point this far (of the segment's length) inside an end is within the segment
 
 
 @dataclass(frozen=True)
@@ -58,7 +66,7 @@ def robust_vanishing_point(
         norm = np.linalg.norm(proposal)
         if norm < 1e-12 or (accept is not None and not accept(proposal / norm)):
             continue
-        agree = segment_residuals_deg(segs, proposal / norm) < inlier_deg
+        agree = _agree(segs, proposal / norm, inlier_deg)
         score = float(lengths[agree].sum())
         if score > best_score:
             best_score, best = score, agree
@@ -68,12 +76,28 @@ def robust_vanishing_point(
             f"only {found} of {len(segs)} segments meet at one vanishing point (at least {min_inliers} needed)"
         )
     point = vanishing_point(segs[best])
-    inliers = segment_residuals_deg(segs, point.point) < inlier_deg
+    inliers = _agree(segs, point.point, inlier_deg)
     if inliers.sum() >= min_inliers:
         point = vanishing_point(segs[inliers])
     else:
         inliers = best
     return RobustVanishingPoint(point, inliers, _spread_px(segs[inliers], rng))
+
+
+def _agree(segs: np.ndarray, point: np.ndarray, inlier_deg: float) -> np.ndarray:
+    """Each segment that points at `point` (homogeneous) within `inlier_deg` and does not hold it."""
+    return (segment_residuals_deg(segs, point) < inlier_deg) & ~_within(segs, point)
+
+
+def _within(segs: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """Whether `point` (homogeneous) lies between each segment's ends, along the segment."""
+    if abs(point[2]) < 1e-12:
+        return np.zeros(len(segs), bool)  # at infinity: beyond every segment
+    direction = segs[:, 2:] - segs[:, :2]
+    along = np.sum((point[:2] / point[2] - segs[:, :2]) * direction, axis=1) / np.maximum(
+        np.sum(direction * direction, axis=1), 1e-300
+    )
+    return (along > INSIDE_MARGIN) & (along < 1 - INSIDE_MARGIN)
 
 
 def _spread_px(segs: np.ndarray, rng: np.random.Generator) -> float:
