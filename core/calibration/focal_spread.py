@@ -8,6 +8,10 @@ counts as infinitely far off. The spread is the draws' standard deviation over t
 found, the relative uncertainty a calibration reports beside its focal length. Where the two
 crossing lanes of a junction run nearly along one image line, their point is fixed poorly along
 it, and so is f: the spread says so.
+
+The spread is the random part of the error only. Edges that are not what they are taken for
+(a post that leans, a rail seen obliquely) move f without widening it: on BrnoCompSpeed's stills,
+calibrated from their vertical edges, it is 1.0-3.6 % where the error is 3.6-10 %.
 """
 
 import numpy as np
