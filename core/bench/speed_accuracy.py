@@ -200,7 +200,9 @@ def bench_speed_accuracy(brno: Path, out: Path, minutes: float = 5.0) -> dict:
             entry = _summary(statistics([score]))
             entry["vp1_error_deg"] = round(_angle_deg(_vp1(camera), _vp1(published), published), 4)
             entry["focal_rel_error"] = round(abs(camera.K[0, 0] / published.K[0, 0] - 1), 4)
-            entry["calibration"] = {k: report[k] for k in ("focal_from", "focal_rel_spread", "scale_from") if k in report}
+            entry["calibration"] = {
+                k: report[k] for k in ("focal_from", "focal_rel_spread", "scale_from") if k in report
+            }
             per_camera[name][video.name] = entry
             write_system(
                 out / "results" / name / video.name / "system_traffic3d.json",
