@@ -88,7 +88,7 @@ def fit_box(camera: Camera, contour_px: np.ndarray, heading_rad: float) -> Box3D
     if len(contour) < 3:
         return None
     ideal = camera.undistort_pixels(contour)
-    hull = ideal[cv2.convexHull(ideal.astype(np.float32), returnPoints=False).ravel()]
+    hull = ideal[np.asarray(cv2.convexHull(ideal.astype(np.float32), returnPoints=False), np.intp).ravel()]
     if len(hull) < 3:
         return None
     a = np.array([np.cos(heading_rad), np.sin(heading_rad), 0.0])
