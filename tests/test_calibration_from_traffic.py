@@ -73,6 +73,32 @@ def test_one_direction_with_a_level_horizon_and_one_distance_measures_along_the_
 
 
 @pytest.mark.parametrize(
+    "road_points, focal_from, focal_within",
+    [
+        # along and across the road: the focal length is fitted to them
+        ([((20.0, 3.5), (40.0, 3.5)), ((30.0, 0.0), (30.0, 7.0))], "the 2 known distances", 0.02),
+        # both along the road: nothing fixes it, and it stays assumed (and says so)
+        ([((20.0, 3.5), (40.0, 3.5)), ((15.0, 0.0), (45.0, 0.0))], "assumed", None),
+    ],
+)
+def test_known_distances_along_and_across_a_level_road_fix_the_focal_length(
+    road_points, focal_from, focal_within
+):
+    level = look_at_camera(np.array([-12.0, -15.0, 8.0]), 0.55, 0.33, 1000, 1280, 720)
+    trajectories = _traffic(np.random.default_rng(1), across_lanes=(), camera=level)
+    known = []
+    for a, b in road_points:
+        pa, pb = level.project(np.array([[*a, 0.0], [*b, 0.0]]))[0]
+        known.append(Distance(f"{a}-{b}", tuple(pa), tuple(pb), float(np.hypot(b[0] - a[0], b[1] - a[1]))))
+    camera, report = calibrate_from_traffic(trajectories, 1280, 720, known_distances=known, level=True)
+    assert report["focal_from"].startswith(focal_from)
+    if focal_within is not None:
+        assert report["focal_px"] == pytest.approx(1000, rel=focal_within)
+        assert camera.centre_m[2] == pytest.approx(8.0, rel=focal_within)
+        assert all(abs(d["residual_percent"]) < 1 for d in report["distances"])
+
+
+@pytest.mark.parametrize(
     "traffic, kwargs, message",
     [
         (

@@ -2,7 +2,7 @@
 
 (a) **synthetic**: the synthetic world's camera seeing lane traffic on two roads at right
     angles (`core/synth/lane_traffic.py`), at 0 to 2 px of noise, three seeds each; and one road
-    with a level horizon and one known distance;
+    with a level horizon and one known distance along it, or one along and one across;
 (b) **MEVA DEV**: each camera's annotated vehicle tracks (all its clips pooled) and its one
     frame (`frames/<camera>.png`) against its KRTD model (`core/bench/meva_calibration.py`);
 (c) **real clips**: each clip run as a user runs it (its config: bgsub, deepsort), then
@@ -83,6 +83,11 @@ def synthetic() -> dict:
     known = [Distance("30 m of lane", tuple(a), tuple(b), 30.0)]
     out["one_road_level_one_distance"] = _attempt(
         truth, lambda: calibrate_from_traffic(one_road, w, h, known_distances=known, level=True)
+    )
+    c, d = truth.project(np.array([[20.0, 0.0, 0.0], [20.0, 7.0, 0.0]]))[0]
+    both = [*known, Distance("two lanes across", tuple(c), tuple(d), 7.0)]
+    out["one_road_level_two_distances"] = _attempt(
+        truth, lambda: calibrate_from_traffic(one_road, w, h, known_distances=both, level=True)
     )
     return out
 

@@ -13,7 +13,10 @@
      else (scale from the lanes at `LANE_WIDTH_M`); cameras where the evidence is not enough are
      refused, with the reason, and count as recall 0;
    - `auto_level_one_distance`: the same with the horizon taken as level and the scale from one
-     surveyed distance along the road (the issue's "one known distance if the user gives it").
+     surveyed distance along the road (the issue's "one known distance if the user gives it");
+   - `auto_level_two_distances`: the same with one surveyed distance along the road and one
+     across it, which fix the focal length too (what `calibrate --auto --level --known A --known
+     B` does).
 
 Writes `OUT/speed-accuracy.json` and, per calibration and video, a result file in the dataset's
 format (`OUT/results/<calibration>/<video>/system_traffic3d.json`) that any BrnoCompSpeed
@@ -50,7 +53,7 @@ from traffic3d.core.calibration.known_distances import Distance
 from traffic3d.core.errors import CalibrationError
 from traffic3d.core.geometry.camera import Camera
 
-CALIBRATIONS = ("published", "assisted", "auto", "auto_level_one_distance")
+CALIBRATIONS = ("published", "assisted", "auto", "auto_level_one_distance", "auto_level_two_distances")
 
 
 def _summary(stats: dict) -> dict:
@@ -159,13 +162,23 @@ def _calibrate(
     frame = cv2.imread(str(video / "screen.png"))
     if name == "auto":
         return calibrate_from_traffic(trajectories, size[0], size[1], frame=frame, lane_width_m=LANE_WIDTH_M)
-    along = [m for m in gt.distanceMeasurement if m.toVP1]
-    if not along:
-        raise CalibrationError("the video has no surveyed distance along the road")
-    known = [Distance("surveyed along", along[0].p1[:2], along[0].p2[:2], along[0].distance)]
+    known = [_surveyed(gt, along=True)]
+    if name == "auto_level_two_distances":
+        known.append(_surveyed(gt, along=False))
     return calibrate_from_traffic(
         trajectories, size[0], size[1], frame=frame, known_distances=known, level=True
     )
+
+
+def _surveyed(gt: GroundTruth, along: bool) -> Distance:
+    """The video's first surveyed distance along the road (or across it)."""
+    found = [m for m in gt.distanceMeasurement if m.toVP1 == along]
+    if not found:
+        raise CalibrationError(
+            f"the video has no surveyed distance {'along' if along else 'across'} the road"
+        )
+    way = "along" if along else "across"
+    return Distance(f"surveyed {way}", found[0].p1[:2], found[0].p2[:2], found[0].distance)
 
 
 def bench_speed_accuracy(brno: Path, out: Path, minutes: float = 5.0) -> dict:

@@ -9,7 +9,9 @@ traffic understanding"): no labelled line, no known distance needed.
    (u - p).(v - p) = -f^2), else from the vertical edges of a frame (poles, posts, building and
    vehicle edges meet at the vertical vanishing point z: f^2 = -(u - p).(z - p), and the
    horizon is the line through u at right angles to p -> z).
-3. **The scale**: from known distances if the user gives any, else from the lanes: the
+3. **The scale**: from known distances if the user gives any (with a level horizon and no
+   other evidence for the focal length, distances along and across the road fix that too),
+   else from the lanes: the
    trajectories' lateral positions on the road cluster at the lane centres, whose spacing is a
    lane width. `LANE_WIDTH_M` is 3.5 m, the usual lane of European motorways and main roads (EU
    TEN-T and most national standards give 3.5 to 3.75 m): the scale is as good as that figure,
@@ -33,7 +35,14 @@ import numpy as np
 
 from traffic3d.core.calibration.focal_spread import focal_rel_spread
 from traffic3d.core.calibration.from_lines import across_on_horizon
-from traffic3d.core.calibration.known_distances import Distance, at_height, fit_height, residuals
+from traffic3d.core.calibration.known_distances import (
+    Distance,
+    at_height,
+    best_focal_on_grid,
+    fit_height,
+    fit_parameters,
+    residuals,
+)
 from traffic3d.core.calibration.robust_vanishing import RobustVanishingPoint, robust_vanishing_point
 from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M, scale_from_vehicles
 from traffic3d.core.errors import CalibrationError
@@ -204,7 +213,9 @@ def calibrate_from_traffic(
     direction of motion nor vertical edges fix the focal length, assumes one: with the horizon
     fixed, road lengths along the direction of travel do not depend on the focal length (so
     speeds do not), but lengths across it do, so the scale must then come from a known
-    distance."""
+    distance. Known distances both along and across the road fix the focal length as well: it
+    is then fitted to them by least squares with the height (`known_distances.py`), as the hand
+    calibration does."""
     diagonal = float(np.hypot(width_px, height_px))
     used = _straight_trajectories(trajectories, diagonal)
     segs = np.array([s for _, s in used])
@@ -233,6 +244,10 @@ def calibrate_from_traffic(
         spread = focal_rel_spread(segs[road.inliers], evidence["segments"], p, report["focal_px"])
         report["focal_rel_spread"] = round(spread, 4) if np.isfinite(spread) else None
     if known_distances:
+        if _along_and_across(unit, known_distances):
+            unit = _focal_from_distances(u, v - u, p, width_px, height_px, known_distances)
+            report["focal_px"] = float(unit.K[0, 0])
+            report["focal_from"] = f"the {len(known_distances)} known distances, along and across the road"
         camera = fit_height(unit, known_distances)
         report["scale_from"] = f"{len(known_distances)} known distance(s)"
         report["distances"] = residuals(camera, known_distances)
@@ -247,6 +262,39 @@ def calibrate_from_traffic(
         )
     report["camera_height_m"] = float(camera.centre_m[2])
     return camera, report
+
+
+def _along_and_across(unit: Camera, distances: Sequence[Distance]) -> bool:
+    """Whether the distances run both ways on the road (one within 45 degrees of the road's
+    direction, one farther from it), as `unit` places them: lengths along the road and across it
+    scale differently with the focal length, so such a pair fixes it; lengths one way do not."""
+    points = np.array([q for d in distances for q in (d.a_px, d.b_px)], np.float64)
+    ground, codes = unit.back_project(points)
+    if codes.any():
+        return False
+    delta = ground[1::2, :2] - ground[0::2, :2]
+    along = np.abs(delta[:, 0]) >= np.abs(delta[:, 1])
+    return bool(along.any() and (~along).any())
+
+
+def _focal_from_distances(
+    u: np.ndarray,
+    horizon: np.ndarray,
+    p: np.ndarray,
+    width_px: int,
+    height_px: int,
+    distances: Sequence[Distance],
+) -> Camera:
+    """The camera, at height 1, whose horizon runs through u along `horizon` and whose focal
+    length best fits the known distances, by least squares (`known_distances.py`)."""
+
+    def unit_for(x: np.ndarray) -> Camera:
+        v = across_on_horizon(u, horizon, p, float(np.exp(x[0])))
+        return camera_from_vanishing_points(u, v, width_px, height_px, p, camera_height_m=1.0)
+
+    lo, hi = (k * width_px for k in FOCAL_RANGE_IMAGE_WIDTHS)
+    focal0 = best_focal_on_grid(lambda f: unit_for(np.array([np.log(f)])), distances, (lo, hi))
+    return at_height(fit_parameters(unit_for, distances, np.array([np.log(focal0)]), np.array([0.05])), 1.0)
 
 
 def _straight_trajectories(

@@ -26,7 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="X1,Y1,X2,Y2=METRES",
-        help="--auto: two road points of the frame and their distance, for the scale (repeatable)",
+        help="--auto: two road points of the frame and their distance, for the scale (repeatable; "
+        "distances along and across the road fix the focal length too)",
     )
     p.add_argument(
         "--lane-width-m",
