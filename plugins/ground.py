@@ -61,7 +61,9 @@ class GroundConfig(BaseModel):
     )
     auto_minutes: float = Field(5.0, gt=0, description="camera: auto: minutes of traffic to calibrate from")
     auto_known: list[str] = Field(
-        default_factory=list, description="camera: auto: known road distances, each X1,Y1,X2,Y2=METRES"
+        default_factory=list,
+        description="camera: auto: known road distances, each X1,Y1,X2,Y2=METRES "
+        "(along and across the road, they fix the focal length too)",
     )
     auto_level: bool = Field(False, description="camera: auto: the camera has no roll (horizon level)")
     auto_lane_width_m: float = Field(
