@@ -12,7 +12,7 @@ from traffic3d.core.errors import CalibrationError
 from traffic3d.core.geometry.synthetic_camera import look_at_camera
 from traffic3d.core.synth.lane_traffic import lane_traffic
 
-from .conftest import PLUGINS, write_yaml
+from .conftest import PLUGINS, REPO, write_yaml
 
 TRUTH = look_at_camera(np.array([-12.0, -15.0, 8.0]), 0.55, 0.33, 1000, 1280, 720, roll_rad=np.radians(1.5))
 LANE_M = 3.5
@@ -250,6 +250,27 @@ def test_calibrate_auto_tracks_a_video_first_and_says_why_it_is_not_enough(share
     code, _, err = cli("calibrate", "--auto", video, "--minutes", 0.2, "-o", tmp_path / "cam.yaml")
     assert code == 2 and err.count("\n") == 1 and "trajectories are straight and long enough" in err
     assert not (tmp_path / "cam.yaml").exists()
+
+
+def test_a_straight_road_through_a_long_lens_is_calibrated_from_its_video_and_two_distances(shared, tmp_path):
+    """The motorway clip has one direction of motion and too few vertical edges for its focal
+    length (f = 2,589 px on a 320 px image); a level horizon and the hand calibration's two
+    distances, one along the road and one across, give its camera without a labelled line."""
+    from traffic3d.core.formats.camera_yaml import read_camera_yaml
+
+    from .test_cli import cli
+
+    video = shared / "data" / "videos" / "motorway_cctv_320x240.avi"
+    along, across = "138.59,220,169.77,182=18", "155,200,242.73,200=3.65"
+    out = tmp_path / "cam.yaml"
+    code, _, err = cli(
+        "calibrate", "--auto", video, "--level", "--known", along, "--known", across, "-o", out
+    )
+    assert code == 0, err
+    found, _ = read_camera_yaml(out)
+    hand, _ = read_camera_yaml(REPO / "configs" / "cameras" / "motorway-cctv.yaml")
+    assert found.K[0, 0] == pytest.approx(hand.K[0, 0], rel=0.02)
+    assert found.centre_m[2] == pytest.approx(hand.centre_m[2], rel=0.02)
 
 
 def test_a_video_source_reads_only_the_seconds_asked_for(shared):

@@ -6,7 +6,9 @@
 (b) **MEVA DEV**: each camera's annotated vehicle tracks (all its clips pooled) and its one
     frame (`frames/<camera>.png`) against its KRTD model (`core/bench/meva_calibration.py`);
 (c) **real clips**: each clip run as a user runs it (its config: bgsub, deepsort), then
-    `calibrate --auto` on the run with its first frame, against the hand calibration.
+    `calibrate --auto` on the run with its first frame, against the hand calibration; and the
+    same with a level horizon and the hand calibration's two distances (along and across the
+    road) given as known distances.
 
 Each comparison gives the focal length's relative error, tilt and roll errors in degrees, the
 camera height's relative error, and the ground distance error at 10, 30 and 50 m (a point that
@@ -27,6 +29,7 @@ from traffic3d.core.bench.meva_clips import discover
 from traffic3d.core.calibration.against_truth import GROUND_DISTANCES_M, compare
 from traffic3d.core.calibration.from_traffic import calibrate_from_traffic
 from traffic3d.core.calibration.known_distances import Distance
+from traffic3d.core.calibration.lines_file import LinesFile, read_lines
 from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
 from traffic3d.core.errors import CalibrationError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
@@ -160,8 +163,27 @@ def real_clips(configs: Path, shared: Path, out: Path) -> dict:
         frame = run_first_frame(run_dir)
         entry = _attempt(hand, lambda t=trajectories, w=w, h=h, f=frame: calibrate_from_traffic(t, w, h, f))
         entry.update({"seconds_of_video": round(seconds, 1), "tracks": len(trajectories)})
+        lines = read_lines(configs / clip.lines)
+        entry["level_and_two_known_distances"] = _attempt(
+            hand,
+            lambda t=trajectories, w=w, h=h, f=frame, lines=lines: calibrate_from_traffic(
+                t, w, h, f, known_distances=_hand_distances(lines), level=True
+            ),
+        )
         result[clip.name] = entry
     return result
+
+
+def _hand_distances(lines: LinesFile) -> list[Distance]:
+    """The hand calibration's distance along the road (its scale) and across it, as a user
+    would give them to `calibrate --auto --level --known A --known B`."""
+    scale, across = lines.scale, lines.across_distance
+    if scale is None or scale.points_px is None or scale.distance_m is None or across is None:
+        raise CalibrationError("the hand calibration gives no distance along and across the road")
+    return [
+        Distance(f"along ({scale.distance_m:g} m)", *scale.points_px, scale.distance_m),
+        Distance(f"across ({across.distance_m:g} m)", *across.points_px, across.distance_m),
+    ]
 
 
 def bench_calibration(out: Path, shared: Path, configs: Path) -> dict:
