@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+from traffic3d.core.calibration.against_truth import compare
 from traffic3d.core.calibration.from_traffic import Trajectory, calibrate_from_traffic, lane_spacing
 from traffic3d.core.calibration.known_distances import Distance
 from traffic3d.core.errors import CalibrationError
@@ -96,6 +97,37 @@ def test_known_distances_along_and_across_a_level_road_fix_the_focal_length(
         assert report["focal_px"] == pytest.approx(1000, rel=focal_within)
         assert camera.centre_m[2] == pytest.approx(8.0, rel=focal_within)
         assert all(abs(d["residual_percent"]) < 1 for d in report["distances"])
+
+
+@pytest.mark.parametrize(
+    "road_points, found",
+    [
+        # two along the road at different places and one across: focal length and roll fitted
+        ([((20.0, 3.5), (40.0, 3.5)), ((15.0, 0.0), (35.0, 0.0)), ((30.0, 0.0), (30.0, 7.0))], True),
+        # two only: not enough for the horizon's angle as well, so the focal length stays unknown
+        ([((20.0, 3.5), (40.0, 3.5)), ((30.0, 0.0), (30.0, 7.0))], False),
+        # three, all along the road: they fix neither
+        ([((20.0, 3.5), (40.0, 3.5)), ((15.0, 0.0), (35.0, 0.0)), ((10.0, 7.0), (45.0, 7.0))], False),
+    ],
+)
+def test_three_known_distances_fix_the_focal_length_and_the_roll_of_a_tilted_horizon(road_points, found):
+    rolled = look_at_camera(
+        np.array([-12.0, -15.0, 8.0]), 0.55, 0.33, 1000, 1280, 720, roll_rad=np.radians(3)
+    )
+    trajectories = _traffic(np.random.default_rng(1), across_lanes=(), camera=rolled)
+    known = []
+    for a, b in road_points:
+        pa, pb = rolled.project(np.array([[*a, 0.0], [*b, 0.0]]))[0]
+        known.append(Distance(f"{a}-{b}", tuple(pa), tuple(pb), float(np.hypot(b[0] - a[0], b[1] - a[1]))))
+    if not found:
+        with pytest.raises(CalibrationError, match="the focal length is unknown"):
+            calibrate_from_traffic(trajectories, 1280, 720, known_distances=known)
+        return
+    camera, report = calibrate_from_traffic(trajectories, 1280, 720, known_distances=known)
+    assert report["horizon"] == "fitted to the known distances"
+    assert report["focal_px"] == pytest.approx(1000, rel=0.02)
+    assert camera.centre_m[2] == pytest.approx(8.0, rel=0.02)
+    assert compare(rolled, camera)["roll_error_deg"] < 0.3
 
 
 @pytest.mark.parametrize(

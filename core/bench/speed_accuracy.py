@@ -16,7 +16,10 @@
      surveyed distance along the road (the issue's "one known distance if the user gives it");
    - `auto_level_two_distances`: the same with one surveyed distance along the road and one
      across it, which fix the focal length too (what `calibrate --auto --level --known A --known
-     B` does).
+     B` does);
+   - `auto_surveyed_distances`: the tracks and the still with every surveyed distance (what the
+     assisted calibration has besides its labelled lines), no horizon assumed: the distances fit
+     the focal length, and where the still's edges give no horizon, its angle too.
 
 Writes `OUT/speed-accuracy.json` and, per calibration and video, a result file in the dataset's
 format (`OUT/results/<calibration>/<video>/system_traffic3d.json`) that any BrnoCompSpeed
@@ -53,7 +56,14 @@ from traffic3d.core.calibration.known_distances import Distance
 from traffic3d.core.errors import CalibrationError
 from traffic3d.core.geometry.camera import Camera
 
-CALIBRATIONS = ("published", "assisted", "auto", "auto_level_one_distance", "auto_level_two_distances")
+CALIBRATIONS = (
+    "published",
+    "assisted",
+    "auto",
+    "auto_level_one_distance",
+    "auto_level_two_distances",
+    "auto_surveyed_distances",
+)
 
 
 def _summary(stats: dict) -> dict:
@@ -162,6 +172,12 @@ def _calibrate(
     frame = cv2.imread(str(video / "screen.png"))
     if name == "auto":
         return calibrate_from_traffic(trajectories, size[0], size[1], frame=frame, lane_width_m=LANE_WIDTH_M)
+    if name == "auto_surveyed_distances":
+        every = [
+            Distance(f"surveyed {i}", m.p1[:2], m.p2[:2], m.distance)
+            for i, m in enumerate(gt.distanceMeasurement)
+        ]
+        return calibrate_from_traffic(trajectories, size[0], size[1], frame=frame, known_distances=every)
     known = [_surveyed(gt, along=True)]
     if name == "auto_level_two_distances":
         known.append(_surveyed(gt, along=False))

@@ -41,6 +41,7 @@ from traffic3d.core.calibration.known_distances import (
     best_focal_on_grid,
     fit_height,
     fit_parameters,
+    relative_residuals,
     residuals,
 )
 from traffic3d.core.calibration.robust_vanishing import RobustVanishingPoint, robust_vanishing_point
@@ -70,6 +71,7 @@ LANE_VALLEY_SHARE = 0.5
 SCALE_AGREEMENT = 1.5  # the lanes' and the vehicles' camera heights may differ by this factor
 FOCAL_RANGE_IMAGE_WIDTHS = (0.3, 10.0)  # focal lengths a vertical vanishing point may give
 ASSUMED_FOCAL_IMAGE_WIDTHS = 1.0  # the focal length taken when nothing fixes it (level: true)
+HORIZON_FIT_DISTANCES = 3  # known distances that fix the focal length and the horizon's angle
 
 
 @dataclass(frozen=True)
@@ -236,7 +238,7 @@ def calibrate_from_traffic(
     }
     evidence: dict = {}
     v, focal_known = _across_vanishing_point(
-        segs, lines, frame is not None, road, p, width_px, level, report, evidence
+        segs, lines, frame is not None, road, p, width_px, level, len(known_distances), report, evidence
     )
     unit = camera_from_vanishing_points(u, v, width_px, height_px, p, camera_height_m=1.0)
     report["focal_px"] = float(unit.K[0, 0])
@@ -244,10 +246,16 @@ def calibrate_from_traffic(
         spread = focal_rel_spread(segs[road.inliers], evidence["segments"], p, report["focal_px"])
         report["focal_rel_spread"] = round(spread, 4) if np.isfinite(spread) else None
     if known_distances:
+        fit_horizon = bool(evidence.get("fit_horizon"))
         if _along_and_across(unit, known_distances):
-            unit = _focal_from_distances(u, v - u, p, width_px, height_px, known_distances)
+            unit = _focal_from_distances(u, v - u, p, width_px, height_px, known_distances, fit_horizon)
             report["focal_px"] = float(unit.K[0, 0])
             report["focal_from"] = f"the {len(known_distances)} known distances, along and across the road"
+        elif fit_horizon:
+            raise CalibrationError(
+                "the focal length is unknown: the known distances all run one way on the road, so they "
+                "fix neither it nor the horizon (give some along the road and some across it)"
+            )
         camera = fit_height(unit, known_distances)
         report["scale_from"] = f"{len(known_distances)} known distance(s)"
         report["distances"] = residuals(camera, known_distances)
@@ -284,17 +292,42 @@ def _focal_from_distances(
     width_px: int,
     height_px: int,
     distances: Sequence[Distance],
+    fit_horizon: bool = False,
 ) -> Camera:
-    """The camera, at height 1, whose horizon runs through u along `horizon` and whose focal
-    length best fits the known distances, by least squares (`known_distances.py`)."""
+    """The camera, at height 1, whose horizon runs through u along `horizon` (or, with
+    `fit_horizon`, at the angle that fits best, starting there) and whose focal length best fits
+    the known distances, by least squares (`known_distances.py`)."""
+    theta0 = float(np.arctan2(horizon[1], horizon[0]))
+    if abs(theta0) > np.pi / 2:
+        theta0 -= np.sign(theta0) * np.pi
 
     def unit_for(x: np.ndarray) -> Camera:
-        v = across_on_horizon(u, horizon, p, float(np.exp(x[0])))
+        theta = x[1] if fit_horizon else theta0
+        v = across_on_horizon(u, np.array([np.cos(theta), np.sin(theta)]), p, float(np.exp(x[0])))
         return camera_from_vanishing_points(u, v, width_px, height_px, p, camera_height_m=1.0)
 
     lo, hi = (k * width_px for k in FOCAL_RANGE_IMAGE_WIDTHS)
-    focal0 = best_focal_on_grid(lambda f: unit_for(np.array([np.log(f)])), distances, (lo, hi))
-    return at_height(fit_parameters(unit_for, distances, np.array([np.log(focal0)]), np.array([0.05])), 1.0)
+    starts: list[tuple[float, np.ndarray]] = []
+    failure: CalibrationError | None = None
+    angles = theta0 + np.radians(np.arange(-15.0, 15.5, 1.0)) if fit_horizon else [theta0]
+    for theta in angles:  # a start for each horizon angle, the best of them refined
+        try:
+            focal = best_focal_on_grid(
+                lambda f, t=theta: unit_for(np.array([np.log(f), t])), distances, (lo, hi)
+            )
+        except CalibrationError as exc:
+            failure = exc
+            continue
+        x = np.array([np.log(focal), theta])
+        r = relative_residuals(unit_for(x), distances)
+        starts.append((float(r @ r), x))
+    if not starts:
+        raise failure or CalibrationError("no focal length puts every known distance on the road")
+    x0 = min(starts, key=lambda start: start[0])[1]
+    scale = np.array([0.05, 0.01])
+    if not fit_horizon:
+        x0, scale = x0[:1], scale[:1]
+    return at_height(fit_parameters(unit_for, distances, x0, scale), 1.0)
 
 
 def _straight_trajectories(
@@ -342,14 +375,17 @@ def _across_vanishing_point(
     p: np.ndarray,
     width_px: int,
     level: bool,
+    known_count: int,
     report: dict,
     evidence: dict,
 ) -> tuple[np.ndarray, bool]:
     """Step 2: the vanishing point across the road, which fixes the focal length and the horizon:
     from a second direction of motion, else the frame's vertical edges, else (`level`) on a level
-    horizon at an assumed focal length; and whether the focal length is measured, not assumed.
-    Refused, with every reason, when nothing gives it. `evidence["segments"]` gets the segments
-    that fixed the focal length with the road's point."""
+    horizon at an assumed focal length, else (`HORIZON_FIT_DISTANCES` known distances or more)
+    a start on a level horizon that the distances then correct (`evidence["fit_horizon"]`); and
+    whether the focal length is measured, not assumed. Refused, with every reason, when nothing
+    gives it. `evidence["segments"]` gets the segments that fixed the focal length with the
+    road's point."""
     u = road.point.pixel
     reasons: list[str] = []
     v = _second_direction(segs[~road.inliers], u, p, report, reasons, evidence)
@@ -362,9 +398,14 @@ def _across_vanishing_point(
         report["horizon"] = "level (given)"
         if not focal_known:
             report["focal_from"] = f"assumed ({ASSUMED_FOCAL_IMAGE_WIDTHS:g} image width)"
+    if v is None and known_count >= HORIZON_FIT_DISTANCES:
+        v = across_on_horizon(u, np.array([1.0, 0.0]), p, ASSUMED_FOCAL_IMAGE_WIDTHS * width_px)
+        evidence["fit_horizon"] = True
+        report["horizon"] = "fitted to the known distances"
     if v is None:
         raise CalibrationError(
-            f"the focal length is unknown: {'; '.join(reasons)} (or allow a level horizon)"
+            f"the focal length is unknown: {'; '.join(reasons)} (or allow a level horizon, or give "
+            f"{HORIZON_FIT_DISTANCES} known distances along and across the road)"
         )
     return v, focal_known
 
