@@ -9,11 +9,11 @@ traffic understanding"): no labelled line, no known distance needed.
    (u - p).(v - p) = -f^2), else from the vertical edges of a frame (poles, posts, building and
    vehicle edges meet at the vertical vanishing point z: f^2 = -(u - p).(z - p), and the
    horizon is the line through u at right angles to p -> z).
-3. **The scale**: from known distances if the user gives any (with a level horizon and no
-   other evidence for the focal length, distances along and across the road fix that too),
-   else from the lanes: the
+3. **The scale**: from known distances if the user gives any, else from the lanes: the
    trajectories' lateral positions on the road cluster at the lane centres, whose spacing is a
-   lane width. `LANE_WIDTH_M` is 3.5 m, the usual lane of European motorways and main roads (EU
+   lane width. Known distances along the road and across it fix the focal length as well
+   (fitted to them by least squares on the horizon step 2 gives, or on a level one), and three
+   or more fix the horizon's angle too where step 2 gives nothing. `LANE_WIDTH_M` is 3.5 m, the usual lane of European motorways and main roads (EU
    TEN-T and most national standards give 3.5 to 3.75 m): the scale is as good as that figure,
    so give the local one when it is known.
    Where the tracks carry boxes, the vehicles' widths give the scale too
