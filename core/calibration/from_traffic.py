@@ -13,9 +13,10 @@ traffic understanding"): no labelled line, no known distance needed.
    trajectories' lateral positions on the road cluster at the lane centres, whose spacing is a
    lane width. Known distances along the road and across it fix the focal length as well
    (fitted to them by least squares on the horizon step 2 gives, or on a level one), and three
-   or more fix the horizon's angle too where step 2 gives nothing. `LANE_WIDTH_M` is 3.5 m, the usual lane of European motorways and main roads (EU
-   TEN-T and most national standards give 3.5 to 3.75 m): the scale is as good as that figure,
-   so give the local one when it is known.
+   or more fix the horizon's angle too where step 2 gives nothing. `LANE_WIDTH_M` is 3.5 m,
+   the usual lane of European motorways and main roads (EU TEN-T and most national standards
+   give 3.5 to 3.75 m): the scale is as good as that figure, so give the local one when it is
+   known.
    Where the tracks carry boxes, the vehicles' widths give the scale too
    (`vehicle_size.py`); when both do, they must agree within `SCALE_AGREEMENT` (1.5 times):
    lane widths of 3.0-3.75 m, the fleet's spread of widths (about 5 %) and a detector's box
