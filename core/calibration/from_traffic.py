@@ -302,20 +302,24 @@ def _focal_from_distances(
     if abs(theta0) > np.pi / 2:
         theta0 -= np.sign(theta0) * np.pi
 
-    def unit_for(x: np.ndarray) -> Camera:
-        theta = x[1] if fit_horizon else theta0
-        v = across_on_horizon(u, np.array([np.cos(theta), np.sin(theta)]), p, float(np.exp(x[0])))
+    def at(focal: float, theta: float) -> Camera:
+        v = across_on_horizon(u, np.array([np.cos(theta), np.sin(theta)]), p, focal)
         return camera_from_vanishing_points(u, v, width_px, height_px, p, camera_height_m=1.0)
+
+    def unit_for(x: np.ndarray) -> Camera:
+        return at(float(np.exp(x[0])), float(x[1]) if fit_horizon else theta0)
 
     lo, hi = (k * width_px for k in FOCAL_RANGE_IMAGE_WIDTHS)
     starts: list[tuple[float, np.ndarray]] = []
     failure: CalibrationError | None = None
-    angles = theta0 + np.radians(np.arange(-15.0, 15.5, 1.0)) if fit_horizon else [theta0]
-    for theta in angles:  # a start for each horizon angle, the best of them refined
+    angles = theta0 + np.radians(np.arange(-15.0, 15.5, 1.0)) if fit_horizon else np.array([theta0])
+    for theta in angles.tolist():  # a start for each horizon angle, the best of them refined
+
+        def on_horizon(focal: float, theta: float = theta) -> Camera:
+            return at(focal, theta)
+
         try:
-            focal = best_focal_on_grid(
-                lambda f, t=theta: unit_for(np.array([np.log(f), t])), distances, (lo, hi)
-            )
+            focal = best_focal_on_grid(on_horizon, distances, (lo, hi))
         except CalibrationError as exc:
             failure = exc
             continue
