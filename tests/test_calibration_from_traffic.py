@@ -100,17 +100,35 @@ def test_known_distances_along_and_across_a_level_road_fix_the_focal_length(
 
 
 @pytest.mark.parametrize(
-    "road_points, found",
+    "road_points, refused",
     [
-        # two along the road at different places and one across: focal length and roll fitted
-        ([((20.0, 3.5), (40.0, 3.5)), ((15.0, 0.0), (35.0, 0.0)), ((30.0, 0.0), (30.0, 7.0))], True),
-        # two only: not enough for the horizon's angle as well, so the focal length stays unknown
-        ([((20.0, 3.5), (40.0, 3.5)), ((30.0, 0.0), (30.0, 7.0))], False),
+        # along both sides of a 40 m stretch and across it near and far: focal length and roll fitted
+        (
+            [
+                ((10.0, 0.0), (50.0, 0.0)),
+                ((10.0, 7.0), (50.0, 7.0)),
+                ((12.0, 0.0), (12.0, 7.0)),
+                ((45.0, 0.0), (45.0, 7.0)),
+            ],
+            None,
+        ),
+        # three close together: right when exact, but 2 % errors would move the focal length by 41 %
+        (
+            [((20.0, 3.5), (40.0, 3.5)), ((15.0, 0.0), (35.0, 0.0)), ((30.0, 0.0), (30.0, 7.0))],
+            "do not fix the focal length",
+        ),
+        # two only: not enough for the horizon's angle as well
+        ([((20.0, 3.5), (40.0, 3.5)), ((30.0, 0.0), (30.0, 7.0))], "the focal length is unknown"),
         # three, all along the road: they fix neither
-        ([((20.0, 3.5), (40.0, 3.5)), ((15.0, 0.0), (35.0, 0.0)), ((10.0, 7.0), (45.0, 7.0))], False),
+        (
+            [((20.0, 3.5), (40.0, 3.5)), ((15.0, 0.0), (35.0, 0.0)), ((10.0, 7.0), (45.0, 7.0))],
+            "the focal length is unknown",
+        ),
     ],
 )
-def test_three_known_distances_fix_the_focal_length_and_the_roll_of_a_tilted_horizon(road_points, found):
+def test_known_distances_both_ways_fix_the_focal_length_and_the_roll_of_a_tilted_horizon(
+    road_points, refused
+):
     rolled = look_at_camera(
         np.array([-12.0, -15.0, 8.0]), 0.55, 0.33, 1000, 1280, 720, roll_rad=np.radians(3)
     )
@@ -119,15 +137,16 @@ def test_three_known_distances_fix_the_focal_length_and_the_roll_of_a_tilted_hor
     for a, b in road_points:
         pa, pb = rolled.project(np.array([[*a, 0.0], [*b, 0.0]]))[0]
         known.append(Distance(f"{a}-{b}", tuple(pa), tuple(pb), float(np.hypot(b[0] - a[0], b[1] - a[1]))))
-    if not found:
-        with pytest.raises(CalibrationError, match="the focal length is unknown"):
+    if refused is not None:
+        with pytest.raises(CalibrationError, match=refused):
             calibrate_from_traffic(trajectories, 1280, 720, known_distances=known)
         return
     camera, report = calibrate_from_traffic(trajectories, 1280, 720, known_distances=known)
     assert report["horizon"] == "fitted to the known distances"
-    assert report["focal_px"] == pytest.approx(1000, rel=0.02)
-    assert camera.centre_m[2] == pytest.approx(8.0, rel=0.02)
-    assert compare(rolled, camera)["roll_error_deg"] < 0.3
+    assert report["focal_px"] == pytest.approx(1000, rel=0.01)
+    assert 0 < report["focal_rel_spread"] < 0.25  # the roll and the focal length trade off
+    assert camera.centre_m[2] == pytest.approx(8.0, rel=0.01)
+    assert compare(rolled, camera)["roll_error_deg"] < 0.1
 
 
 @pytest.mark.parametrize(

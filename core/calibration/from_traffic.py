@@ -37,6 +37,7 @@ import numpy as np
 from traffic3d.core.calibration.focal_spread import focal_rel_spread
 from traffic3d.core.calibration.from_lines import across_on_horizon
 from traffic3d.core.calibration.known_distances import (
+    DISTANCE_ERROR,
     Distance,
     at_height,
     best_focal_on_grid,
@@ -73,6 +74,7 @@ SCALE_AGREEMENT = 1.5  # the lanes' and the vehicles' camera heights may differ 
 FOCAL_RANGE_IMAGE_WIDTHS = (0.3, 10.0)  # focal lengths a vertical vanishing point may give
 ASSUMED_FOCAL_IMAGE_WIDTHS = 1.0  # the focal length taken when nothing fixes it (level: true)
 HORIZON_FIT_DISTANCES = 3  # known distances that fix the focal length and the horizon's angle
+MAX_DISTANCE_FOCAL_SPREAD = 0.25  # the most a focal length fitted to known distances may be unsure of
 
 
 @dataclass(frozen=True)
@@ -249,8 +251,11 @@ def calibrate_from_traffic(
     if known_distances:
         fit_horizon = bool(evidence.get("fit_horizon"))
         if _along_and_across(unit, known_distances):
-            unit = _focal_from_distances(u, v - u, p, width_px, height_px, known_distances, fit_horizon)
+            unit, spread = _focal_from_distances(
+                u, v - u, p, width_px, height_px, known_distances, fit_horizon
+            )
             report["focal_px"] = float(unit.K[0, 0])
+            report["focal_rel_spread"] = round(spread, 4)
             report["focal_from"] = f"the {len(known_distances)} known distances, along and across the road"
         elif fit_horizon:
             raise CalibrationError(
@@ -294,10 +299,14 @@ def _focal_from_distances(
     height_px: int,
     distances: Sequence[Distance],
     fit_horizon: bool = False,
-) -> Camera:
+) -> tuple[Camera, float]:
     """The camera, at height 1, whose horizon runs through u along `horizon` (or, with
     `fit_horizon`, at the angle that fits best, starting there) and whose focal length best fits
-    the known distances, by least squares (`known_distances.py`)."""
+    the known distances, by least squares (`known_distances.py`), with the focal length's
+    relative standard error for distances DISTANCE_ERROR off; refused where that passes
+    MAX_DISTANCE_FOCAL_SPREAD or the fit leaves the plausible focal lengths (distances too
+    close together, or a long lens whose few distances cannot tell its roll from its focal
+    length)."""
     theta0 = float(np.arctan2(horizon[1], horizon[0]))
     if abs(theta0) > np.pi / 2:
         theta0 -= np.sign(theta0) * np.pi
@@ -332,7 +341,17 @@ def _focal_from_distances(
     scale = np.array([0.05, 0.01])
     if not fit_horizon:
         x0, scale = x0[:1], scale[:1]
-    return at_height(fit_parameters(unit_for, distances, x0, scale), 1.0)
+    fitted: dict = {}
+    camera = fit_parameters(unit_for, distances, x0, scale, fitted=fitted)
+    focal, spread = float(camera.K[0, 0]), float(fitted["x_std"][0])  # log f: relative
+    if not lo <= focal <= hi or not spread <= MAX_DISTANCE_FOCAL_SPREAD:
+        raise CalibrationError(
+            f"the known distances do not fix the focal length (their best fit, {focal:.0f} px, is uncertain "
+            f"by {f'{100 * spread:.0f} %' if spread < 10 else 'over 1000 %'} where distances are "
+            f"{100 * DISTANCE_ERROR:g} % off): give distances "
+            "farther apart, along the road and across it"
+        )
+    return at_height(camera, 1.0), spread
 
 
 def _straight_trajectories(

@@ -80,10 +80,13 @@ def fit_parameters(
     x0: np.ndarray,
     x_scale: np.ndarray,
     extra: Callable[[Camera], np.ndarray] | None = None,
+    fitted: dict | None = None,
 ) -> Camera:
     """The camera of parameters x (any height) whose road lengths best fit the distances, by
     nonlinear least squares from x0; `extra(camera)` adds residuals in the same units (errors
-    divided by their typical size). The height then follows in closed form."""
+    divided by their typical size). The height then follows in closed form. `fitted`, if given,
+    receives the parameters (`x`) and their standard errors (`x_std`, from the Jacobian at the
+    fit: what distances off by DISTANCE_ERROR each leave unfixed; inf where they fix nothing)."""
     if len(distances) < 2:
         raise CalibrationError("fitting the camera to known distances needs at least 2 of them")
     size = len(distances) + (len(extra(unit_for(x0))) if extra is not None else 0)
@@ -97,6 +100,14 @@ def fit_parameters(
         return np.concatenate([r, extra(unit)]) if extra is not None else r
 
     found = least_squares(cost, x0, x_scale=x_scale)
+    if fitted is not None:
+        information = found.jac.T @ found.jac
+        try:
+            covariance = np.linalg.inv(information)
+            std = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+        except np.linalg.LinAlgError:
+            std = np.full(len(found.x), np.inf)
+        fitted.update(x=found.x, x_std=std)
     return fit_height(unit_for(found.x), distances)
 
 
