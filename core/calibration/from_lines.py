@@ -13,6 +13,8 @@ reported with its residual. `straight` polylines give the lens's radial distorti
 (`lens_distortion.py`); everything else is then solved on undistorted pixels.
 """
 
+from collections.abc import Callable, Sequence
+
 import numpy as np
 from scipy.optimize import brentq
 
@@ -22,6 +24,7 @@ from traffic3d.core.calibration.known_distances import (
     best_focal_on_grid,
     fit_height,
     fit_parameters,
+    relative_residuals,
     residuals,
 )
 from traffic3d.core.calibration.lens_distortion import RadialDistortion, fit_radial_distortion
@@ -162,33 +165,80 @@ def _with_distortion(lines: LinesFile) -> tuple[Camera, dict]:
     return camera, report
 
 
-def _fit_to_distances(lines: LinesFile, u: VanishingPoint, p: np.ndarray, unit) -> Camera:
+def _fit_to_distances(lines: LinesFile, u: VanishingPoint, p: np.ndarray) -> Camera:
     """Focal length, horizon angle (unless level) and height fitted to the known distances, with
     the across segments' angles to their vanishing point as residuals too (in units of
     SEGMENT_ERROR_DEG)."""
     w = lines.image.width_px
-    direction = _horizon_direction(lines)
-    theta0 = float(np.arctan2(direction[1], direction[0])) if lines.across else 0.0
-    if abs(theta0) > np.pi / 2:
-        theta0 -= np.sign(theta0) * np.pi
-
-    def unit_for(x: np.ndarray) -> Camera:
-        theta = theta0 if lines.level else x[1]
-        return unit(across_on_horizon(u.pixel, np.array([np.cos(theta), np.sin(theta)]), p, np.exp(x[0])))
-
     across = np.array(lines.across, np.float64).reshape(-1, 4)
 
     def across_residuals(camera: Camera) -> np.ndarray:
         v = camera.vanishing_point(np.array([0.0, 1.0, 0.0]))
         return segment_residuals_deg(across, v) / SEGMENT_ERROR_DEG
 
-    distances = _distances(lines.distances)
-    focal_range = (FOCAL_RANGE_IMAGE_WIDTHS[0] * w, FOCAL_RANGE_IMAGE_WIDTHS[1] * w)
-    focal0 = best_focal_on_grid(lambda f: unit_for(np.array([np.log(f), theta0])), distances, focal_range)
-    x0 = np.array([np.log(focal0), theta0])
-    return fit_parameters(
-        unit_for, distances, x0, np.array([0.05, 0.01]), across_residuals if len(across) else None
+    camera, _ = fit_focal_on_horizon(
+        u.pixel,
+        _horizon_direction(lines) if lines.across else np.array([1.0, 0.0]),
+        p,
+        (lines.image.width_px, lines.image.height_px),
+        _distances(lines.distances),
+        (FOCAL_RANGE_IMAGE_WIDTHS[0] * w, FOCAL_RANGE_IMAGE_WIDTHS[1] * w),
+        fit_angle=not lines.level,
+        extra=across_residuals if len(across) else None,
     )
+    return camera
+
+
+def fit_focal_on_horizon(
+    u: np.ndarray,
+    horizon: np.ndarray,
+    p: np.ndarray,
+    size_px: tuple[int, int],
+    distances: Sequence[Distance],
+    focal_range_px: tuple[float, float],
+    fit_angle: bool,
+    search_deg: float = 0.0,
+    extra: Callable[[Camera], np.ndarray] | None = None,
+) -> tuple[Camera, np.ndarray]:
+    """The camera whose horizon runs through the road's vanishing point u along `horizon` (with
+    `fit_angle`, at the angle that fits best, starting there) and whose focal length and height
+    best fit the known distances (`known_distances.py`; `extra` adds residuals), and the
+    standard errors of (log focal length[, horizon angle]) for distances DISTANCE_ERROR off.
+    The start is the best focal length on a grid, at the given angle, or, with `search_deg`, at
+    each whole degree within that of it (a camera whose roll nothing else shows)."""
+    theta0 = float(np.arctan2(horizon[1], horizon[0]))
+    if abs(theta0) > np.pi / 2:
+        theta0 -= np.sign(theta0) * np.pi
+
+    def at(focal: float, theta: float) -> Camera:
+        v = across_on_horizon(u, np.array([np.cos(theta), np.sin(theta)]), p, focal)
+        return camera_from_vanishing_points(u, v, *size_px, p, camera_height_m=1.0)
+
+    def unit_for(x: np.ndarray) -> Camera:
+        return at(float(np.exp(x[0])), float(x[1]) if fit_angle else theta0)
+
+    starts: list[tuple[float, np.ndarray]] = []
+    failure: CalibrationError | None = None
+    for theta in (theta0 + np.radians(np.arange(-search_deg, search_deg + 0.5, 1.0))).tolist():
+
+        def on_horizon(focal: float, theta: float = theta) -> Camera:
+            return at(focal, theta)
+
+        try:
+            focal = best_focal_on_grid(on_horizon, distances, focal_range_px)
+        except CalibrationError as exc:
+            failure = exc
+            continue
+        r = relative_residuals(on_horizon(focal), distances)
+        starts.append((float(r @ r), np.array([np.log(focal), theta])))
+    if not starts:
+        raise failure or CalibrationError("no focal length puts every known distance on the road")
+    x0, x_scale = min(starts, key=lambda start: start[0])[1], np.array([0.05, 0.01])
+    if not fit_angle:
+        x0, x_scale = x0[:1], x_scale[:1]
+    fitted: dict = {}
+    camera = fit_parameters(unit_for, distances, x0, x_scale, extra, fitted)
+    return camera, fitted["x_std"]
 
 
 def _calibrate(lines: LinesFile) -> tuple[Camera, dict]:
@@ -205,7 +255,7 @@ def _calibrate(lines: LinesFile) -> tuple[Camera, dict]:
         return unit(across_on_horizon(u.pixel, _horizon_direction(lines), p, focal))
 
     if lines.focal_from == "distances":
-        camera = _fit_to_distances(lines, u, p, unit)
+        camera = _fit_to_distances(lines, u, p)
         focal_from = f"{len(lines.distances)} known distances (least squares)"
     elif lines.across_distance is not None:
         target = lines.across_distance

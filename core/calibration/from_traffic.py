@@ -35,15 +35,12 @@ import cv2
 import numpy as np
 
 from traffic3d.core.calibration.focal_spread import focal_rel_spread
-from traffic3d.core.calibration.from_lines import across_on_horizon
+from traffic3d.core.calibration.from_lines import across_on_horizon, fit_focal_on_horizon
 from traffic3d.core.calibration.known_distances import (
     DISTANCE_ERROR,
     Distance,
     at_height,
-    best_focal_on_grid,
     fit_height,
-    fit_parameters,
-    relative_residuals,
     residuals,
 )
 from traffic3d.core.calibration.robust_vanishing import RobustVanishingPoint, robust_vanishing_point
@@ -301,54 +298,21 @@ def _focal_from_distances(
     fit_horizon: bool = False,
 ) -> tuple[Camera, float]:
     """The camera, at height 1, whose horizon runs through u along `horizon` (or, with
-    `fit_horizon`, at the angle that fits best, starting there) and whose focal length best fits
-    the known distances, by least squares (`known_distances.py`), with the focal length's
-    relative standard error for distances DISTANCE_ERROR off; refused where that passes
-    MAX_DISTANCE_FOCAL_SPREAD or the fit leaves the plausible focal lengths (distances too
-    close together, or a long lens whose few distances cannot tell its roll from its focal
-    length)."""
-    theta0 = float(np.arctan2(horizon[1], horizon[0]))
-    if abs(theta0) > np.pi / 2:
-        theta0 -= np.sign(theta0) * np.pi
-
-    def at(focal: float, theta: float) -> Camera:
-        v = across_on_horizon(u, np.array([np.cos(theta), np.sin(theta)]), p, focal)
-        return camera_from_vanishing_points(u, v, width_px, height_px, p, camera_height_m=1.0)
-
-    def unit_for(x: np.ndarray) -> Camera:
-        return at(float(np.exp(x[0])), float(x[1]) if fit_horizon else theta0)
-
+    `fit_horizon`, at the angle that fits best: a start at each degree within 15 of level) and
+    whose focal length best fits the known distances (`fit_focal_on_horizon`), with the focal
+    length's relative standard error for distances DISTANCE_ERROR off; refused where that passes
+    MAX_DISTANCE_FOCAL_SPREAD or the fit leaves the plausible focal lengths (distances too close
+    together, or a long lens whose few distances cannot tell its roll from its focal length)."""
     lo, hi = (k * width_px for k in FOCAL_RANGE_IMAGE_WIDTHS)
-    starts: list[tuple[float, np.ndarray]] = []
-    failure: CalibrationError | None = None
-    angles = theta0 + np.radians(np.arange(-15.0, 15.5, 1.0)) if fit_horizon else np.array([theta0])
-    for theta in angles.tolist():  # a start for each horizon angle, the best of them refined
-
-        def on_horizon(focal: float, theta: float = theta) -> Camera:
-            return at(focal, theta)
-
-        try:
-            focal = best_focal_on_grid(on_horizon, distances, (lo, hi))
-        except CalibrationError as exc:
-            failure = exc
-            continue
-        x = np.array([np.log(focal), theta])
-        r = relative_residuals(unit_for(x), distances)
-        starts.append((float(r @ r), x))
-    if not starts:
-        raise failure or CalibrationError("no focal length puts every known distance on the road")
-    x0 = min(starts, key=lambda start: start[0])[1]
-    scale = np.array([0.05, 0.01])
-    if not fit_horizon:
-        x0, scale = x0[:1], scale[:1]
-    fitted: dict = {}
-    camera = fit_parameters(unit_for, distances, x0, scale, fitted=fitted)
-    focal, spread = float(camera.K[0, 0]), float(fitted["x_std"][0])  # log f: relative
+    camera, std = fit_focal_on_horizon(
+        u, horizon, p, (width_px, height_px), distances, (lo, hi), fit_horizon, 15.0 if fit_horizon else 0.0
+    )
+    focal, spread = float(camera.K[0, 0]), float(std[0])  # of log f: relative
     if not lo <= focal <= hi or not spread <= MAX_DISTANCE_FOCAL_SPREAD:
+        uncertain = f"{100 * spread:.0f} %" if spread < 10 else "over 1000 %"
         raise CalibrationError(
             f"the known distances do not fix the focal length (their best fit, {focal:.0f} px, is uncertain "
-            f"by {f'{100 * spread:.0f} %' if spread < 10 else 'over 1000 %'} where distances are "
-            f"{100 * DISTANCE_ERROR:g} % off): give distances "
+            f"by {uncertain} where distances are {100 * DISTANCE_ERROR:g} % off): give distances "
             "farther apart, along the road and across it"
         )
     return at_height(camera, 1.0), spread
