@@ -283,15 +283,26 @@ def test_a_stream_too_poor_to_calibrate_says_why_at_its_end(tmp_path):
 
 
 def test_the_calibration_bench_finds_the_synthetic_world_camera_exactly_without_noise():
-    from traffic3d.core.bench.calibration import synthetic
+    from traffic3d.core.bench.calibration import two_roads
+    from traffic3d.core.synth.world import world_camera
 
-    result = synthetic()
-    exact = result["0px"]
-    assert exact["refused"] == 0 and exact["focal_rel_error"] < 1e-3
-    assert (
-        exact["tilt_error_deg"] < 0.05 and exact["roll_error_deg"] < 0.05 and exact["height_rel_error"] < 0.03
-    )
-    assert result["2px"]["focal_rel_error"] > exact["focal_rel_error"]  # noise costs, and is measured
+    result = two_roads(world_camera())
+    light, busy = result["light_traffic"], result["busy_traffic"]
+    for traffic in (light, busy):
+        exact = traffic["0px"]
+        assert exact["refused"] == 0 and exact["focal_rel_error"] < 1e-3
+        assert (
+            exact["tilt_error_deg"] < 0.05
+            and exact["roll_error_deg"] < 0.05
+            and exact["height_rel_error"] < 0.03
+        )
+        assert traffic["2px"]["focal_rel_error"] > exact["focal_rel_error"]  # noise costs, and is measured
+    # five times the trajectories: the focal length's spread and its error shrink (by about
+    # the square root of five, were the estimate efficient)
+    for noise in ("0.5px", "1px", "2px"):
+        assert busy[noise]["focal_rel_spread"] < 0.7 * light[noise]["focal_rel_spread"]
+        assert busy[noise]["focal_rel_error"] < 0.7 * light[noise]["focal_rel_error"]
+    assert busy["0.5px"]["focal_rel_error"] < 0.01  # the target, in busy traffic
 
 
 def test_calibrate_auto_tracks_a_video_first_and_says_why_it_is_not_enough(shared, tmp_path):

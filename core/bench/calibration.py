@@ -1,7 +1,9 @@
 """`traffic3d bench calibration -o OUT`: calibration from traffic against known cameras.
 
 (a) **synthetic**: the synthetic world's camera seeing lane traffic on two roads at right
-    angles (`core/synth/lane_traffic.py`), at 0 to 2 px of noise, three seeds each; and one road
+    angles (`core/synth/lane_traffic.py`), at 0 to 2 px of noise, three seeds each, in light and
+    in busy traffic (20 and 100 vehicles a lane: the vanishing points' precision grows with the
+    number of trajectories, so a figure means nothing without the traffic it came from); and one road
     with a level horizon and one known distance along it, or one along and one across;
 (b) **MEVA DEV**: each camera's annotated vehicle tracks (all its clips pooled) and its one
     frame (`frames/<camera>.png`) against its KRTD model (`core/bench/meva_calibration.py`);
@@ -40,6 +42,9 @@ from traffic3d.core.synth.world import world_camera
 
 NOISE_PX = (0.0, 0.5, 1.0, 2.0)
 SEEDS = 3
+# vehicles per lane in the evidence (3 lanes on one road, 2 on the other): in five minutes of
+# tracks, light traffic (240 vehicles an hour a lane) and busy (1,200, a busy urban lane)
+TRAFFIC_PER_LANE = {"light": 20, "busy": 100}
 
 
 def _attempt(truth: Camera | None, calibrate) -> dict:
@@ -63,22 +68,7 @@ def _attempt(truth: Camera | None, calibrate) -> dict:
 def synthetic() -> dict:
     truth = world_camera()
     w, h = truth.image_size("the synthetic calibration benchmark")
-    out: dict = {}
-    for noise in NOISE_PX:
-        runs = [
-            _attempt(
-                truth,
-                lambda s=seed, noise=noise: calibrate_from_traffic(
-                    lane_traffic(
-                        truth, np.random.default_rng(s), noise_px=noise, along_per_lane=20, across_per_lane=20
-                    ),
-                    w,
-                    h,
-                ),
-            )
-            for seed in range(SEEDS)
-        ]
-        out[f"{noise:g}px"] = _worst(runs)
+    out = two_roads(truth)
     out["scale_from_vehicle_widths"] = _vehicle_widths(truth)
     rng = np.random.default_rng(100)
     one_road = lane_traffic(truth, rng, across_lanes_m=(), along_per_lane=20, noise_px=0.5)
@@ -92,6 +82,35 @@ def synthetic() -> dict:
     out["one_road_level_two_distances"] = _attempt(
         truth, lambda: calibrate_from_traffic(one_road, w, h, known_distances=both, level=True)
     )
+    return out
+
+
+def two_roads(truth: Camera) -> dict:
+    """Two roads at right angles, at each noise and in each traffic: the worst of the seeds."""
+    w, h = truth.image_size("the synthetic calibration benchmark")
+    out: dict = {}
+    for traffic, per_lane in TRAFFIC_PER_LANE.items():
+        entry: dict = {"vehicles_per_lane": per_lane}
+        for noise in NOISE_PX:
+            runs = [
+                _attempt(
+                    truth,
+                    lambda s=seed, noise=noise, n=per_lane: calibrate_from_traffic(
+                        lane_traffic(
+                            truth,
+                            np.random.default_rng(s),
+                            noise_px=noise,
+                            along_per_lane=n,
+                            across_per_lane=n,
+                        ),
+                        w,
+                        h,
+                    ),
+                )
+                for seed in range(SEEDS)
+            ]
+            entry[f"{noise:g}px"] = _worst(runs)
+        out[f"{traffic}_traffic"] = entry
     return out
 
 
