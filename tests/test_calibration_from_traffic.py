@@ -286,7 +286,7 @@ def test_the_calibration_bench_finds_the_synthetic_world_camera_exactly_without_
     from traffic3d.core.bench.calibration import two_roads
     from traffic3d.core.synth.world import world_camera
 
-    result = two_roads(world_camera())
+    result = two_roads(world_camera(), seeds=3)
     light, busy = result["light_traffic"], result["busy_traffic"]
     for traffic in (light, busy):
         exact = traffic["0px"]

@@ -42,6 +42,7 @@ from traffic3d.core.synth.world import world_camera
 
 NOISE_PX = (0.0, 0.5, 1.0, 2.0)
 SEEDS = 3
+TWO_ROADS_SEEDS = 10  # the two-road world is quick: more draws, so that the worst case means something
 # vehicles per lane in the evidence (3 lanes on one road, 2 on the other): in five minutes of
 # tracks, light traffic (240 vehicles an hour a lane) and busy (1,200, a busy urban lane)
 TRAFFIC_PER_LANE = {"light": 20, "busy": 100}
@@ -85,8 +86,10 @@ def synthetic() -> dict:
     return out
 
 
-def two_roads(truth: Camera) -> dict:
-    """Two roads at right angles, at each noise and in each traffic: the worst of the seeds."""
+def two_roads(truth: Camera, seeds: int = TWO_ROADS_SEEDS) -> dict:
+    """Two roads at right angles, at each noise and in each traffic: the worst of `seeds`
+    draws of the traffic, and the focal length's median error and how many draws hold it
+    within 1 %."""
     w, h = truth.image_size("the synthetic calibration benchmark")
     out: dict = {}
     for traffic, per_lane in TRAFFIC_PER_LANE.items():
@@ -107,9 +110,12 @@ def two_roads(truth: Camera) -> dict:
                         h,
                     ),
                 )
-                for seed in range(SEEDS)
+                for seed in range(seeds)
             ]
             entry[f"{noise:g}px"] = _worst(runs)
+            focal = [r["focal_rel_error"] for r in runs if "refused" not in r]
+            entry[f"{noise:g}px"]["focal_rel_error_median"] = float(np.median(focal)) if focal else None
+            entry[f"{noise:g}px"]["focal_within_1_percent"] = int(sum(e < 0.01 for e in focal))
         out[f"{traffic}_traffic"] = entry
     return out
 
