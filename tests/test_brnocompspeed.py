@@ -77,6 +77,30 @@ def test_our_camera_gives_the_datasets_metres_for_every_published_calibration(br
             assert back.scale == pytest.approx(calibration.scale, rel=1e-9)
 
 
+def test_a_camera_with_lens_distortion_is_written_in_the_datasets_form_with_its_points_undistorted(brno):
+    """The dataset's calibration has no lens distortion: a camera that has one is written as its
+    pinhole with the tracks' points undistorted, so that the file measures what the camera does."""
+    from traffic3d.core.bench.speed_accuracy import _result
+    from traffic3d.core.geometry.camera import Camera
+
+    video = brno / "session0_left"
+    system = read_system(published_systems(video)["dubska_optimal_calib"])
+    pinhole = camera_from_brno(system.camera_calibration, *image_size(video))
+    lens = Camera(pinhole.K, pinhole.R, pinhole.t, np.array([-0.2, 0, 0, 0, 0.0]), *image_size(video))
+    cars = system.cars[:20]
+    written = _result(lens, cars)
+    assert written.camera_calibration.vp1 == pytest.approx(system.camera_calibration.vp1, rel=1e-9)
+    for car, moved in zip(cars, written.cars, strict=True):
+        seen = np.column_stack([car.posX, car.posY])
+        ours, codes = lens.back_project(seen)
+        theirs = road_points_m(written.camera_calibration, np.column_stack([moved.posX, moved.posY]))
+        assert not codes.any()
+        assert np.linalg.norm(np.diff(ours, axis=0), axis=1) == pytest.approx(
+            np.linalg.norm(np.diff(theirs, axis=0), axis=1), rel=1e-6, abs=1e-6
+        )
+    assert _result(pinhole, cars).cars == cars  # without distortion the points stay as they are
+
+
 def test_the_assisted_calibration_of_a_still_measures_speeds_within_a_kmh(brno):
     video = brno / "session0_left"
     gt, size = read_ground_truth(video), image_size(video)

@@ -1,10 +1,12 @@
 """`traffic3d bench calibration -o OUT`: calibration from traffic against known cameras.
 
 (a) **synthetic**: the synthetic world's camera seeing lane traffic on two roads at right
-    angles (`core/synth/lane_traffic.py`), at 0 to 2 px of noise, three seeds each, in light and
-    in busy traffic (20 and 100 vehicles a lane: the vanishing points' precision grows with the
-    number of trajectories, so a figure means nothing without the traffic it came from); and one road
-    with a level horizon and one known distance along it, or one along and one across;
+    angles (`core/synth/lane_traffic.py`), at 0 to 2 px of noise, ten draws of the traffic each,
+    in light and in busy traffic (20 and 100 vehicles a lane: the vanishing points' precision
+    grows with the number of trajectories, so a figure means nothing without the traffic it came
+    from); the same through a barrel lens, with the lens fitted to the trajectories' bend and
+    ignored; and one road with a level horizon and one known distance along it, or one along
+    and one across;
 (b) **MEVA DEV**: each camera's annotated vehicle tracks (all its clips pooled) and its one
     frame (`frames/<camera>.png`) against its KRTD model (`core/bench/meva_calibration.py`);
 (c) **real clips**: each clip run as a user runs it (its config: bgsub, deepsort), then
@@ -42,6 +44,7 @@ from traffic3d.core.synth.world import world_camera
 
 NOISE_PX = (0.0, 0.5, 1.0, 2.0)
 SEEDS = 3
+BARREL_K1 = -0.25  # a wide CCTV lens (MEVA's KRTD models: -0.17 to -0.39)
 TWO_ROADS_SEEDS = 10  # the two-road world is quick: more draws, so that the worst case means something
 # vehicles per lane in the evidence (3 lanes on one road, 2 on the other): in five minutes of
 # tracks, light traffic (240 vehicles an hour a lane) and busy (1,200, a busy urban lane)
@@ -70,6 +73,7 @@ def synthetic() -> dict:
     truth = world_camera()
     w, h = truth.image_size("the synthetic calibration benchmark")
     out = two_roads(truth)
+    out["barrel_lens"] = _barrel_lens(truth)
     out["scale_from_vehicle_widths"] = _vehicle_widths(truth)
     rng = np.random.default_rng(100)
     one_road = lane_traffic(truth, rng, across_lanes_m=(), along_per_lane=20, noise_px=0.5)
@@ -117,6 +121,29 @@ def two_roads(truth: Camera, seeds: int = TWO_ROADS_SEEDS) -> dict:
             entry[f"{noise:g}px"]["focal_rel_error_median"] = float(np.median(focal)) if focal else None
             entry[f"{noise:g}px"]["focal_within_1_percent"] = int(sum(e < 0.01 for e in focal))
         out[f"{traffic}_traffic"] = entry
+    return out
+
+
+def _barrel_lens(truth: Camera) -> dict:
+    """The two roads in light traffic at 0.5 px through a barrel lens (k1 = BARREL_K1): the
+    camera with the lens fitted to the trajectories' bend, and with it ignored."""
+    w, h = truth.image_size("the synthetic calibration benchmark")
+    lens = Camera(truth.K, truth.R, truth.t, np.array([BARREL_K1, 0, 0, 0, 0.0]), w, h)
+    out: dict = {"k1": BARREL_K1}
+    for name, fit in (("fitted", True), ("ignored", False)):
+        runs, found = [], []
+        for seed in range(SEEDS):
+            traffic = lane_traffic(
+                lens, np.random.default_rng(seed), noise_px=0.5, along_per_lane=20, across_per_lane=20
+            )
+            runs.append(
+                _attempt(lens, lambda t=traffic, fit=fit: calibrate_from_traffic(t, w, h, fit_lens=fit))
+            )
+            if fit:
+                found.append(calibrate_from_traffic(traffic, w, h)[1]["lens"].get("k1"))
+        out[name] = _worst(runs)
+        if fit:
+            out[name]["k1_found"] = found
     return out
 
 

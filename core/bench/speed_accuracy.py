@@ -186,6 +186,22 @@ def _calibrate(
     )
 
 
+def _result(camera: Camera, cars: list[SystemCar]) -> SystemResult:
+    """A calibration's result file in the dataset's own form. That form has no lens distortion,
+    so where the camera has one, the tracks' points are written where a lens without it would
+    have put them, which the distortion-free calibration then measures as the camera does."""
+    if camera.has_distortion:
+        ideal = Camera(camera.K, camera.R, camera.t, np.zeros(5), camera.width_px, camera.height_px)
+        moved = []
+        for car in cars:
+            points = camera.undistort_pixels(np.column_stack([car.posX, car.posY]))
+            moved.append(
+                car.model_copy(update={"posX": points[:, 0].tolist(), "posY": points[:, 1].tolist()})
+            )
+        camera, cars = ideal, moved
+    return SystemResult(camera_calibration=brno_from_camera(camera), cars=cars)
+
+
 def _surveyed(gt: GroundTruth, along: bool) -> Distance:
     """The video's first surveyed distance along the road (or across it)."""
     found = [m for m in gt.distanceMeasurement if m.toVP1 == along]
@@ -234,8 +250,7 @@ def bench_speed_accuracy(brno: Path, out: Path, minutes: float = 5.0) -> dict:
             }
             per_camera[name][video.name] = entry
             write_system(
-                out / "results" / name / video.name / "system_traffic3d.json",
-                SystemResult(camera_calibration=brno_from_camera(camera), cars=system.cars),
+                out / "results" / name / video.name / "system_traffic3d.json", _result(camera, system.cars)
             )
     result["calibrations"] = {}
     for name in CALIBRATIONS:

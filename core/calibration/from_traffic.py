@@ -43,6 +43,8 @@ from traffic3d.core.calibration.known_distances import (
     fit_height,
     residuals,
 )
+from traffic3d.core.calibration.lens_distortion import RadialDistortion
+from traffic3d.core.calibration.lens_from_traffic import lens_from_trajectories
 from traffic3d.core.calibration.robust_vanishing import RobustVanishingPoint, robust_vanishing_point
 from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M, scale_from_vehicles
 from traffic3d.core.errors import CalibrationError
@@ -202,8 +204,14 @@ def calibrate_from_traffic(
     principal_point_px: tuple[float, float] | None = None,
     level: bool = False,
     fleet_width_m: float = CAR_WIDTH_M,
+    fit_lens: bool = True,
 ) -> tuple[Camera, dict]:
     """The camera the traffic gives, and a report of the evidence and its uncertainty.
+
+    With `fit_lens`, the lens's radial distortion is fitted first to the bend of the long
+    trajectories (`lens_from_trajectories`), where they show one beyond its uncertainty; every
+    image point (trajectories, boxes, the frame's segments, the known distances' ends) is then
+    undistorted before the steps below, and the camera carries the distortion.
 
     The scale comes from the known distances if any are given; else from the spacing of the
     lanes (`lane_width_m`), a design standard; else, where the lanes do not show (one lane, a
@@ -219,10 +227,20 @@ def calibrate_from_traffic(
     is then fitted to them by least squares with the height (`known_distances.py`), as the hand
     calibration does."""
     diagonal = float(np.hypot(width_px, height_px))
+    p = np.array(principal_point_px or ((width_px - 1) / 2, (height_px - 1) / 2), np.float64)
+    lens: RadialDistortion | None = None
+    lens_report: dict = {"fitted": "no: not asked"}
+    if fit_lens:
+        lens, lens_report = lens_from_trajectories(
+            [t.points_px for t in trajectories], width_px, height_px, p
+        )
+    lines = frame_segments(frame) if frame is not None else np.zeros((0, 4))
+    if lens is not None:
+        trajectories = [_undistorted(t, lens) for t in trajectories]
+        known_distances = [_undistorted_distance(d, lens) for d in known_distances]
+        lines = lens.undistort(lines.reshape(-1, 2)).reshape(-1, 4)
     used = _straight_trajectories(trajectories, diagonal)
     segs = np.array([s for _, s in used])
-    p = np.array(principal_point_px or ((width_px - 1) / 2, (height_px - 1) / 2), np.float64)
-    lines = frame_segments(frame) if frame is not None else np.zeros((0, 4))
     road, motion_u, refined = _road_vanishing_point(segs, lines, p, diagonal)
     u = road.point.pixel
     report: dict = {
@@ -235,6 +253,7 @@ def calibrate_from_traffic(
         "motion_vanishing_point_px": motion_u.tolist(),
         "road_vanishing_point_inliers": road.count,
         "road_vanishing_point_spread_px": round(road.spread_px, 2),
+        "lens": lens_report,
     }
     evidence: dict = {}
     v, focal_known = _across_vanishing_point(
@@ -272,7 +291,27 @@ def calibrate_from_traffic(
             unit, segs[road.inliers], [b for b in along if b is not None], lane_width_m, fleet_width_m, report
         )
     report["camera_height_m"] = float(camera.centre_m[2])
+    if lens is not None:
+        k1 = lens.k1_for_focal(float(camera.K[0, 0]))
+        camera = Camera(camera.K, camera.R, camera.t, np.array([k1, 0, 0, 0, 0.0]), width_px, height_px)
+        lens_report["k1"] = round(k1, 5)
     return camera, report
+
+
+def _undistorted(trajectory: Trajectory, lens: RadialDistortion) -> Trajectory:
+    """The trajectory with its points and its boxes' corners where a lens without distortion
+    puts them."""
+    boxes = trajectory.boxes_px
+    if boxes is not None:
+        boxes = lens.undistort(np.asarray(boxes, np.float64).reshape(-1, 2)).reshape(-1, 4)
+    return Trajectory(trajectory.track_id, trajectory.frames, lens.undistort(trajectory.points_px), boxes)
+
+
+def _undistorted_distance(distance: Distance, lens: RadialDistortion) -> Distance:
+    a, b = lens.undistort(np.array([distance.a_px, distance.b_px], np.float64))
+    return Distance(
+        distance.name, (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), distance.distance_m
+    )
 
 
 def _along_and_across(unit: Camera, distances: Sequence[Distance]) -> bool:
