@@ -74,6 +74,10 @@ class GroundConfig(BaseModel):
         gt=0,
         description="camera: auto: the local fleet's car width that fixes the scale from the boxes",
     )
+    auto_lens: bool = Field(
+        True,
+        description="camera: auto: fit the lens's radial distortion to the trajectories' bend, where they show one",
+    )
     auto_write: ConfigPath | None = Field(None, description="camera: auto: write the calibrated camera here")
     auto_at_end: bool = Field(
         True, description="camera: auto: a stream that ends first is calibrated at its end, for a rerun"
@@ -156,6 +160,7 @@ class GroundProjector:
             c.auto_lane_width_m,
             c.auto_fleet_width_m,
             start_s,
+            c.auto_lens,
         )
 
     @hookimpl

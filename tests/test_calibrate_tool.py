@@ -373,7 +373,8 @@ def test_four_points_show_needs_a_frame(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "flag", [["--level"], ["--known", "1,2,3,4=5"], ["--minutes", "2"], ["--lane-width-m", "3.75"]]
+    "flag",
+    [["--level"], ["--known", "1,2,3,4=5"], ["--minutes", "2"], ["--lane-width-m", "3.75"], ["--no-lens"]],
 )
 def test_an_option_of_auto_given_with_a_lines_file_is_a_one_line_error(tmp_path, flag):
     """Not silently ignored: a lines file holds its own level, distances and scale."""

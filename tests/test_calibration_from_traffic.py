@@ -314,10 +314,14 @@ def test_calibrate_auto_tracks_a_video_first_and_says_why_it_is_not_enough(share
     assert not (tmp_path / "cam.yaml").exists()
 
 
-def test_a_straight_road_through_a_long_lens_is_calibrated_from_its_video_and_two_distances(shared, tmp_path):
+@pytest.mark.parametrize("lens", [[], ["--no-lens"]])
+def test_a_straight_road_through_a_long_lens_is_calibrated_from_its_video_and_two_distances(
+    shared, tmp_path, lens
+):
     """The motorway clip has one direction of motion and too few vertical edges for its focal
     length (f = 2,589 px on a 320 px image); a level horizon and the hand calibration's two
-    distances, one along the road and one across, give its camera without a labelled line."""
+    distances, one along the road and one across, give its camera without a labelled line. Its
+    long lens bends nothing: the lens fit takes no distortion (and `--no-lens` asks for none)."""
     from traffic3d.core.formats.camera_yaml import read_camera_yaml
 
     from .test_cli import cli
@@ -325,11 +329,14 @@ def test_a_straight_road_through_a_long_lens_is_calibrated_from_its_video_and_tw
     video = shared / "data" / "videos" / "motorway_cctv_320x240.avi"
     along, across = "138.59,220,169.77,182=18", "155,200,242.73,200=3.65"
     out = tmp_path / "cam.yaml"
-    code, _, err = cli(
-        "calibrate", "--auto", video, "--level", "--known", along, "--known", across, "-o", out
+    code, printed, err = cli(
+        "calibrate", "--auto", video, "--level", "--known", along, "--known", across, *lens, "-o", out
     )
     assert code == 0, err
+    fitted = json.loads(printed)["lens"]["fitted"]
+    assert fitted == "no: not asked" if lens else fitted.startswith("no: "), fitted
     found, _ = read_camera_yaml(out)
+    assert not found.has_distortion
     hand, _ = read_camera_yaml(REPO / "configs" / "cameras" / "motorway-cctv.yaml")
     assert found.K[0, 0] == pytest.approx(hand.K[0, 0], rel=0.02)
     assert found.centre_m[2] == pytest.approx(hand.centre_m[2], rel=0.02)

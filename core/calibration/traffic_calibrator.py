@@ -32,13 +32,14 @@ class TrafficCalibrator:
         lane_width_m: float = 3.5,
         fleet_width_m: float = CAR_WIDTH_M,
         start_s: float = 0.0,
+        fit_lens: bool = True,
     ):
         """`start_s`: when the view to calibrate began (the stream's start, or when a PTZ camera
         settled on a new view); the first try is `minutes` after it."""
         self.size = (width_px, height_px)
         self.window_s = minutes * 60.0
         self.known, self.level, self.lane_width_m = list(known), level, lane_width_m
-        self.fleet_width_m = fleet_width_m
+        self.fleet_width_m, self.fit_lens = fleet_width_m, fit_lens
         self.boxes: dict[int, list[tuple[int, float, float, float, float]]] = defaultdict(list)
         self.next_try_s = start_s + self.window_s
         self.camera: Camera | None = None
@@ -89,6 +90,7 @@ class TrafficCalibrator:
             self.lane_width_m,
             level=self.level,
             fleet_width_m=self.fleet_width_m,
+            fit_lens=self.fit_lens,
         )
 
     def _try(self, timestamp_s: float) -> None:

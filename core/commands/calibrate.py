@@ -40,6 +40,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="--auto: the local fleet's car width (1.8 m in Europe, 1.9 m in the US) that fixes "
         "the scale from the vehicles' boxes without --known (default 1.8)",
     )
+    p.add_argument(
+        "--no-lens",
+        action="store_true",
+        help="--auto: take the lens as free of distortion (by default its radial distortion is "
+        "fitted to the bend of the long trajectories, where they show one)",
+    )
     p.add_argument("-o", "--output", type=Path, required=True, help="the camera file to write (YAML)")
     p.add_argument("--frame", type=Path, help="an image, or a video (with --frame-index), to draw over")
     p.add_argument("--frame-index", type=int, default=0)
@@ -66,6 +72,7 @@ def main(args: argparse.Namespace) -> int:
         "--known": bool(args.known),
         "--lane-width-m": args.lane_width_m is not None,
         "--fleet-width-m": args.fleet_width_m is not None,
+        "--no-lens": args.no_lens,
     }
     if args.auto is None and (given := [flag for flag, used in auto_only.items() if used]):
         raise ConfigError(
@@ -85,6 +92,7 @@ def main(args: argparse.Namespace) -> int:
             LANE_WIDTH_M if args.lane_width_m is None else args.lane_width_m,
             args.show_range_m,
             fleet_width_m=CAR_WIDTH_M if args.fleet_width_m is None else args.fleet_width_m,
+            fit_lens=not args.no_lens,
         )
     else:
         report = run_calibrate(

@@ -136,10 +136,12 @@ def run_calibrate_auto(
     lane_width_m: float = LANE_WIDTH_M,
     show_range_m: float = 60.0,
     fleet_width_m: float = CAR_WIDTH_M,
+    fit_lens: bool = True,
 ) -> dict:
     """`calibrate --auto RUN_DIR`: a camera from the run's tracks (and a frame's edges: the
     given one, else the run video's first). Given a video instead, its first `minutes` are run
-    through bgsub and the IoU tracker first, in a temporary run."""
+    through bgsub and the IoU tracker first, in a temporary run. Without `fit_lens` the lens is
+    taken as free of distortion."""
     if not run_dir.is_dir():
         with tempfile.TemporaryDirectory(prefix="traffic3d-calibrate-") as folder:
             tracks = _track_video(run_dir, minutes, Path(folder) / "run")
@@ -155,12 +157,21 @@ def run_calibrate_auto(
                 lane_width_m,
                 show_range_m,
                 fleet_width_m=fleet_width_m,
+                fit_lens=fit_lens,
             )
     trajectories, width, height, seconds = run_trajectories(run_dir, minutes)
     image = read_frame(frame, frame_index) if frame is not None else run_first_frame(run_dir)
     distances = [parse_known(k) for k in known]
     camera, report = calibrate_from_traffic(
-        trajectories, width, height, image, distances, lane_width_m, level=level, fleet_width_m=fleet_width_m
+        trajectories,
+        width,
+        height,
+        image,
+        distances,
+        lane_width_m,
+        level=level,
+        fleet_width_m=fleet_width_m,
+        fit_lens=fit_lens,
     )
     report["seconds_of_traffic"] = round(seconds, 1)
     write_camera_yaml(
