@@ -1,6 +1,9 @@
 """A camera from traffic alone (after Dubská et al. 2014, "Automatic camera calibration for
 traffic understanding"): no labelled line, no known distance needed.
 
+0. **The lens**: a wide lens's radial distortion, from the bend of the long trajectories
+   (`lens_from_traffic.py`), where they show one beyond its uncertainty; every image point
+   below is then undistorted first, and the camera carries the distortion.
 1. **The road's vanishing point u** from vehicle motion: each straight trajectory (its
    road-contact image points, e.g. box bottom centres) is fitted by a line, and the lines meet
    at u (RANSAC, then least squares; `robust_vanishing.py`).
