@@ -160,7 +160,7 @@ class GroundProjector:
             c.auto_lane_width_m,
             c.auto_fleet_width_m,
             start_s,
-            c.auto_lens,
+            fit_lens=c.auto_lens,
         )
 
     @hookimpl

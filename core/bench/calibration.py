@@ -63,6 +63,7 @@ def _attempt(truth: Camera | None, calibrate) -> dict:
         "focal_rel_spread": report.get("focal_rel_spread"),
         "scale_from": report.get("scale_from"),
         "usable_trajectories": report.get("usable_trajectories"),
+        "lens_k1": report.get("lens", {}).get("k1"),
     }
     if truth is not None:
         entry.update(compare(truth, camera))
@@ -131,7 +132,7 @@ def _barrel_lens(truth: Camera) -> dict:
     lens = Camera(truth.K, truth.R, truth.t, np.array([BARREL_K1, 0, 0, 0, 0.0]), w, h)
     out: dict = {"k1": BARREL_K1}
     for name, fit in (("fitted", True), ("ignored", False)):
-        runs, found = [], []
+        runs = []
         for seed in range(SEEDS):
             traffic = lane_traffic(
                 lens, np.random.default_rng(seed), noise_px=0.5, along_per_lane=20, across_per_lane=20
@@ -139,11 +140,9 @@ def _barrel_lens(truth: Camera) -> dict:
             runs.append(
                 _attempt(lens, lambda t=traffic, fit=fit: calibrate_from_traffic(t, w, h, fit_lens=fit))
             )
-            if fit:
-                found.append(calibrate_from_traffic(traffic, w, h)[1]["lens"].get("k1"))
         out[name] = _worst(runs)
         if fit:
-            out[name]["k1_found"] = found
+            out[name]["k1_found"] = [r.get("lens_k1") for r in runs]
     return out
 
 

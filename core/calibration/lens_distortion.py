@@ -30,7 +30,7 @@ class RadialDistortion:
 
     def undistort(self, pixels: np.ndarray) -> np.ndarray:
         """Pixels (N, 2) to where a lens without distortion would have put them."""
-        return _undistort(np.asarray(pixels, np.float64).reshape(-1, 2), self.k1_reference, self._K())
+        return undistort_radial(np.asarray(pixels, np.float64).reshape(-1, 2), self.k1_reference, self._K())
 
     def k1_for_focal(self, focal_px: float) -> float:
         return self.k1_reference * (focal_px / self.reference_focal_px) ** 2
@@ -40,7 +40,9 @@ class RadialDistortion:
         return np.array([[f, 0, cx], [0, f, cy], [0, 0, 1.0]])
 
 
-def _undistort(pixels: np.ndarray, k1: float, K: np.ndarray) -> np.ndarray:
+def undistort_radial(pixels: np.ndarray, k1: float, K: np.ndarray) -> np.ndarray:
+    """Pixels (N, 2) undistorted by the first radial coefficient k1 of OpenCV's model, in the
+    normalisation of K (its focal length and principal point)."""
     if k1 == 0 or not len(pixels):
         return pixels.copy()
     f, centre = K[0, 0], K[:2, 2]
@@ -51,7 +53,7 @@ def _undistort(pixels: np.ndarray, k1: float, K: np.ndarray) -> np.ndarray:
 def _bend_px2(polylines: list[np.ndarray], k1: float, K: np.ndarray) -> tuple[float, int]:
     total, count = 0.0, 0
     for line in polylines:
-        points = _undistort(line, k1, K)
+        points = undistort_radial(line, k1, K)
         centred = points - points.mean(axis=0)
         smallest = np.linalg.svd(centred, compute_uv=False)[-1]
         total += float(smallest**2)

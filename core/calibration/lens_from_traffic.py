@@ -27,8 +27,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from traffic3d.core.calibration.lens_distortion import K1_RANGE, RadialDistortion
-from traffic3d.core.geometry.camera import undistort_normalised
+from traffic3d.core.calibration.lens_distortion import K1_RANGE, RadialDistortion, undistort_radial
 
 LENS_MIN_EXTENT = 0.15  # of the image diagonal
 LENS_MIN_POINTS = 8
@@ -50,7 +49,7 @@ def lens_from_trajectories(
     None where the trajectories do not show one; and a report of the evidence."""
     diagonal = float(np.hypot(width_px, height_px))
     found = [e for e in (_evidence(t, diagonal) for t in trajectories) if e is not None]
-    paths = [points for points, _ in found]
+    paths = [points for points, _, _ in found]
     report: dict = {"trajectories": len(paths)}
     if len(paths) < LENS_MIN_TRAJECTORIES:
         report["fitted"] = (
@@ -59,7 +58,7 @@ def lens_from_trajectories(
         )
         return None, report
     p = np.asarray(principal_point_px, np.float64)
-    bends = _Bends(paths, np.array([floor for _, floor in found]), diagonal, p)
+    bends = _Bends(paths, np.array([e[1] for e in found]), np.array([e[2] for e in found]), diagonal, p)
     coarse = np.linspace(*K1_RANGE, COARSE_STEPS)
     step = coarse[1] - coarse[0]
     best = coarse[int(np.argmin(bends.costs(coarse).sum(axis=1)))]
@@ -105,7 +104,7 @@ def lens_from_trajectories(
     return RadialDistortion(k1, diagonal, p, before, after), report
 
 
-def _evidence(points: np.ndarray, diagonal_px: float) -> tuple[np.ndarray, float] | None:
+def _evidence(points: np.ndarray, diagonal_px: float) -> tuple[np.ndarray, float, float] | None:
     """The trajectory, smoothed, if it is long enough: at most LENS_MAX_POINTS of its points,
     evenly spaced, each moved onto a cubic in the along-track coordinate fitted to their
     offsets across it. A lens bends a line into a smooth curve that the cubic follows; the
@@ -122,30 +121,38 @@ def _evidence(points: np.ndarray, diagonal_px: float) -> tuple[np.ndarray, float
     direction = np.linalg.svd(points - centre, full_matrices=False)[2][0]
     normal = np.array([-direction[1], direction[0]])
     along, across = (points - centre) @ direction, (points - centre) @ normal
-    if float(along.max() - along.min()) < LENS_MIN_EXTENT * diagonal_px:
+    extent = float(along.max() - along.min())
+    if extent < LENS_MIN_EXTENT * diagonal_px:
         return None
     smooth = np.polynomial.Polynomial.fit(along, across, SMOOTHING_DEGREE)(along)
     jitter = float(np.sum((across - smooth) ** 2)) / max(len(points) - SMOOTHING_DEGREE - 1, 1)
     floor = jitter * (SMOOTHING_DEGREE - 1) / len(points)
-    return centre + along[:, None] * direction + smooth[:, None] * normal, floor
+    return centre + along[:, None] * direction + smooth[:, None] * normal, floor, extent
 
 
 class _Bends:
     """Every trajectory's truncated squared bend for candidate k1s, computed on all of their
     points at once."""
 
-    def __init__(self, paths: list[np.ndarray], floors: np.ndarray, diagonal_px: float, p: np.ndarray):
-        self.f, self.p, self.floors = diagonal_px, p, floors
+    def __init__(
+        self,
+        paths: list[np.ndarray],
+        floors: np.ndarray,
+        extents: np.ndarray,
+        diagonal_px: float,
+        p: np.ndarray,
+    ):
+        self.p, self.floors = p, floors
+        self.K = np.array([[diagonal_px, 0, p[0]], [0, diagonal_px, p[1]], [0, 0, 1.0]])
         self.points = np.vstack(paths)
         self.starts = np.cumsum([0] + [len(x) for x in paths[:-1]])
         self.counts = np.array([len(x) for x in paths], np.float64)
-        self.extents = np.array([_extent(x) for x in paths])
+        self.extents = extents  # as seen, along each trajectory
 
     def _squared(self, k1: float) -> np.ndarray:
         """Each trajectory's mean squared distance (px^2) from its own line, undistorted by k1."""
-        normalised = (self.points - self.p) / self.f
-        ideal = normalised if k1 == 0 else undistort_normalised(normalised, np.array([k1, 0, 0, 0, 0.0]))
-        x, y = ideal[:, 0] * self.f, ideal[:, 1] * self.f
+        ideal = undistort_radial(self.points, k1, self.K)
+        x, y = ideal[:, 0] - self.p[0], ideal[:, 1] - self.p[1]  # about p: the sums stay small
         sums = [np.add.reduceat(v, self.starts) for v in (x, y, x * x, y * y, x * y)]
         n = self.counts
         mx, my = sums[0] / n, sums[1] / n
@@ -168,10 +175,3 @@ class _Bends:
         if not straight.any():
             return float("nan"), float("nan")
         return float(np.sqrt(np.mean(squared[straight]))), float(np.sqrt(np.mean(self.floors[straight])))
-
-
-def _extent(points: np.ndarray) -> float:
-    centred = points - points.mean(axis=0)
-    direction = np.linalg.svd(centred, full_matrices=False)[2][0]
-    along = centred @ direction
-    return float(along.max() - along.min())
