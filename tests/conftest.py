@@ -1,4 +1,5 @@
-"""Shared fixtures: where ../shared is, run configs over the test plugins, a local HTTP server."""
+"""Shared fixtures: where ../shared is, run configs over the test plugins, local HTTP servers
+(a folder, a live camera, a web app), and a headless Chromium."""
 
 import http.server
 import os
@@ -73,6 +74,48 @@ def serve_folder(folder: Path):
     finally:
         server.shutdown()
         server.server_close()
+
+
+@contextmanager
+def serve_app(app):
+    """A web app (ASGI) served by uvicorn on a free port of 127.0.0.1 in a thread; yields its
+    base URL once it accepts requests."""
+    import socket
+    import time
+
+    import uvicorn
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="error"))
+    threading.Thread(target=server.run, daemon=True).start()
+    try:
+        deadline = time.monotonic() + 20
+        while not server.started:
+            assert time.monotonic() < deadline, "the app's server did not start within 20 s"
+            time.sleep(0.02)
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+
+
+@contextmanager
+def headless_page(width: int, height: int):
+    """A page of Debian's chromium, driven by Playwright (no browser download); missing, it is
+    an error, not a skip."""
+    import shutil
+
+    from playwright.sync_api import sync_playwright
+
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert browser, "Chromium is missing: apt-get install chromium (.ci/run does)"
+    with sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path=browser, args=["--no-sandbox"])
+        try:
+            yield chromium.new_page(viewport={"width": width, "height": height})
+        finally:
+            chromium.close()
 
 
 @contextmanager

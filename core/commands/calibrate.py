@@ -1,6 +1,8 @@
 """`traffic3d calibrate LINES.yaml -o CAMERA.yaml` (hand-labelled lines, four points) or
 `traffic3d calibrate --auto RUN_DIR|VIDEO -o CAMERA.yaml` (from the traffic); `--show` draws the
-metre grid, the horizon and each segment with its residual (`core/tools/calibrate.py`)."""
+metre grid, the horizon and each segment with its residual (`core/tools/calibrate.py`);
+`--label --frame IMG` opens a page to label the lines file on the frame by clicking, calibrated
+as it is labelled (`core/serve/labeller_app.py`)."""
 
 import argparse
 import json
@@ -51,6 +53,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frame-index", type=int, default=0)
     p.add_argument("--show", type=Path, help="write the grid and the segments over the frame to this PNG")
     p.add_argument(
+        "--label",
+        action="store_true",
+        help="label the lines file on --frame in the browser (a new file, or the one named), "
+        "calibrated as it is labelled; save writes it and the camera",
+    )
+    p.add_argument("--host", help="--label: bind here (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, help="--label: the page's port (default 8000)")
+    p.add_argument("--token", help="--label: required of every request (made when --host is not local)")
+    p.add_argument(
         "--range",
         dest="show_range_m",
         type=float,
@@ -62,7 +73,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M
     from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
-    from traffic3d.core.tools.calibrate import run_calibrate, run_calibrate_auto
+    from traffic3d.core.tools.calibrate import run_calibrate, run_calibrate_auto, run_label
 
     if (args.lines is None) == (args.auto is None):
         raise ConfigError("calibrate needs either a lines file or --auto RUN_DIR")
@@ -79,6 +90,25 @@ def main(args: argparse.Namespace) -> int:
             f"calibrate {args.lines}: {given[0]} applies to --auto only (a lines file holds its own "
             "level, distances and scale)"
         )
+    label_only = {
+        "--host": args.host is not None,
+        "--port": args.port is not None,
+        "--token": args.token is not None,
+    }
+    if not args.label and (given := [flag for flag, used in label_only.items() if used]):
+        raise ConfigError(f"calibrate: {given[0]} applies to --label only")
+    if args.label:
+        if args.auto is not None or args.lines is None or args.frame is None:
+            raise ConfigError("calibrate --label needs a lines file to write (new or not) and --frame IMG")
+        if args.show is not None:
+            raise ConfigError(
+                "calibrate --label: the page shows the grid; --show is for a lines file run once"
+            )
+        host, port = args.host or "127.0.0.1", 8000 if args.port is None else args.port
+        run_label(
+            args.lines, args.output, args.frame, args.frame_index, args.show_range_m, host, port, args.token
+        )
+        return 0
     if args.auto is not None:
         report = run_calibrate_auto(
             args.auto,

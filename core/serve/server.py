@@ -1,4 +1,5 @@
-"""`traffic3d serve RUN_DIR|CONFIG|ARCHIVE|FLEET [--host H] [--port P] [--token T] [--alerts FILE]`.
+"""`traffic3d serve RUN_DIR|CONFIG|ARCHIVE|FLEET [--host H] [--port P] [--token T] [--alerts FILE]`,
+and the labelling page of `traffic3d calibrate LINES.yaml --label` (`labeller_app.py`).
 
 An archive (a folder of runs) or a fleet file (its archive) is served as one page of tiles, a
 camera each (`archive_app.py`).
@@ -19,6 +20,7 @@ from pathlib import Path
 
 import yaml
 
+from traffic3d.core.calibration.labelling import LabelSession
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.fleet.fleet_file import read_fleet
 from traffic3d.core.runtime.config import load_config
@@ -26,6 +28,7 @@ from traffic3d.core.runtime.manifest import MANIFEST
 from traffic3d.core.serve.alerts import AlertWatcher, read_alerts
 from traffic3d.core.serve.app import make_app
 from traffic3d.core.serve.archive_app import make_archive_app
+from traffic3d.core.serve.labeller_app import make_labeller_app
 from traffic3d.core.serve.run_view import RunView
 
 LOOPBACK = {"127.0.0.1", "localhost", "::1"}
@@ -84,6 +87,14 @@ def _archive_of(target: Path) -> Path | None:
     return None
 
 
+def _address(host: str, port: int, token: str | None) -> tuple[str | None, str]:
+    """The token the page needs (made when it is bound beyond this machine and none was given)
+    and the address to open it at."""
+    if host not in LOOPBACK and token is None:
+        token = secrets.token_urlsafe(18)
+    return token, f"http://{host}:{port}/" + (f"?token={token}" if token else "")
+
+
 def serve(
     target: Path,
     host: str = "127.0.0.1",
@@ -93,11 +104,9 @@ def serve(
     force: bool = False,
 ) -> None:
     uvicorn = _uvicorn()
-    if host not in LOOPBACK and token is None:
-        token = secrets.token_urlsafe(18)
+    token, shown = _address(host, port, token)
     archive = _archive_of(target)
     if archive is not None:
-        shown = f"http://{host}:{port}/" + (f"?token={token}" if token else "")
         print(f"traffic3d serve: the cameras of {archive} at {shown}", flush=True)
         uvicorn.run(make_archive_app(archive, token), host=host, port=port, log_level="warning")
         return
@@ -115,7 +124,6 @@ def serve(
     if alerts is not None:
         started = datetime.fromisoformat(view.manifest.started_at)
         watcher = AlertWatcher(run_dir, read_alerts(alerts), started, positions=view.positions).start()
-    shown = f"http://{host}:{port}/" + (f"?token={token}" if token else "")
     print(f"traffic3d serve: {run_dir} at {shown}", flush=True)
     try:
         uvicorn.run(make_app(view, token, watcher), host=host, port=port, log_level="warning")
@@ -124,3 +132,17 @@ def serve(
             watcher.stop()
         if child is not None:
             stop_run_process(child)
+
+
+def serve_labeller(
+    session: LabelSession, host: str = "127.0.0.1", port: int = 8000, token: str | None = None
+) -> None:
+    """The labelling page of `traffic3d calibrate LINES.yaml --label` until Ctrl-C."""
+    uvicorn = _uvicorn()
+    token, shown = _address(host, port, token)
+    print(
+        f"traffic3d calibrate --label: label {session.lines_path} on {session.frame_source} at {shown} "
+        f"(save writes it and {session.camera_path}; Ctrl-C ends)",
+        flush=True,
+    )
+    uvicorn.run(make_labeller_app(session, token), host=host, port=port, log_level="warning")

@@ -23,6 +23,7 @@ import numpy as np
 from traffic3d.core.calibration.from_lines import calibrate
 from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M, calibrate_from_traffic, motion_segment
 from traffic3d.core.calibration.known_distance_argument import parse_known
+from traffic3d.core.calibration.labelling import LabelSession
 from traffic3d.core.calibration.lines_file import parse_lines, read_calibration_yaml
 from traffic3d.core.calibration.overlay import draw_homography_overlay, draw_overlay, lines_marks
 from traffic3d.core.calibration.road_points import PointsFile, calibrate_points, is_points_file, parse_points
@@ -189,3 +190,22 @@ def run_calibrate_auto(
         points = [p for d in distances for p in (d.a_px, d.b_px)]
         _write_image(show, draw_overlay(camera, image, {"trajectories": segs}, points, report, show_range_m))
     return report
+
+
+def run_label(
+    lines_path: Path,
+    out: Path,
+    frame: Path,
+    frame_index: int,
+    show_range_m: float,
+    host: str,
+    port: int,
+    token: str | None,
+) -> None:
+    """`traffic3d calibrate LINES.yaml --label --frame IMG -o CAMERA.yaml`: the labelling page
+    over the frame until Ctrl-C (`core/serve/labeller_app.py`)."""
+    from traffic3d.core.serve.server import serve_labeller
+
+    image = read_frame(frame, frame_index)
+    source = str(frame) if frame_index == 0 else f"{frame}#{frame_index}"
+    serve_labeller(LabelSession(image, lines_path, out, source, show_range_m), host, port, token)

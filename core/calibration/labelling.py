@@ -1,0 +1,108 @@
+"""A labelling session of `traffic3d calibrate LINES.yaml --label --frame IMG -o CAMERA.yaml`:
+one frame, the lines file being labelled on it, and the camera it gives.
+
+The page (`core/serve/labeller_app.py`) sends the whole lines file as it stands after each
+click; `solve` validates it as `traffic3d calibrate` would (the same model, the same one-line
+errors), calibrates, and draws the `--show` overlay: the metre grid over the near road, the
+horizon, each segment with its residual. `save` writes the lines file and the camera. The lines
+file is written as YAML without its comments, so the first save of a session keeps the file it
+replaces beside it as `LINES.yaml.bak`.
+"""
+
+import shutil
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import yaml
+
+from traffic3d.core.calibration.from_lines import calibrate
+from traffic3d.core.calibration.lines_file import parse_lines, read_calibration_yaml
+from traffic3d.core.calibration.overlay import draw_overlay, lines_marks
+from traffic3d.core.calibration.road_points import is_points_file
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.formats.camera_yaml import write_camera_yaml
+from traffic3d.core.geometry.camera import Camera
+
+JPEG_QUALITY = 90
+
+
+class LabelSession:
+    """The frame, where the lines file and the camera go, and the overlay's range."""
+
+    def __init__(
+        self, frame: np.ndarray, lines_path: Path, camera_path: Path, frame_source: str, range_m: float
+    ):
+        self.frame = frame
+        self.lines_path = lines_path
+        self.camera_path = camera_path
+        self.frame_source = frame_source
+        self.range_m = range_m
+        self.backed_up = False
+        self.initial = self._initial()
+
+    @property
+    def size(self) -> tuple[int, int]:
+        h, w = self.frame.shape[:2]
+        return w, h
+
+    def _initial(self) -> dict[str, Any]:
+        """The lines file as it is on disk (checked against the frame), or an empty one."""
+        w, h = self.size
+        if not self.lines_path.exists():
+            return {"image": {"width_px": w, "height_px": h}, "along": [], "across": []}
+        raw = read_calibration_yaml(self.lines_path)
+        if is_points_file(raw):
+            raise ConfigError(f"--label {self.lines_path}: a points file; the labeller edits lines files")
+        lines = parse_lines(raw, self.lines_path)
+        if (lines.image.width_px, lines.image.height_px) != (w, h):
+            raise ConfigError(
+                f"--label {self.lines_path}: labelled on a {lines.image.width_px}x{lines.image.height_px} "
+                f"image, but the frame {self.frame_source} is {w}x{h}"
+            )
+        return raw
+
+    def frame_jpeg(self) -> bytes:
+        return _jpeg(self.frame)
+
+    def solve(self, raw: Any) -> tuple[Camera, dict, bytes]:
+        """The camera the lines give, its report, and the overlay over the frame (JPEG); a
+        ConfigError or CalibrationError in one line when they give none."""
+        lines = parse_lines(raw, self.lines_path)
+        w, h = self.size
+        if (lines.image.width_px, lines.image.height_px) != (w, h):
+            raise ConfigError(f"lines file {self.lines_path}: image: the frame is {w}x{h}")
+        camera, report = calibrate(lines)
+        segments, marks = lines_marks(lines)
+        overlay = draw_overlay(camera, self.frame, segments, marks, report, self.range_m)
+        return camera, report, _jpeg(overlay)
+
+    def save(self, raw: Any) -> dict[str, str]:
+        """Both files, once the lines calibrate: the lines file (the one it replaces kept as
+        `.bak` at the first save) and the camera."""
+        camera, _, _ = self.solve(raw)
+        lines = parse_lines(raw, self.lines_path)
+        if self.lines_path.exists() and not self.backed_up:
+            shutil.copyfile(self.lines_path, _backup(self.lines_path))
+            self.backed_up = True
+        data = {**raw, "source": {**(raw.get("source") or {}), "frame": self.frame_source}}
+        self.lines_path.write_text(yaml.safe_dump(data, sort_keys=False))
+        write_camera_yaml(
+            self.camera_path, camera, "vanishing_points", source=str(self.lines_path), notes=lines.note
+        )
+        saved = {"lines": str(self.lines_path), "camera": str(self.camera_path)}
+        if self.backed_up:
+            saved["backup"] = str(_backup(self.lines_path))
+        return saved
+
+
+def _backup(path: Path) -> Path:
+    return path.with_name(path.name + ".bak")
+
+
+def _jpeg(image: np.ndarray) -> bytes:
+    ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+    if not ok:
+        raise ValueError("the frame cannot be encoded as JPEG")
+    return data.tobytes()

@@ -1,0 +1,198 @@
+"""`traffic3d calibrate LINES.yaml --label --frame IMG -o CAMERA.yaml`: the labelling page's
+API on the motorway clip's hand-labelled lines, its one-line refusals, its token, and the page
+itself in headless Chromium, labelled by clicks."""
+
+import base64
+import shutil
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+from fastapi.testclient import TestClient
+
+from traffic3d.core.calibration.labelling import LabelSession
+from traffic3d.core.calibration.lines_file import read_lines
+from traffic3d.core.errors import ConfigError
+from traffic3d.core.formats.camera_yaml import read_camera_yaml
+from traffic3d.core.serve.labeller_app import make_labeller_app
+from traffic3d.core.tools.calibrate import read_frame, run_calibrate
+
+from .conftest import REPO, headless_page, serve_app
+
+LINES = REPO / "configs" / "cameras" / "motorway-cctv-lines.yaml"
+HAND_FOCAL_PX = 2588.6  # the hand calibration of configs/cameras/motorway-cctv.yaml
+
+
+@pytest.fixture(scope="module")
+def frame(shared):
+    return read_frame(shared / "data" / "videos" / "motorway_cctv_320x240.avi", 0)
+
+
+def session(frame, lines: Path, camera: Path) -> LabelSession:
+    return LabelSession(frame, lines, camera, "motorway_cctv_320x240.avi", 60.0)
+
+
+def as_distances(raw: dict) -> dict:
+    """The motorway's lines as the page labels them: the three lines along the road, a level
+    horizon, and its two scale facts as known distances (18 m along, 3.65 m across)."""
+    return {
+        "image": raw["image"],
+        "along": raw["along"],
+        "level": True,
+        "focal_from": "distances",
+        "distances": [
+            {"name": "d1", "distance_m": 18.0, "points_px": raw["scale"]["points_px"]},
+            {"name": "d2", "distance_m": 3.65, "points_px": raw["across_distance"]["points_px"]},
+        ],
+    }
+
+
+def test_the_page_solves_and_saves_a_lines_file_as_calibrate_does(frame, tmp_path):
+    lines = tmp_path / "lines.yaml"
+    shutil.copyfile(LINES, lines)
+    client = TestClient(make_labeller_app(session(frame, lines, tmp_path / "camera.yaml")))
+    page = client.get("/")
+    assert page.status_code == 200 and "/api/solve" in page.text
+    assert "http://" not in page.text and "https://" not in page.text  # no CDN
+    jpeg = client.get("/api/frame.jpg")
+    assert jpeg.headers["content-type"] == "image/jpeg" and jpeg.content[:2] == b"\xff\xd8"
+    raw = client.get("/api/lines").json()["lines"]
+    assert raw == yaml.safe_load(LINES.read_text())
+    expected = run_calibrate(LINES, tmp_path / "expected.yaml", None, 0, None)
+    solved = client.post("/api/solve", json=raw).json()
+    assert solved["report"] == expected
+    overlay = cv2.imdecode(np.frombuffer(base64.b64decode(solved["overlay"]), np.uint8), cv2.IMREAD_COLOR)
+    assert overlay is not None and overlay.shape[1] >= frame.shape[1]
+
+    edited = as_distances(raw)
+    saved = client.post("/api/save", json=edited).json()["saved"]
+    assert Path(saved["backup"]).read_text() == LINES.read_text(), "the file it replaced is kept"
+    again = run_calibrate(lines, tmp_path / "again.yaml", None, 0, None)
+    camera, _ = read_camera_yaml(tmp_path / "camera.yaml")
+    assert camera.K[0, 0] == pytest.approx(again["focal_px"], rel=1e-9)
+    assert again["focal_px"] == pytest.approx(HAND_FOCAL_PX, rel=1e-3)
+    assert read_lines(lines).source["frame"] == "motorway_cctv_320x240.avi"
+
+
+@pytest.mark.parametrize(
+    ("change", "reason"),
+    [
+        (lambda raw: {**raw, "along": raw["along"][:1]}, "along: List should have at least 2 items"),
+        (lambda raw: {**raw, "image": {"width_px": 640, "height_px": 480}}, "image: the frame is 320x240"),
+        (
+            lambda raw: {
+                **raw,
+                "distances": [{"name": "d", "distance_m": -1, "points_px": [[0, 0], [1, 1]]}],
+            },
+            "distances.0.distance_m",
+        ),
+        (lambda raw: ["not", "a", "file"], "Input should be a valid dictionary"),
+    ],
+    ids=["one line along", "another image size", "a negative distance", "not a mapping"],
+)
+def test_lines_that_give_no_camera_are_refused_in_one_line_and_nothing_is_written(
+    frame, tmp_path, change, reason
+):
+    lines = tmp_path / "lines.yaml"
+    client = TestClient(make_labeller_app(session(frame, lines, tmp_path / "camera.yaml")))
+    raw = yaml.safe_load(LINES.read_text())
+    for path in ("/api/solve", "/api/save"):
+        answer = client.post(path, json=change(raw))
+        assert answer.status_code == 400
+        error = answer.json()["error"]
+        assert reason in error and "\n" not in error
+    assert not lines.exists() and not (tmp_path / "camera.yaml").exists()
+
+
+def test_a_new_lines_file_starts_empty_and_an_existing_one_must_fit_the_frame(frame, tmp_path):
+    new = session(frame, tmp_path / "new.yaml", tmp_path / "camera.yaml")
+    assert new.initial == {"image": {"width_px": 320, "height_px": 240}, "along": [], "across": []}
+    small = cv2.resize(frame, (160, 120))
+    with pytest.raises(ConfigError, match=r"labelled on a 320x240 image, but the frame .* is 160x120"):
+        LabelSession(small, LINES, tmp_path / "camera.yaml", "small.png", 60.0)
+
+
+def test_a_token_guards_the_labeller(frame, tmp_path):
+    client = TestClient(make_labeller_app(session(frame, tmp_path / "l.yaml", tmp_path / "c.yaml"), "s3cret"))
+    assert client.get("/api/lines").status_code == 401
+    assert client.post("/api/save", json={}).status_code == 401
+    assert client.get("/api/lines", params={"token": "s3cret"}).status_code == 200
+
+
+def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_path):
+    """Debian's chromium, driven by Playwright: the motorway's lines clicked on the frame at
+    200 %, a stray segment undone, a level horizon and two distances; the page calibrates as it
+    goes, and save writes a lines file that `traffic3d calibrate` turns into the same camera."""
+    lines, camera = tmp_path / "lines.yaml", tmp_path / "camera.yaml"
+    target = as_distances(yaml.safe_load(LINES.read_text()))
+    zoom = 2
+    with (
+        serve_app(make_labeller_app(session(frame, lines, camera))) as url,
+        headless_page(1800, 1000) as page,
+    ):
+        page.goto(f"{url}/")
+        page.wait_for_function("window.solved >= 1", timeout=30_000)
+        assert "along" in page.text_content("#message"), "an empty file says what it lacks"
+        page.select_option("#zoom", str(zoom))
+        canvas = page.locator("#canvas")
+
+        def click(x: float, y: float) -> None:
+            canvas.click(position={"x": x * zoom, "y": y * zoom})
+
+        for x1, y1, x2, y2 in [*target["along"], (10, 10, 50, 50)]:
+            click(x1, y1)
+            click(x2, y2)
+        page.click("#undo")  # the stray fourth segment
+        page.check("#level")
+        page.select_option("#focal_from", "distances")
+        page.click("button[data-tool=distances]")
+        for distance in target["distances"]:
+            page.fill("#metres", str(distance["distance_m"]))
+            for x, y in distance["points_px"]:
+                click(x, y)
+        page.wait_for_function("document.getElementById('message').className === 'ok'", timeout=30_000)
+        page.wait_for_function("document.getElementById('overlay').naturalWidth > 0", timeout=30_000)
+        page.click("#save")
+        page.wait_for_function(
+            "document.getElementById('message').textContent.startsWith('saved')", timeout=30_000
+        )
+        page.screenshot(path=str(tmp_path / "labeller.png"))
+    saved = read_lines(lines)
+    assert len(saved.along) == 3 and saved.level and saved.focal_from == "distances"
+    clicked = [v for s in saved.along for v in s] + [
+        v for d in saved.distances for p in d.points_px for v in p
+    ]
+    wanted = [v for s in target["along"] for v in s] + [
+        v for d in target["distances"] for p in d["points_px"] for v in p
+    ]
+    assert max(abs(a - b) for a, b in zip(clicked, wanted, strict=True)) <= 1.0 / zoom
+    assert [d.distance_m for d in saved.distances] == [18.0, 3.65]
+    report = run_calibrate(lines, tmp_path / "again.yaml", None, 0, None)
+    assert read_camera_yaml(camera)[0].K[0, 0] == pytest.approx(report["focal_px"], rel=1e-9)
+    assert report["focal_px"] == pytest.approx(HAND_FOCAL_PX, rel=0.05), "clicks half a pixel apart"
+    assert (tmp_path / "labeller.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    ("arguments", "reason"),
+    [
+        (["--host", "0.0.0.0"], "--host applies to --label only"),
+        (["--token", "t"], "--token applies to --label only"),
+        (["--label"], "calibrate --label needs a lines file to write (new or not) and --frame IMG"),
+        (["--label", "--frame", "F", "--show", "s.png"], "the page shows the grid"),
+    ],
+    ids=[
+        "a host without the page",
+        "a token without the page",
+        "the page without a frame",
+        "the page and --show",
+    ],
+)
+def test_the_labeller_s_options_alone_or_incomplete_are_a_one_line_error(tmp_path, arguments, reason):
+    from .test_cli import cli
+
+    code, _, err = cli("calibrate", tmp_path / "new.yaml", "-o", tmp_path / "cam.yaml", *arguments)
+    assert code == 2 and reason in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "cam.yaml").exists() and not (tmp_path / "new.yaml").exists()
