@@ -16,12 +16,14 @@ from traffic3d.core.calibration.labelling import LabelSession
 from traffic3d.core.calibration.lines_file import read_lines
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
+from traffic3d.core.formats.homography_yaml import read_homography_file
 from traffic3d.core.serve.labeller_app import make_labeller_app
 from traffic3d.core.tools.calibrate import read_frame, run_calibrate
 
 from .conftest import REPO, headless_page, serve_app
 
 LINES = REPO / "configs" / "cameras" / "motorway-cctv-lines.yaml"
+POINTS = REPO / "configs" / "cameras" / "street-overhead-points.yaml"
 HAND_FOCAL_PX = 2588.6  # the hand calibration of configs/cameras/motorway-cctv.yaml
 
 
@@ -74,6 +76,23 @@ def test_the_page_solves_and_saves_a_lines_file_as_calibrate_does(frame, tmp_pat
     assert camera.K[0, 0] == pytest.approx(again["focal_px"], rel=1e-9)
     assert again["focal_px"] == pytest.approx(HAND_FOCAL_PX, rel=1e-3)
     assert read_lines(lines).source["frame"] == "motorway_cctv_320x240.avi"
+
+
+def test_a_points_file_is_the_four_point_mode_and_saves_its_homography(shared, tmp_path):
+    frame = read_frame(shared / "data" / "videos" / "street_overhead_traffic.mp4", 0)
+    points = tmp_path / "points.yaml"
+    shutil.copyfile(POINTS, points)
+    client = TestClient(
+        make_labeller_app(LabelSession(frame, points, tmp_path / "h.yaml", "street.mp4", 60.0))
+    )
+    raw = client.get("/api/lines").json()["lines"]
+    expected = run_calibrate(POINTS, tmp_path / "expected.yaml", None, 0, None)
+    assert client.post("/api/solve", json=raw).json()["report"] == expected
+    assert client.post("/api/save", json=raw).status_code == 200
+    saved, wanted = (read_homography_file(tmp_path / name) for name in ("h.yaml", "expected.yaml"))
+    assert np.allclose(saved.image_to_road, wanted.image_to_road, rtol=1e-12)
+    as_camera = client.post("/api/solve", json={**raw, "write": "camera"}).json()["report"]
+    assert as_camera["focal_px"] > 0 and len(as_camera["points"]) == 4
 
 
 @pytest.mark.parametrize(
@@ -175,6 +194,36 @@ def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_
     assert (tmp_path / "labeller.png").stat().st_size > 10_000
 
 
+def test_the_page_in_headless_chromium_takes_four_road_points_by_clicks(shared, tmp_path):
+    """The street's four lane-line points clicked, each with its road position typed in: save
+    writes the homography the points file gives through `traffic3d calibrate`."""
+    frame = read_frame(shared / "data" / "videos" / "street_overhead_traffic.mp4", 0)
+    target = yaml.safe_load(POINTS.read_text())["road_points"]
+    out = tmp_path / "h.yaml"
+    app = make_labeller_app(LabelSession(frame, tmp_path / "points.yaml", out, "street.mp4", 60.0))
+    with serve_app(app) as url, headless_page(1800, 1000) as page:
+        page.goto(f"{url}/")
+        page.wait_for_function("window.solved >= 1", timeout=30_000)
+        page.click("button[data-tool=road_points]")
+        for point in target:
+            page.fill("#road_x", str(point["road_m"][0]))
+            page.fill("#road_y", str(point["road_m"][1]))
+            x, y = point["image_px"]
+            page.locator("#canvas").click(position={"x": x, "y": y})
+        page.wait_for_function("document.getElementById('message').className === 'ok'", timeout=30_000)
+        assert page.locator("#report tr").count() == 4, "each point's residual"
+        page.click("#save")
+        page.wait_for_function(
+            "document.getElementById('message').textContent.startsWith('saved')", timeout=30_000
+        )
+    run_calibrate(POINTS, tmp_path / "expected.yaml", None, 0, None)
+    saved, wanted = (read_homography_file(path) for path in (out, tmp_path / "expected.yaml"))
+    assert np.allclose(saved.image_to_road, wanted.image_to_road, rtol=1e-9)
+    assert yaml.safe_load((tmp_path / "points.yaml").read_text())["road_points"] == [
+        {"image_px": [float(v) for v in p["image_px"]], "road_m": p["road_m"]} for p in target
+    ]
+
+
 @pytest.mark.parametrize(
     ("arguments", "reason"),
     [
@@ -196,3 +245,23 @@ def test_the_labeller_s_options_alone_or_incomplete_are_a_one_line_error(tmp_pat
     code, _, err = cli("calibrate", tmp_path / "new.yaml", "-o", tmp_path / "cam.yaml", *arguments)
     assert code == 2 and reason in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "cam.yaml").exists() and not (tmp_path / "new.yaml").exists()
+
+
+@pytest.mark.parametrize(
+    "command",
+    [["serve", "RUN"], ["calibrate", "L.yaml", "--label", "--frame", "F.png", "-o", "C.yaml"]],
+    ids=["serve", "calibrate --label"],
+)
+def test_a_page_without_the_serve_extra_is_a_one_line_error(tmp_path, command):
+    """FastAPI hidden from the interpreter (a None in sys.modules): the command names the
+    extra to install, with no traceback."""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys; sys.modules['fastapi'] = None; from traffic3d.core.cli import main; "
+        f"sys.exit(main({command!r}))"
+    )
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "needs FastAPI and uvicorn (fastapi missing): pip install -e '.[serve]'" in result.stderr

@@ -1,12 +1,14 @@
 """A labelling session of `traffic3d calibrate LINES.yaml --label --frame IMG -o CAMERA.yaml`:
-one frame, the lines file being labelled on it, and the camera it gives.
+one frame, the lines file (or points file) being labelled on it, and the camera it gives.
 
-The page (`core/serve/labeller_app.py`) sends the whole lines file as it stands after each
-click; `solve` validates it as `traffic3d calibrate` would (the same model, the same one-line
+The page (`core/serve/labeller_app.py`) sends the whole file as it stands after each click;
+`solve` validates it as `traffic3d calibrate` would (the same models, the same one-line
 errors), calibrates, and draws the `--show` overlay: the metre grid over the near road, the
-horizon, each segment with its residual. `save` writes the lines file and the camera. The lines
-file is written as YAML without its comments, so the first save of a session keeps the file it
-replaces beside it as `LINES.yaml.bak`.
+horizon, each segment with its residual. A file with `road_points` is the four-point mode: a
+homography (or, with `write: camera`, a camera) drawn as its grid with each point's residual.
+`save` writes the file and what it gives to `-o`. The file is written as YAML without its
+comments, so the first save of a session keeps the file it replaces beside it as
+`LINES.yaml.bak`.
 """
 
 import shutil
@@ -18,12 +20,19 @@ import numpy as np
 import yaml
 
 from traffic3d.core.calibration.from_lines import calibrate
-from traffic3d.core.calibration.lines_file import parse_lines, read_calibration_yaml
-from traffic3d.core.calibration.overlay import draw_overlay, lines_marks
-from traffic3d.core.calibration.road_points import is_points_file
+from traffic3d.core.calibration.lines_file import LinesFile, parse_lines, read_calibration_yaml
+from traffic3d.core.calibration.overlay import draw_homography_overlay, draw_overlay, lines_marks
+from traffic3d.core.calibration.road_points import (
+    PointsFile,
+    calibrate_points,
+    is_points_file,
+    parse_points,
+    write_points_result,
+)
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.geometry.camera import Camera
+from traffic3d.core.geometry.homography import Homography
 
 JPEG_QUALITY = 90
 
@@ -53,12 +62,10 @@ class LabelSession:
         if not self.lines_path.exists():
             return {"image": {"width_px": w, "height_px": h}, "along": [], "across": []}
         raw = read_calibration_yaml(self.lines_path)
-        if is_points_file(raw):
-            raise ConfigError(f"--label {self.lines_path}: a points file; the labeller edits lines files")
-        lines = parse_lines(raw, self.lines_path)
-        if (lines.image.width_px, lines.image.height_px) != (w, h):
+        parsed = _parse(raw, self.lines_path)
+        if (parsed.image.width_px, parsed.image.height_px) != (w, h):
             raise ConfigError(
-                f"--label {self.lines_path}: labelled on a {lines.image.width_px}x{lines.image.height_px} "
+                f"--label {self.lines_path}: labelled on a {parsed.image.width_px}x{parsed.image.height_px} "
                 f"image, but the frame {self.frame_source} is {w}x{h}"
             )
         return raw
@@ -66,35 +73,53 @@ class LabelSession:
     def frame_jpeg(self) -> bytes:
         return _jpeg(self.frame)
 
-    def solve(self, raw: Any) -> tuple[Camera, dict, bytes]:
-        """The camera the lines give, its report, and the overlay over the frame (JPEG); a
-        ConfigError or CalibrationError in one line when they give none."""
-        lines = parse_lines(raw, self.lines_path)
+    def solve(self, raw: Any) -> tuple[Camera | Homography, dict, bytes]:
+        """The camera (or the four points' homography) the file gives, its report, and the
+        overlay over the frame (JPEG); a ConfigError or CalibrationError in one line when it
+        gives none."""
+        parsed = _parse(raw, self.lines_path)
         w, h = self.size
-        if (lines.image.width_px, lines.image.height_px) != (w, h):
-            raise ConfigError(f"lines file {self.lines_path}: image: the frame is {w}x{h}")
-        camera, report = calibrate(lines)
-        segments, marks = lines_marks(lines)
+        if (parsed.image.width_px, parsed.image.height_px) != (w, h):
+            raise ConfigError(f"{self.lines_path}: image: the frame is {w}x{h}")
+        if isinstance(parsed, PointsFile):
+            result, report = calibrate_points(parsed)
+            if isinstance(result, Camera):
+                marks = [p.image_px for p in parsed.road_points]
+                overlay = draw_overlay(result, self.frame, {}, marks, None, self.range_m)
+            else:
+                overlay = draw_homography_overlay(result, self.frame, report["points"], self.range_m)
+            return result, report, _jpeg(overlay)
+        camera, report = calibrate(parsed)
+        segments, marks = lines_marks(parsed)
         overlay = draw_overlay(camera, self.frame, segments, marks, report, self.range_m)
         return camera, report, _jpeg(overlay)
 
     def save(self, raw: Any) -> dict[str, str]:
-        """Both files, once the lines calibrate: the lines file (the one it replaces kept as
-        `.bak` at the first save) and the camera."""
-        camera, _, _ = self.solve(raw)
-        lines = parse_lines(raw, self.lines_path)
+        """Both files, once the file calibrates: the file itself (the one it replaces kept as
+        `.bak` at the first save) and what it gives (the camera, or the homography)."""
+        result, _, _ = self.solve(raw)
+        parsed = _parse(raw, self.lines_path)
         if self.lines_path.exists() and not self.backed_up:
             shutil.copyfile(self.lines_path, _backup(self.lines_path))
             self.backed_up = True
         data = {**raw, "source": {**(raw.get("source") or {}), "frame": self.frame_source}}
         self.lines_path.write_text(yaml.safe_dump(data, sort_keys=False))
-        write_camera_yaml(
-            self.camera_path, camera, "vanishing_points", source=str(self.lines_path), notes=lines.note
-        )
+        if isinstance(parsed, PointsFile):
+            write_points_result(self.camera_path, result, parsed, str(self.lines_path))
+        else:
+            assert isinstance(result, Camera)
+            write_camera_yaml(
+                self.camera_path, result, "vanishing_points", source=str(self.lines_path), notes=parsed.note
+            )
         saved = {"lines": str(self.lines_path), "camera": str(self.camera_path)}
         if self.backed_up:
             saved["backup"] = str(_backup(self.lines_path))
         return saved
+
+
+def _parse(raw: Any, path: Path) -> LinesFile | PointsFile:
+    """A lines file, or a points file where it has `road_points`."""
+    return parse_points(raw, path) if is_points_file(raw) else parse_lines(raw, path)
 
 
 def _backup(path: Path) -> Path:

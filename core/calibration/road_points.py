@@ -26,6 +26,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from traffic3d.core.calibration.lines_file import ImageSize, Point
 from traffic3d.core.errors import CalibrationError, ConfigError, validation_line
+from traffic3d.core.formats.camera_yaml import write_camera_yaml
+from traffic3d.core.formats.homography_yaml import HomographyFile, Obtained, write_homography_file
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.geometry.homography import Homography
 
@@ -139,3 +141,17 @@ def calibrate_points(points: PointsFile) -> tuple[Homography | Camera, dict]:
         for g, r, c in zip(ground, road, codes, strict=True)
     ]
     return camera, report
+
+
+def write_points_result(out: Path, result: Homography | Camera, points: PointsFile, source: str) -> None:
+    """What the four-point mode gives, written to `out`: the camera, or the homography file."""
+    if isinstance(result, Camera):
+        write_camera_yaml(out, result, "four_points", source=source, notes=points.notes or None)
+        return
+    content = HomographyFile(
+        image_to_road=result.matrix.tolist(),
+        units_per_m=1.0,
+        image={"width_px": points.image.width_px, "height_px": points.image.height_px},
+        obtained=Obtained(method="four_points", source=source, notes=points.notes or None),
+    )
+    write_homography_file(out, content)

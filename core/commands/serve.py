@@ -22,6 +22,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from traffic3d.core.serve.extra import require_serve_extra
+
+    require_serve_extra("traffic3d serve")
     from traffic3d.core.serve.server import serve
 
     serve(args.target, args.host, args.port, args.token, args.alerts, args.force)

@@ -1,1 +1,2 @@
-"""The operator's page: `traffic3d serve`, the web app over a run, its alerts."""
+"""The operator's page: `traffic3d serve`, the web app over a run, its alerts; and the labelling
+page of `traffic3d calibrate --label`."""

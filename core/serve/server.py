@@ -18,6 +18,7 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+import uvicorn
 import yaml
 
 from traffic3d.core.calibration.labelling import LabelSession
@@ -32,14 +33,6 @@ from traffic3d.core.serve.labeller_app import make_labeller_app
 from traffic3d.core.serve.run_view import RunView
 
 LOOPBACK = {"127.0.0.1", "localhost", "::1"}
-
-
-def _uvicorn():
-    try:
-        import uvicorn
-    except ImportError:
-        raise ConfigError("traffic3d serve needs FastAPI and uvicorn: pip install -e '.[serve]'") from None
-    return uvicorn
 
 
 def start_run_process(config: Path, force: bool = False) -> tuple[Path, subprocess.Popen]:
@@ -103,7 +96,6 @@ def serve(
     alerts: Path | None = None,
     force: bool = False,
 ) -> None:
-    uvicorn = _uvicorn()
     token, shown = _address(host, port, token)
     archive = _archive_of(target)
     if archive is not None:
@@ -138,7 +130,6 @@ def serve_labeller(
     session: LabelSession, host: str = "127.0.0.1", port: int = 8000, token: str | None = None
 ) -> None:
     """The labelling page of `traffic3d calibrate LINES.yaml --label` until Ctrl-C."""
-    uvicorn = _uvicorn()
     token, shown = _address(host, port, token)
     print(
         f"traffic3d calibrate --label: label {session.lines_path} on {session.frame_source} at {shown} "

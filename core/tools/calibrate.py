@@ -26,14 +26,17 @@ from traffic3d.core.calibration.known_distance_argument import parse_known
 from traffic3d.core.calibration.labelling import LabelSession
 from traffic3d.core.calibration.lines_file import parse_lines, read_calibration_yaml
 from traffic3d.core.calibration.overlay import draw_homography_overlay, draw_overlay, lines_marks
-from traffic3d.core.calibration.road_points import PointsFile, calibrate_points, is_points_file, parse_points
+from traffic3d.core.calibration.road_points import (
+    calibrate_points,
+    is_points_file,
+    parse_points,
+    write_points_result,
+)
 from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
 from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
 from traffic3d.core.errors import ConfigError, SourceError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
-from traffic3d.core.formats.homography_yaml import HomographyFile, Obtained, write_homography_file
 from traffic3d.core.geometry.camera import Camera
-from traffic3d.core.geometry.homography import Homography
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
 
@@ -65,7 +68,8 @@ def run_calibrate(
     raw = read_calibration_yaml(lines_path)
     if is_points_file(raw):
         points = parse_points(raw, lines_path)
-        result, report = _run_points(points, lines_path, out)
+        result, report = calibrate_points(points)
+        write_points_result(out, result, points, str(lines_path))
         if show is not None and frame is not None:
             image = read_frame(frame, frame_index)
             if isinstance(result, Camera):
@@ -83,22 +87,6 @@ def run_calibrate(
         image = draw_overlay(camera, read_frame(frame, frame_index), segments, marks, report, show_range_m)
         _write_image(show, image)
     return report
-
-
-def _run_points(points: PointsFile, path: Path, out: Path) -> tuple[Homography | Camera, dict]:
-    """The four-point mode: a homography file, or a camera when the file asks for one."""
-    result, report = calibrate_points(points)
-    if isinstance(result, Camera):
-        write_camera_yaml(out, result, "four_points", source=str(path), notes=points.notes or None)
-        return result, report
-    content = HomographyFile(
-        image_to_road=result.matrix.tolist(),
-        units_per_m=1.0,
-        image={"width_px": points.image.width_px, "height_px": points.image.height_px},
-        obtained=Obtained(method="four_points", source=str(path), notes=points.notes or None),
-    )
-    write_homography_file(out, content)
-    return result, report
 
 
 def _write_image(path: Path, image: np.ndarray) -> None:
@@ -204,6 +192,9 @@ def run_label(
 ) -> None:
     """`traffic3d calibrate LINES.yaml --label --frame IMG -o CAMERA.yaml`: the labelling page
     over the frame until Ctrl-C (`core/serve/labeller_app.py`)."""
+    from traffic3d.core.serve.extra import require_serve_extra
+
+    require_serve_extra("traffic3d calibrate --label")
     from traffic3d.core.serve.server import serve_labeller
 
     image = read_frame(frame, frame_index)
