@@ -276,3 +276,12 @@ def test_a_mot_file_reads_the_same_by_columns_as_line_by_line(
     by_lines = _detections(_lines(path, path.read_text())[0], "car", score_min)
     assert read_mot(path, "car", score_min) == by_lines
     assert (_columns(path.read_text()) is not None) is (separator != " " or not lines)
+
+
+def test_the_detection_bench_says_why_yolox_did_not_run(tmp_path, capsys):
+    """A model it cannot load is a reason in the figures and on stderr, never a silent null."""
+    from traffic3d.core.bench.detection import _yolox
+
+    detector, reason = _yolox(tmp_path / "missing.onnx")
+    assert detector is None and "missing.onnx" in reason
+    assert f"bench detection: yolox not run: {reason}" in capsys.readouterr().err

@@ -11,6 +11,7 @@ clip's size and at 1920x1080.
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -74,7 +75,7 @@ def bench_detection(video: Path, truth: Path, model: Path | None, out: Path) -> 
     bgsub.traffic3d_stream_start(StreamInfo("cdnet", 60, w, h))
     tp = fp = fn = 0
     truth_boxes, bg_boxes, yolo_boxes = [], [], []
-    yolox = _yolox(model)
+    yolox, not_run = _yolox(model)
     start = time.perf_counter()
     for i, image in enumerate(frames[: LAST + 1]):
         mask = bgsub.foreground(image)
@@ -104,7 +105,7 @@ def bench_detection(video: Path, truth: Path, model: Path | None, out: Path) -> 
             "f_measure": round(2 * precision * recall / max(precision + recall, 1e-12), 4),
             "box_recall_iou50": round(box_recall(truth_boxes, bg_boxes), 4),
         },
-        "yolox": None
+        "yolox": {"not_run": not_run}
         if yolox is None
         else {"box_recall_iou50": round(box_recall(truth_boxes, yolo_boxes), 4)},
         "seconds": round(time.perf_counter() - start, 2),
@@ -116,13 +117,16 @@ def bench_detection(video: Path, truth: Path, model: Path | None, out: Path) -> 
 
 
 def _yolox(model: Path | None):
+    """The yolox detector on `model`, or None, with why on stderr (the extra missing, the model
+    unreadable): the figures then say `not_run` and the reason, never a silent null."""
     from traffic3d.core.errors import Traffic3dError
     from traffic3d.plugins.yolox import Yolox, YoloxConfig
 
     try:
-        return Yolox(YoloxConfig(model=model, threads=1))
-    except Traffic3dError:
-        return None
+        return Yolox(YoloxConfig(model=model, threads=1)), None
+    except Traffic3dError as exc:
+        print(f"bench detection: yolox not run: {exc}", file=sys.stderr)
+        return None, str(exc)
 
 
 def timing(frames: list[np.ndarray], yolox_model: Path | None) -> dict:
