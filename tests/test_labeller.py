@@ -142,8 +142,9 @@ def test_a_token_guards_the_labeller(frame, tmp_path):
 
 def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_path):
     """Debian's chromium, driven by Playwright: the motorway's lines clicked on the frame at
-    200 %, a stray segment undone, a level horizon and two distances; the page calibrates as it
-    goes, and save writes a lines file that `traffic3d calibrate` turns into the same camera."""
+    200 %, a stray segment undone, a level horizon, two distances and a check; the page
+    calibrates as it goes, and save writes a lines file that `traffic3d calibrate` turns into
+    the same camera."""
     lines, camera = tmp_path / "lines.yaml", tmp_path / "camera.yaml"
     target = as_distances(yaml.safe_load(LINES.read_text()))
     zoom = 2
@@ -171,8 +172,13 @@ def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_
             page.fill("#metres", str(distance["distance_m"]))
             for x, y in distance["points_px"]:
                 click(x, y)
+        page.click("button[data-tool=checks]")
+        page.fill("#metres", "9")
+        for x, y in ((138.59, 220.0), (155.82, 199.0)):  # one dash cycle: measured, not fitted
+            click(x, y)
         page.wait_for_function("document.getElementById('message').className === 'ok'", timeout=30_000)
         page.wait_for_function("document.getElementById('overlay').naturalWidth > 0", timeout=30_000)
+        page.wait_for_function("document.getElementById('report').textContent.includes('check1')")
         page.click("#save")
         page.wait_for_function(
             "document.getElementById('message').textContent.startsWith('saved')", timeout=30_000
@@ -188,6 +194,7 @@ def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_
     ]
     assert max(abs(a - b) for a, b in zip(clicked, wanted, strict=True)) <= 1.0 / zoom
     assert [d.distance_m for d in saved.distances] == [18.0, 3.65]
+    assert [(c.name, c.distance_m) for c in saved.checks] == [("check1", 9.0)]
     report = run_calibrate(lines, tmp_path / "again.yaml", None, 0, None)
     assert read_camera_yaml(camera)[0].K[0, 0] == pytest.approx(report["focal_px"], rel=1e-9)
     assert report["focal_px"] == pytest.approx(HAND_FOCAL_PX, rel=0.05), "clicks half a pixel apart"
