@@ -3,6 +3,7 @@ API on the motorway clip's hand-labelled lines, its one-line refusals, its token
 itself in headless Chromium, labelled by clicks."""
 
 import base64
+import json
 import shutil
 from pathlib import Path
 
@@ -11,6 +12,8 @@ import numpy as np
 import pytest
 import yaml
 from fastapi.testclient import TestClient
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from traffic3d.core.calibration.labelling import LabelSession
 from traffic3d.core.calibration.lines_file import read_lines
@@ -123,6 +126,50 @@ def test_lines_that_give_no_camera_are_refused_in_one_line_and_nothing_is_writte
         error = answer.json()["error"]
         assert reason in error and "\n" not in error
     assert not lines.exists() and not (tmp_path / "camera.yaml").exists()
+
+
+JSON = st.recursive(
+    st.none()
+    | st.booleans()
+    | st.integers(-(10**9), 10**9)
+    | st.floats(allow_nan=False, allow_infinity=False)
+    | st.text(max_size=8),
+    lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=8), inner, max_size=4),
+    max_leaves=12,
+)
+
+
+@settings(max_examples=60, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_any_damage_to_a_lines_file_sent_to_the_page_is_a_one_line_refusal_or_a_camera(frame, tmp_path, data):
+    """Each key of the motorway's lines (or a key within one) replaced by any JSON value, or
+    removed: the page answers 200 with a camera or 400 with one line, never a server error."""
+    client = TestClient(make_labeller_app(session(frame, tmp_path / "l.yaml", tmp_path / "c.yaml")))
+    raw = yaml.safe_load(LINES.read_text())
+    key = data.draw(st.sampled_from(sorted(raw)))
+    if isinstance(raw[key], dict) and data.draw(st.booleans()):
+        inner = data.draw(st.sampled_from(sorted(raw[key])))
+        raw[key] = {**raw[key], inner: data.draw(JSON)}
+    elif data.draw(st.booleans()):
+        del raw[key]
+    else:
+        raw[key] = data.draw(JSON)
+    answer = client.post("/api/solve", json=raw)
+    assert answer.status_code in (200, 400)
+    if answer.status_code == 400:
+        assert "\n" not in answer.json()["error"]
+
+
+@pytest.mark.parametrize("token", ["NaN", "Infinity", "-Infinity", "1e999"])
+def test_a_number_json_cannot_hold_is_refused_by_name(frame, tmp_path, token):
+    """Python's JSON reader takes NaN and Infinity, which JSON has not: refused, not computed on."""
+    client = TestClient(make_labeller_app(session(frame, tmp_path / "l.yaml", tmp_path / "c.yaml")))
+    body = LINES.read_text()
+    raw = yaml.safe_load(body)
+    raw["along"][0][0] = "HOLE"
+    text = json.dumps(raw).replace('"HOLE"', token)
+    answer = client.post("/api/solve", content=text, headers={"Content-Type": "application/json"})
+    assert answer.status_code == 400 and "along.0.0" in answer.json()["error"]
 
 
 def test_a_new_lines_file_starts_empty_and_an_existing_one_must_fit_the_frame(frame, tmp_path):
