@@ -383,3 +383,48 @@ def test_an_option_of_auto_given_with_a_lines_file_is_a_one_line_error(tmp_path,
     code, _, err = cli("calibrate", LINES, "-o", tmp_path / "cam.yaml", *flag)
     assert code == 2 and f"{flag[0]} applies to --auto only" in err
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "cam.yaml").exists()
+
+
+def test_the_median_of_a_video_s_frames_takes_the_moving_vehicles_out(tmp_path):
+    """A grey road with a bright car crossing it: any one frame holds the car, the median of
+    nine frames spread over the clip is the road alone."""
+    import cv2
+    import numpy as np
+
+    from traffic3d.core.tools.calibrate import frame_name, read_frame
+
+    video = tmp_path / "road.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (160, 120))
+    road = np.full((120, 160, 3), 90, np.uint8)
+    for k in range(40):
+        frame = road.copy()
+        cv2.rectangle(frame, (4 * k - 20, 50), (4 * k, 70), (250, 250, 250), -1)
+        writer.write(frame)
+    writer.release()
+    one = read_frame(video, 20).astype(int)
+    median = read_frame(video, 0, median=9).astype(int)
+    assert np.abs(one - 90).max() > 100, "a single frame holds the car"
+    assert np.abs(median - 90).max() <= 8, "the median is the road (MJPG's error aside)"
+    assert frame_name(video, 0, 9) == f"{video} (median of 9 frames)"
+
+
+@pytest.mark.parametrize(
+    ("arguments", "reason"),
+    [
+        (["--frame-median", "9"], "needs --frame VIDEO and N >= 2"),
+        (["--frame", "V.avi", "--frame-median", "1"], "needs --frame VIDEO and N >= 2"),
+        (
+            ["--frame", "V.avi", "--frame-median", "9", "--frame-index", "3"],
+            "--frame-index or --frame-median",
+        ),
+    ],
+    ids=["no video", "a median of one", "both a frame and a median"],
+)
+def test_a_median_frame_without_a_video_or_beside_a_frame_index_is_a_one_line_error(
+    tmp_path, arguments, reason
+):
+    from .test_cli import cli
+
+    code, _, err = cli("calibrate", LINES, "-o", tmp_path / "cam.yaml", *arguments)
+    assert code == 2 and reason in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "cam.yaml").exists()

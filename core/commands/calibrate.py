@@ -50,7 +50,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("-o", "--output", type=Path, required=True, help="the camera file to write (YAML)")
     p.add_argument("--frame", type=Path, help="an image, or a video (with --frame-index), to draw over")
-    p.add_argument("--frame-index", type=int, default=0)
+    p.add_argument("--frame-index", type=int, default=0, help="which frame of a --frame video (default 0)")
+    p.add_argument(
+        "--frame-median",
+        type=int,
+        default=0,
+        metavar="N",
+        help="the per-pixel median of N frames spread through the --frame video instead: the road "
+        "without its moving vehicles (N >= 2)",
+    )
     p.add_argument("--show", type=Path, help="write the grid and the segments over the frame to this PNG")
     p.add_argument(
         "--label",
@@ -97,6 +105,10 @@ def main(args: argparse.Namespace) -> int:
     }
     if not args.label and (given := [flag for flag, used in label_only.items() if used]):
         raise ConfigError(f"calibrate: {given[0]} applies to --label only")
+    if args.frame_median and (args.frame is None or args.frame_median < 2):
+        raise ConfigError(f"calibrate --frame-median {args.frame_median}: needs --frame VIDEO and N >= 2")
+    if args.frame_median and args.frame_index:
+        raise ConfigError("calibrate: --frame-index or --frame-median, not both")
     if args.label:
         if args.auto is not None or args.lines is None or args.frame is None:
             raise ConfigError("calibrate --label needs a lines file to write (new or not) and --frame IMG")
@@ -106,7 +118,15 @@ def main(args: argparse.Namespace) -> int:
             )
         host, port = args.host or "127.0.0.1", 8000 if args.port is None else args.port
         run_label(
-            args.lines, args.output, args.frame, args.frame_index, args.show_range_m, host, port, args.token
+            args.lines,
+            args.output,
+            args.frame,
+            args.frame_index,
+            args.show_range_m,
+            host,
+            port,
+            args.token,
+            frame_median=args.frame_median,
         )
         return 0
     if args.auto is not None:
@@ -123,10 +143,17 @@ def main(args: argparse.Namespace) -> int:
             args.show_range_m,
             fleet_width_m=CAR_WIDTH_M if args.fleet_width_m is None else args.fleet_width_m,
             fit_lens=not args.no_lens,
+            frame_median=args.frame_median,
         )
     else:
         report = run_calibrate(
-            args.lines, args.output, args.frame, args.frame_index, args.show, args.show_range_m
+            args.lines,
+            args.output,
+            args.frame,
+            args.frame_index,
+            args.show,
+            args.show_range_m,
+            frame_median=args.frame_median,
         )
     print(json.dumps(report, indent=1))
     return 0

@@ -41,18 +41,46 @@ from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
 
 
-def read_frame(path: Path, index: int) -> np.ndarray:
+def read_frame(path: Path, index: int, median: int = 0) -> np.ndarray:
+    """An image file, or frame `index` of a video; with `median` >= 2, the per-pixel median of
+    that many frames spread evenly through the video instead: the road with the moving
+    vehicles taken out, to label markings they would hide."""
     if not path.is_file():
         raise SourceError(f"frame source {path} does not exist")
     image = cv2.imread(str(path)) if path.suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp") else None
-    if image is None:
-        capture = cv2.VideoCapture(str(path))
-        capture.set(cv2.CAP_PROP_POS_FRAMES, index)
-        ok, image = capture.read()
+    if image is not None:
+        if median >= 2:
+            raise ConfigError(f"--frame-median {median}: {path} is an image, not a video")
+        return image
+    capture = cv2.VideoCapture(str(path))
+    try:
+        if median < 2:
+            capture.set(cv2.CAP_PROP_POS_FRAMES, index)
+            ok, image = capture.read()
+            if not ok:
+                raise SourceError(f"{path}: frame {index} cannot be decoded")
+            return image
+        count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+        if count < median:
+            raise SourceError(f"{path}: {count} frames, too few for a median of {median}")
+        frames = []
+        for k in np.linspace(0, count - 1, median).round().astype(int).tolist():
+            capture.set(cv2.CAP_PROP_POS_FRAMES, k)
+            ok, image = capture.read()
+            if ok:
+                frames.append(image)
+        if len(frames) < max(2, median // 2):
+            raise SourceError(f"{path}: only {len(frames)} of {median} frames for the median decode")
+        return np.median(np.stack(frames), axis=0).astype(np.uint8)
+    finally:
         capture.release()
-        if not ok:
-            raise SourceError(f"{path}: frame {index} cannot be decoded")
-    return image
+
+
+def frame_name(path: Path, index: int, median: int = 0) -> str:
+    """How a frame chosen as `read_frame` chooses it is named in the files written from it."""
+    if median >= 2:
+        return f"{path} (median of {median} frames)"
+    return str(path) if index == 0 else f"{path}#{index}"
 
 
 def run_calibrate(
@@ -62,6 +90,7 @@ def run_calibrate(
     frame_index: int,
     show: Path | None,
     show_range_m: float = 60.0,
+    frame_median: int = 0,
 ) -> dict:
     if show is not None and frame is None:
         raise ConfigError("--show needs --frame (an image, or a video with --frame-index)")
@@ -71,7 +100,7 @@ def run_calibrate(
         result, report = calibrate_points(points)
         write_points_result(out, result, points, str(lines_path))
         if show is not None and frame is not None:
-            image = read_frame(frame, frame_index)
+            image = read_frame(frame, frame_index, frame_median)
             if isinstance(result, Camera):
                 marks = [p.image_px for p in points.road_points]
                 image = draw_overlay(result, image, {}, marks, None, show_range_m)
@@ -84,7 +113,8 @@ def run_calibrate(
     write_camera_yaml(out, camera, "vanishing_points", source=str(lines_path), notes=lines.note)
     if show is not None and frame is not None:
         segments, marks = lines_marks(lines)
-        image = draw_overlay(camera, read_frame(frame, frame_index), segments, marks, report, show_range_m)
+        image = read_frame(frame, frame_index, frame_median)
+        image = draw_overlay(camera, image, segments, marks, report, show_range_m)
         _write_image(show, image)
     return report
 
@@ -126,6 +156,7 @@ def run_calibrate_auto(
     show_range_m: float = 60.0,
     fleet_width_m: float = CAR_WIDTH_M,
     fit_lens: bool = True,
+    frame_median: int = 0,
 ) -> dict:
     """`calibrate --auto RUN_DIR`: a camera from the run's tracks (and a frame's edges: the
     given one, else the run video's first). Given a video instead, its first `minutes` are run
@@ -147,9 +178,10 @@ def run_calibrate_auto(
                 show_range_m,
                 fleet_width_m=fleet_width_m,
                 fit_lens=fit_lens,
+                frame_median=frame_median,
             )
     trajectories, width, height, seconds = run_trajectories(run_dir, minutes)
-    image = read_frame(frame, frame_index) if frame is not None else run_first_frame(run_dir)
+    image = read_frame(frame, frame_index, frame_median) if frame is not None else run_first_frame(run_dir)
     distances = [parse_known(k) for k in known]
     camera, report = calibrate_from_traffic(
         trajectories,
@@ -189,6 +221,7 @@ def run_label(
     host: str,
     port: int,
     token: str | None,
+    frame_median: int = 0,
 ) -> None:
     """`traffic3d calibrate LINES.yaml --label --frame IMG -o CAMERA.yaml`: the labelling page
     over the frame until Ctrl-C (`core/serve/labeller_app.py`)."""
@@ -197,6 +230,6 @@ def run_label(
     require_serve_extra("traffic3d calibrate --label")
     from traffic3d.core.serve.server import serve_labeller
 
-    image = read_frame(frame, frame_index)
-    source = str(frame) if frame_index == 0 else f"{frame}#{frame_index}"
+    image = read_frame(frame, frame_index, frame_median)
+    source = frame_name(frame, frame_index, frame_median)
     serve_labeller(LabelSession(image, lines_path, out, source, show_range_m), host, port, token)
