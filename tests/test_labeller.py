@@ -319,3 +319,36 @@ def test_a_page_without_the_serve_extra_is_a_one_line_error(tmp_path, command):
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "needs FastAPI and uvicorn (fastapi missing): pip install -e '.[serve]'" in result.stderr
+
+
+def test_the_traffic_labels_the_lines_along_the_road_where_they_meet():
+    """Synthetic traffic in three lanes along x (and two across), seen by a known camera: the
+    segments it labels meet at the camera's own vanishing point of x, one a lane or more apart."""
+    from traffic3d.core.calibration.road_lines_from_traffic import along_from_traffic
+    from traffic3d.core.geometry.synthetic_camera import look_at_camera
+    from traffic3d.core.geometry.vanishing import vanishing_point
+    from traffic3d.core.synth.lane_traffic import lane_traffic
+
+    truth = look_at_camera(np.array([-12.0, -15.0, 8.0]), 0.55, 0.33, 1000, 1280, 720)
+    along = along_from_traffic(lane_traffic(truth, np.random.default_rng(2)), 1280, 720)
+    assert 3 <= len(along) <= 8
+    x_far = truth.project(np.array([[1e7, 0.0, 0.0]]))[0]
+    assert np.linalg.norm(vanishing_point(np.array(along)).pixel - x_far) < 0.01 * np.hypot(1280, 720)
+
+
+def test_a_video_s_traffic_and_its_painted_lines_label_the_motorway_for_its_distances(shared, tmp_path):
+    """`--label --auto VIDEO`: the motorway clip's first 30 s tracked, its lines along the road
+    labelled from the traffic and the painted lines that meet with it; with a level horizon and
+    the hand calibration's two distances added (what the user clicks), the camera is the hand
+    calibration's within 0.5 %."""
+    from traffic3d.core.tools.calibrate import label_session
+
+    video = shared / "data" / "videos" / "motorway_cctv_320x240.avi"
+    made = label_session(tmp_path / "new.yaml", tmp_path / "cam.yaml", None, 0, 60.0, traffic=video)
+    assert made.frame_source == str(video) and 3 <= len(made.initial["along"]) <= 8
+    raw = {**as_distances(yaml.safe_load(LINES.read_text())), "along": made.initial["along"]}
+    _, report, _ = made.solve(raw)
+    assert report["focal_px"] == pytest.approx(HAND_FOCAL_PX, rel=5e-3)
+    assert max(report["residuals_deg"]["along"]) < 0.5
+    with pytest.raises(ConfigError, match="exists; the traffic labels a new file only"):
+        label_session(LINES, tmp_path / "cam.yaml", None, 0, 60.0, traffic=video)

@@ -131,17 +131,24 @@ def refined_by_road_lines(
     kerbs, barriers), taken among those within ROAD_LINE_SEARCH_DEG of the motion's point:
     straight painted lines locate it better than trajectories, whose tracked point slides over
     the vehicle as its view changes."""
+    near = road_line_candidates(segs, motion, diagonal_px)
+    if len(near) < ROAD_LINE_MIN_SEGMENTS:
+        return None
+    try:
+        found = robust_vanishing_point(near, ROAD_LINE_INLIER_DEG, ROAD_LINE_MIN_SEGMENTS, seed=3)
+    except CalibrationError:
+        return None
+    return found if found.point.finite else None
+
+
+def road_line_candidates(segs: np.ndarray, motion: RobustVanishingPoint, diagonal_px: float) -> np.ndarray:
+    """The frame's segments long enough and within ROAD_LINE_SEARCH_DEG of the motion's point:
+    those that may run along the road."""
     length = np.linalg.norm(segs[:, 2:] - segs[:, :2], axis=1)
     near = (segment_residuals_deg(segs, motion.point.point) < ROAD_LINE_SEARCH_DEG) & (
         length > ROAD_LINE_MIN_LENGTH * diagonal_px
     )
-    if near.sum() < ROAD_LINE_MIN_SEGMENTS:
-        return None
-    try:
-        found = robust_vanishing_point(segs[near], ROAD_LINE_INLIER_DEG, ROAD_LINE_MIN_SEGMENTS, seed=3)
-    except CalibrationError:
-        return None
-    return found if found.point.finite else None
+    return segs[near]
 
 
 def vertical_segments(segs: np.ndarray, road: RobustVanishingPoint, diagonal: float) -> np.ndarray:

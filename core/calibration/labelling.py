@@ -41,9 +41,17 @@ class LabelSession:
     """The frame, where the lines file and the camera go, and the overlay's range."""
 
     def __init__(
-        self, frame: np.ndarray, lines_path: Path, camera_path: Path, frame_source: str, range_m: float
+        self,
+        frame: np.ndarray,
+        lines_path: Path,
+        camera_path: Path,
+        frame_source: str,
+        range_m: float,
+        along: list[list[float]] | None = None,
     ):
+        """`along`: segments a new file starts with (the traffic's lines, `--auto`)."""
         self.frame = frame
+        self.along = along or []
         self.lines_path = lines_path
         self.camera_path = camera_path
         self.frame_source = frame_source
@@ -60,7 +68,7 @@ class LabelSession:
         """The lines file as it is on disk (checked against the frame), or an empty one."""
         w, h = self.size
         if not self.lines_path.exists():
-            return {"image": {"width_px": w, "height_px": h}, "along": [], "across": []}
+            return {"image": {"width_px": w, "height_px": h}, "along": list(self.along), "across": []}
         raw = read_calibration_yaml(self.lines_path)
         parsed = _parse(raw, self.lines_path)
         if (parsed.image.width_px, parsed.image.height_px) != (w, h):

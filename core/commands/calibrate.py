@@ -83,7 +83,7 @@ def main(args: argparse.Namespace) -> int:
     from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
     from traffic3d.core.tools.calibrate import run_calibrate, run_calibrate_auto, run_label
 
-    if (args.lines is None) == (args.auto is None):
+    if (args.lines is None) == (args.auto is None) and not (args.label and args.lines is not None):
         raise ConfigError("calibrate needs either a lines file or --auto RUN_DIR")
     auto_only = {
         "--minutes": args.minutes is not None,
@@ -93,6 +93,8 @@ def main(args: argparse.Namespace) -> int:
         "--fleet-width-m": args.fleet_width_m is not None,
         "--no-lens": args.no_lens,
     }
+    if args.label and (given := [flag for flag, used in auto_only.items() if used and flag != "--minutes"]):
+        raise ConfigError(f"calibrate --label: {given[0]} applies to --auto alone (the page labels its own)")
     if args.auto is None and (given := [flag for flag, used in auto_only.items() if used]):
         raise ConfigError(
             f"calibrate {args.lines}: {given[0]} applies to --auto only (a lines file holds its own "
@@ -110,8 +112,11 @@ def main(args: argparse.Namespace) -> int:
     if args.frame_median and args.frame_index:
         raise ConfigError("calibrate: --frame-index or --frame-median, not both")
     if args.label:
-        if args.auto is not None or args.lines is None or args.frame is None:
-            raise ConfigError("calibrate --label needs a lines file to write (new or not) and --frame IMG")
+        if args.lines is None or (args.frame is None and args.auto is None):
+            raise ConfigError(
+                "calibrate --label needs a lines file to write (new or not) and --frame IMG "
+                "(or --auto RUN_DIR|VIDEO)"
+            )
         if args.show is not None:
             raise ConfigError(
                 "calibrate --label: the page shows the grid; --show is for a lines file run once"
@@ -127,6 +132,8 @@ def main(args: argparse.Namespace) -> int:
             port,
             args.token,
             frame_median=args.frame_median,
+            traffic=args.auto,
+            minutes=5.0 if args.minutes is None else args.minutes,
         )
         return 0
     if args.auto is not None:
