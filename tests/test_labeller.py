@@ -4,6 +4,8 @@ itself in headless Chromium, labelled by clicks."""
 
 import base64
 import json
+import math
+import re
 import shutil
 from pathlib import Path
 
@@ -226,6 +228,13 @@ def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_
         page.wait_for_function("document.getElementById('message').className === 'ok'", timeout=30_000)
         page.wait_for_function("document.getElementById('overlay').naturalWidth > 0", timeout=30_000)
         page.wait_for_function("document.getElementById('report').textContent.includes('check1')")
+        on_road = []
+        for x, y in target["distances"][0]["points_px"]:  # the pointer reads the road under it
+            canvas.hover(position={"x": x * zoom, "y": y * zoom})
+            text = page.text_content("#pointer")
+            found = re.search(r"road x (-?[\d.]+) m, y (-?[\d.]+) m, ([\d.]+) m from the camera's foot", text)
+            assert found, text
+            on_road.append([float(v) for v in found.groups()[:2]])
         page.click("#save")
         page.wait_for_function(
             "document.getElementById('message').textContent.startsWith('saved')", timeout=30_000
@@ -242,6 +251,8 @@ def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_
     assert max(abs(a - b) for a, b in zip(clicked, wanted, strict=True)) <= 1.0 / zoom
     assert [d.distance_m for d in saved.distances] == [18.0, 3.65]
     assert [(c.name, c.distance_m) for c in saved.checks] == [("check1", 9.0)]
+    # the 18 m the camera was fitted to, read back under the pointer (to its half-pixel clicks)
+    assert math.dist(*on_road) == pytest.approx(18.0, rel=0.03)
     report = run_calibrate(lines, tmp_path / "again.yaml", None, 0, None)
     assert read_camera_yaml(camera)[0].K[0, 0] == pytest.approx(report["focal_px"], rel=1e-9)
     assert report["focal_px"] == pytest.approx(HAND_FOCAL_PX, rel=0.05), "clicks half a pixel apart"

@@ -139,3 +139,22 @@ def _jpeg(image: np.ndarray) -> bytes:
     if not ok:
         raise ValueError("the frame cannot be encoded as JPEG")
     return data.tobytes()
+
+
+def road_mapping(result: Camera | Homography, image_px: list[float] | None = None) -> dict | None:
+    """What the page needs to read road coordinates under the pointer: a camera's K, R and
+    centre (none with a lens distortion, which no closed form undoes), or a homography with
+    the sign its third coordinate has on the road (that of a point known to lie there)."""
+    if isinstance(result, Camera):
+        if result.has_distortion:
+            return None
+        return {
+            "kind": "camera",
+            "K": result.K.tolist(),
+            "R": result.R.tolist(),
+            "centre_m": result.centre_m.tolist(),
+        }
+    matrix = result.matrix
+    on_road = np.array([*(image_px or [0.0, 0.0]), 1.0])
+    sign = float(np.sign(matrix[2] @ on_road) or 1.0)
+    return {"kind": "homography", "matrix": matrix.tolist(), "units_per_m": result.units_per_m, "sign": sign}

@@ -4,8 +4,9 @@ a page to label a camera's lines on one of its frames by clicking, calibrated as
     GET  /                the page (served from the package: no CDN)
     GET  /api/frame.jpg   the frame
     GET  /api/lines       the lines file as the session began (the file on disk, or an empty one)
-    POST /api/solve       a lines file (JSON): the camera's report and the overlay (JPEG, base64),
-                          or 400 with the one-line reason it gives no camera
+    POST /api/solve       a lines file (JSON): the camera's report, the overlay (JPEG, base64) and
+                          the image-to-road mapping for the pointer's readout, or 400 with the
+                          one-line reason it gives no camera
     POST /api/save        the same, then both files written: where they went, or 400
 
 The lines file and the camera go only where the command line named them; nothing in a request
@@ -18,7 +19,7 @@ from typing import Annotated, Any
 from fastapi import Body, FastAPI
 from fastapi.responses import HTMLResponse, JSONResponse, Response
 
-from traffic3d.core.calibration.labelling import LabelSession
+from traffic3d.core.calibration.labelling import LabelSession, road_mapping
 from traffic3d.core.errors import Traffic3dError
 from traffic3d.core.serve.app import STATIC
 from traffic3d.core.serve.token import require_token
@@ -43,10 +44,17 @@ def make_labeller_app(session: LabelSession, token: str | None = None) -> FastAP
     @app.post("/api/solve")
     def solve(raw: Annotated[Any, Body()]) -> Response:
         try:
-            _, report, overlay = session.solve(raw)
+            result, report, overlay = session.solve(raw)
         except Traffic3dError as exc:
             return JSONResponse({"error": str(exc)}, 400)
-        return JSONResponse({"report": report, "overlay": base64.b64encode(overlay).decode("ascii")})
+        on_road = report["points"][0]["image_px"] if "points" in report else None
+        return JSONResponse(
+            {
+                "report": report,
+                "overlay": base64.b64encode(overlay).decode("ascii"),
+                "road": road_mapping(result, on_road),
+            }
+        )
 
     @app.post("/api/save")
     def save(raw: Annotated[Any, Body()]) -> Response:
