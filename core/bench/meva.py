@@ -23,6 +23,7 @@ left out with its reason, and when it refuses them all the bench stops with the 
 
 import argparse
 import json
+import os
 import time
 import zlib
 from concurrent.futures import ProcessPoolExecutor
@@ -314,7 +315,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_template(parser, "meva.yaml")
     parser.add_argument(
-        "--workers", type=int, default=2, help="clips run in this many processes (or Ray CPUs)"
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="clips run in this many processes (or Ray CPUs) (default: one a core)",
     )
     parser.add_argument(
         "--engine", choices=["local", "ray"], default="local", help="ray: each clip a Ray task"

@@ -22,6 +22,7 @@ event-IoU thresholds 0-0.3 (as Table I of Yu et al.) measures the tracker alone.
 import argparse
 import fnmatch
 import json
+import os
 import time
 from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor
@@ -215,7 +216,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_dataset(parser, "data", "roadtrack")
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_template(parser, "roadtrack.yaml")
-    parser.add_argument("--workers", type=int, default=2, help="sequences run in this many processes")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="sequences run in this many processes (default: one a core)",
+    )
     parser.add_argument(
         "--sequences",
         default="*",
