@@ -363,3 +363,40 @@ def test_a_video_s_traffic_and_its_painted_lines_label_the_motorway_for_its_dist
     assert max(report["residuals_deg"]["along"]) < 0.5
     with pytest.raises(ConfigError, match="exists; the traffic labels a new file only"):
         label_session(LINES, tmp_path / "cam.yaml", None, 0, 60.0, traffic=video)
+
+
+def test_on_the_rendered_world_the_traffic_s_lines_and_two_clicked_distances_give_its_camera(tmp_path):
+    """The synthetic world's straight road rendered (640x360) and tracked: the lines the
+    traffic labels, a level horizon and two distances (20 m along the road, 7 m across it, at
+    the points the true camera puts them) give the true focal length and height within 1.5 %."""
+    from traffic3d.core.formats.camera_yaml import read_camera_yaml
+    from traffic3d.core.geometry.vanishing import vanishing_point
+    from traffic3d.core.synth.world import synthesize
+    from traffic3d.core.tools.calibrate import label_session
+
+    synthesize("straight", tmp_path / "world", (640, 360))
+    truth, _ = read_camera_yaml(tmp_path / "world" / "camera.yaml")
+    made = label_session(
+        tmp_path / "new.yaml", tmp_path / "cam.yaml", None, 0, 60.0, traffic=tmp_path / "world" / "video.mp4"
+    )
+    along = np.array(made.initial["along"])
+    road_vp = truth.project(np.array([[1e7, 0.0, 0.0]]))[0][0]  # the road runs along x
+    assert np.linalg.norm(vanishing_point(along).pixel - road_vp) < 10.0
+    centre = truth.back_project(np.array([[319.5, 250.0]]))[0][0]
+
+    def points(offset: np.ndarray) -> list:
+        return truth.project(np.array([centre - offset, centre + offset]))[0].tolist()
+
+    raw = {
+        "image": made.initial["image"],
+        "along": made.initial["along"],
+        "level": True,
+        "focal_from": "distances",
+        "distances": [
+            {"name": "along", "distance_m": 20.0, "points_px": points(np.array([10.0, 0, 0]))},
+            {"name": "across", "distance_m": 7.0, "points_px": points(np.array([0, 3.5, 0]))},
+        ],
+    }
+    _, report, _ = made.solve(raw)
+    assert report["focal_px"] == pytest.approx(truth.K[0, 0], rel=0.015)
+    assert report["camera_height_m"] == pytest.approx(truth.centre_m[2], rel=0.015)
