@@ -6,9 +6,9 @@ The straight trajectories (`from_traffic.motion_segment`) meet at the road's van
 candidates are its painted lines, kerbs and barriers that meet there too (the refinement of
 step 1: straight lines on the road locate the point better than trajectories, whose tracked
 point slides over each vehicle); else the trajectories themselves. The longest are taken
-first, each only if it runs at another angle from that point than those already taken
-(another lane, or another side of one), so that a few segments span the road instead of a
-single busy lane. The user then adds what traffic cannot give: a distance or two, a level
+first, each only if its middle lies off the lines of those already taken (another lane line,
+not the other edge or the next dash of one), so that a few segments span the road instead of
+a single busy lane. The user then adds what traffic cannot give: a distance or two, a level
 horizon, or lines across the road.
 """
 
@@ -29,7 +29,7 @@ from traffic3d.core.calibration.robust_vanishing import robust_vanishing_point
 from traffic3d.core.errors import CalibrationError
 
 ALONG_COUNT = 8  # segments labelled from the traffic
-MIN_ANGLE_APART_DEG = 0.5  # at the vanishing point, between two segments taken
+MIN_APART = 0.02  # of the image diagonal: how far a segment's middle lies off every line taken
 
 
 def along_from_traffic(
@@ -58,21 +58,17 @@ def along_from_traffic(
         segs, road = road_line_candidates(lines, road, diagonal), painted
     inliers = segs[road.inliers]
     middles = (inliers[:, :2] + inliers[:, 2:]) / 2
-    if road.point.finite:
-        # each segment's angle seen from the vanishing point
-        towards = middles - road.point.pixel
-        place = np.arctan2(towards[:, 1], towards[:, 0])
-        apart, period = math.radians(MIN_ANGLE_APART_DEG), math.pi
-    else:
-        # parallel in the image: each segment's offset across the common direction
-        direction = road.point.point[:2] / np.linalg.norm(road.point.point[:2])
-        place = middles @ np.array([-direction[1], direction[0]])
-        apart, period = math.radians(MIN_ANGLE_APART_DEG) * diagonal, math.inf
+    lines = np.cross(
+        np.column_stack([inliers[:, :2], np.ones(len(inliers))]),
+        np.column_stack([inliers[:, 2:], np.ones(len(inliers))]),
+    )
+    lines /= np.linalg.norm(lines[:, :2], axis=1, keepdims=True)
+    apart = MIN_APART * diagonal
     lengths = np.linalg.norm(inliers[:, 2:] - inliers[:, :2], axis=1)
     taken: list[int] = []
     for k in np.argsort(-lengths).tolist():
-        gaps = [place[k] - place[j] for j in taken]
-        if all(abs(math.remainder(g, period) if period < math.inf else g) >= apart for g in gaps):
+        # the middle of this one lies off the line of every one taken: another lane line
+        if all(abs(lines[j] @ np.array([*middles[k], 1.0])) >= apart for j in taken):
             taken.append(k)
         if len(taken) == count:
             break
