@@ -400,3 +400,19 @@ def test_on_the_rendered_world_the_traffic_s_lines_and_two_clicked_distances_giv
     _, report, _ = made.solve(raw)
     assert report["focal_px"] == pytest.approx(truth.K[0, 0], rel=0.015)
     assert report["camera_height_m"] == pytest.approx(truth.centre_m[2], rel=0.015)
+
+
+def test_a_street_seen_side_on_gets_one_segment_a_lane_line(shared, tmp_path):
+    """The city street runs across the image, its vanishing point thousands of pixels out: the
+    traffic still labels several lane lines, each off the others' lines (not one line's dashes)."""
+    from traffic3d.core.tools.calibrate import label_session
+
+    video = shared / "data" / "videos" / "street_overhead_traffic.mp4"
+    along = np.array(
+        label_session(tmp_path / "new.yaml", tmp_path / "c.yaml", None, 0, 60.0, traffic=video).initial[
+            "along"
+        ]
+    )
+    assert len(along) >= 4
+    rows = np.sort((along[:, 1] + along[:, 3]) / 2)
+    assert np.diff(rows).min() >= 0.02 * np.hypot(640, 360) - 1.0, "lines a lane apart, not one line twice"
