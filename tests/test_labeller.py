@@ -416,3 +416,18 @@ def test_a_street_seen_side_on_gets_one_segment_a_lane_line(shared, tmp_path):
     assert len(along) >= 4
     rows = np.sort((along[:, 1] + along[:, 3]) / 2)
     assert np.diff(rows).min() >= 0.02 * np.hypot(640, 360) - 1.0, "lines a lane apart, not one line twice"
+
+
+def test_the_labeller_bench_times_the_clicks_to_the_motorway_s_camera(shared, tmp_path):
+    from traffic3d.core.bench.labeller import bench_labeller
+
+    result = bench_labeller(shared, REPO / "configs", tmp_path)
+    assert (tmp_path / "labeller.json").is_file()
+    assert result["auto"]["clicks"] == 4 and result["by_hand"]["clicks"] == 10
+    assert result["auto"]["along_from_traffic"] >= 3
+    for entry in (result["auto"], result["by_hand"]):
+        assert (
+            entry["answers"] >= 4
+            and 0 < entry["answer_latency_s"]["median"] <= entry["answer_latency_s"]["max"]
+        )
+        assert entry["focal_rel_error"] < 0.02 and entry["height_rel_error"] < 0.02

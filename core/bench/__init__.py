@@ -23,6 +23,7 @@ BENCHES = {
     "archive": "archive",
     "fleet": "fleet",
     "page": "page",
+    "labeller": "labeller",
     "clips": "clips",
     "meva": "meva",
     "roadtrack": "roadtrack",
