@@ -191,7 +191,7 @@ def test_a_token_guards_the_labeller(frame, tmp_path):
 
 def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_path):
     """Debian's chromium, driven by Playwright: the motorway's lines clicked on the frame at
-    200 %, a stray segment undone, a level horizon, two distances and a check; the page
+    200 %, a level horizon, two distances, a stray segment undone and a check; the page
     calibrates as it goes, and save writes a lines file that `traffic3d calibrate` turns into
     the same camera."""
     lines, camera = tmp_path / "lines.yaml", tmp_path / "camera.yaml"
@@ -210,10 +210,9 @@ def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_
         def click(x: float, y: float) -> None:
             canvas.click(position={"x": x * zoom, "y": y * zoom})
 
-        for x1, y1, x2, y2 in [*target["along"], (10, 10, 50, 50)]:
+        for x1, y1, x2, y2 in target["along"]:
             click(x1, y1)
             click(x2, y2)
-        page.click("#undo")  # the stray fourth segment
         page.check("#level")
         page.select_option("#focal_from", "distances")
         page.click("button[data-tool=distances]")
@@ -221,6 +220,10 @@ def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_
             page.fill("#metres", str(distance["distance_m"]))
             for x, y in distance["points_px"]:
                 click(x, y)
+        page.click("button[data-tool=along]")
+        click(10, 10)
+        click(50, 50)
+        page.click("#undo")  # takes back the stray segment along, the latest, not the last distance
         page.click("button[data-tool=checks]")
         page.fill("#metres", "9")
         for x, y in ((138.59, 220.0), (155.82, 199.0)):  # one dash cycle: measured, not fitted
