@@ -14,6 +14,7 @@ from traffic3d.core.tools.calibrate import run_calibrate
 from .conftest import REPO
 
 LINES = REPO / "configs" / "cameras" / "cdnet-highway-lines.yaml"
+MOTORWAY = REPO / "configs" / "cameras" / "motorway-cctv-lines.yaml"
 
 
 def test_the_highway_calibration_meets_its_own_checks(tmp_path, shared):
@@ -385,15 +386,12 @@ def test_an_option_of_auto_given_with_a_lines_file_is_a_one_line_error(tmp_path,
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "cam.yaml").exists()
 
 
-def test_the_median_of_a_video_s_frames_takes_the_moving_vehicles_out(tmp_path):
-    """A grey road with a bright car crossing it: any one frame holds the car, the median of
-    nine frames spread over the clip is the road alone."""
+def _road_with_a_car(folder):
+    """A grey road with a bright car crossing it, 40 frames at 10 fps (MJPG)."""
     import cv2
     import numpy as np
 
-    from traffic3d.core.tools.calibrate import frame_name, read_frame
-
-    video = tmp_path / "road.avi"
+    video = folder / "road.avi"
     writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (160, 120))
     road = np.full((120, 160, 3), 90, np.uint8)
     for k in range(40):
@@ -401,6 +399,17 @@ def test_the_median_of_a_video_s_frames_takes_the_moving_vehicles_out(tmp_path):
         cv2.rectangle(frame, (4 * k - 20, 50), (4 * k, 70), (250, 250, 250), -1)
         writer.write(frame)
     writer.release()
+    return video
+
+
+def test_the_median_of_a_video_s_frames_takes_the_moving_vehicles_out(tmp_path):
+    """Any one frame holds the car, the median of nine frames spread over the clip is the road
+    alone."""
+    import numpy as np
+
+    from traffic3d.core.sources.still import frame_name, read_frame
+
+    video = _road_with_a_car(tmp_path)
     one = read_frame(video, 20).astype(int)
     median = read_frame(video, 0, median=9).astype(int)
     assert np.abs(one - 90).max() > 100, "a single frame holds the car"
@@ -428,3 +437,40 @@ def test_a_median_frame_without_a_video_or_beside_a_frame_index_is_a_one_line_er
     code, _, err = cli("calibrate", LINES, "-o", tmp_path / "cam.yaml", *arguments)
     assert code == 2 and reason in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "cam.yaml").exists()
+
+
+def test_a_stream_url_gives_its_frame_and_the_median_of_one_frame_a_second(tmp_path):
+    """The clip served over HTTP, read as a camera's stream is: its first frame, and the median
+    of one frame a second (it cannot be sought), which takes the car out; a stream cannot be
+    sought to a frame index, and one that is not there is a one-line error."""
+    import numpy as np
+
+    from traffic3d.core.errors import ConfigError, SourceError
+    from traffic3d.core.sources.still import read_frame
+
+    from .conftest import serve_folder
+
+    video = _road_with_a_car(tmp_path)
+    with serve_folder(tmp_path) as (base, _):
+        url = f"{base}/road.avi"
+        first = read_frame(url).astype(int)
+        assert np.abs(first - read_frame(video, 0).astype(int)).max() <= 2
+        assert np.abs(read_frame(url, median=4).astype(int) - 90).max() <= 8
+        with pytest.raises(ConfigError, match="is a stream, which cannot be sought"):
+            read_frame(url, 5)
+        with pytest.raises(SourceError, match=r"cannot be opened|gives no frame"):
+            read_frame(f"{base}/missing.avi")
+
+
+def test_show_draws_over_a_frame_of_a_stream_url(shared, tmp_path):
+    """`--frame http://...`: the URL kept whole (not folded as a path), its frame drawn over."""
+    from .conftest import serve_folder
+    from .test_cli import cli
+
+    with serve_folder(shared / "data" / "videos") as (base, _):
+        url = f"{base}/motorway_cctv_320x240.avi"
+        code, _, err = cli(
+            "calibrate", MOTORWAY, "-o", tmp_path / "cam.yaml", "--frame", url, "--show", tmp_path / "s.png"
+        )
+    assert code == 0, err
+    assert (tmp_path / "s.png").stat().st_size > 10_000

@@ -23,7 +23,8 @@ from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.formats.homography_yaml import read_homography_file
 from traffic3d.core.serve.labeller_app import make_labeller_app
-from traffic3d.core.tools.calibrate import read_frame, run_calibrate
+from traffic3d.core.sources.still import read_frame
+from traffic3d.core.tools.calibrate import run_calibrate
 
 from .conftest import REPO, headless_page, serve_app
 

@@ -9,6 +9,7 @@ import json
 from pathlib import Path
 
 from traffic3d.core.errors import ConfigError
+from traffic3d.core.sources.still import frame_source
 
 HELP = "a camera from hand-labelled lines, or from a run's traffic (--auto RUN_DIR)"
 
@@ -49,7 +50,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "fitted to the bend of the long trajectories, where they show one)",
     )
     p.add_argument("-o", "--output", type=Path, required=True, help="the camera file to write (YAML)")
-    p.add_argument("--frame", type=Path, help="an image, or a video (with --frame-index), to draw over")
+    p.add_argument(
+        "--frame",
+        type=frame_source,
+        help="an image, a video (with --frame-index), or a stream URL (rtsp://, http://: a live camera) to draw over",
+    )
     p.add_argument("--frame-index", type=int, default=0, help="which frame of a --frame video (default 0)")
     p.add_argument(
         "--frame-median",

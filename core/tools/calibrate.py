@@ -35,59 +35,18 @@ from traffic3d.core.calibration.road_points import (
 )
 from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
 from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
-from traffic3d.core.errors import ConfigError, SourceError
+from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
-
-
-def read_frame(path: Path, index: int, median: int = 0) -> np.ndarray:
-    """An image file, or frame `index` of a video; with `median` >= 2, the per-pixel median of
-    that many frames spread evenly through the video instead: the road with the moving
-    vehicles taken out, to label markings they would hide."""
-    if not path.is_file():
-        raise SourceError(f"frame source {path} does not exist")
-    image = cv2.imread(str(path)) if path.suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp") else None
-    if image is not None:
-        if median >= 2:
-            raise ConfigError(f"--frame-median {median}: {path} is an image, not a video")
-        return image
-    capture = cv2.VideoCapture(str(path))
-    try:
-        if median < 2:
-            capture.set(cv2.CAP_PROP_POS_FRAMES, index)
-            ok, image = capture.read()
-            if not ok:
-                raise SourceError(f"{path}: frame {index} cannot be decoded")
-            return image
-        count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
-        if count < median:
-            raise SourceError(f"{path}: {count} frames, too few for a median of {median}")
-        frames = []
-        for k in np.linspace(0, count - 1, median).round().astype(int).tolist():
-            capture.set(cv2.CAP_PROP_POS_FRAMES, k)
-            ok, image = capture.read()
-            if ok:
-                frames.append(image)
-        if len(frames) < max(2, median // 2):
-            raise SourceError(f"{path}: only {len(frames)} of {median} frames for the median decode")
-        return np.median(np.stack(frames), axis=0).astype(np.uint8)
-    finally:
-        capture.release()
-
-
-def frame_name(path: Path, index: int, median: int = 0) -> str:
-    """How a frame chosen as `read_frame` chooses it is named in the files written from it."""
-    if median >= 2:
-        return f"{path} (median of {median} frames)"
-    return str(path) if index == 0 else f"{path}#{index}"
+from traffic3d.core.sources.still import frame_name, read_frame
 
 
 def run_calibrate(
     lines_path: Path,
     out: Path,
-    frame: Path | None,
+    frame: str | Path | None,
     frame_index: int,
     show: Path | None,
     show_range_m: float = 60.0,
@@ -147,7 +106,7 @@ def _track_video(video: Path, minutes: float, run_dir: Path) -> Path:
 def run_calibrate_auto(
     run_dir: Path,
     out: Path,
-    frame: Path | None,
+    frame: str | Path | None,
     frame_index: int,
     show: Path | None,
     minutes: float = 5.0,
@@ -216,7 +175,7 @@ def run_calibrate_auto(
 def run_label(
     lines_path: Path,
     out: Path,
-    frame: Path | None,
+    frame: str | Path | None,
     frame_index: int,
     show_range_m: float,
     host: str,
@@ -241,7 +200,7 @@ def run_label(
 def label_session(
     lines_path: Path,
     out: Path,
-    frame: Path | None,
+    frame: str | Path | None,
     frame_index: int,
     show_range_m: float,
     frame_median: int = 0,
