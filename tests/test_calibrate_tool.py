@@ -474,3 +474,11 @@ def test_show_draws_over_a_frame_of_a_stream_url(shared, tmp_path):
         )
     assert code == 0, err
     assert (tmp_path / "s.png").stat().st_size > 10_000
+
+
+def test_auto_on_a_live_stream_points_to_calibrating_while_it_runs(tmp_path):
+    from .test_cli import cli
+
+    code, _, err = cli("calibrate", "--auto", "rtsp://camera.local/1", "-o", tmp_path / "cam.yaml")
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "rtsp://camera.local/1: a live stream is calibrated while it runs (camera: auto" in err

@@ -9,7 +9,7 @@ import json
 from pathlib import Path
 
 from traffic3d.core.errors import ConfigError
-from traffic3d.core.sources.still import frame_source
+from traffic3d.core.sources.still import frame_source, is_stream
 
 HELP = "a camera from hand-labelled lines, or from a run's traffic (--auto RUN_DIR)"
 
@@ -18,7 +18,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("lines", type=Path, nargs="?", help="the labelled lines (YAML)")
     p.add_argument(
         "--auto",
-        type=Path,
+        type=frame_source,
         metavar="RUN_DIR|VIDEO",
         help="calibrate from a run's tracks (or a video's, tracked first)",
     )
@@ -116,6 +116,11 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError(f"calibrate --frame-median {args.frame_median}: needs --frame VIDEO and N >= 2")
     if args.frame_median and args.frame_index:
         raise ConfigError("calibrate: --frame-index or --frame-median, not both")
+    if args.auto is not None and is_stream(args.auto):
+        raise ConfigError(
+            f"calibrate --auto {args.auto}: a live stream is calibrated while it runs (camera: auto "
+            "under projector.ground in its run config); --auto takes a run directory or a video file"
+        )
     if args.label:
         if args.lines is None or (args.frame is None and args.auto is None):
             raise ConfigError(
