@@ -1,5 +1,7 @@
 """`traffic3d calibrate` on the hand-labelled CDnet highway lines and on synthetic ones."""
 
+import json
+
 import numpy as np
 import pytest
 import yaml
@@ -476,9 +478,24 @@ def test_show_draws_over_a_frame_of_a_stream_url(shared, tmp_path):
     assert (tmp_path / "s.png").stat().st_size > 10_000
 
 
-def test_auto_on_a_live_stream_points_to_calibrating_while_it_runs(tmp_path):
+def test_auto_tracks_a_stream_url_as_it_tracks_a_file(shared, tmp_path):
+    """The motorway clip served over HTTP, read as a live camera's stream: tracked for --minutes
+    (here the whole clip), with a level horizon and two distances it gives the same camera as
+    the file does; a stream with no traffic (a live test camera of grey frames) is refused with
+    the reason, in one line, after the minutes asked for."""
+    from .conftest import serve_folder, serve_mjpeg
     from .test_cli import cli
 
-    code, _, err = cli("calibrate", "--auto", "rtsp://camera.local/1", "-o", tmp_path / "cam.yaml")
-    assert code == 2 and len(err.strip().splitlines()) == 1
-    assert "rtsp://camera.local/1: a live stream is calibrated while it runs (camera: auto" in err
+    known = ["--level", "--known", "138.59,220,169.77,182=18", "--known", "155,200,242.73,200=3.65"]
+    video = shared / "data" / "videos" / "motorway_cctv_320x240.avi"
+    focal = []
+    with serve_folder(video.parent) as (base, _):
+        for source in (video, f"{base}/{video.name}"):
+            out = tmp_path / f"cam{len(focal)}.yaml"
+            code, printed, err = cli("calibrate", "--auto", source, *known, "--no-lens", "-o", out)
+            assert code == 0, err
+            focal.append(json.loads(printed)["focal_px"])
+    assert focal[1] == pytest.approx(focal[0], rel=1e-3)
+    with serve_mjpeg([10_000, 10_000]) as url:  # the traffic, then a frame for its edges
+        code, _, err = cli("calibrate", "--auto", url, "--minutes", "0.02", "-o", tmp_path / "none.yaml")
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "trajectories" in err

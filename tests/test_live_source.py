@@ -33,6 +33,18 @@ def test_a_dropped_camera_is_reopened_and_the_gap_recorded_then_its_loss_warned(
     assert not lost["reopened"] and lost["after_frame"] == frames[-1]
 
 
+def test_a_live_source_with_seconds_ends_that_long_after_it_opened():
+    """A camera at 30 frames/s that would stream for 10 s, read for 1 s: a second of frames."""
+    with serve_mjpeg([300]) as url:
+        source = LiveCaptureSource(UrlSourceConfig(kind="url", url=url, seconds=1.0))
+        started = time.monotonic()
+        metas = [meta for meta, _ in source.frames()]
+        elapsed = time.monotonic() - started
+        source.close()
+    assert metas and metas[-1].timestamp_s < 1.0 <= elapsed + 0.2
+    assert 10 <= len(metas) <= 40  # about 30 (the server paces its frames, the machine is shared)
+
+
 def test_gaps_reach_the_manifest_of_a_one_process_run(tmp_path):
     with serve_mjpeg([20, 20]) as url:
         config = chain_config(tmp_path / "run")
@@ -99,3 +111,14 @@ def test_reconnecting_to_a_silent_server_keeps_the_deadline(silent_server):
 def test_a_url_that_cannot_be_opened_is_named():
     with pytest.raises(SourceError, match=r"url:http://127\.0\.0\.1:9/none\.mp4 cannot be opened"):
         LiveCaptureSource(UrlSourceConfig(kind="url", url="http://127.0.0.1:9/none.mp4"))
+
+
+def test_an_avi_over_http_whose_index_counts_two_frames_more_ends_without_a_replay(shared):
+    """The motorway clip's index says 750 frames, 748 decode: its end, not a drop to reopen
+    (which would replay it from the start)."""
+    with serve_folder(shared / "data" / "videos") as (base, _):
+        url = f"{base}/motorway_cctv_320x240.avi"
+        source = LiveCaptureSource(UrlSourceConfig(kind="url", url=url, reconnect_for_s=5))
+        count = sum(1 for _ in source.frames())
+        source.close()
+    assert 745 <= count <= 750 and source.gaps == []

@@ -9,7 +9,7 @@ import json
 from pathlib import Path
 
 from traffic3d.core.errors import ConfigError
-from traffic3d.core.sources.still import frame_source, is_stream
+from traffic3d.core.sources.still import frame_source
 
 HELP = "a camera from hand-labelled lines, or from a run's traffic (--auto RUN_DIR)"
 
@@ -19,8 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--auto",
         type=frame_source,
-        metavar="RUN_DIR|VIDEO",
-        help="calibrate from a run's tracks (or a video's, tracked first)",
+        metavar="RUN_DIR|VIDEO|URL",
+        help="calibrate from a run's tracks (or a video's or a live stream's, tracked first for --minutes)",
     )
     p.add_argument("--minutes", type=float, help="--auto: minutes of the run's traffic to use (default 5)")
     p.add_argument("--level", action="store_true", help="--auto: the camera has no roll (horizon level)")
@@ -116,11 +116,6 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError(f"calibrate --frame-median {args.frame_median}: needs --frame VIDEO and N >= 2")
     if args.frame_median and args.frame_index:
         raise ConfigError("calibrate: --frame-index or --frame-median, not both")
-    if args.auto is not None and is_stream(args.auto):
-        raise ConfigError(
-            f"calibrate --auto {args.auto}: a live stream is calibrated while it runs (camera: auto "
-            "under projector.ground in its run config); --auto takes a run directory or a video file"
-        )
     if args.label:
         if args.lines is None or (args.frame is None and args.auto is None):
             raise ConfigError(

@@ -2,7 +2,8 @@
 
 Frames are stamped with the time since the stream opened, and numbered from that time
 (`round(t * fps)`), so a stall or a reconnection leaves a gap in the indices instead of
-squeezing time. A URL stream that drops is reopened with exponential backoff (0.5 s doubling to
+squeezing time. With `seconds`, the source ends that long after it opened (a stretch of a live
+camera's traffic: `calibrate --auto URL`). A URL stream that drops is reopened with exponential backoff (0.5 s doubling to
 `backoff_max_s`) until `reconnect_for_s` have passed without a frame; each gap is recorded, and
 a stream that does not come back ends the source with a warning. Opening and reading give up
 after `timeout_s` (FFmpeg's own default is 30 s), so the deadline holds. A URL of a finite file
@@ -24,12 +25,15 @@ from traffic3d.core.sources.base import Source
 from traffic3d.core.sources.view_guard import GuardedSourceConfig
 from traffic3d.schemas import FrameMeta
 
+END_FRAMES = 5  # a finite stream that stops this close to its frame count has ended
+
 
 class CameraSourceConfig(GuardedSourceConfig):
     model_config = ConfigDict(extra="forbid")
     kind: Literal["camera"]
     index: int = Field(0, ge=0, description="the camera's device index")
     fps: float | None = Field(None, gt=0, description="frame rate, when the device does not report one")
+    seconds: float | None = Field(None, gt=0, description="end the source after this long (None: never)")
 
 
 class UrlSourceConfig(GuardedSourceConfig):
@@ -37,6 +41,7 @@ class UrlSourceConfig(GuardedSourceConfig):
     kind: Literal["url"]
     url: str = Field(min_length=1)
     fps: float | None = Field(None, gt=0, description="frame rate, when the stream does not report one")
+    seconds: float | None = Field(None, gt=0, description="end the source after this long (None: never)")
     reconnect_for_s: float = Field(60.0, ge=0, description="keep trying to reopen a dropped stream this long")
     backoff_max_s: float = Field(10.0, gt=0, description="longest wait between two tries")
     timeout_s: float = Field(10.0, gt=0, description="give up opening or reading the stream after this long")
@@ -97,9 +102,11 @@ class LiveCaptureSource(Source):
         return None
 
     def _at_end(self) -> bool:
-        """A finite stream (a file over HTTP) read to its last frame."""
+        """A finite stream (a file over HTTP) read to its last frames: within END_FRAMES of the
+        count its container gives (an AVI's index can count a frame or two that never
+        decode), which a reconnection would only replay from the start."""
         total = self._capture.get(cv2.CAP_PROP_FRAME_COUNT)
-        return 0 < total < 1e12 and self._capture.get(cv2.CAP_PROP_POS_FRAMES) >= total - 1
+        return 0 < total < 1e12 and self._capture.get(cv2.CAP_PROP_POS_FRAMES) >= total - END_FRAMES
 
     def read(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
         start = time.monotonic()
@@ -125,6 +132,8 @@ class LiveCaptureSource(Source):
                 self.record_gap({**gap, "reopened": True, "reconnects": tries})
                 continue
             t = time.monotonic() - start
+            if self.config.seconds is not None and t >= self.config.seconds:
+                return  # the stretch asked for is over
             index = max(previous + 1, round(t * fps))
             previous = index
             height, width = image.shape[:2]

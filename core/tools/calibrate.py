@@ -40,7 +40,7 @@ from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
-from traffic3d.core.sources.still import frame_name, read_frame
+from traffic3d.core.sources.still import frame_name, is_stream, read_frame
 
 
 def run_calibrate(
@@ -84,13 +84,18 @@ def _write_image(path: Path, image: np.ndarray) -> None:
         raise ConfigError(f"--show: {path} cannot be written (folder missing, or not .png/.jpg?)")
 
 
-def _track_video(video: Path, minutes: float, run_dir: Path) -> Path:
-    """A short run of a video's first minutes, for its tracks: bgsub, the IoU tracker, and a
-    projector that waits for a camera it is never given (`camera: auto` that never calibrates)."""
-    if not video.is_file():
-        raise ConfigError(f"calibrate --auto {video}: neither a run directory nor a video file")
+def _track_video(video: str | Path, minutes: float, run_dir: Path) -> Path:
+    """A short run of a video's first minutes (or a live stream's next), for its tracks: bgsub,
+    the IoU tracker, and a projector that waits for a camera it is never given (`camera: auto`
+    that never calibrates)."""
+    if is_stream(video):
+        source: dict = {"kind": "url", "url": str(video), "seconds": minutes * 60}
+    elif Path(video).is_file():
+        source = {"kind": "video", "path": str(Path(video).resolve()), "seconds": minutes * 60}
+    else:
+        raise ConfigError(f"calibrate --auto {video}: neither a run directory, a video file nor a stream URL")
     config = {
-        "source": {"kind": "video", "path": str(video.resolve()), "seconds": minutes * 60},
+        "source": source,
         "detector": {"plugin": "bgsub"},
         "tracker": {"plugin": "iou"},
         "projector": {
@@ -104,7 +109,7 @@ def _track_video(video: Path, minutes: float, run_dir: Path) -> Path:
 
 
 def run_calibrate_auto(
-    run_dir: Path,
+    run_dir: str | Path,
     out: Path,
     frame: str | Path | None,
     frame_index: int,
@@ -122,9 +127,11 @@ def run_calibrate_auto(
     given one, else the run video's first). Given a video instead, its first `minutes` are run
     through bgsub and the IoU tracker first, in a temporary run. Without `fit_lens` the lens is
     taken as free of distortion."""
-    if not run_dir.is_dir():
+    if is_stream(run_dir) or not Path(run_dir).is_dir():
         with tempfile.TemporaryDirectory(prefix="traffic3d-calibrate-") as folder:
             tracks = _track_video(run_dir, minutes, Path(folder) / "run")
+            if frame is None and is_stream(run_dir):
+                frame = run_dir  # a stream's frame for its edges: the next one it gives
             return run_calibrate_auto(
                 tracks,
                 out,
@@ -140,6 +147,7 @@ def run_calibrate_auto(
                 fit_lens=fit_lens,
                 frame_median=frame_median,
             )
+    run_dir = Path(run_dir)
     trajectories, width, height, seconds = run_trajectories(run_dir, minutes)
     image = read_frame(frame, frame_index, frame_median) if frame is not None else run_first_frame(run_dir)
     distances = [parse_known(k) for k in known]
@@ -204,7 +212,7 @@ def label_session(
     frame_index: int,
     show_range_m: float,
     frame_median: int = 0,
-    traffic: Path | None = None,
+    traffic: str | Path | None = None,
     minutes: float = 5.0,
 ) -> LabelSession:
     """The session `run_label` serves: the frame (given, else the traffic's video, else the
@@ -221,19 +229,20 @@ def label_session(
             f"calibrate --label --auto: {lines_path} exists; the traffic labels a new file only "
             "(leave out --auto to edit this one)"
         )
-    if frame is None and not traffic.is_dir():
-        frame = traffic  # the video the traffic comes from
+    run_dir = None if is_stream(traffic) or not Path(traffic).is_dir() else Path(traffic)
+    if frame is None and run_dir is None:
+        frame = traffic  # the video, or the stream, the traffic comes from
     if frame is not None:
         image = read_frame(frame, frame_index, frame_median)
         source = frame_name(frame, frame_index, frame_median)
-    elif (first := run_first_frame(traffic)) is not None:
+    elif run_dir is not None and (first := run_first_frame(run_dir)) is not None:
         image, source = first, f"{traffic} (its first frame)"
     else:
         raise ConfigError(
             f"calibrate --label --auto {traffic}: the run's video cannot be read; give --frame IMG"
         )
-    if traffic.is_dir():
-        along = _along(traffic, minutes, image)
+    if run_dir is not None:
+        along = _along(run_dir, minutes, image)
     else:
         with tempfile.TemporaryDirectory(prefix="traffic3d-label-") as folder:
             along = _along(_track_video(traffic, minutes, Path(folder) / "run"), minutes, image)
