@@ -46,6 +46,34 @@ def test_the_page_and_its_data(run_dir):
     assert client.get("/api/events", params={"type": "no_such_type"}).json() == []
 
 
+def test_the_frame_with_the_metre_grid_draws_the_run_s_camera_over_it(run_dir, tmp_path):
+    """A run with a camera (its projector's camera.yaml) draws the road grid when asked; one
+    without a camera draws the frame as it is."""
+    import shutil
+
+    import cv2
+    import numpy as np
+
+    from traffic3d.core.formats.camera_yaml import RUN_CAMERA, write_camera_yaml
+    from traffic3d.core.geometry.synthetic_camera import look_at_camera
+
+    def jpeg(client, **params):
+        return cv2.imdecode(
+            np.frombuffer(client.get("/api/frame/60.jpg", params=params).content, np.uint8), 1
+        )
+
+    plain = TestClient(make_app(RunView(run_dir)))
+    assert jpeg(plain, grid=1).shape == jpeg(plain).shape, "no camera: no grid"
+    shutil.copytree(run_dir, tmp_path / "run")
+    camera = look_at_camera(np.array([-10.0, -10.0, 6.0]), 0.6, 0.35, 150, 160, 120)
+    write_camera_yaml(tmp_path / "run" / RUN_CAMERA, camera, "synthetic")
+    with_camera = TestClient(make_app(RunView(tmp_path / "run")))
+    bare, gridded = jpeg(with_camera), jpeg(with_camera, grid=1)
+    assert gridded.shape[1] > bare.shape[1], "drawn as calibrate --show draws it (small frames enlarged)"
+    small = cv2.resize(gridded, bare.shape[1::-1], interpolation=cv2.INTER_AREA)
+    assert np.abs(small.astype(int) - bare.astype(int)).mean() > 1.0, "the grid is over the frame"
+
+
 @pytest.mark.parametrize(
     "path",
     [
@@ -141,6 +169,8 @@ def test_the_page_in_headless_chromium_shows_the_video_the_map_and_the_events(ru
         page.wait_for_function("document.getElementById('frame').textContent !== '0'", timeout=30_000)
         page.screenshot(path=str(tmp_path / "run-page.png"))
         assert page.locator("#timeline .mark").count() == expected
+        page.check("#grid")  # the frame asked for again, with the metre grid
+        page.wait_for_function("document.getElementById('video').src.includes('grid=1')", timeout=30_000)
         page.goto(f"{url}/")
         page.wait_for_function("[...document.querySelectorAll('.tile img')].every((i) => i.naturalWidth > 0)")
         page.screenshot(path=str(tmp_path / "tiles.png"))

@@ -3,7 +3,8 @@ bird's-eye view's data, and the event feed as server-sent events.
 
     GET /                      the page (served from the package: no CDN)
     GET /api/run               the run: status, frames, fps, size
-    GET /api/frame/{n}.jpg     frame n with boxes, ids, km/h, 3D boxes and event labels
+    GET /api/frame/{n}.jpg     frame n with boxes, ids, km/h, 3D boxes and event labels (?grid=1:
+                               and the road's metre grid from the run's camera, to check it)
     GET /api/ground/{n}        the vehicles on the road at frame n, their trails, and whether the
                                camera had left its calibrated view (`camera_moved`, `view_zoom`)
     GET /api/events            every event so far (?type= to filter)
@@ -44,10 +45,10 @@ def make_app(view: RunView, token: str | None = None, alerts=None) -> FastAPI:
         return view.summary()
 
     @app.get("/api/frame/{frame}.jpg")
-    def frame(frame: int) -> Response:
+    def frame(frame: int, grid: bool = False) -> Response:
         if frame < 0 or frame >= max(view.summary()["frames"], 1):
             raise HTTPException(404, f"frame {frame} is not in the run")
-        return Response(view.frame_jpeg(frame), media_type="image/jpeg")
+        return Response(view.frame_jpeg(frame, grid), media_type="image/jpeg")
 
     @app.get("/api/ground/{frame}")
     def ground(frame: int) -> dict:

@@ -16,6 +16,7 @@ from typing import TypeVar
 import cv2
 import numpy as np
 
+from traffic3d.core.calibration.overlay import draw_overlay
 from traffic3d.core.errors import Traffic3dError
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, read_manifest
@@ -167,28 +168,32 @@ class RunView:
         path = Path(source.get("path", "")) if source.get("kind") == "video" else None
         return path if path is not None and path.is_file() else None
 
-    def frame_jpeg(self, frame: int) -> bytes:
-        """The frame with its boxes, ids, speeds, 3D boxes and the events under way (kept for
-        the frames asked for last, until the run's records or events change)."""
+    def frame_jpeg(self, frame: int, grid: bool = False) -> bytes:
+        """The frame with its boxes, ids, speeds, 3D boxes and the events under way, and with
+        `grid` the road's metre grid and horizon from the run's camera (`calibrate --show`'s,
+        over the near road); kept for the frames asked for last, until the run's records or
+        events change."""
         self.refresh()
         events = self.events()
-        key = (frame, self._loaded_through, len(events))
+        key = (frame, self._loaded_through, len(events), grid)
         with self._lock:
             if key in self._jpegs:
                 return self._jpegs[key]
-        data = self._draw(frame, events)
+        data = self._draw(frame, events, grid)
         with self._lock:
             self._jpegs[key] = data
             while len(self._jpegs) > JPEG_CACHE:
                 self._jpegs.pop(next(iter(self._jpegs)))
         return data
 
-    def _draw(self, frame: int, events: list[dict]) -> bytes:
+    def _draw(self, frame: int, events: list[dict], grid: bool = False) -> bytes:
         image = self._read(frame)
         states = self.ground.get(frame, [])
         active = [_Event(e) for e in events if e["start_frame"] <= frame <= e["end_frame"]]
         crashing = {t for e in active if e.event_type == "vehicle_collision" for t in e.track_ids}
         draw_overlays(image, self.camera, self.tracks.get(frame, []), states, active, crashing)
+        if grid and self.camera is not None:
+            image = draw_overlay(self.camera, image, {}, [])
         ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
         return data.tobytes() if ok else b""
 
