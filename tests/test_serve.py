@@ -74,6 +74,30 @@ def test_the_frame_with_the_metre_grid_draws_the_run_s_camera_over_it(run_dir, t
     assert np.abs(small.astype(int) - bare.astype(int)).mean() > 1.0, "the grid is over the frame"
 
 
+def test_a_homography_run_draws_its_grid_from_the_homography_it_ran_with(tmp_path):
+    import cv2
+    import numpy as np
+
+    from traffic3d.core.formats.homography_yaml import HomographyFile, write_homography_file
+
+    matrix = [[0.1, 0.0, 0.0], [0.0, 0.05, -2.0], [0.0, 0.004, 1.0]]  # a road seen in perspective
+    write_homography_file(
+        tmp_path / "h.yaml",
+        HomographyFile(image_to_road=matrix, units_per_m=1.0, image={"width_px": 160, "height_px": 120}),
+    )
+    projector = {"plugin": "homography", "homography": {"homography": str(tmp_path / "h.yaml")}}
+    config = write_yaml(tmp_path / "run.yaml", chain_config(tmp_path / "run", frames=30, projector=projector))
+    run(load_config(config), tmp_path / "run", quiet=True)
+    client = TestClient(make_app(RunView(tmp_path / "run")))
+
+    def jpeg(**params):
+        return cv2.imdecode(
+            np.frombuffer(client.get("/api/frame/10.jpg", params=params).content, np.uint8), 1
+        )
+
+    assert jpeg(grid=1).shape[1] > jpeg().shape[1], "the grid drawn as calibrate --show draws it"
+
+
 @pytest.mark.parametrize(
     "path",
     [

@@ -76,16 +76,21 @@ def draw_homography_overlay(
 ) -> np.ndarray:
     """`calibrate --show` for the four-point mode: the road grid of the points' own frame (lines
     of constant road x and y, every metre, every fifth labelled with its coordinate) over the
-    road seen within `range_m` of the points, the horizon where it crosses the image, and each
-    point with its residual in metres (`points`: the report's, with `image_px`, `road_m` and
-    `residual_m`)."""
+    road seen within `range_m` of the points (without points: of the nearest road in view),
+    the horizon where it crosses the image, and each point with its residual in metres
+    (`points`: the report's, with `image_px`, `road_m` and `residual_m`)."""
     out = image.copy()
     h, w = out.shape[:2]
     scale = max(1, round(960 / w))
     out = cv2.resize(out, (w * scale, h * scale), interpolation=cv2.INTER_CUBIC)
     probe = np.stack(np.meshgrid(np.linspace(0, w - 1, 48), np.linspace(0, h - 1, 48)), -1).reshape(-1, 2)
     road, ok = homography.to_road(probe)
-    centre = np.mean([p["road_m"] for p in points], axis=0)
+    if points:
+        centre = np.mean([p["road_m"] for p in points], axis=0)
+    elif ok.any():
+        centre = road[ok][np.argmax(probe[ok][:, 1])]  # the road at the image's bottom
+    else:
+        centre = np.zeros(2)
     seen = road[ok & (np.linalg.norm(road - centre, axis=1) <= range_m)]
     step = 1.0 if range_m <= 100 else 5.0
     if len(seen):

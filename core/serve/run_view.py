@@ -16,9 +16,11 @@ from typing import TypeVar
 import cv2
 import numpy as np
 
-from traffic3d.core.calibration.overlay import draw_overlay
+from traffic3d.core.calibration.overlay import draw_homography_overlay, draw_overlay
 from traffic3d.core.errors import Traffic3dError
+from traffic3d.core.formats.homography_yaml import load_homography
 from traffic3d.core.geometry.camera import Camera
+from traffic3d.core.geometry.homography import Homography
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, read_manifest
 from traffic3d.core.runtime.run_logs import read_log
 from traffic3d.core.runtime.stages import FRAMES_LOG, PROJECTOR, TRACKER
@@ -33,6 +35,7 @@ SKIP_AHEAD_FRAMES = 90  # frames decoded forward rather than seeking
 JPEG_CACHE = 64  # drawn frames kept
 
 R = TypeVar("R", bound=Record)
+GRID_RANGE_M = 150.0  # the operator's grid: the road where the traffic is, in lines 5 m apart
 
 
 class RunView:
@@ -51,6 +54,7 @@ class RunView:
             self.camera = run_camera(self.run_dir)
         except (Traffic3dError, OSError, KeyError, TypeError):
             self.camera = None  # no 3D boxes, the rest is drawn
+        self.homography = _run_homography(self.manifest.config)  # a homography run's grid
         self._capture: cv2.VideoCapture | None = None
         self._position = 0
         self._jpegs: dict[tuple, bytes] = {}
@@ -193,7 +197,9 @@ class RunView:
         crashing = {t for e in active if e.event_type == "vehicle_collision" for t in e.track_ids}
         draw_overlays(image, self.camera, self.tracks.get(frame, []), states, active, crashing)
         if grid and self.camera is not None:
-            image = draw_overlay(self.camera, image, {}, [])
+            image = draw_overlay(self.camera, image, {}, [], None, GRID_RANGE_M)
+        elif grid and self.homography is not None:
+            image = draw_homography_overlay(self.homography, image, [], GRID_RANGE_M)
         ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
         return data.tobytes() if ok else b""
 
@@ -217,6 +223,23 @@ class RunView:
             ok, image = capture.read()
             self._position = frame + 1
         return image if ok else np.full((h, w, 3), 40, np.uint8)
+
+
+def _run_homography(config: dict) -> Homography | None:
+    """The homography a `homography` projector ran with (its file, as the manifest resolved
+    it), or None: no other projector has one, and a file gone since gives no grid."""
+    projector = config.get("projector") or {}
+    path = (
+        (projector.get("homography") or {}).get("homography")
+        if projector.get("plugin") == "homography"
+        else None
+    )
+    if not path:
+        return None
+    try:
+        return load_homography(Path(path))[0]
+    except Traffic3dError:
+        return None
 
 
 class _Event:
