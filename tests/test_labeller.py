@@ -435,3 +435,17 @@ def test_the_labeller_bench_times_the_clicks_to_the_motorway_s_camera(shared, tm
             and 0 < entry["answer_latency_s"]["median"] <= entry["answer_latency_s"]["max"]
         )
         assert entry["focal_rel_error"] < 0.02 and entry["height_rel_error"] < 0.02
+
+
+def test_a_save_that_cannot_be_written_is_a_one_line_refusal_and_a_missing_folder_stops_the_start(
+    frame, tmp_path
+):
+    with pytest.raises(ConfigError, match=r"no folder .* to save the camera in"):
+        session(frame, tmp_path / "lines.yaml", tmp_path / "gone" / "camera.yaml")
+    folder = tmp_path / "cams"
+    folder.mkdir()
+    client = TestClient(make_labeller_app(session(frame, folder / "lines.yaml", folder / "camera.yaml")))
+    folder.rmdir()  # gone while the page is open
+    answer = client.post("/api/save", json=as_distances(yaml.safe_load(LINES.read_text())))
+    assert answer.status_code == 400 and "No such file or directory" in answer.json()["error"]
+    assert "\n" not in answer.json()["error"]

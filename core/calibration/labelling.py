@@ -57,6 +57,9 @@ class LabelSession:
         self.frame_source = frame_source
         self.range_m = range_m
         self.backed_up = False
+        for path, what in ((lines_path, "the lines file"), (camera_path, "the camera")):
+            if not path.parent.is_dir():
+                raise ConfigError(f"{path}: no folder {path.parent} to save {what} in")
         self.initial = self._initial()
 
     @property
@@ -107,6 +110,12 @@ class LabelSession:
         `.bak` at the first save) and what it gives (the camera, or the homography)."""
         result, _, _ = self.solve(raw)
         parsed = _parse(raw, self.lines_path)
+        try:
+            return self._write(raw, result, parsed)
+        except OSError as exc:  # the disk full, the folder gone or read-only since the start
+            raise ConfigError(f"{exc.filename or self.lines_path}: {exc.strerror}") from None
+
+    def _write(self, raw: Any, result: Camera | Homography, parsed: LinesFile | PointsFile) -> dict[str, str]:
         if self.lines_path.exists() and not self.backed_up:
             shutil.copyfile(self.lines_path, _backup(self.lines_path))
             self.backed_up = True
