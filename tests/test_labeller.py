@@ -449,3 +449,49 @@ def test_a_save_that_cannot_be_written_is_a_one_line_refusal_and_a_missing_folde
     answer = client.post("/api/save", json=as_distances(yaml.safe_load(LINES.read_text())))
     assert answer.status_code == 400 and "No such file or directory" in answer.json()["error"]
     assert "\n" not in answer.json()["error"]
+
+
+def test_the_page_in_headless_chromium_takes_a_straight_edge_and_shows_the_lens(tmp_path):
+    """A barrel lens (k1 = -0.2) over a synthetic road: five of its bent lines already in the
+    file, the sixth clicked point by point and ended with Enter; the page shows the lens it
+    fits to them, and says why the pointer reads no road through it."""
+    from traffic3d.core.geometry.synthetic_camera import look_at_camera
+
+    truth = look_at_camera(
+        np.array([0, -5, 8.0]), 0.3, 0.4, 900, 1280, 720, distortion=np.array([-0.2, 0, 0, 0, 0])
+    )
+
+    def polyline(start, axis, length, n=12):
+        pts = np.array([start + t * np.array(axis, float) for t in np.linspace(0, length, n)])
+        return [[round(v, 1) for v in p] for p in truth.project(pts)[0].tolist()]
+
+    straight = [polyline(np.array([12.0, y, 0]), (1, 0, 0), 30) for y in (-6, -2, 2, 6)]
+    straight += [polyline(np.array([x, -8.0, 0]), (0, 1, 0), 16) for x in (12, 18)]
+    a, b = truth.project(np.array([[12.0, -2, 0], [42.0, -2, 0]]))[0]
+    lines = {
+        "image": {"width_px": 1280, "height_px": 720},
+        "along": [[*p[0], *p[-1]] for p in straight[:4]],
+        "across": [[*p[0], *p[-1]] for p in straight[4:]],
+        "straight": straight[:5],
+        "scale": {"distance_m": 30.0, "points_px": [a.tolist(), b.tolist()]},
+    }
+    (tmp_path / "lines.yaml").write_text(yaml.safe_dump(lines))
+    frame = np.full((720, 1280, 3), 90, np.uint8)
+    made = LabelSession(frame, tmp_path / "lines.yaml", tmp_path / "cam.yaml", "grey.png", 60.0)
+    with serve_app(make_labeller_app(made)) as url, headless_page(1800, 1100) as page:
+        page.goto(f"{url}/")
+        page.wait_for_function("document.getElementById('message').className === 'ok'", timeout=30_000)
+        page.click("button[data-tool=straight]")
+        for x, y in straight[5]:
+            page.locator("#canvas").click(position={"x": x, "y": y})
+        page.keyboard.press("Enter")
+        page.wait_for_function(
+            "document.getElementById('report').textContent.includes('lens (k1)')", timeout=30_000
+        )
+        k1 = float(re.search(r"lens \(k1\)(-?[\d.]+)", page.text_content("#report")).group(1))
+        page.locator("#canvas").hover(position={"x": 640, "y": 600})
+        assert "distorted lens" in page.text_content("#pointer")
+        page.click("#save")
+        page.wait_for_function("document.getElementById('message').textContent.startsWith('saved')")
+    assert k1 == pytest.approx(-0.2, rel=0.1)
+    assert len(read_lines(tmp_path / "lines.yaml").straight) == 6
