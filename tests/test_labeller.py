@@ -356,7 +356,7 @@ def test_a_video_s_traffic_and_its_painted_lines_label_the_motorway_for_its_dist
     labelled from the traffic and the painted lines that meet with it; with a level horizon and
     the hand calibration's two distances added (what the user clicks), the camera is the hand
     calibration's within 0.5 %."""
-    from traffic3d.core.tools.calibrate import label_session
+    from traffic3d.core.tools.label import label_session
 
     video = shared / "data" / "videos" / "motorway_cctv_320x240.avi"
     made = label_session(tmp_path / "new.yaml", tmp_path / "cam.yaml", None, 0, 60.0, traffic=video)
@@ -376,7 +376,7 @@ def test_on_the_rendered_world_the_traffic_s_lines_and_two_clicked_distances_giv
     from traffic3d.core.formats.camera_yaml import read_camera_yaml
     from traffic3d.core.geometry.vanishing import vanishing_point
     from traffic3d.core.synth.world import synthesize
-    from traffic3d.core.tools.calibrate import label_session
+    from traffic3d.core.tools.label import label_session
 
     synthesize("straight", tmp_path / "world", (640, 360))
     truth, _ = read_camera_yaml(tmp_path / "world" / "camera.yaml")
@@ -409,7 +409,7 @@ def test_on_the_rendered_world_the_traffic_s_lines_and_two_clicked_distances_giv
 def test_a_street_seen_side_on_gets_one_segment_a_lane_line(shared, tmp_path):
     """The city street runs across the image, its vanishing point thousands of pixels out: the
     traffic still labels several lane lines, each off the others' lines (not one line's dashes)."""
-    from traffic3d.core.tools.calibrate import label_session
+    from traffic3d.core.tools.label import label_session
 
     video = shared / "data" / "videos" / "street_overhead_traffic.mp4"
     along = np.array(

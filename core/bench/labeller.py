@@ -33,7 +33,7 @@ from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.serve.labeller_app import make_labeller_app
 from traffic3d.core.sources.still import read_frame
-from traffic3d.core.tools.calibrate import label_session
+from traffic3d.core.tools.label import label_session
 
 ZOOM = 2  # the page's zoom the clicks are made at (half-pixel clicks)
 HELP = "a camera labelled by clicks in headless Chromium: clicks to a camera, each answer's latency"

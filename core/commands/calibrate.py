@@ -86,7 +86,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M
     from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
-    from traffic3d.core.tools.calibrate import run_calibrate, run_calibrate_auto, run_label
+    from traffic3d.core.tools.calibrate import run_calibrate, run_calibrate_auto
+    from traffic3d.core.tools.label import run_label
 
     if (args.lines is None) == (args.auto is None) and not (args.label and args.lines is not None):
         raise ConfigError("calibrate needs either a lines file or --auto RUN_DIR")
@@ -120,7 +121,7 @@ def main(args: argparse.Namespace) -> int:
         if args.lines is None or (args.frame is None and args.auto is None):
             raise ConfigError(
                 "calibrate --label needs a lines file to write (new or not) and --frame IMG "
-                "(or --auto RUN_DIR|VIDEO)"
+                "(or --auto RUN_DIR|VIDEO|URL)"
             )
         if args.show is not None:
             raise ConfigError(

@@ -8,9 +8,11 @@ direction whatever its height), each known distance's residual and the checks.
 A file with `road_points` (image points with known road coordinates) is the four-point mode
 (`core/calibration/road_points.py`): it writes a homography file, or a camera.
 
-`traffic3d calibrate --auto RUN_DIR|VIDEO -o CAMERA.yaml` calibrates from the run's tracks
+`traffic3d calibrate --auto RUN_DIR|VIDEO|URL -o CAMERA.yaml` calibrates from the run's tracks
 instead (`core/calibration/from_traffic.py`), with the edges of a frame when there is one; a
-video is first tracked over its first `--minutes`.
+video is first tracked over its first `--minutes`, a live stream over its next.
+
+`--label`, the labelling page, is `core/tools/label.py`.
 """
 
 import tempfile
@@ -23,10 +25,8 @@ import numpy as np
 from traffic3d.core.calibration.from_lines import calibrate
 from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M, calibrate_from_traffic, motion_segment
 from traffic3d.core.calibration.known_distance_argument import parse_known
-from traffic3d.core.calibration.labelling import LabelSession
 from traffic3d.core.calibration.lines_file import parse_lines, read_calibration_yaml
 from traffic3d.core.calibration.overlay import draw_homography_overlay, draw_overlay, lines_marks
-from traffic3d.core.calibration.road_lines_from_traffic import along_from_traffic
 from traffic3d.core.calibration.road_points import (
     calibrate_points,
     is_points_file,
@@ -40,7 +40,7 @@ from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
-from traffic3d.core.sources.still import frame_name, is_stream, read_frame
+from traffic3d.core.sources.still import is_stream, read_frame
 
 
 def run_calibrate(
@@ -84,7 +84,7 @@ def _write_image(path: Path, image: np.ndarray) -> None:
         raise ConfigError(f"--show: {path} cannot be written (folder missing, or not .png/.jpg?)")
 
 
-def _track_video(video: str | Path, minutes: float, run_dir: Path) -> Path:
+def track_video(video: str | Path, minutes: float, run_dir: Path) -> Path:
     """A short run of a video's first minutes (or a live stream's next), for its tracks: bgsub,
     the IoU tracker, and a projector that waits for a camera it is never given (`camera: auto`
     that never calibrates)."""
@@ -129,7 +129,7 @@ def run_calibrate_auto(
     taken as free of distortion."""
     if is_stream(run_dir) or not Path(run_dir).is_dir():
         with tempfile.TemporaryDirectory(prefix="traffic3d-calibrate-") as folder:
-            tracks = _track_video(run_dir, minutes, Path(folder) / "run")
+            tracks = track_video(run_dir, minutes, Path(folder) / "run")
             if frame is None and is_stream(run_dir):
                 frame = run_dir  # a stream's frame for its edges: the next one it gives
             return run_calibrate_auto(
@@ -178,79 +178,3 @@ def run_calibrate_auto(
         points = [p for d in distances for p in (d.a_px, d.b_px)]
         _write_image(show, draw_overlay(camera, image, {"trajectories": segs}, points, report, show_range_m))
     return report
-
-
-def run_label(
-    lines_path: Path,
-    out: Path,
-    frame: str | Path | None,
-    frame_index: int,
-    show_range_m: float,
-    host: str,
-    port: int,
-    token: str | None,
-    frame_median: int = 0,
-    traffic: Path | None = None,
-    minutes: float = 5.0,
-) -> None:
-    """`traffic3d calibrate LINES.yaml --label --frame IMG -o CAMERA.yaml`: the labelling page
-    over the frame until Ctrl-C (`core/serve/labeller_app.py`); with `traffic` (a run
-    directory or a video), a new file starts with the lines along the road its traffic draws."""
-    from traffic3d.core.serve.extra import require_serve_extra
-
-    require_serve_extra("traffic3d calibrate --label")
-    from traffic3d.core.serve.server import serve_labeller
-
-    session = label_session(lines_path, out, frame, frame_index, show_range_m, frame_median, traffic, minutes)
-    serve_labeller(session, host, port, token)
-
-
-def label_session(
-    lines_path: Path,
-    out: Path,
-    frame: str | Path | None,
-    frame_index: int,
-    show_range_m: float,
-    frame_median: int = 0,
-    traffic: str | Path | None = None,
-    minutes: float = 5.0,
-) -> LabelSession:
-    """The session `run_label` serves: the frame (given, else the traffic's video, else the
-    run's first frame) and, from the traffic, the lines a new file starts with."""
-    if traffic is None:
-        if frame is None:
-            raise ConfigError("calibrate --label needs --frame IMG (or --auto RUN_DIR|VIDEO)")
-        image = read_frame(frame, frame_index, frame_median)
-        return LabelSession(
-            image, lines_path, out, frame_name(frame, frame_index, frame_median), show_range_m
-        )
-    if lines_path.exists():
-        raise ConfigError(
-            f"calibrate --label --auto: {lines_path} exists; the traffic labels a new file only "
-            "(leave out --auto to edit this one)"
-        )
-    run_dir = None if is_stream(traffic) or not Path(traffic).is_dir() else Path(traffic)
-    if frame is None and run_dir is None:
-        frame = traffic  # the video, or the stream, the traffic comes from
-    if frame is not None:
-        image = read_frame(frame, frame_index, frame_median)
-        source = frame_name(frame, frame_index, frame_median)
-    elif run_dir is not None and (first := run_first_frame(run_dir)) is not None:
-        image, source = first, f"{traffic} (its first frame)"
-    else:
-        raise ConfigError(
-            f"calibrate --label --auto {traffic}: the run's video cannot be read; give --frame IMG"
-        )
-    if run_dir is not None:
-        along = _along(run_dir, minutes, image)
-    else:
-        with tempfile.TemporaryDirectory(prefix="traffic3d-label-") as folder:
-            along = _along(_track_video(traffic, minutes, Path(folder) / "run"), minutes, image)
-    return LabelSession(image, lines_path, out, source, show_range_m, along)
-
-
-def _along(run_dir: Path, minutes: float, image: np.ndarray) -> list[list[float]]:
-    """The lines along the road a new file starts with: the run's traffic, and the frame's road
-    lines that agree with it."""
-    trajectories, width, height, _ = run_trajectories(run_dir, minutes)
-    return along_from_traffic(trajectories, width, height, image)
