@@ -221,7 +221,7 @@ def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_
             page.fill("#metres", str(distance["distance_m"]))
             for x, y in distance["points_px"]:
                 click(x, y)
-        page.click("button[data-tool=along]")
+        page.keyboard.press("a")  # the along tool by its key
         click(10, 10)
         click(50, 50)
         page.click("#undo")  # takes back the stray segment along, the latest, not the last distance
@@ -478,7 +478,8 @@ def test_the_page_in_headless_chromium_takes_a_straight_edge_and_shows_the_lens(
     (tmp_path / "lines.yaml").write_text(yaml.safe_dump(lines))
     frame = np.full((720, 1280, 3), 90, np.uint8)
     made = LabelSession(frame, tmp_path / "lines.yaml", tmp_path / "cam.yaml", "grey.png", 60.0)
-    with serve_app(make_labeller_app(made)) as url, headless_page(1800, 1100) as page:
+    # wide enough for the whole 1280 px frame at 100 %: every click lands inside the canvas
+    with serve_app(make_labeller_app(made)) as url, headless_page(2300, 1100) as page:
         page.goto(f"{url}/")
         page.wait_for_function("document.getElementById('message').className === 'ok'", timeout=30_000)
         page.click("button[data-tool=straight]")
@@ -492,6 +493,8 @@ def test_the_page_in_headless_chromium_takes_a_straight_edge_and_shows_the_lens(
         page.locator("#canvas").hover(position={"x": 640, "y": 600})
         assert "distorted lens" in page.text_content("#pointer")
         page.click("#save")
-        page.wait_for_function("document.getElementById('message').textContent.startsWith('saved')")
+        page.wait_for_function(
+            "document.getElementById('message').textContent.startsWith('saved')", timeout=30_000
+        )
     assert k1 == pytest.approx(-0.2, rel=0.1)
     assert len(read_lines(tmp_path / "lines.yaml").straight) == 6
