@@ -64,4 +64,6 @@ def test_the_wheel_puts_everything_under_traffic3d_and_nothing_into_the_checkout
     assert tops == {"traffic3d"}
     assert "traffic3d/core/cli.py" in names and "traffic3d/schemas/arrow.py" in names
     assert not any(n.startswith("traffic3d/__init__") for n in names)  # a namespace package
-    assert "traffic3d/core/serve/static/index.html" in names
+    assert {"traffic3d/core/serve/static/index.html", "traffic3d/core/serve/static/labeller.html"} <= set(
+        names
+    )

@@ -17,28 +17,20 @@ reached. With a token, every request must carry it (`?token=` or `Authorization:
 
 import asyncio
 import json
-from pathlib import Path
 
 from fastapi import FastAPI, HTTPException, Query, Request
-from fastapi.responses import HTMLResponse, Response, StreamingResponse
+from fastapi.responses import Response, StreamingResponse
 
 from traffic3d.core.serve.jsonl_tail import JsonlTail
+from traffic3d.core.serve.page_app import page_app
 from traffic3d.core.serve.run_view import RunView
-from traffic3d.core.serve.token import require_token
 
-STATIC = Path(__file__).resolve().parent / "static"
 POLL_S = 0.05  # how often the event stream looks for new lines
 KEEP_ALIVE_S = 2.0
 
 
 def make_app(view: RunView, token: str | None = None, alerts=None) -> FastAPI:
-    app = FastAPI(title="traffic3d", docs_url=None, redoc_url=None, openapi_url=None)
-
-    require_token(app, token)
-
-    @app.get("/", response_class=HTMLResponse)
-    def page() -> str:
-        return (STATIC / "index.html").read_text(encoding="utf-8")
+    app = page_app("traffic3d", "index.html", token)
 
     @app.get("/api/run")
     def run() -> dict:

@@ -17,21 +17,15 @@ import base64
 from typing import Annotated, Any
 
 from fastapi import Body, FastAPI
-from fastapi.responses import HTMLResponse, JSONResponse, Response
+from fastapi.responses import JSONResponse, Response
 
 from traffic3d.core.calibration.labelling import LabelSession, road_mapping
 from traffic3d.core.errors import Traffic3dError
-from traffic3d.core.serve.app import STATIC
-from traffic3d.core.serve.token import require_token
+from traffic3d.core.serve.page_app import page_app
 
 
 def make_labeller_app(session: LabelSession, token: str | None = None) -> FastAPI:
-    app = FastAPI(title="traffic3d labeller", docs_url=None, redoc_url=None, openapi_url=None)
-    require_token(app, token)
-
-    @app.get("/", response_class=HTMLResponse)
-    def page() -> str:
-        return (STATIC / "labeller.html").read_text(encoding="utf-8")
+    app = page_app("traffic3d labeller", "labeller.html", token)
 
     @app.get("/api/frame.jpg")
     def frame() -> Response:
