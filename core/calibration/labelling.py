@@ -21,7 +21,7 @@ import yaml
 
 from traffic3d.core.calibration.from_lines import calibrate
 from traffic3d.core.calibration.lines_file import LinesFile, parse_lines, read_calibration_yaml
-from traffic3d.core.calibration.overlay import draw_homography_overlay, draw_overlay, lines_marks
+from traffic3d.core.calibration.overlay import draw_solved
 from traffic3d.core.calibration.road_points import (
     PointsFile,
     calibrate_points,
@@ -88,28 +88,21 @@ class LabelSession:
         """The camera (or the four points' homography) the file gives, its report, and the
         overlay over the frame (JPEG); a ConfigError or CalibrationError in one line when it
         gives none."""
+        parsed, result, report = self._solved(raw)
+        return result, report, _jpeg(draw_solved(parsed, result, report, self.frame, self.range_m))
+
+    def _solved(self, raw: Any) -> tuple[LinesFile | PointsFile, Camera | Homography, dict]:
         parsed = _parse(raw, self.lines_path)
         w, h = self.size
         if (parsed.image.width_px, parsed.image.height_px) != (w, h):
             raise ConfigError(f"{self.lines_path}: image: the frame is {w}x{h}")
-        if isinstance(parsed, PointsFile):
-            result, report = calibrate_points(parsed)
-            if isinstance(result, Camera):
-                marks = [p.image_px for p in parsed.road_points]
-                overlay = draw_overlay(result, self.frame, {}, marks, None, self.range_m)
-            else:
-                overlay = draw_homography_overlay(result, self.frame, report["points"], self.range_m)
-            return result, report, _jpeg(overlay)
-        camera, report = calibrate(parsed)
-        segments, marks = lines_marks(parsed)
-        overlay = draw_overlay(camera, self.frame, segments, marks, report, self.range_m)
-        return camera, report, _jpeg(overlay)
+        result, report = calibrate_points(parsed) if isinstance(parsed, PointsFile) else calibrate(parsed)
+        return parsed, result, report
 
     def save(self, raw: Any) -> dict[str, str]:
         """Both files, once the file calibrates: the file itself (the one it replaces kept as
         `.bak` at the first save) and what it gives (the camera, or the homography)."""
-        result, _, _ = self.solve(raw)
-        parsed = _parse(raw, self.lines_path)
+        parsed, result, _ = self._solved(raw)
         try:
             return self._write(raw, result, parsed)
         except OSError as exc:  # the disk full, the folder gone or read-only since the start

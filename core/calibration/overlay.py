@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 
 from traffic3d.core.calibration.lines_file import LinesFile
+from traffic3d.core.calibration.road_points import PointsFile
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.geometry.homography import Homography
 
@@ -180,3 +181,22 @@ def _draw_horizon(out, line: np.ndarray, scale: int) -> None:
 def _label(out, text: str, at: tuple[int, int], colour) -> None:
     cv2.putText(out, text, at, cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3, cv2.LINE_AA)
     cv2.putText(out, text, at, cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv2.LINE_AA)
+
+
+def draw_solved(
+    parsed: LinesFile | PointsFile,
+    result: Camera | Homography,
+    report: dict,
+    image: np.ndarray,
+    range_m: float = 60.0,
+) -> np.ndarray:
+    """`calibrate --show` of what a lines or points file gave: the camera's grid with the file's
+    segments and points, or the four points' homography grid with each point's residual."""
+    if isinstance(parsed, PointsFile):
+        if isinstance(result, Camera):
+            return draw_overlay(result, image, {}, [p.image_px for p in parsed.road_points], None, range_m)
+        assert isinstance(result, Homography)
+        return draw_homography_overlay(result, image, report["points"], range_m)
+    assert isinstance(result, Camera)
+    segments, marks = lines_marks(parsed)
+    return draw_overlay(result, image, segments, marks, report, range_m)

@@ -28,6 +28,14 @@ from traffic3d.schemas import FrameMeta
 END_FRAMES = 5  # a finite stream that stops this close to its frame count has ended
 
 
+def open_stream(url: str, timeout_s: float) -> cv2.VideoCapture:
+    """A stream URL through FFmpeg, whose opening and each read give up after `timeout_s`."""
+    ms = max(1, round(timeout_s * 1000))
+    return cv2.VideoCapture(
+        url, cv2.CAP_FFMPEG, [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv2.CAP_PROP_READ_TIMEOUT_MSEC, ms]
+    )
+
+
 class CameraSourceConfig(GuardedSourceConfig):
     model_config = ConfigDict(extra="forbid")
     kind: Literal["camera"]
@@ -72,12 +80,7 @@ class LiveCaptureSource(Source):
     def _open(self, timeout_s: float | None) -> cv2.VideoCapture:
         if isinstance(self.target, int) or timeout_s is None:
             return cv2.VideoCapture(self.target)
-        ms = max(1, round(timeout_s * 1000))
-        return cv2.VideoCapture(
-            self.target,
-            cv2.CAP_FFMPEG,
-            [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv2.CAP_PROP_READ_TIMEOUT_MSEC, ms],
-        )
+        return open_stream(self.target, timeout_s)
 
     def _reconnect(self) -> int | None:
         """Reopen the stream with exponential backoff, within `reconnect_for_s`; the number of

@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 
 from traffic3d.core.errors import ConfigError, SourceError
+from traffic3d.core.sources.capture import open_stream
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp")
 STREAM_TIMEOUT_S = 10.0
@@ -69,10 +70,7 @@ def frame_name(source: str | Path, index: int = 0, median: int = 0) -> str:
 
 
 def _stream(url: str, median: int) -> np.ndarray:
-    ms = round(STREAM_TIMEOUT_S * 1000)
-    capture = cv2.VideoCapture(
-        url, cv2.CAP_FFMPEG, [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv2.CAP_PROP_READ_TIMEOUT_MSEC, ms]
-    )
+    capture = open_stream(url, STREAM_TIMEOUT_S)
     try:
         if not capture.isOpened():
             raise SourceError(f"stream {url} cannot be opened")

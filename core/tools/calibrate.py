@@ -25,9 +25,10 @@ import numpy as np
 from traffic3d.core.calibration.from_lines import calibrate
 from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M, calibrate_from_traffic, motion_segment
 from traffic3d.core.calibration.known_distance_argument import parse_known
-from traffic3d.core.calibration.lines_file import parse_lines, read_calibration_yaml
-from traffic3d.core.calibration.overlay import draw_homography_overlay, draw_overlay, lines_marks
+from traffic3d.core.calibration.lines_file import LinesFile, parse_lines, read_calibration_yaml
+from traffic3d.core.calibration.overlay import draw_overlay, draw_solved
 from traffic3d.core.calibration.road_points import (
+    PointsFile,
     calibrate_points,
     is_points_file,
     parse_points,
@@ -37,7 +38,6 @@ from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajector
 from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
-from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
 from traffic3d.core.sources.still import is_stream, read_frame
@@ -59,23 +59,14 @@ def run_calibrate(
         points = parse_points(raw, lines_path)
         result, report = calibrate_points(points)
         write_points_result(out, result, points, str(lines_path))
-        if show is not None and frame is not None:
-            image = read_frame(frame, frame_index, frame_median)
-            if isinstance(result, Camera):
-                marks = [p.image_px for p in points.road_points]
-                image = draw_overlay(result, image, {}, marks, None, show_range_m)
-            else:
-                image = draw_homography_overlay(result, image, report["points"], show_range_m)
-            _write_image(show, image)
-        return report
-    lines = parse_lines(raw, lines_path)
-    camera, report = calibrate(lines)
-    write_camera_yaml(out, camera, "vanishing_points", source=str(lines_path), notes=lines.note)
+        parsed: LinesFile | PointsFile = points
+    else:
+        parsed = parse_lines(raw, lines_path)
+        result, report = calibrate(parsed)
+        write_camera_yaml(out, result, "vanishing_points", source=str(lines_path), notes=parsed.note)
     if show is not None and frame is not None:
-        segments, marks = lines_marks(lines)
         image = read_frame(frame, frame_index, frame_median)
-        image = draw_overlay(camera, image, segments, marks, report, show_range_m)
-        _write_image(show, image)
+        _write_image(show, draw_solved(parsed, result, report, image, show_range_m))
     return report
 
 
