@@ -499,3 +499,34 @@ def test_auto_tracks_a_stream_url_as_it_tracks_a_file(shared, tmp_path):
     with serve_mjpeg([10_000, 10_000]) as url:  # the traffic, then a frame for its edges
         code, _, err = cli("calibrate", "--auto", url, "--minutes", "0.02", "-o", tmp_path / "none.yaml")
     assert code == 2 and len(err.strip().splitlines()) == 1 and "trajectories" in err
+
+
+@pytest.mark.parametrize("mode", ["show", "auto", "label"])
+def test_a_frame_of_another_size_than_the_calibration_s_pixels_is_a_one_line_error(tmp_path, mode):
+    """A frame of another camera, or of another resolution of this one, would place every segment,
+    grid line and edge elsewhere without a word: `--show` over the lines file's frame, `--auto`'s
+    edges beside its traffic, and `--label --auto`'s lines from the traffic all refuse it, naming
+    both sizes."""
+    import cv2
+    import numpy as np
+
+    from traffic3d.core.tools.calibrate import run_calibrate, run_calibrate_auto
+    from traffic3d.core.tools.label import label_session
+
+    frame = tmp_path / "other.png"
+    cv2.imwrite(str(frame), np.zeros((240, 320, 3), np.uint8))  # the motorway's size, not the clip's
+    video = _road_with_a_car(tmp_path)  # 160x120
+    with pytest.raises(ConfigError) as refused:
+        if mode == "show":
+            cv2.imwrite(str(frame), np.zeros((120, 160, 3), np.uint8))  # the clip's size, not the lines'
+            run_calibrate(LINES, tmp_path / "cam.yaml", frame, 0, tmp_path / "show.png")
+        elif mode == "auto":
+            run_calibrate_auto(video, tmp_path / "cam.yaml", frame, 0, None, minutes=1.0)
+        else:
+            label_session(
+                tmp_path / "new.yaml", tmp_path / "cam.yaml", frame, 0, 60.0, traffic=video, minutes=1.0
+            )
+    message = str(refused.value)
+    assert len(message.splitlines()) == 1 and f"--frame {frame} is" in message
+    assert ("160x120" in message) and ("320x240" in message)
+    assert not (tmp_path / "cam.yaml").exists() and not (tmp_path / "show.png").exists()

@@ -62,6 +62,15 @@ def read_frame(source: str | Path, index: int = 0, median: int = 0) -> np.ndarra
         capture.release()
 
 
+def require_size(image: np.ndarray, width_px: int, height_px: int, frame: str | Path, against: str) -> None:
+    """A frame drawn on or read for a calibration must be the size the calibration's pixels
+    are of: a frame of another camera, or of another resolution of the same one, would place
+    every segment and grid line somewhere else without a word."""
+    h, w = image.shape[:2]
+    if (w, h) != (width_px, height_px):
+        raise ConfigError(f"--frame {frame} is {w}x{h}, but {against} is {width_px}x{height_px}")
+
+
 def frame_name(source: str | Path, index: int = 0, median: int = 0) -> str:
     """How a frame chosen as `read_frame` chooses it is named in the files written from it."""
     if median >= 2:

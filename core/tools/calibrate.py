@@ -40,7 +40,7 @@ from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
-from traffic3d.core.sources.still import is_stream, read_frame
+from traffic3d.core.sources.still import is_stream, read_frame, require_size
 
 
 def run_calibrate(
@@ -55,17 +55,21 @@ def run_calibrate(
     if show is not None and frame is None:
         raise ConfigError("--show needs --frame (an image, or a video with --frame-index)")
     raw = read_calibration_yaml(lines_path)
-    if is_points_file(raw):
-        points = parse_points(raw, lines_path)
-        result, report = calibrate_points(points)
-        write_points_result(out, result, points, str(lines_path))
-        parsed: LinesFile | PointsFile = points
+    parsed: LinesFile | PointsFile = (
+        parse_points(raw, lines_path) if is_points_file(raw) else parse_lines(raw, lines_path)
+    )
+    image = None
+    if show is not None and frame is not None:  # checked before anything is written
+        image = read_frame(frame, frame_index, frame_median)
+        size = parsed.image
+        require_size(image, size.width_px, size.height_px, frame, f"{lines_path}'s image")
+    if isinstance(parsed, PointsFile):
+        result, report = calibrate_points(parsed)
+        write_points_result(out, result, parsed, str(lines_path))
     else:
-        parsed = parse_lines(raw, lines_path)
         result, report = calibrate(parsed)
         write_camera_yaml(out, result, "vanishing_points", source=str(lines_path), notes=parsed.note)
-    if show is not None and frame is not None:
-        image = read_frame(frame, frame_index, frame_median)
+    if show is not None and image is not None:
         _write_image(show, draw_solved(parsed, result, report, image, show_range_m))
     return report
 
@@ -141,6 +145,8 @@ def run_calibrate_auto(
     run_dir = Path(run_dir)
     trajectories, width, height, seconds = run_trajectories(run_dir, minutes)
     image = read_frame(frame, frame_index, frame_median) if frame is not None else run_first_frame(run_dir)
+    if image is not None and frame is not None:
+        require_size(image, width, height, frame, f"the video of {run_dir}")
     distances = [parse_known(k) for k in known]
     camera, report = calibrate_from_traffic(
         trajectories,

@@ -13,7 +13,7 @@ from traffic3d.core.calibration.labelling import LabelSession
 from traffic3d.core.calibration.road_lines_from_traffic import along_from_traffic
 from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
 from traffic3d.core.errors import ConfigError
-from traffic3d.core.sources.still import frame_name, is_stream, read_frame
+from traffic3d.core.sources.still import frame_name, is_stream, read_frame, require_size
 from traffic3d.core.tools.calibrate import track_video
 
 
@@ -79,15 +79,16 @@ def label_session(
             f"calibrate --label --auto {traffic}: the run's video cannot be read; give --frame IMG"
         )
     if run_dir is not None:
-        along = _along(run_dir, minutes, image)
+        along = _along(run_dir, minutes, image, source)
     else:
         with tempfile.TemporaryDirectory(prefix="traffic3d-label-") as folder:
-            along = _along(track_video(traffic, minutes, Path(folder) / "run"), minutes, image)
+            along = _along(track_video(traffic, minutes, Path(folder) / "run"), minutes, image, source)
     return LabelSession(image, lines_path, out, source, show_range_m, along)
 
 
-def _along(run_dir: Path, minutes: float, image: np.ndarray) -> list[list[float]]:
+def _along(run_dir: Path, minutes: float, image: np.ndarray, source: str) -> list[list[float]]:
     """The lines along the road a new file starts with: the run's traffic, and the frame's road
     lines that agree with it."""
     trajectories, width, height, _ = run_trajectories(run_dir, minutes)
+    require_size(image, width, height, source, "the traffic's video")
     return along_from_traffic(trajectories, width, height, image)
