@@ -85,15 +85,12 @@ from typing import NamedTuple
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from traffic3d.core.actev.names import STATIONARY
+from traffic3d.core.actev.names import STATIONARY, STATIONARY_VEHICLE
 from traffic3d.core.hooks import hookimpl
 from traffic3d.core.kinematics.sample_buffer import SampleBuffer
 from traffic3d.core.sources.view_guard import VIEW_MOVED
 from traffic3d.schemas import Event, FrameMeta, GroundState
 from traffic3d.schemas.event import ONGOING
-
-VEHICLE = "vehicle_track_id"
-"""The attribute naming a stopped vehicle: the track under which it was first seen at rest."""
 
 
 class StationaryConfig(BaseModel):
@@ -413,7 +410,7 @@ class StationaryEvents:
                 "speed_mps": speed,
                 "x_m": x,
                 "y_m": y,
-                VEHICLE: float(track.vehicle),
+                STATIONARY_VEHICLE: float(track.vehicle),
             },
         )
 
@@ -436,7 +433,7 @@ class StationaryEvents:
                 "confirmed_frame": float(track.confirmed_frame),
                 "x_m": x,
                 "y_m": y,
-                VEHICLE: float(track.vehicle),
+                STATIONARY_VEHICLE: float(track.vehicle),
             },
         )
 

@@ -9,7 +9,7 @@ import pytest
 from traffic3d.core.actev.files import read_file_index, read_instances
 from traffic3d.core.errors import FormatError
 from traffic3d.core.formats.kpf import read_activities, read_geom
-from traffic3d.plugins.replay import read_mot
+from traffic3d.core.formats.mot_detections import read_mot
 
 GEOM = "- {{ geom: {{id1: 5, id0: 1, ts0: {ts0}, g0: {g0}, keyframe: true }} }}\n"
 ACT = (

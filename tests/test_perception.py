@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from traffic3d.core.bench.detection import FIRST, gt_mask
 from traffic3d.core.bench.tracking import evaluate, synthetic_frames
 from traffic3d.core.errors import ConfigError, FormatError, SourceError
+from traffic3d.core.formats.mot_detections import read_mot
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.models.store import MODELS, fetch, model_path
 from traffic3d.core.runtime.config import validate_config
@@ -20,7 +21,7 @@ from traffic3d.core.runtime.runner import run
 from traffic3d.core.synth.world import synthesize
 from traffic3d.plugins.bgsub import BackgroundSubtraction, BgSubConfig
 from traffic3d.plugins.deepsort import DeepSort, DeepSortConfig
-from traffic3d.plugins.replay import ReplayConfig, read_mot
+from traffic3d.plugins.replay import ReplayConfig
 from traffic3d.plugins.yolox import Yolox, YoloxConfig
 from traffic3d.schemas import Detection, FrameMeta, Track
 
@@ -267,7 +268,7 @@ def test_a_mot_file_reads_the_same_by_columns_as_line_by_line(
 ):
     """The NumPy reading of a well-formed file gives exactly the line-by-line reading's
     detections; a file it cannot take (whitespace-separated) goes line by line."""
-    from traffic3d.plugins.replay import _columns, _detections, _lines
+    from traffic3d.core.formats.mot_detections import _columns, _detections, _lines
 
     lines = [separator.join(map(str, (f, -1, x, y, w, h, s, 2, -1, -1))) for f, x, y, w, h, s in rows]
     lines += [separator.join([str(f)] + ["-1"] * 9) for f in empties]

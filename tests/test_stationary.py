@@ -223,8 +223,8 @@ def test_a_vehicle_lost_while_braking_and_found_at_rest_farther_on_keeps_its_mot
     ],
 )
 def test_a_stopped_vehicle_whose_track_breaks_keeps_its_identity(gap_s, moved_m, same_vehicle):
+    from traffic3d.core.actev.names import STATIONARY_VEHICLE
     from traffic3d.core.testing import feed_events
-    from traffic3d.plugins.stationary import VEHICLE
 
     frames = _handed_on(_profile((3, 20, 20), (4, 20, 0), (8, 0, 0)), gap_s, moved_m, 8.0)
     # every rest reported, even of a box never seen to move, so that both tracks report theirs
@@ -232,7 +232,7 @@ def test_a_stopped_vehicle_whose_track_breaks_keeps_its_identity(gap_s, moved_m,
         StationaryConfig(min_duration_s=3.0, track_gap_s=3.0, require_motion_before=False)
     )
     stops = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if not e.ongoing]
-    by_track = {e.track_ids[0]: int(e.attributes[VEHICLE]) for e in stops}
+    by_track = {e.track_ids[0]: int(e.attributes[STATIONARY_VEHICLE]) for e in stops}
     assert by_track == ({1: 1, 2: 1} if same_vehicle else {1: 1, 2: 2})
 
 
@@ -273,15 +273,15 @@ def test_a_vehicle_seen_at_rest_needs_no_new_motion_to_be_at_rest_under_a_new_tr
     """Track 1 is at rest from the stream's start (exempt from `require_motion_before`); the
     tracker loses it for 6 s and finds it again, at rest, as track 2: the same vehicle, whose
     rest was accepted once, so track 2's is reported too, under the vehicle's identity."""
+    from traffic3d.core.actev.names import STATIONARY_VEHICLE
     from traffic3d.core.testing import feed_events
-    from traffic3d.plugins.stationary import VEHICLE
 
     frames = _handed_on(_profile((8, 0, 0)), 6.0, 0.5, 8.0)
     plugin = StationaryEvents(
         StationaryConfig(min_duration_s=3.0, track_gap_s=3.0, require_motion_before=True)
     )
     stops = [e for e in feed_events(plugin, frames, FPS, (640, 480)) if not e.ongoing]
-    assert {e.track_ids[0]: int(e.attributes[VEHICLE]) for e in stops} == {1: 1, 2: 1}
+    assert {e.track_ids[0]: int(e.attributes[STATIONARY_VEHICLE]) for e in stops} == {1: 1, 2: 1}
 
 
 @pytest.mark.parametrize("gap_s", [2.5, 4.0])  # the first track lost, or already closed

@@ -9,6 +9,9 @@ REVERSES = "vehicle_reverses"
 COLLISION = "vehicle_collision"  # ours: MEVA has no collision activity
 NEAR_MISS = "vehicle_near_miss"  # ours: a predicted conflict, warned before contact
 STATIONARY = "vehicle_stationary"  # ours: a vehicle at rest on the carriageway
+STATIONARY_VEHICLE = "vehicle_track_id"
+"""A stationary event's attribute naming the stopped vehicle: the track under which it was first
+seen at rest, kept across the tracks it is broken into."""
 
 TARGET_ACTIVITIES = (TURNS_LEFT, TURNS_RIGHT, U_TURN, STARTS, STOPS)
 """The five vehicle activities the kinematic rules decide and the MEVA benchmark scores."""

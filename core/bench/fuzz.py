@@ -40,11 +40,11 @@ from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.formats.homography_yaml import load_homography
 from traffic3d.core.formats.kpf import read_activities, read_geom, read_types
 from traffic3d.core.formats.krtd import read_krtd
+from traffic3d.core.formats.mot_detections import read_mot
 from traffic3d.core.formats.text_file import read_text
 from traffic3d.core.roadtrack.files import read_cameras, read_ground_truth
 from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.manifest import MANIFEST, read_manifest
-from traffic3d.plugins.replay import read_mot
 
 SPECIAL = [
     "NaN",

@@ -27,12 +27,12 @@ import numpy as np
 from traffic3d.core.bench import add_configs, add_shared, write_result
 from traffic3d.core.bench.detection import gt_mask
 from traffic3d.core.formats.image_file import read_image
+from traffic3d.core.formats.mot_detections import read_mot
 from traffic3d.core.roadtrack.files import discover, read_ground_truth
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.eventlog import read_records
 from traffic3d.core.runtime.runner import run
 from traffic3d.core.tracking.boxes import iou_matrix
-from traffic3d.plugins.replay import read_mot
 from traffic3d.schemas import Detection
 
 MATCH_IOU = 0.5

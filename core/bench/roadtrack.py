@@ -32,7 +32,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from traffic3d.core.actev.names import STATIONARY
+from traffic3d.core.actev.names import STATIONARY, STATIONARY_VEHICLE
 from traffic3d.core.bench import add_dataset, add_template
 from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.formats.homography_yaml import write_homography_file
@@ -41,7 +41,6 @@ from traffic3d.core.roadtrack.scoring import SequenceScore, matched_event_ious, 
 from traffic3d.core.runtime.config import apply_overrides, read_yaml, validate_config
 from traffic3d.core.runtime.eventlog import read_records, read_table
 from traffic3d.core.runtime.runner import run
-from traffic3d.plugins.stationary import VEHICLE
 from traffic3d.schemas import Event, Track, TrackState
 
 FPS = 10.0  # every RoadTrack sequence (the published code assumes it; the one video agrees)
@@ -115,7 +114,7 @@ def stopped_reports(
     reported: dict[int, dict[int, tuple]] = defaultdict(dict)
     for event in events:
         track_id = event.track_ids[0]
-        vehicle = int(event.attributes.get(VEHICLE, track_id))  # one identity per stopped vehicle
+        vehicle = int(event.attributes.get(STATIONARY_VEHICLE, track_id))  # one identity per stopped vehicle
         first = int(event.attributes["confirmed_frame"])
         for frame in range(first, event.end_frame + 1):
             if (seen := everything[track_id].get(frame)) is not None:
