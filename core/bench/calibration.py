@@ -34,13 +34,13 @@ from traffic3d.core.calibration.against_truth import GROUND_DISTANCES_M, compare
 from traffic3d.core.calibration.from_traffic import calibrate_from_traffic
 from traffic3d.core.calibration.known_distances import Distance
 from traffic3d.core.calibration.lines_file import LinesFile, read_lines
-from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
 from traffic3d.core.errors import CalibrationError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.config import read_yaml
 from traffic3d.core.synth.lane_traffic import lane_traffic
 from traffic3d.core.synth.world import world_camera
+from traffic3d.core.tools.run_tracks import run_first_frame, run_trajectories
 
 NOISE_PX = (0.0, 0.5, 1.0, 2.0)
 SEEDS = 3

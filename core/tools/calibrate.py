@@ -34,13 +34,13 @@ from traffic3d.core.calibration.road_points import (
     parse_points,
     write_points_result,
 )
-from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
 from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
 from traffic3d.core.sources.still import is_stream, read_frame, require_size
+from traffic3d.core.tools.run_tracks import run_first_frame, run_trajectories
 
 
 def run_calibrate(

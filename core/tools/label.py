@@ -11,10 +11,10 @@ import numpy as np
 
 from traffic3d.core.calibration.labelling import LabelSession
 from traffic3d.core.calibration.road_lines_from_traffic import along_from_traffic
-from traffic3d.core.calibration.run_tracks import run_first_frame, run_trajectories
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.sources.still import frame_name, is_stream, read_frame, require_size
 from traffic3d.core.tools.calibrate import track_video
+from traffic3d.core.tools.run_tracks import run_first_frame, run_trajectories
 
 
 def run_label(
