@@ -187,7 +187,10 @@ def test_a_token_guards_the_labeller(frame, tmp_path):
     client = TestClient(make_labeller_app(session(frame, tmp_path / "l.yaml", tmp_path / "c.yaml"), "s3cret"))
     assert client.get("/api/lines").status_code == 401
     assert client.post("/api/save", json={}).status_code == 401
+    assert client.get("/api/edges").status_code == 401
     assert client.get("/api/lines", params={"token": "s3cret"}).status_code == 200
+    edges = client.get("/api/edges", params={"token": "s3cret"}).json()["edges"]
+    assert edges and all(len(edge) >= 3 and all(len(p) == 2 for p in edge) for edge in edges)
 
 
 def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_path):
@@ -435,6 +438,9 @@ def test_the_labeller_bench_times_the_clicks_to_the_motorway_s_camera(shared, tm
             and 0 < entry["answer_latency_s"]["median"] <= entry["answer_latency_s"]["max"]
         )
         assert entry["focal_rel_error"] < 0.02 and entry["height_rel_error"] < 0.02
+    lens = result["lens"]
+    assert lens["clicks"] == 3 and lens["edges_traced"] >= 10
+    assert lens["k1_rel_error"] < 0.02 and lens["focal_rel_error"] < 0.01
 
 
 def test_a_save_that_cannot_be_written_is_a_one_line_refusal_and_a_missing_folder_stops_the_start(
@@ -485,10 +491,10 @@ def test_the_page_in_headless_chromium_takes_a_straight_edge_and_shows_the_lens(
         page.click("button[data-tool=straight]")
         for x, y in straight[5]:
             page.locator("#canvas").click(position={"x": x, "y": y})
+        solved = page.evaluate("window.solved")
         page.keyboard.press("Enter")
-        page.wait_for_function(
-            "document.getElementById('report').textContent.includes('lens (k1)')", timeout=30_000
-        )
+        page.wait_for_function(f"window.solved > {solved}", timeout=30_000)  # the sixth edge's answer
+        assert "lens (k1)" in page.text_content("#report")
         k1 = float(re.search(r"lens \(k1\)(-?[\d.]+)", page.text_content("#report")).group(1))
         page.locator("#canvas").hover(position={"x": 640, "y": 600})
         assert "distorted lens" in page.text_content("#pointer")
@@ -498,3 +504,58 @@ def test_the_page_in_headless_chromium_takes_a_straight_edge_and_shows_the_lens(
         )
     assert k1 == pytest.approx(-0.2, rel=0.1)
     assert len(read_lines(tmp_path / "lines.yaml").straight) == 6
+
+
+def test_the_page_in_headless_chromium_makes_traced_edges_straight_edges_by_one_click_each(tmp_path):
+    """A synthetic road drawn through a barrel lens (k1 = -0.2): its lines labelled, no straight
+    edge yet. The edge tool shows the frame's traced edges (`GET /api/edges`); one click on each
+    of three bent lines makes each a straight edge, and the page fits the lens to them."""
+    from traffic3d.core.geometry.synthetic_camera import look_at_camera
+
+    truth = look_at_camera(
+        np.array([0, -5, 8.0]), 0.3, 0.4, 900, 1280, 720, distortion=np.array([-0.2, 0, 0, 0, 0])
+    )
+
+    def seen(start, axis, length, n):
+        pts = np.array([start + t * np.array(axis, float) for t in np.linspace(0, length, n)])
+        return truth.project(pts)[0]
+
+    road = [seen(np.array([12.0, y, 0]), (1, 0, 0), 30, 300) for y in (-6, -2, 2, 6)]
+    road += [seen(np.array([x, -8.0, 0]), (0, 1, 0), 16, 300) for x in (12, 18)]
+    frame = np.full((720, 1280, 3), 90, np.uint8)
+    for line in road:
+        cv2.polylines(
+            frame, [np.round(line).astype(np.int32).reshape(-1, 1, 2)], False, (235, 235, 235), 3, cv2.LINE_AA
+        )
+    a, b = truth.project(np.array([[12.0, -2, 0], [42.0, -2, 0]]))[0]
+    lines = {
+        "image": {"width_px": 1280, "height_px": 720},
+        "along": [[*p[0], *p[-1]] for p in (line.tolist() for line in road[:4])],
+        "across": [[*p[0], *p[-1]] for p in (line.tolist() for line in road[4:])],
+        "scale": {"distance_m": 30.0, "points_px": [a.tolist(), b.tolist()]},
+    }
+    (tmp_path / "lines.yaml").write_text(yaml.safe_dump(lines))
+    made = LabelSession(frame, tmp_path / "lines.yaml", tmp_path / "cam.yaml", "road.png", 60.0)
+    with serve_app(make_labeller_app(made)) as url, headless_page(2300, 1100) as page:
+        page.goto(f"{url}/")
+        page.wait_for_function("document.getElementById('message').className === 'ok'", timeout=30_000)
+        assert "lens (k1)" not in page.text_content("#report")
+        page.keyboard.press("e")
+        page.wait_for_function(
+            "document.getElementById('message').textContent.includes('edges traced')", timeout=30_000
+        )
+        for line in (road[0], road[3], road[4]):  # two along the road, one across it
+            x, y = line[len(line) // 2]
+            page.locator("#canvas").click(position={"x": float(x), "y": float(y)})
+        page.locator("#canvas").click(position={"x": 5, "y": 5})  # nothing traced there
+        assert "no traced edge here" in page.text_content("#message")
+        page.click("#save")  # at once: the last edge's solve comes first, and does not hide "saved"
+        page.wait_for_function(
+            "document.getElementById('message').textContent.startsWith('saved')", timeout=30_000
+        )
+        page.wait_for_timeout(500)
+        assert page.text_content("#message").startswith("saved")
+        k1 = float(re.search(r"lens \(k1\)(-?[\d.]+)", page.text_content("#report")).group(1))
+    assert k1 == pytest.approx(-0.2, rel=0.05)
+    assert len(read_lines(tmp_path / "lines.yaml").straight) == 3
+    assert len(made.edges()) >= 6  # both sides of each drawn line, or one

@@ -7,7 +7,14 @@ The motorway clip of the shared data, labelled as a new user labels it on the pa
     the user then sets a level horizon and the focal length from distances, and clicks the
     hand calibration's two facts as distances (two 9 m dash cycles, 18 m, along the road; a
     3.65 m lane across it);
-(b) from an empty file: the hand file's three lines along the road clicked too.
+(b) from an empty file: the hand file's three lines along the road clicked too;
+(c) a lens: BrnoCompSpeed's `session0_center` still seen through a barrel lens of k1 = -0.25
+    (`core/synth/lens_warp.py`; as wide as MEVA's), its authors' labelled lines and distances
+    moved through the same lens (as if labelled on it); the user picks the `edge` tool and
+    clicks three traced edges that are straight in the world (the three longest that the true
+    lens straightens: what a person sees at once as a barrier, a kerb, a lane's edge line);
+    reported: the lens found against the true one, the focal length against the same lines
+    on the still without the lens, the seconds the edges took to trace.
 Each click that completes something is timed from the click to the page's answer (its
 overlay redrawn: the page's `window.solved` count), which includes the page's 150 ms wait for
 a next click. Reports the clicks and settings to a camera, the answers' latency (median and
@@ -24,18 +31,27 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import uvicorn
 import yaml
 
 from traffic3d.core.bench import add_configs, add_shared, write_result
+from traffic3d.core.brnocompspeed.assisted import lines_from_ground_truth
+from traffic3d.core.brnocompspeed.files import image_size, read_ground_truth
+from traffic3d.core.calibration.from_lines import calibrate
 from traffic3d.core.calibration.labelling import LabelSession
+from traffic3d.core.calibration.lens_distortion import undistort_radial
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.serve.labeller_app import make_labeller_app
 from traffic3d.core.sources.still import read_frame
+from traffic3d.core.synth.lens_warp import through_lens, through_lens_points
 from traffic3d.core.tools.label import label_session
 
 ZOOM = 2  # the page's zoom the clicks are made at (half-pixel clicks)
+LENS_CAMERA = "session0_center"
+LENS_K1 = -0.25  # in the lens fit's reference normalisation (radii over the image diagonal)
+LENS_EDGES = 3
 HELP = "a camera labelled by clicks in headless Chromium: clicks to a camera, each answer's latency"
 
 
@@ -45,9 +61,40 @@ def _free_port() -> int:
         return probe.getsockname()[1]
 
 
-def _labelled(browser: str, session: LabelSession, clicks_along: list, distances: list) -> dict:
-    """Label the session's file by clicks: `clicks_along` segments, a level horizon, the focal
-    length from distances, then `distances` (metres, two points); each answer timed."""
+class _Page:
+    """The session's page in headless Chromium at ZOOM, each completing action timed from the
+    action to the page's answer."""
+
+    def __init__(self, page):
+        self.page = page
+        self.latencies: list[float] = []
+        page.wait_for_function("window.solved >= 1", timeout=60_000)
+        page.select_option("#zoom", str(ZOOM))
+        self.canvas = page.locator("#canvas")
+
+    def answered(self, act) -> None:
+        count = self.page.evaluate("window.solved")
+        started = time.perf_counter()
+        act()
+        self.page.wait_for_function(f"window.solved > {count}", timeout=60_000)
+        self.latencies.append(time.perf_counter() - started)
+
+    def click(self, x: float, y: float) -> None:
+        self.canvas.click(position={"x": x * ZOOM, "y": y * ZOOM})
+
+    def save(self) -> None:
+        self.page.wait_for_function("document.getElementById('message').className === 'ok'", timeout=60_000)
+        self.page.click("#save")
+        self.page.wait_for_function(
+            "document.getElementById('message').textContent.startsWith('saved')", timeout=60_000
+        )
+
+    def latency(self) -> dict:
+        return {"median": round(statistics.median(self.latencies), 3), "max": round(max(self.latencies), 3)}
+
+
+def _in_browser(browser: str, session: LabelSession, label) -> _Page:
+    """Serve the session, open its page and run `label(page)` on it."""
     from playwright.sync_api import sync_playwright
 
     port = _free_port()
@@ -57,59 +104,115 @@ def _labelled(browser: str, session: LabelSession, clicks_along: list, distances
     threading.Thread(target=server.run, daemon=True, name="labeller-server").start()
     while not server.started:
         time.sleep(0.02)
-    latencies: list[float] = []
-    actions = 0
     try:
         with sync_playwright() as p:
             chromium = p.chromium.launch(executable_path=browser, args=["--no-sandbox"])
             page = chromium.new_page(viewport={"width": 1800, "height": 1000})
             page.goto(f"http://127.0.0.1:{port}/")
-            page.wait_for_function("window.solved >= 1", timeout=60_000)
-            page.select_option("#zoom", str(ZOOM))
-            canvas = page.locator("#canvas")
-
-            def answered(act) -> None:
-                nonlocal actions
-                count = page.evaluate("window.solved")
-                started = time.perf_counter()
-                act()
-                page.wait_for_function(f"window.solved > {count}", timeout=60_000)
-                latencies.append(time.perf_counter() - started)
-                actions += 1
-
-            def click(x: float, y: float) -> None:
-                canvas.click(position={"x": x * ZOOM, "y": y * ZOOM})
-
-            for x1, y1, x2, y2 in clicks_along:
-                click(x1, y1)
-                answered(lambda x=x2, y=y2: click(x, y))
-            answered(lambda: page.check("#level"))
-            answered(lambda: page.select_option("#focal_from", "distances"))
-            page.click("button[data-tool=distances]")
-            for metres, (a, b) in distances:
-                page.fill("#metres", str(metres))
-                click(*a)
-                answered(lambda b=b: click(*b))
-            page.wait_for_function("document.getElementById('message').className === 'ok'", timeout=60_000)
-            page.click("#save")
-            page.wait_for_function(
-                "document.getElementById('message').textContent.startsWith('saved')", timeout=60_000
-            )
+            labelled = _Page(page)
+            label(labelled)
+            labelled.save()
             chromium.close()
     finally:
         server.should_exit = True
+    return labelled
+
+
+def _labelled(browser: str, session: LabelSession, clicks_along: list, distances: list) -> dict:
+    """Label the session's file by clicks: `clicks_along` segments, a level horizon, the focal
+    length from distances, then `distances` (metres, two points); each answer timed."""
+
+    def label(page: _Page) -> None:
+        for x1, y1, x2, y2 in clicks_along:
+            page.click(x1, y1)
+            page.answered(lambda x=x2, y=y2: page.click(x, y))
+        page.answered(lambda: page.page.check("#level"))
+        page.answered(lambda: page.page.select_option("#focal_from", "distances"))
+        page.page.click("button[data-tool=distances]")
+        for metres, (a, b) in distances:
+            page.page.fill("#metres", str(metres))
+            page.click(*a)
+            page.answered(lambda b=b: page.click(*b))
+
+    labelled = _in_browser(browser, session, label)
     camera, _ = read_camera_yaml(session.camera_path)
-    clicks = 2 * (len(clicks_along) + len(distances))
     return {
-        "clicks": clicks,
+        "clicks": 2 * (len(clicks_along) + len(distances)),
         "settings": 2,  # the level horizon, the focal length from distances
-        "answers": actions,
-        "answer_latency_s": {
-            "median": round(statistics.median(latencies), 3),
-            "max": round(max(latencies), 3),
-        },
+        "answers": len(labelled.latencies),
+        "answer_latency_s": labelled.latency(),
         "focal_px": round(float(camera.K[0, 0]), 2),
         "camera_height_m": round(float(camera.centre_m[2]), 3),
+    }
+
+
+def _through_lens_lines(raw: dict, width: int, height: int) -> dict:
+    """A lines file's segments and distances as they lie in the frame through the lens."""
+
+    def moved(points) -> list:
+        return np.round(through_lens_points(np.array(points, float), LENS_K1, width, height), 2).tolist()
+
+    def segment(values: list) -> list:
+        return [v for point in moved(np.reshape(values, (2, 2))) for v in point]
+
+    out = {**raw, "along": [segment(s) for s in raw["along"]]}
+    out["across"] = [segment(s) for s in raw.get("across", [])]
+    out["distances"] = [{**d, "points_px": moved(d["points_px"])} for d in raw["distances"]]
+    return out
+
+
+def _straight_in_the_world(edge: list, width: int, height: int) -> bool:
+    """Whether the true lens straightens a traced edge (to 0.5 px rms): the edges a person
+    picks as a barrier, a kerb or a lane's edge line."""
+    f = float(np.hypot(width, height))
+    K = np.array([[f, 0, width / 2], [0, f, height / 2], [0, 0, 1.0]])
+    points = undistort_radial(np.array(edge, float), LENS_K1, K)
+    centred = points - points.mean(axis=0)
+    return float(np.linalg.svd(centred, compute_uv=False)[-1] / np.sqrt(len(points))) < 0.5
+
+
+def _lens(browser: str, shared: Path, work: Path) -> dict:
+    """(c): a real still through a barrel lens, its lines labelled, three traced edges clicked."""
+    camera_dir = shared / "data" / "brnocompspeed" / LENS_CAMERA
+    still = read_frame(camera_dir / "screen.png")
+    height, width = still.shape[:2]
+    lines = lines_from_ground_truth(read_ground_truth(camera_dir), image_size(camera_dir))
+    without_lens, _ = calibrate(lines)
+    raw = _through_lens_lines(lines.model_dump(mode="json", exclude_none=True), width, height)
+    (work / "lens.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
+    session = LabelSession(
+        through_lens(still, LENS_K1), work / "lens.yaml", work / "lens-camera.yaml", "", 60.0
+    )
+    started = time.perf_counter()
+    edges = session.edges()
+    trace_s = time.perf_counter() - started
+    picked = [e for e in edges if _straight_in_the_world(e, width, height)][:LENS_EDGES]
+
+    def label(page: _Page) -> None:
+        page.page.keyboard.press("e")
+        page.page.wait_for_function(
+            "document.getElementById('message').textContent.includes('edges traced')", timeout=60_000
+        )
+        for edge in picked:
+            x, y = edge[len(edge) // 2]
+            page.answered(lambda x=x, y=y: page.click(x, y))
+
+    labelled = _in_browser(browser, session, label)
+    camera, _ = read_camera_yaml(session.camera_path)
+    focal = float(camera.K[0, 0])
+    k1_reference = float(camera.distortion[0]) * (float(np.hypot(width, height)) / focal) ** 2
+    return {
+        "still": str(camera_dir / "screen.png"),
+        "true_k1_reference": LENS_K1,
+        "edges_traced": len(edges),
+        "trace_s": round(trace_s, 3),
+        "clicks": len(picked),
+        "answer_latency_s": labelled.latency(),
+        "k1_reference": round(k1_reference, 4),
+        "k1_rel_error": round(abs(k1_reference / LENS_K1 - 1), 4),
+        "focal_px": round(focal, 1),
+        "focal_px_without_lens": round(float(without_lens.K[0, 0]), 1),
+        "focal_rel_error": round(abs(focal / without_lens.K[0, 0] - 1), 4),
     }
 
 
@@ -137,6 +240,7 @@ def bench_labeller(shared: Path, configs: Path, out: Path, browser: str | None =
         frame = read_frame(video, 0)
         empty = LabelSession(frame, work / "hand.yaml", work / "hand-camera.yaml", str(video), 60.0)
         by_hand = _labelled(browser, empty, hand_lines["along"], distances)
+        result["lens"] = _lens(browser, shared, work)
     for name, entry in (("auto", auto), ("by_hand", by_hand)):
         entry["focal_rel_error"] = round(abs(entry["focal_px"] / hand.K[0, 0] - 1), 5)
         entry["height_rel_error"] = round(abs(entry["camera_height_m"] / hand.centre_m[2] - 1), 5)

@@ -8,7 +8,8 @@ horizon, each segment with its residual. A file with `road_points` is the four-p
 homography (or, with `write: camera`, a camera) drawn as its grid with each point's residual.
 `save` writes the file and what it gives to `-o`. The file is written as YAML without its
 comments, so the first save of a session keeps the file it replaces beside it as
-`LINES.yaml.bak`.
+`LINES.yaml.bak`. `edges` gives the frame's long smooth edges (`edge_chains.py`), traced once,
+for the page's `edge` tool: one click makes one a `straight` polyline of the lens fit.
 """
 
 import shutil
@@ -19,6 +20,7 @@ import cv2
 import numpy as np
 import yaml
 
+from traffic3d.core.calibration.edge_chains import edge_chains
 from traffic3d.core.calibration.from_lines import calibrate
 from traffic3d.core.calibration.lines_file import LinesFile, parse_lines, read_calibration_yaml
 from traffic3d.core.calibration.overlay import draw_solved
@@ -56,6 +58,7 @@ class LabelSession:
         self.camera_path = camera_path
         self.frame_source = frame_source
         self.range_m = range_m
+        self._edges: list[list[list[float]]] | None = None
         self.backed_up = False
         for path, what in ((lines_path, "the lines file"), (camera_path, "the camera")):
             if not path.parent.is_dir():
@@ -80,6 +83,13 @@ class LabelSession:
                 f"image, but the frame {self.frame_source} is {w}x{h}"
             )
         return raw
+
+    def edges(self) -> list[list[list[float]]]:
+        """The frame's long smooth edges as polylines of pixels (to 0.1 px), longest first;
+        traced at the first call."""
+        if self._edges is None:
+            self._edges = [np.round(chain, 1).tolist() for chain in edge_chains(self.frame)]
+        return self._edges
 
     def frame_jpeg(self) -> bytes:
         return _jpeg(self.frame)

@@ -4,6 +4,7 @@ a page to label a camera's lines on one of its frames by clicking, calibrated as
     GET  /                the page (served from the package: no CDN)
     GET  /api/frame.jpg   the frame
     GET  /api/lines       the lines file as the session began (the file on disk, or an empty one)
+    GET  /api/edges       the frame's long smooth edges, polylines of pixels, for the `edge` tool
     POST /api/solve       a lines file (JSON): the camera's report, the overlay (JPEG, base64) and
                           the image-to-road mapping for the pointer's readout, or 400 with the
                           one-line reason it gives no camera
@@ -34,6 +35,10 @@ def make_labeller_app(session: LabelSession, token: str | None = None) -> FastAP
     @app.get("/api/lines")
     def lines() -> dict:
         return {"lines": session.initial, "path": str(session.lines_path), "camera": str(session.camera_path)}
+
+    @app.get("/api/edges")
+    def edges() -> dict:
+        return {"edges": session.edges()}
 
     @app.post("/api/solve")
     def solve(raw: Annotated[Any, Body()]) -> Response:
