@@ -460,7 +460,7 @@ def test_a_save_that_cannot_be_written_is_a_one_line_refusal_and_a_missing_folde
 def test_the_page_in_headless_chromium_takes_a_straight_edge_and_shows_the_lens(tmp_path):
     """A barrel lens (k1 = -0.2) over a synthetic road: five of its bent lines already in the
     file, the sixth clicked point by point and ended with Enter; the page shows the lens it
-    fits to them, and says why the pointer reads no road through it."""
+    fits to them, and the pointer reads the road through it."""
     from traffic3d.core.geometry.synthetic_camera import look_at_camera
 
     truth = look_at_camera(
@@ -496,13 +496,16 @@ def test_the_page_in_headless_chromium_takes_a_straight_edge_and_shows_the_lens(
         page.wait_for_function(f"window.solved > {solved}", timeout=30_000)  # the sixth edge's answer
         assert "lens (k1)" in page.text_content("#report")
         k1 = float(re.search(r"lens \(k1\)(-?[\d.]+)", page.text_content("#report")).group(1))
-        page.locator("#canvas").hover(position={"x": 640, "y": 600})
-        assert "distorted lens" in page.text_content("#pointer")
+        u, v = truth.project(np.array([[27.0, -2.0, 0.0]]))[0][0]  # 27.2 m from the camera's foot
+        page.locator("#canvas").hover(position={"x": float(u), "y": float(v)})
+        readout = page.text_content("#pointer")
+        from_foot = float(re.search(r"([\d.]+) m from the camera's foot", readout).group(1))
         page.click("#save")
         page.wait_for_function(
             "document.getElementById('message').textContent.startsWith('saved')", timeout=30_000
         )
     assert k1 == pytest.approx(-0.2, rel=0.1)
+    assert from_foot == pytest.approx(math.hypot(27.0, 3.0), rel=0.02), "read through the lens"
     assert len(read_lines(tmp_path / "lines.yaml").straight) == 6
 
 

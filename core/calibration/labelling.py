@@ -153,18 +153,18 @@ def _jpeg(image: np.ndarray) -> bytes:
     return data.tobytes()
 
 
-def road_mapping(result: Camera | Homography, image_px: list[float] | None = None) -> dict | None:
-    """What the page needs to read road coordinates under the pointer: a camera's K, R and
-    centre (none with a lens distortion, which no closed form undoes), or a homography with
-    the sign its third coordinate has on the road (that of a point known to lie there)."""
+def road_mapping(result: Camera | Homography, image_px: list[float] | None = None) -> dict:
+    """What the page needs to read road coordinates under the pointer: a camera's K, R, centre
+    and lens (OpenCV's k1 k2 p1 p2 k3, which the page undoes by OpenCV's fixed-point iteration),
+    or a homography with the sign its third coordinate has on the road (that of a point known
+    to lie there)."""
     if isinstance(result, Camera):
-        if result.has_distortion:
-            return None
         return {
             "kind": "camera",
             "K": result.K.tolist(),
             "R": result.R.tolist(),
             "centre_m": result.centre_m.tolist(),
+            "distortion": [float(v) for v in result.distortion],
         }
     matrix = result.matrix
     on_road = np.array([*(image_px or [0.0, 0.0]), 1.0])
