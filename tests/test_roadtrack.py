@@ -1,7 +1,9 @@
 """RoadTrack's scoring protocol on hand-made cases, its files, and the bench on a few real sequences."""
 
 import json
+import math
 
+import numpy as np
 import pytest
 
 from traffic3d.core.bench.roadtrack import bench_roadtrack, stopped_reports
@@ -192,3 +194,46 @@ def test_the_bench_runs_only_the_sequences_a_pattern_names(shared, tmp_path):
     assert not (tmp_path / "out" / "runs" / "04-24_13_K221_2000").exists()
     with pytest.raises(ConfigError, match="'K999': no sequence"):
         bench_roadtrack(data, tmp_path / "out", template, [], workers=1, pattern="K999")
+
+
+@pytest.mark.parametrize(
+    "turn_deg, scale, mirrored",
+    [(37.0, 2.5, False), (90.0, 0.4, True)],
+    ids=["the road frame turned, moved and in other units", "turned a right angle and mirrored"],
+)
+def test_how_a_camera_s_road_frame_is_laid_is_no_part_of_the_result(
+    shared, tmp_path, turn_deg, scale, mirrored
+):
+    """A camera kept back holds its road frame as its own survey laid it: any orientation, origin,
+    handedness and unit. The same detections through a homography whose road frame is turned,
+    moved, mirrored or scaled (its units per metre with it) give the same stopped vehicles,
+    frame for frame: no rule reads an axis as the road's."""
+    sequences = [
+        ("P", "04-14_09_K295_179"),
+        ("P", "04-15_16_K295_267"),
+        ("P", "04-28_16_K295_435"),
+        ("P", "04-16_11_K204_59"),
+        ("P", "04-15_09_K221_158"),
+        ("N", "04-24_13_K221_2000"),
+    ]
+    template = REPO / "configs" / "roadtrack.yaml"
+    data = _subset(shared, tmp_path / "as-given", sequences)
+    given = bench_roadtrack(data, tmp_path / "out-given", template, [], workers=1)
+    cameras = json.loads((data / "cameras.json").read_text())
+    c, s = math.cos(math.radians(turn_deg)), math.sin(math.radians(turn_deg))
+    laid = np.array([[c, -s, 730.0], [s, c, -410.0], [0, 0, 1.0]]) @ np.diag([scale, scale, 1.0])
+    if mirrored:
+        laid = laid @ np.diag([-1.0, 1.0, 1.0])
+    for entry in cameras.values():
+        entry["image_to_bev"] = (laid @ np.array(entry["image_to_bev"])).tolist()
+        entry["bev_px_per_m"] *= scale
+    other = _subset(shared, tmp_path / "laid-otherwise", sequences)
+    (other / "cameras.json").write_text(json.dumps(cameras))
+    laid_otherwise = bench_roadtrack(other, tmp_path / "out-other", template, [], workers=1)
+    assert given["tp"] >= 3, "the sequences hold stopped vehicles found"
+    for key in ("tp", "misses", "fp", "latency_frames", "track_recall_at_event_iou"):
+        assert laid_otherwise[key] == given[key], key
+    for seq in sequences:
+        a = stopped_reports(tmp_path / "out-given" / "runs" / seq[1], all_tracks=False)[0]
+        b = stopped_reports(tmp_path / "out-other" / "runs" / seq[1], all_tracks=False)[0]
+        assert a == b, seq[1]

@@ -2,9 +2,11 @@
 with the right type, collisions warned before contact as near misses and reported at contact,
 the near miss warned and never a collision, no event where there is none."""
 
+import math
+
 import pytest
 
-from traffic3d.core.actev.names import COLLISION, NEAR_MISS, STOPS
+from traffic3d.core.actev.names import COLLISION, NEAR_MISS, STOPS, TURNS_LEFT, TURNS_RIGHT
 from traffic3d.core.runtime.config import read_yaml
 from traffic3d.core.synth.scenarios import SCENARIOS
 from traffic3d.core.synth.world import ground_truth, true_events
@@ -119,3 +121,61 @@ def test_a_stop_after_an_impact_counts_as_a_stop():
     found, truth = detect("t_bone")
     assert [t for t in truth if t.event_type == STOPS]
     assert all(_matched(t, found) for t in truth if t.event_type == STOPS)
+
+
+def _laid(states, turn_rad: float, shift_m: tuple[float, float], mirrored: bool):
+    """The ground states in a road frame turned by `turn_rad`, moved by `shift_m`, and mirrored
+    (x to -x first) when asked: what another survey of the same road would hold."""
+    c, s = math.cos(turn_rad), math.sin(turn_rad)
+    flip = -1.0 if mirrored else 1.0
+
+    def point(x, y):
+        x = flip * x
+        return (c * x - s * y + shift_m[0], s * x + c * y + shift_m[1])
+
+    def vector(x, y):
+        x = flip * x
+        return (c * x - s * y, s * x + c * y)
+
+    out = []
+    for st in states:
+        if not st.valid:
+            out.append(st)
+            continue
+        changes = {}
+        changes["x_m"], changes["y_m"] = point(st.x_m, st.y_m)
+        if st.vx_mps is not None:
+            changes["vx_mps"], changes["vy_mps"] = vector(st.vx_mps, st.vy_mps)
+        if st.heading_rad is not None:
+            heading = math.pi - st.heading_rad if mirrored else st.heading_rad
+            changes["heading_rad"] = math.remainder(heading + turn_rad, math.tau)
+        if st.footprint_m is not None:
+            changes["footprint_m"] = [point(x, y) for x, y in st.footprint_m]
+        out.append(st.model_copy(update=changes))
+    return out
+
+
+@pytest.mark.parametrize("mirrored", [False, True], ids=["turned and moved", "mirrored too"])
+@pytest.mark.parametrize("scenario", ["left_turn", "u_turn", "stop", "start", "t_bone", "intersection"])
+def test_how_the_road_frame_is_laid_changes_no_event_and_a_mirror_swaps_left_and_right(scenario, mirrored):
+    """A camera's road frame is its survey's: any orientation, origin or handedness. Turned by
+    123° and moved 1 km, the same traffic gives the same events, frame for frame; mirrored,
+    left turns become right turns and nothing else changes."""
+    scene = SCENARIOS[scenario]()
+    frames = [states for _, states in ground_truth(scene)]
+    plugins = lambda: [KinematicEvents(pinned_kinematic()), CollisionEvents(CollisionConfig())]  # noqa: E731
+    given = feed_events(plugins(), frames, FPS)
+    laid = feed_events(
+        plugins(), [_laid(f, math.radians(123), (1000.0, -400.0), mirrored) for f in frames], FPS
+    )
+    swap = {TURNS_LEFT: TURNS_RIGHT, TURNS_RIGHT: TURNS_LEFT} if mirrored else {}
+
+    def summary(events, rename=None):
+        rename = rename or {}
+        return sorted(
+            (rename.get(e.event_type, e.event_type), tuple(e.track_ids), e.start_frame, e.end_frame)
+            for e in events
+        )
+
+    assert given, "the scenario has events"
+    assert summary(laid) == summary(given, swap)
