@@ -547,11 +547,11 @@ def test_the_page_in_headless_chromium_makes_traced_edges_straight_edges_by_one_
         page.wait_for_function(
             "document.getElementById('message').textContent.includes('edges traced')", timeout=30_000
         )
+        page.locator("#canvas").click(position={"x": 5, "y": 5})  # nothing traced there
+        assert "no traced edge here" in page.text_content("#message")
         for line in (road[0], road[3], road[4]):  # two along the road, one across it
             x, y = line[len(line) // 2]
             page.locator("#canvas").click(position={"x": float(x), "y": float(y)})
-        page.locator("#canvas").click(position={"x": 5, "y": 5})  # nothing traced there
-        assert "no traced edge here" in page.text_content("#message")
         page.click("#save")  # at once: the last edge's solve comes first, and does not hide "saved"
         page.wait_for_function(
             "document.getElementById('message').textContent.startsWith('saved')", timeout=30_000
