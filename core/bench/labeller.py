@@ -180,8 +180,9 @@ def _lens(browser: str, shared: Path, work: Path) -> dict:
     without_lens, _ = calibrate(lines)
     raw = _through_lens_lines(lines.model_dump(mode="json", exclude_none=True), width, height)
     (work / "lens.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
+    seen = f"{camera_dir / 'screen.png'} through a lens of k1 {LENS_K1} (core/synth/lens_warp.py)"
     session = LabelSession(
-        through_lens(still, LENS_K1), work / "lens.yaml", work / "lens-camera.yaml", "", 60.0
+        through_lens(still, LENS_K1), work / "lens.yaml", work / "lens-camera.yaml", seen, 60.0
     )
     started = time.perf_counter()
     edges = session.edges()
