@@ -146,7 +146,7 @@ def run_calibrate_auto(
     trajectories, width, height, seconds = run_trajectories(run_dir, minutes)
     image = read_frame(frame, frame_index, frame_median) if frame is not None else run_first_frame(run_dir)
     if image is not None and frame is not None:
-        require_size(image, width, height, frame, f"the video of {run_dir}")
+        require_size(image, width, height, frame, "the traffic's video")
     distances = [parse_known(k) for k in known]
     camera, report = calibrate_from_traffic(
         trajectories,
