@@ -22,6 +22,7 @@ from traffic3d.core.calibration.lines_file import read_lines
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.formats.homography_yaml import read_homography_file
+from traffic3d.core.geometry.camera import undistort_normalised
 from traffic3d.core.serve.labeller_app import make_labeller_app
 from traffic3d.core.sources.still import read_frame
 from traffic3d.core.tools.calibrate import run_calibrate
@@ -500,12 +501,20 @@ def test_the_page_in_headless_chromium_takes_a_straight_edge_and_shows_the_lens(
         page.locator("#canvas").hover(position={"x": float(u), "y": float(v)})
         readout = page.text_content("#pointer")
         from_foot = float(re.search(r"([\d.]+) m from the camera's foot", readout).group(1))
+        # the page's undistortion against OpenCV's, on a lens with every term (KRTD's kind)
+        lens = [-0.3, 0.12, 0.002, -0.001, 0.01]
+        seen = np.array([[0.05, -0.02], [0.4, 0.25], [-0.55, 0.3]])
+        page_ideal = page.evaluate(
+            "([pts, lens]) => pts.map(([x, y]) => undistorted(x, y, lens))", [seen.tolist(), lens]
+        )
+        cv_ideal = undistort_normalised(seen, np.array(lens))
         page.click("#save")
         page.wait_for_function(
             "document.getElementById('message').textContent.startsWith('saved')", timeout=30_000
         )
     assert k1 == pytest.approx(-0.2, rel=0.1)
     assert from_foot == pytest.approx(math.hypot(27.0, 3.0), rel=0.02), "read through the lens"
+    assert np.allclose(np.array(page_ideal), cv_ideal, atol=1e-7)
     assert len(read_lines(tmp_path / "lines.yaml").straight) == 6
 
 
