@@ -556,6 +556,11 @@ def test_the_page_in_headless_chromium_makes_traced_edges_straight_edges_by_one_
         page.wait_for_function(
             "document.getElementById('message').textContent.includes('edges traced')", timeout=30_000
         )
+        x, y = road[3][len(road[3]) // 2]
+        page.locator("#canvas").hover(position={"x": float(x), "y": float(y)})
+        assert page.evaluate("window.hoveredEdge") >= 0, "the edge a click would pick is shown"
+        page.locator("#canvas").hover(position={"x": 5, "y": 5})
+        assert page.evaluate("window.hoveredEdge") == -1
         page.locator("#canvas").click(position={"x": 5, "y": 5})  # nothing traced there
         assert "no traced edge here" in page.text_content("#message")
         for line in (road[0], road[3], road[4]):  # two along the road, one across it
