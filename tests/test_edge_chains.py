@@ -6,20 +6,13 @@ import numpy as np
 import pytest
 
 from traffic3d.core.calibration.edge_chains import edge_chains
-from traffic3d.core.calibration.lens_distortion import fit_radial_distortion, undistort_radial
-from traffic3d.core.synth.lens_warp import through_lens, through_lens_points
-
-
-def _rms_off_a_line(points: np.ndarray) -> float:
-    centred = points - points.mean(axis=0)
-    return float(np.linalg.svd(centred, compute_uv=False)[-1] / np.sqrt(len(points)))
+from traffic3d.core.calibration.lens_distortion import fit_radial_distortion, off_a_line_rms_px
+from traffic3d.core.synth.lens_warp import through_lens, through_lens_points, without_lens_points
 
 
 def _straight_in_the_world(chain: np.ndarray, k1: float, w: int, h: int) -> bool:
     """What the user sees at once (a kerb, a pole) and the test knows from the true lens."""
-    f = float(np.hypot(w, h))
-    K = np.array([[f, 0, w / 2], [0, f, h / 2], [0, 0, 1.0]])
-    return _rms_off_a_line(undistort_radial(chain, k1, K)) < 0.5
+    return off_a_line_rms_px(without_lens_points(chain, k1, w, h)) < 0.5
 
 
 @pytest.mark.parametrize("k1", [-0.1, -0.25, -0.4], ids=["a mild lens", "a wide lens", "MEVA's widest"])
@@ -56,7 +49,7 @@ def test_edges_are_long_traced_once_and_follow_the_lines_drawn():
         off = min(
             _distance_to_segment(chain, np.array(a, float), np.array(b, float)).max() for a, b in segments
         )
-        assert off < 4.0 and _rms_off_a_line(chain) < 0.5  # a 3 px line's sides lie 1.5-3 px off it
+        assert off < 4.0 and off_a_line_rms_px(chain) < 0.5  # a 3 px line's sides lie 1.5-3 px off it
     covered = np.zeros((480, 640), bool)
     for chain in chains:
         ij = np.round(chain).astype(int)
@@ -83,3 +76,9 @@ def test_the_lens_moves_points_as_it_moves_the_image():
     ys, xs = np.nonzero(seen > 100)
     expected = through_lens_points(np.array([[600.0, 60.0]]), -0.3, 640, 480)[0]
     assert np.hypot(xs.mean() - expected[0], ys.mean() - expected[1]) < 0.5
+
+
+def test_points_through_the_lens_and_back_are_where_they_were():
+    points = np.array([[10.0, 10.0], [320.0, 240.0], [630.0, 20.0], [5.0, 470.0]])
+    back = without_lens_points(through_lens_points(points, -0.35, 640, 480), -0.35, 640, 480)
+    assert np.allclose(back, points, atol=1e-6)

@@ -40,12 +40,12 @@ from traffic3d.core.brnocompspeed.assisted import lines_from_ground_truth
 from traffic3d.core.brnocompspeed.files import image_size, read_ground_truth
 from traffic3d.core.calibration.from_lines import calibrate
 from traffic3d.core.calibration.labelling import LabelSession
-from traffic3d.core.calibration.lens_distortion import undistort_radial
+from traffic3d.core.calibration.lens_distortion import off_a_line_rms_px
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.serve.labeller_app import make_labeller_app
 from traffic3d.core.sources.still import read_frame
-from traffic3d.core.synth.lens_warp import through_lens, through_lens_points
+from traffic3d.core.synth.lens_warp import through_lens, through_lens_points, without_lens_points
 from traffic3d.core.tools.label import label_session
 
 ZOOM = 2  # the page's zoom the clicks are made at (half-pixel clicks)
@@ -164,11 +164,7 @@ def _through_lens_lines(raw: dict, width: int, height: int) -> dict:
 def _straight_in_the_world(edge: list, width: int, height: int) -> bool:
     """Whether the true lens straightens a traced edge (to 0.5 px rms): the edges a person
     picks as a barrier, a kerb or a lane's edge line."""
-    f = float(np.hypot(width, height))
-    K = np.array([[f, 0, width / 2], [0, f, height / 2], [0, 0, 1.0]])
-    points = undistort_radial(np.array(edge, float), LENS_K1, K)
-    centred = points - points.mean(axis=0)
-    return float(np.linalg.svd(centred, compute_uv=False)[-1] / np.sqrt(len(points))) < 0.5
+    return off_a_line_rms_px(without_lens_points(np.array(edge, float), LENS_K1, width, height)) < 0.5
 
 
 def _lens(browser: str, shared: Path, work: Path) -> dict:

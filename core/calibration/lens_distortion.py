@@ -50,6 +50,12 @@ def undistort_radial(pixels: np.ndarray, k1: float, K: np.ndarray) -> np.ndarray
     return ideal * f + centre
 
 
+def off_a_line_rms_px(points: np.ndarray) -> float:
+    """How far points (N, 2) lie from their own total-least-squares line, rms in pixels."""
+    centred = points - points.mean(axis=0)
+    return float(np.linalg.svd(centred, compute_uv=False)[-1] / np.sqrt(len(points)))
+
+
 def _bend_px2(polylines: list[np.ndarray], k1: float, K: np.ndarray) -> tuple[float, int]:
     total, count = 0.0, 0
     for line in polylines:

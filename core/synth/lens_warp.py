@@ -37,3 +37,12 @@ def through_lens_points(
     f, centre = _frame(width_px, height_px)
     x = (np.asarray(points_px, np.float64).reshape(-1, 2) - centre) / f
     return x * (1 + k1_reference * (x * x).sum(axis=1, keepdims=True)) * f + centre
+
+
+def without_lens_points(
+    points_px: np.ndarray, k1_reference: float, width_px: int, height_px: int
+) -> np.ndarray:
+    """Where points (N, 2) the lens shows lie in the lens-free frame (`through_lens_points` undone)."""
+    f, centre = _frame(width_px, height_px)
+    x = (np.asarray(points_px, np.float64).reshape(-1, 2) - centre) / f
+    return undistort_normalised(x, np.array([k1_reference, 0, 0, 0, 0.0])) * f + centre
