@@ -80,21 +80,11 @@ def serve_folder(folder: Path):
 def serve_app(app):
     """A web app (ASGI) served by uvicorn on a free port of 127.0.0.1 in a thread; yields its
     base URL once it accepts requests."""
-    import socket
-    import time
+    from traffic3d.core.bench.browser import free_port, serve_in_thread
 
-    import uvicorn
-
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="error"))
-    threading.Thread(target=server.run, daemon=True).start()
+    port = free_port()
+    server = serve_in_thread(app, port, "test-server")
     try:
-        deadline = time.monotonic() + 20
-        while not server.started:
-            assert time.monotonic() < deadline, "the app's server did not start within 20 s"
-            time.sleep(0.02)
         yield f"http://127.0.0.1:{port}"
     finally:
         server.should_exit = True
@@ -106,16 +96,12 @@ def headless_page(width: int, height: int):
     an error, not a skip."""
     import shutil
 
-    from playwright.sync_api import sync_playwright
+    from traffic3d.core.bench.browser import chromium_page
 
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     assert browser, "Chromium is missing: apt-get install chromium (.ci/run does)"
-    with sync_playwright() as p:
-        chromium = p.chromium.launch(executable_path=browser, args=["--no-sandbox"])
-        try:
-            yield chromium.new_page(viewport={"width": width, "height": height})
-        finally:
-            chromium.close()
+    with chromium_page(browser, width, height) as page:
+        yield page
 
 
 @contextmanager

@@ -24,18 +24,16 @@ motorway-cctv.yaml`), and the seconds the traffic took. Writes `OUT/labeller.jso
 
 import argparse
 import shutil
-import socket
 import statistics
 import tempfile
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
-import uvicorn
 import yaml
 
 from traffic3d.core.bench import add_configs, add_shared, write_result
+from traffic3d.core.bench.browser import chromium_page, free_port, serve_in_thread
 from traffic3d.core.brnocompspeed.assisted import lines_from_ground_truth
 from traffic3d.core.brnocompspeed.files import image_size, read_ground_truth
 from traffic3d.core.calibration.from_lines import calibrate
@@ -53,12 +51,6 @@ LENS_CAMERA = "session0_center"
 LENS_K1 = -0.25  # in the lens fit's reference normalisation (radii over the image diagonal)
 LENS_EDGES = 3
 HELP = "a camera labelled by clicks in headless Chromium: clicks to a camera, each answer's latency"
-
-
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
 
 
 class _Page:
@@ -95,24 +87,14 @@ class _Page:
 
 def _in_browser(browser: str, session: LabelSession, label) -> _Page:
     """Serve the session, open its page and run `label(page)` on it."""
-    from playwright.sync_api import sync_playwright
-
-    port = _free_port()
-    server = uvicorn.Server(
-        uvicorn.Config(make_labeller_app(session), host="127.0.0.1", port=port, log_level="error")
-    )
-    threading.Thread(target=server.run, daemon=True, name="labeller-server").start()
-    while not server.started:
-        time.sleep(0.02)
+    port = free_port()
+    server = serve_in_thread(make_labeller_app(session), port, "labeller-server")
     try:
-        with sync_playwright() as p:
-            chromium = p.chromium.launch(executable_path=browser, args=["--no-sandbox"])
-            page = chromium.new_page(viewport={"width": 1800, "height": 1000})
+        with chromium_page(browser, 1800, 1000) as page:
             page.goto(f"http://127.0.0.1:{port}/")
             labelled = _Page(page)
             label(labelled)
             labelled.save()
-            chromium.close()
     finally:
         server.should_exit = True
     return labelled

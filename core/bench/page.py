@@ -38,6 +38,7 @@ import uvicorn
 import yaml
 
 from traffic3d.core.bench import write_result
+from traffic3d.core.bench.browser import chromium_page, serve_in_thread
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
@@ -55,28 +56,16 @@ SERVER_THREADS = {"page-server", "AnyIO worker thread"}
 
 
 def _serve(run_dir: Path, port: int) -> uvicorn.Server:
-    server = uvicorn.Server(
-        uvicorn.Config(make_app(RunView(run_dir)), host="127.0.0.1", port=port, log_level="error")
-    )
-    threading.Thread(target=server.run, daemon=True, name="page-server").start()
-    deadline = time.monotonic() + 20
-    while not server.started and time.monotonic() < deadline:
-        time.sleep(0.02)
-    return server
+    return serve_in_thread(make_app(RunView(run_dir)), port, "page-server")
 
 
 def _browse(browser: str, url: str, screenshot: Path, events: int, timeout_s: float = 60.0) -> dict:
     """Open the page in headless Chromium (through Playwright, pointed at the given browser: no
     browser download), wait until its feed shows `events` events or the time is up, keep a
     screenshot, and say what the page shows."""
-    try:
+    with chromium_page(browser, 1400, 900) as page:
         from playwright.sync_api import TimeoutError as PlaywrightTimeout
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        raise ConfigError("bench page needs Playwright for Python: pip install -e '.[bench]'") from None
-    with sync_playwright() as p:
-        chromium = p.chromium.launch(executable_path=browser, args=["--no-sandbox"])
-        page = chromium.new_page(viewport={"width": 1400, "height": 900})
+
         opened = time.perf_counter()
         page.goto(url)
         with contextlib.suppress(PlaywrightTimeout):  # fewer shown is what it reports, not an error
@@ -95,34 +84,22 @@ def _browse(browser: str, url: str, screenshot: Path, events: int, timeout_s: fl
             "seconds_to_show": round(time.perf_counter() - opened, 2),
             "screenshot": str(screenshot),
         }
-        chromium.close()
     return shown
 
 
 def _tiles(browser: str, out: Path, port: int) -> dict:
-    """Both runs of this bench as an archive: one page, a tile per camera."""
-    from playwright.sync_api import sync_playwright
-
-    server = uvicorn.Server(
-        uvicorn.Config(make_archive_app(out), host="127.0.0.1", port=port, log_level="error")
-    )
-    threading.Thread(target=server.run, daemon=True).start()
-    while not server.started:
-        time.sleep(0.02)
+    """The runs of this bench as an archive: one page, a tile per run."""
+    server = serve_in_thread(make_archive_app(out), port, "tiles-server")
     try:
-        with sync_playwright() as p:
-            chromium = p.chromium.launch(executable_path=browser, args=["--no-sandbox"])
-            page = chromium.new_page(viewport={"width": 1400, "height": 700})
+        with chromium_page(browser, 1400, 700) as page:
             page.goto(f"http://127.0.0.1:{port}/")
             page.wait_for_function(
                 "[...document.querySelectorAll('.tile img')].every((i) => i.naturalWidth > 0)", timeout=60_000
             )
             page.screenshot(path=str(out / "page-tiles.png"))
-            shown = {"tiles": page.locator(".tile").count(), "screenshot": str(out / "page-tiles.png")}
-            chromium.close()
+            return {"tiles": page.locator(".tile").count(), "screenshot": str(out / "page-tiles.png")}
     finally:
         server.should_exit = True
-    return shown
 
 
 def _line_times(path: Path, stop, seen) -> None:
