@@ -23,7 +23,6 @@ from types import ModuleType
 from traffic3d.core import __version__
 from traffic3d.core.commands import COMMANDS
 from traffic3d.core.errors import Traffic3dError
-from traffic3d.core.runtime.config import paths_from
 from traffic3d.core.runtime.interrupts import RunInterrupted
 
 
@@ -31,7 +30,12 @@ def _command(name: str) -> ModuleType:
     return importlib.import_module(f"traffic3d.core.commands.{name}")
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser(argv: list[str]) -> argparse.ArgumentParser:
+    """The command line; with a command named in `argv`, only that command's module is
+    imported (each module's own imports are what a command costs to start), else every one, for
+    the list of them."""
+    named = next((a for a in argv if not a.startswith("-")), None)
+    names = [named] if named in COMMANDS else COMMANDS
     parser = argparse.ArgumentParser(
         prog="traffic3d",
         description="Traffic events (turns, U-turns, starts, stops, stopped vehicles, near misses, "
@@ -40,7 +44,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"traffic3d {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
-    for name in COMMANDS:
+    for name in names:
         module = _command(name)
         sub = commands.add_parser(name, help=module.HELP, description=getattr(module, "DESCRIPTION", None))
         module.add_arguments(sub)
@@ -52,8 +56,11 @@ def _one_line_warning(message, category, filename, lineno, line=None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = _parser(argv).parse_args(argv)
     if getattr(args, "overrides", None):  # a path typed on the command line means the working directory
+        from traffic3d.core.runtime.config import paths_from
+
         args.overrides = paths_from(args.overrides, Path.cwd())
     warnings.formatwarning = _one_line_warning
     try:

@@ -318,3 +318,26 @@ def test_the_help_lists_every_command_in_order():
     assert code == 0
     listed = out.split("{", 1)[1].split("}", 1)[0].split(",")
     assert listed == list(COMMANDS)
+
+
+@pytest.mark.parametrize("command", ["run", "rerun", "inspect", "score", "demo", "plugins", "bench"])
+def test_a_command_starts_without_the_other_commands_or_their_imports(tmp_path, command):
+    """A command imports its own module and what its `main` needs, not every command's: a typo
+    in a config is answered in a fraction of a second, not after loading the scorer and OpenCV."""
+    argv = {"run": [str(tmp_path / "missing.yaml")], "rerun": [str(tmp_path), "--from", "events"]}
+    argv.update({"inspect": [str(tmp_path / "missing")], "bench": ["no-such-bench"]})
+    argv.update({"score": ["--help"], "demo": ["--help"], "plugins": ["--help"]})
+    probe = (
+        "import sys\n"
+        "from traffic3d.core.cli import main\n"
+        f"try:\n    main({[command, *argv[command]]!r})\nexcept SystemExit:\n    pass\n"
+        "print(','.join(sorted(m for m in sys.modules if m.startswith('traffic3d.core.commands.'))))\n"
+        "print('scorer' if 'traffic3d.core.actev.scoring' in sys.modules else '')\n"
+    )
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    commands, scorer = result.stdout.splitlines()[-2:]
+    shares = {"rerun": ["run"]}  # rerun prints run's summary line
+    assert commands.split(",") == sorted(
+        f"traffic3d.core.commands.{c}" for c in [command, *shares.get(command, [])]
+    )
+    assert scorer == ""

@@ -6,7 +6,6 @@ import importlib
 from pathlib import Path
 
 from traffic3d.core.bench import BENCHES
-from traffic3d.core.runtime.config import paths_from
 
 HELP = "benchmarks that print their figures"
 DESCRIPTION = "Each benchmark has its own options: traffic3d bench NAME --help."
@@ -18,6 +17,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from traffic3d.core.runtime.config import paths_from
+
     module = importlib.import_module(f"traffic3d.core.bench.{BENCHES[args.name]}")
     parser = argparse.ArgumentParser(prog=f"traffic3d bench {args.name}", description=module.HELP)
     module.add_arguments(parser)

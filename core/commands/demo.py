@@ -4,8 +4,6 @@ exact truth, with a rendered video; no network, no weights, no data."""
 import argparse
 from pathlib import Path
 
-from traffic3d.core.actev.report import format_summary
-
 HELP = "the whole chain on the synthetic intersection, scored (no network, weights or data)"
 
 
@@ -17,6 +15,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from traffic3d.core.actev.report import format_summary
     from traffic3d.core.synth.world import parse_size
     from traffic3d.core.tools.demo import run_demo
 

@@ -6,8 +6,6 @@ import argparse
 import json
 from pathlib import Path
 
-from traffic3d.core.runtime.inspect import inspect_run
-
 HELP = "what a run directory holds"
 
 
@@ -17,6 +15,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from traffic3d.core.runtime.inspect import inspect_run
+
     info = inspect_run(args.run_dir)
     if args.json:
         print(json.dumps(info, indent=2))

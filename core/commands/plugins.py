@@ -2,8 +2,6 @@
 
 import argparse
 
-from traffic3d.core.runtime.plugin_listing import describe_plugins
-
 HELP = "list the plugins, their stage and settings"
 
 
@@ -13,6 +11,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(_args: argparse.Namespace) -> int:
     from traffic3d.core.runtime.config import StageConfig
+    from traffic3d.core.runtime.plugin_listing import describe_plugins
 
     workers = StageConfig.model_fields["workers"]
     print(f"detector.workers: int = {workers.default}  {workers.description} (any detector plugin)")

@@ -6,7 +6,6 @@ from pathlib import Path
 
 from traffic3d.core.commands.run import summary
 from traffic3d.core.errors import ConfigError
-from traffic3d.core.runtime.runner import rerun
 
 HELP = "recompute the stages from one on, from a run's logs"
 
@@ -27,6 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from traffic3d.core.runtime.runner import rerun
+
     holds_runs = args.run_dir.is_dir() and any(args.run_dir.rglob("manifest.json"))
     if not (args.run_dir / "manifest.json").is_file() and holds_runs:
         from traffic3d.core.fleet.batch import rerun_archive

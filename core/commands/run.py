@@ -3,11 +3,12 @@ chain; `--resume RUN_DIR` continues a killed run, `--inputs GLOB ...` makes one 
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from traffic3d.core.errors import ConfigError
-from traffic3d.core.runtime.config import load_config
-from traffic3d.core.runtime.manifest import Manifest
-from traffic3d.core.runtime.runner import resume, run
+
+if TYPE_CHECKING:
+    from traffic3d.core.runtime.manifest import Manifest
 
 HELP = "run a config through the whole chain"
 
@@ -26,7 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, help="--engine ray: the local Ray's CPUs (default: all)")
 
 
-def summary(manifest: Manifest, run_dir: Path) -> str:
+def summary(manifest: "Manifest", run_dir: Path) -> str:
     """The one line a finished run prints: status, frames and speed, records per log, latency,
     and any gaps, camera moves, dropped or failed frames."""
     counts = ", ".join(f"{k} {v}" for k, v in manifest.counts.items())
@@ -45,6 +46,9 @@ def summary(manifest: Manifest, run_dir: Path) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
+    from traffic3d.core.runtime.config import load_config
+    from traffic3d.core.runtime.runner import resume, run
+
     if not args.inputs and (args.engine != "local" or args.workers is not None):
         flag = "--engine" if args.engine != "local" else "--workers"
         raise ConfigError(

@@ -4,8 +4,6 @@ metrics of a system output against a reference (`core/actev/`)."""
 import argparse
 from pathlib import Path
 
-from traffic3d.core.actev.report import format_summary
-
 HELP = "ActEV metrics of a system output against a reference"
 
 
@@ -20,7 +18,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from traffic3d.core.actev.files import read_activity_index, read_file_index, read_instances
-    from traffic3d.core.actev.report import summary, write_report
+    from traffic3d.core.actev.report import format_summary, summary, write_report
     from traffic3d.core.actev.scoring import score
 
     refs, _ = read_instances(args.ref, system=False)
