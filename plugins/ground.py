@@ -3,7 +3,9 @@
 For each confirmed track and frame (DESIGN.md section 2):
 * position: the centre of the 3D box's footprint when the track carries a contour and a heading
   is known (the box is fitted from contour tangents through the three vanishing points), else the
-  back-projection of the box's bottom centre onto z = 0;
+  back-projection of the box's bottom centre onto z = 0 (the road; a camera file in a
+  site-wide frame whose road lies elsewhere names its height, `road_height_m`, and the camera
+  is moved to put it at z = 0);
 * velocity: the least-squares slope of the track's footprint centres over the last
   `velocity_window_s` while 3D boxes are being fitted (the bottom centre of an image box slides
   along the vehicle as it turns, the footprint centre does not); otherwise the tracker's image
@@ -96,6 +98,13 @@ class GroundConfig(BaseModel):
     quarter_turns: int = Field(
         0, ge=0, le=3, description="the video is the camera's image turned clockwise this many quarter turns"
     )
+    road_height_m: float = Field(
+        0.0,
+        allow_inf_nan=False,
+        description="the road plane's height in the camera file's world frame, where a site-wide "
+        "frame has it elsewhere than z = 0 (core/geometry/stature.py measures it from people); "
+        "positions keep their x and y",
+    )
     position: Literal["auto", "bottom_centre"] = Field(
         "auto", description="auto: the footprint centre when a 3D box can be fitted"
     )
@@ -175,6 +184,8 @@ class GroundProjector:
                 raise ConfigError(
                     "projector.ground.quarter_turns: camera: auto calibrates the image as it comes"
                 )
+            if self.config.road_height_m:
+                raise ConfigError("projector.ground.road_height_m: camera: auto puts the road at z = 0")
             self.calibrator = self._new_calibrator([parse_known(k) for k in self.config.auto_known], 0.0)
             self.camera = None
             return
@@ -182,7 +193,9 @@ class GroundProjector:
         width, height = (
             (stream.width_px, stream.height_px) if turns % 2 == 0 else (stream.height_px, stream.width_px)
         )
-        camera = self.camera = load_camera(self.config.camera, turns, width, height)
+        camera = self.camera = load_camera(self.config.camera, turns, width, height).with_road_at(
+            self.config.road_height_m
+        )
         if (camera.width_px, camera.height_px) != (stream.width_px, stream.height_px):
             raise ConfigError(
                 f"projector.ground.camera {self.config.camera}: camera image is {camera.width_px}x{camera.height_px} "
@@ -193,6 +206,8 @@ class GroundProjector:
             path = self.config.camera
             method = "krtd" if path.suffix.lower() == ".krtd" else read_camera_yaml(path)[1].obtained.method
             notes = f"projector.ground: {path}, {turns} quarter turns"
+            if self.config.road_height_m:
+                notes += f", its road at z = {self.config.road_height_m:g} m moved to z = 0"
             self._leave(stream.run_dir, camera, method, notes)
 
     @staticmethod

@@ -6,10 +6,11 @@ import csv
 import json
 
 import pytest
+import yaml
 
 from traffic3d.core.bench import add_template
 from traffic3d.core.bench.clips import bench_clips
-from traffic3d.core.bench.geometry import cross_camera, meva_cameras
+from traffic3d.core.bench.geometry import cross_camera, meva_cameras, people
 from traffic3d.core.bench.meva import bench_meva
 from traffic3d.core.bench.overhead import bench_overhead
 from traffic3d.core.runtime.eventlog import read_records
@@ -21,19 +22,27 @@ from .conftest import REPO
 PAIR = ["2018-03-15.15-35-03.15-40-03.school.G300", "2018-03-15.15-35-00.15-40-01.school.G639"]
 
 
-@pytest.fixture(scope="module")
-def meva_slice(tmp_path_factory, shared):
-    root = tmp_path_factory.mktemp("meva")
+# the two G505 clips that hold nearly all its people (8,765 and 7,217 boxes)
+WITH_PEOPLE = ["2018-03-07.11-00-01.11-05-01.bus.G505", "2018-03-09.10-40-01.10-45-01.bus.G505"]
+
+
+def _slice(root, shared, clips):
+    """A MEVA folder of the named clips of the shared set."""
     source = shared / "data" / "meva"
     with (source / "clips.csv").open() as f:
-        rows = [r for r in csv.DictReader(f) if r["clip"] in PAIR]
+        rows = [r for r in csv.DictReader(f) if r["clip"] in clips]
     with (root / "clips.csv").open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    for name in PAIR:
+    for name in clips:
         (root / name).symlink_to(source / name)
     return root
+
+
+@pytest.fixture(scope="module")
+def meva_slice(tmp_path_factory, shared):
+    return _slice(tmp_path_factory.mktemp("meva"), shared, PAIR)
 
 
 @pytest.fixture(scope="module")
@@ -88,6 +97,29 @@ def test_the_two_cameras_put_the_same_vehicles_in_the_same_place_only_with_the_r
     plain = cross_camera(meva_slice, REPO / "configs" / "meva.yaml", rotate=False)
     assert rotated["matched_tracks"] >= 1 and rotated["median_distance_m"] < 8
     assert plain["median_distance_m"] is None or plain["median_distance_m"] > 2 * rotated["median_distance_m"]
+
+
+def test_people_say_where_a_site_wide_frame_has_the_road(tmp_path, shared):
+    """Through G505's KRTD with the road at z = 0, its people stand over 3 m tall; the plane
+    that makes them 1.70 m, given as the camera's `road_height_m`, makes them 1.70 m and brings
+    its speeds down by the ratio of the camera's heights above the two planes."""
+    (tmp_path / "meva").mkdir()
+    data = _slice(tmp_path / "meva", shared, WITH_PEOPLE)
+    config = REPO / "configs" / "meva.yaml"
+    found = people(data, config)["cameras"]["G505"]
+    assert found["boxes"] > 1000 and found["stature_median_m"] > 2.8
+    road = found["road_height_m_for_people"]
+    assert 2.0 < road < 3.5 and 2.5 < found["camera_height_above_it_m"] < 4.0
+    moved = tmp_path / "meva.yaml"
+    template = yaml.safe_load(config.read_text())
+    template["cameras"]["G505"] = {"road_height_m": road}
+    moved.write_text(yaml.safe_dump(template))
+    again = people(data, moved)["cameras"]["G505"]
+    assert again["stature_median_m"] == pytest.approx(1.70, abs=0.01)
+    assert again["road_height_m_for_people"] == pytest.approx(0.0, abs=0.02)
+    before, after = meva_cameras(data, config)[0]["G505"], meva_cameras(data, moved)[0]["G505"]
+    ratio = found["camera_height_above_it_m"] / found["camera_height_m"]
+    assert after["speed_p99_mps"] == pytest.approx(ratio * before["speed_p99_mps"], rel=0.1)
 
 
 def test_the_overhead_bench_reports_its_figures(tmp_path):

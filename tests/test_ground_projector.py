@@ -6,8 +6,10 @@ import math
 import numpy as np
 import pytest
 
+from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.geometry.box3d import Box3D
+from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.geometry.synthetic_camera import look_at_camera
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.plugins.ground import GroundConfig, GroundProjector
@@ -210,3 +212,26 @@ def test_a_car_first_seen_at_rest_drives_off_without_a_jump(camera_file, rest_fr
         assert not projector.memory[7].from_footprint
     else:
         assert projector.memory[7].from_footprint  # the footprint centre, once the heading was known
+
+
+def test_a_camera_file_whose_road_is_not_at_z_0_names_its_height(tmp_path, camera_file):
+    """A site-wide frame puts the road at z = 2.5: the same camera there, with `road_height_m`,
+    gives the states of the camera whose road is at z = 0, x and y alike."""
+    raised = Camera(CAMERA.K, CAMERA.R, CAMERA.t - 2.5 * CAMERA.R[:, 2], CAMERA.distortion, 1280, 720)
+    assert raised.centre_m[2] == pytest.approx(CAMERA.centre_m[2] + 2.5)
+    site_file = tmp_path / "site.yaml"
+    write_camera_yaml(site_file, raised, "synthetic")
+    plain, site = _projector(camera_file), _projector(site_file, road_height_m=2.5)
+    unmoved = _projector(site_file)
+    previous = None
+    for frame, pixels, _ in _drive(0.6, 10.0, 20):
+        track, previous = _track(frame, pixels, previous)
+        (a,), (b,), (c,) = (p.traffic3d_project(frame, [track]) for p in (plain, site, unmoved))
+    assert (b.x_m, b.y_m, b.speed_mps) == pytest.approx((a.x_m, a.y_m, a.speed_mps), abs=1e-6)
+    assert c.speed_mps > 1.2 * a.speed_mps  # the road taken 2.5 m too low: everything farther, faster
+
+
+def test_road_height_is_refused_with_an_automatic_camera():
+    projector = GroundProjector(GroundConfig(camera="auto", road_height_m=1.0))
+    with pytest.raises(ConfigError, match="road_height_m"):
+        projector.traffic3d_stream_start(StreamInfo("test", FPS, 1280, 720))

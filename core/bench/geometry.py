@@ -6,6 +6,10 @@
 * Cross camera: G300 and G639 film the same place at the same time. Tracks of same-time clips are
   paired by time overlap (at least 1 s) and then by mean ground distance over the overlap
   (Hungarian assignment, pairs farther than 20 m apart left unpaired).
+* People: the statures of the annotated people standing on each camera's road, and the road
+  plane's height that makes them adults' (`core/geometry/stature.py`): a check of the plane the
+  camera file's site-wide frame puts the road on (MEVA's z = 0 is "roughly the ground"). A
+  camera's `road_height_m` in the config's `cameras:` moves its road, here and in `bench meva`.
 * Synthetic: round trips, calibration from exact vanishing points, the noise figure of a 50 m
   distance with 1 px of noise on labelled segments, and 3D boxes through the `ground` projector.
 """
@@ -31,7 +35,8 @@ from traffic3d.core.formats.camera_yaml import load_camera, write_camera_yaml
 from traffic3d.core.formats.kpf import read_activities, read_geom, read_types
 from traffic3d.core.geometry.box3d import Box3D, fit_box
 from traffic3d.core.geometry.calibration import camera_from_vanishing_points
-from traffic3d.core.geometry.camera import Invalid
+from traffic3d.core.geometry.camera import Camera, Invalid
+from traffic3d.core.geometry.stature import STATURE_M, road_height_m, standing, statures_m
 from traffic3d.core.geometry.synthetic_camera import look_at_camera
 from traffic3d.core.geometry.vanishing import vanishing_point
 from traffic3d.core.hooks import StreamInfo
@@ -42,6 +47,7 @@ from traffic3d.schemas import FrameMeta, GroundState, Track, TrackState
 MAX_RANGE_M = 250.0
 PAIR_GATE_M = 20.0
 SPEED_WINDOW = 15  # frames: 0.5 s
+PEOPLE_EVERY = 10  # a person's boxes taken every this many frames (a third of a second)
 
 
 def _speeds(xy: np.ndarray) -> np.ndarray:
@@ -51,12 +57,19 @@ def _speeds(xy: np.ndarray) -> np.ndarray:
     return np.hypot(v[:, 0], v[:, 1])
 
 
+def _camera(clip, settings: dict, turns: int):
+    """The clip's KRTD camera for its annotations' image (turned `turns` times), its road
+    where the camera's settings put it (`road_height_m`, else z = 0)."""
+    w, h = (clip.width_px, clip.height_px) if turns % 2 == 0 else (clip.height_px, clip.width_px)
+    camera = load_camera(clip.folder / "camera.krtd", turns, w, h)
+    return camera.with_road_at(float(settings.get("road_height_m", 0.0)))
+
+
 def _clip_ground(clip, cameras_cfg: dict, quarter_turns: int | None = None):
     """Per vehicle track: frames, ground xy, valid mask; and the ids in motion activities."""
     settings = cameras_cfg.get(clip.camera, {})
     turns = settings.get("quarter_turns", 0) if quarter_turns is None else quarter_turns
-    w, h = (clip.width_px, clip.height_px) if turns % 2 == 0 else (clip.height_px, clip.width_px)
-    camera = load_camera(clip.folder / "camera.krtd", turns, w, h)
+    camera = _camera(clip, settings, turns)
     types = read_types(clip.folder / "types.yml")
     moving = {
         a.track_id
@@ -108,6 +121,44 @@ def meva_cameras(data: Path, config: Path) -> tuple[dict, dict]:
             "parked_median_mps": round(float(np.median(parked)), 3) if len(parked) else None,
         }
     return out, per_clip
+
+
+def people(data: Path, config: Path, every: int = PEOPLE_EVERY) -> dict:
+    """Per camera, the statures its people come out at through it (`core/geometry/stature.py`):
+    every `every`-th box of each annotated person that stands whole in the frame, pooled over
+    the camera's clips, on its road as configured; and the road plane's height (in the camera
+    file's frame) that makes their median `STATURE_M`, with the camera's height above each."""
+    cameras_cfg = read_yaml(config).get("cameras") or {}
+    boxes: dict[str, list[np.ndarray]] = {}
+    cameras: dict[str, Camera] = {}
+    for clip in discover(data):
+        settings = cameras_cfg.get(clip.camera, {})
+        camera = cameras.setdefault(clip.camera, _camera(clip, settings, settings.get("quarter_turns", 0)))
+        size = camera.image_size("finding its standing people")
+        types = read_types(clip.folder / "types.yml")
+        for track_id, track in read_geom(clip.folder / "geom.yml").items():
+            if types.get(track_id) == "person":
+                b = track.boxes[::every]
+                boxes.setdefault(clip.camera, []).append(b[standing(b, *size)])
+    out = {}
+    for name, camera in sorted(cameras.items()):
+        b = np.vstack(boxes.get(name) or [np.zeros((0, 4))])
+        heights = statures_m(camera, b)
+        entry: dict = {"boxes": len(b), "camera_height_m": round(float(camera.centre_m[2]), 2)}
+        if len(heights):
+            p10, p50, p90 = np.percentile(heights, [10, 50, 90])
+            entry.update(
+                stature_median_m=round(p50, 3), stature_p10_m=round(p10, 3), stature_p90_m=round(p90, 3)
+            )
+        try:
+            road = road_height_m(camera, b)
+            entry["road_height_m_for_people"] = round(road, 2)
+            entry["camera_height_above_it_m"] = round(float(camera.centre_m[2]) - road, 2)
+        except CalibrationError as exc:
+            entry["road_height_m_for_people"] = None
+            entry["refused"] = str(exc)
+        out[name] = entry
+    return {"stature_m": STATURE_M, "every_nth_box": every, "cameras": out}
 
 
 def _segments(xy: np.ndarray, valid: np.ndarray) -> list[np.ndarray]:
@@ -322,6 +373,7 @@ def bench_geometry(meva: Path, out: Path, config: Path) -> dict:
         "cameras": cameras,
         "cross_camera": cross_camera(meva, config),
         "cross_camera_without_rotation": cross_camera(meva, config, rotate=False),
+        "people": people(meva, config),
         "synthetic": synthetic(),
     }
     result["seconds"] = round(time.perf_counter() - start, 2)

@@ -211,6 +211,16 @@ class Camera:
             line = -line
         return line
 
+    # -- the world frame ----------------------------------------------------------------------
+
+    def with_road_at(self, height_m: float) -> "Camera":
+        """The same camera in its world moved down by `height_m`, so that the plane z = height_m
+        (where a site-wide frame has the road) becomes z = 0, the road of every projection; x
+        and y are unchanged."""
+        return Camera(
+            self.K, self.R, self.t + height_m * self.R[:, 2], self.distortion, self.width_px, self.height_px
+        )
+
     # -- image rotation ---------------------------------------------------------------------
 
     def rotated(self, quarter_turns: int) -> "Camera":
