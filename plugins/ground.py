@@ -224,9 +224,11 @@ class GroundProjector:
         points, codes = camera.back_project(pixels)
         ranges = np.hypot(*(points[:, :2] - camera.centre_m[:2]).T)
         if not np.any((codes == Invalid.OK) & (ranges <= self.config.max_range_m)):
+            road = self.config.road_height_m
+            where = f", or road_height_m {road:g} at or above it" if road else ""
             warnings.warn(
                 f"projector.ground.camera {self.config.camera}: no pixel of the image meets the road "
-                f"within {self.config.max_range_m:g} m (a camera looking up, or below the road?); "
+                f"within {self.config.max_range_m:g} m (a camera looking up, or below the road{where}?); "
                 "every ground state will be invalid",
                 Traffic3dWarning,
                 stacklevel=2,

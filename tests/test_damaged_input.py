@@ -67,15 +67,21 @@ def test_a_damaged_jpeg_is_named_with_its_frame(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("pitch_down_rad", "height_m"),
-    [(-0.3, 9.0), (0.35, -2.0)],
-    ids=["a camera looking up", "a camera below the road"],
+    ("pitch_down_rad", "height_m", "road_height_m", "said"),
+    [
+        (-0.3, 9.0, 0.0, "looking up"),
+        (0.35, -2.0, 0.0, "below the road"),
+        (0.35, 9.0, 12.0, "road_height_m 12"),
+    ],
+    ids=["a camera looking up", "a camera below the road", "a road put above the camera"],
 )
-def test_a_camera_that_sees_no_road_warns_at_stream_start(tmp_path, pitch_down_rad, height_m):
+def test_a_camera_that_sees_no_road_warns_at_stream_start(
+    tmp_path, pitch_down_rad, height_m, road_height_m, said
+):
     camera = look_at_camera(np.array([0.0, 0.0, height_m]), 0.0, pitch_down_rad, 800, 640, 360)
     write_camera_yaml(tmp_path / "camera.yaml", camera, "synthetic")
-    projector = GroundProjector(GroundConfig(camera=tmp_path / "camera.yaml"))
-    with pytest.warns(Traffic3dWarning, match="no pixel of the image meets the road"):
+    projector = GroundProjector(GroundConfig(camera=tmp_path / "camera.yaml", road_height_m=road_height_m))
+    with pytest.warns(Traffic3dWarning, match=f"no pixel of the image meets the road.*{said}"):
         projector.traffic3d_stream_start(stream=StreamInfo("test", 30, 640, 360))
 
 
