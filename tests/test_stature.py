@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 from traffic3d.core.errors import CalibrationError
 from traffic3d.core.geometry.stature import road_height_m, standing, statures_m
 from traffic3d.core.geometry.synthetic_camera import look_at_camera
+from traffic3d.core.synth.people import walking_people
 
 WIDTH, HEIGHT = 1920, 1080
 
@@ -18,25 +19,13 @@ def _camera(height_m=6.0, road_m=0.0, roll_rad=0.0, distortion=None):
     )
 
 
-def _people(camera, statures, road_m=0.0, seed=0):
-    """The image boxes of people of the given statures standing on z = road_m in front of the
-    camera: the bounds of the vertical from their feet to the top of their heads, 0.5 m wide
-    at the feet."""
-    rng = np.random.default_rng(seed)
-    boxes = []
-    while len(boxes) < len(statures):
-        forward = camera.R[2, :2] / np.linalg.norm(camera.R[2, :2])
-        side = np.array([-forward[1], forward[0]])
-        foot = camera.centre_m[:2] + rng.uniform(8, 25) * forward + rng.uniform(-8, 8) * side
-        height = statures[len(boxes)]
-        ends, seen = camera.project(np.array([[*foot, road_m], [*foot, road_m + height]]))
-        left, _ = camera.project(np.array([[*(foot - 0.25 * side), road_m]]))
-        half = abs(left[0, 0] - ends[0, 0])
-        (u_foot, v_foot), (u_head, v_head) = ends
-        box = [min(u_foot, u_head) - half, v_head, max(u_foot, u_head) + half, v_foot]
-        if seen.all() and box[0] > 0 and box[2] < WIDTH - 1 and box[1] > 0 and box[3] < HEIGHT - 1:
-            boxes.append(box)
-    return np.array(boxes)
+def _people(camera, stature_sd_m=0.07, road_m=0.0, seed=0):
+    """Boxes of people walking in front of the camera (`core/synth/people.py`), and each box's
+    person's stature."""
+    people, statures = walking_people(
+        camera, np.random.default_rng(seed), 60, 5, stature_sd_m, road_height_m=road_m
+    )
+    return np.vstack(people), np.repeat(statures, [len(b) for b in people])
 
 
 @pytest.mark.parametrize(
@@ -45,16 +34,17 @@ def _people(camera, statures, road_m=0.0, seed=0):
         (_camera(), 1e-9),
         (_camera(height_m=3.5), 1e-9),
         (_camera(roll_rad=0.05), 1e-9),
-        # a box bounds the person in the distorted image, where the axis bends: within 1 %
-        (_camera(distortion=np.array([-0.3, 0.1, 0, 0, 0])), 0.01),
+        # a box bounds the person in the distorted image, where the axis bends: within 3.5 % at the
+        # corners
+        (_camera(distortion=np.array([-0.3, 0.1, 0, 0, 0])), 0.035),
     ],
     ids=["6 m up", "3.5 m up", "rolled 3 degrees", "a wide lens"],
 )
 def test_people_come_out_at_their_statures(camera, rtol):
     """Exactly, though a person's axis leans away from the image centre (its box's middle is
     not above its feet)."""
-    statures = np.random.default_rng(1).normal(1.70, 0.07, 300)
-    measured = statures_m(camera, _people(camera, statures))
+    boxes, statures = _people(camera)
+    measured = statures_m(camera, boxes)
     assert len(measured) == len(statures)
     np.testing.assert_allclose(measured, statures, rtol=rtol)
 
@@ -63,7 +53,7 @@ def test_people_come_out_at_their_statures(camera, rtol):
 @given(road=st.floats(-10.0, 10.0), height=st.floats(2.5, 15.0))
 def test_the_road_plane_that_makes_them_adults_is_found(road, height):
     camera = _camera(height_m=height, road_m=road)
-    boxes = _people(camera, np.full(60, 1.70), road_m=road)
+    boxes, _ = _people(camera, stature_sd_m=0.0, road_m=road)
     assert road_height_m(camera, boxes) == pytest.approx(road, abs=0.02 * height)
     if camera.centre_m[2] > 1.0:
         # through the same camera with the road taken at z = 0, they are all taller or shorter

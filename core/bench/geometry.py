@@ -28,6 +28,7 @@ from scipy.signal import savgol_filter
 
 from traffic3d.core.actev.names import MOTION_ACTIVITIES
 from traffic3d.core.bench import add_dataset, configs_default
+from traffic3d.core.bench.meva_calibration import by_camera, camera_people
 from traffic3d.core.bench.meva_clips import FPS, discover
 from traffic3d.core.bench.one_stage import stage_chain, stage_step
 from traffic3d.core.errors import CalibrationError, FormatError
@@ -129,20 +130,17 @@ def people(data: Path, config: Path, every: int = PEOPLE_EVERY) -> dict:
     the camera's clips, on its road as configured; and the road plane's height (in the camera
     file's frame) that makes their median `STATURE_M`, with the camera's height above each."""
     cameras_cfg = read_yaml(config).get("cameras") or {}
-    boxes: dict[str, list[np.ndarray]] = {}
+    boxes: dict[str, np.ndarray] = {}
     cameras: dict[str, Camera] = {}
-    for clip in discover(data):
-        settings = cameras_cfg.get(clip.camera, {})
-        camera = cameras.setdefault(clip.camera, _camera(clip, settings, settings.get("quarter_turns", 0)))
+    for name, clips in by_camera(discover(data)).items():
+        settings = cameras_cfg.get(name, {})
+        camera = cameras[name] = _camera(clips[0], settings, settings.get("quarter_turns", 0))
         size = camera.image_size("finding its standing people")
-        types = read_types(clip.folder / "types.yml")
-        for track_id, track in read_geom(clip.folder / "geom.yml").items():
-            if types.get(track_id) == "person":
-                b = track.boxes[::every]
-                boxes.setdefault(clip.camera, []).append(b[standing(b, *size)])
+        every_box = np.vstack([np.zeros((0, 4)), *camera_people(clips, every)])
+        boxes[name] = every_box[standing(every_box, *size)]
     out = {}
     for name, camera in sorted(cameras.items()):
-        b = np.vstack(boxes.get(name) or [np.zeros((0, 4))])
+        b = boxes[name]
         heights = statures_m(camera, b)
         entry: dict = {"boxes": len(b), "camera_height_m": round(float(camera.centre_m[2]), 2)}
         if len(heights):
