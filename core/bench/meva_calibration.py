@@ -61,6 +61,10 @@ def camera_frame(data: Path, camera: str, quarter_turns: int = 0) -> np.ndarray 
 
 
 EVIDENCE = ("traffic", "people")
+REPORTED = {  # what each calibration's report gives the bench's entry
+    "traffic": ("focal_from", "focal_rel_spread", "scale_from", "usable_trajectories"),
+    "people": ("people", "boxes", "focal_rel_spread", "stature_iqr_m"),
+}
 
 
 def camera_people(clips: Sequence[Clip], every: int = 10) -> list[np.ndarray]:
@@ -137,14 +141,19 @@ def calibrate_cameras(
             **compare(truth, camera),
         }
         if evidence == "people":
-            boxes = np.vstack([b[standing(b, first.width_px, first.height_px)] for b in people])
-            plane = float(truth.centre_m[2]) - road_height_m(truth, boxes)
-            result[name]["people_plane_height_m"] = round(plane, 3)
-            result[name]["height_rel_error_vs_people_plane"] = round(abs(camera.centre_m[2] / plane - 1), 4)
+            result[name].update(_against_people_plane(truth, camera, people, first))
     return result
 
 
-REPORTED = {
-    "traffic": ("focal_from", "focal_rel_spread", "scale_from", "usable_trajectories"),
-    "people": ("people", "boxes", "focal_rel_spread", "stature_iqr_m"),
-}
+def _against_people_plane(truth, camera, people: list[np.ndarray], clip: Clip) -> dict:
+    """The height of the KRTD camera above the plane that makes its people 1.70 m, and the
+    calibrated camera's height against it (None where no plane does)."""
+    boxes = np.vstack([b[standing(b, clip.width_px, clip.height_px)] for b in people])
+    try:
+        plane = float(truth.centre_m[2]) - road_height_m(truth, boxes)
+    except CalibrationError:
+        return {"people_plane_height_m": None, "height_rel_error_vs_people_plane": None}
+    return {
+        "people_plane_height_m": round(plane, 3),
+        "height_rel_error_vs_people_plane": round(abs(camera.centre_m[2] / plane - 1), 4),
+    }
