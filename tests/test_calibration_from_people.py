@@ -91,3 +91,12 @@ def test_meva_g505_from_its_people_through_its_lens(tmp_path, shared):
     assert found["focal_rel_error"] < 0.02 and found["tilt_error_deg"] < 1.5 and found["roll_error_deg"] < 1.0
     assert camera.centre_m[2] == pytest.approx(3.26, rel=0.1)
     assert report["focal_rel_spread"] < 0.05
+
+
+def test_a_camera_that_looks_level_is_refused_as_such():
+    """Level, a person's height over their feet's depth below the horizon is H / h at any focal
+    length: the people give the camera's height, and the refusal says so."""
+    level = look_at_camera(np.array([0.0, 0.0, 4.0]), 0.3, 0.0, 1400, WIDTH, HEIGHT)
+    people, _ = walking_people(level, np.random.default_rng(0), range_m=(8.0, 40.0), stature_sd_m=0.0)
+    with pytest.raises(CalibrationError, match="looks level"):
+        calibrate_from_people(people, WIDTH, HEIGHT)

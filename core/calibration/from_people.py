@@ -23,7 +23,9 @@ give the vertical vanishing point directly.
 
 Refused, with the reason, when fewer than `MIN_PEOPLE` people or `MIN_BOXES` standing boxes
 are given, when the focal length is known worse than `MAX_FOCAL_SPREAD` (its standard error
-from the fit's Jacobian), or when the fit ends at a bound of what a camera may be.
+from the fit's Jacobian), or when the fit ends at a bound of what a camera may be. A camera
+that looks level is refused as such: a person d metres away is f H / d pixels tall with their
+feet f h / d below the horizon, so the ratio of the two gives the height h and nothing of f.
 """
 
 from collections.abc import Sequence
@@ -47,6 +49,7 @@ TILT_STARTS_RAD = (0.2, 0.45, 0.7)
 LOWER = (0.2, -0.3, -0.3, 0.5)
 UPPER = (6.0, 1.5, 0.3, 50.0)
 AT_BOUND = 1e-3  # a fitted value this close to a bound (in its scale) is at it
+LEVEL_RAD = 0.05  # a camera within 3 degrees of level: its people do not show its focal length
 MAX_BOXES = 2000  # boxes the fit takes, evenly through them (more add seconds, not precision)
 
 
@@ -105,6 +108,12 @@ def calibrate_from_people(
     best = min(fits, key=lambda fit: fit.cost)
     x = best.x
     at = np.flatnonzero((np.abs(x - lower) < AT_BOUND * scale) | (np.abs(upper - x) < AT_BOUND * scale))
+    if abs(x[1]) < LEVEL_RAD:
+        raise CalibrationError(
+            f"the camera looks level (tilt {np.degrees(x[1]):.1f} degrees), where a person's image "
+            "height over their feet's depth below the horizon is the same at any focal length: the "
+            "people give its height, not its focal length (give a distance across the road, or lines)"
+        )
     if len(at):
         names = ("focal length", "tilt", "roll", "height")
         raise CalibrationError(
@@ -148,8 +157,8 @@ def _focal_rel_spread(fit, boxes_per_person: float) -> float:
     J = fit.jac
     dof = max(len(fit.fun) - len(fit.x), 1)
     variance = 2 * fit.cost / dof * max(boxes_per_person, 1.0)
-    try:
-        covariance = np.linalg.inv(J.T @ J) * variance
-    except np.linalg.LinAlgError:
-        return float("inf")
+    information = J.T @ J
+    if np.linalg.cond(information) > 1e12:
+        return float("inf")  # a direction the people do not show (a level camera's focal length)
+    covariance = np.linalg.inv(information) * variance
     return float(np.sqrt(max(covariance[0, 0], 0.0)) / fit.x[0])
