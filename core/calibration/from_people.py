@@ -51,6 +51,7 @@ UPPER = (6.0, 1.5, 0.3, 50.0)
 AT_BOUND = 1e-3  # a fitted value this close to a bound (in its scale) is at it
 LEVEL_RAD = 0.05  # a camera within 3 degrees of level: its people do not show its focal length
 MAX_BOXES = 2000  # boxes the fit takes, evenly through them (more add seconds, not precision)
+START_BOXES = 400  # boxes each start is fitted on before the best is refined on them all
 
 
 def calibrate_from_people(
@@ -88,24 +89,20 @@ def calibrate_from_people(
         K[:2, 2] = centre
         return Camera(K, moved.R, moved.t, lens, width_px, height_px)
 
-    def residuals(x: np.ndarray) -> np.ndarray:
-        found = statures_m(camera(x), used)
-        # a box whose feet miss the road is as wrong as a stature can be here
-        return np.concatenate([found / stature_m - 1, np.full(len(used) - len(found), 1.0)])
+    def fit(start, boxes_fitted: np.ndarray):
+        def residuals(x: np.ndarray) -> np.ndarray:
+            found = statures_m(camera(x), boxes_fitted)
+            # a box whose feet miss the road is as wrong as a stature can be here
+            return np.concatenate([found / stature_m - 1, np.full(len(boxes_fitted) - len(found), 1.0)])
 
-    fits = [
-        least_squares(
-            residuals,
-            [f * width_px, tilt, 0.0, 5.0],
-            loss="soft_l1",
-            f_scale=SPREAD,
-            x_scale=scale,
-            bounds=(lower, upper),
+        return least_squares(
+            residuals, start, loss="soft_l1", f_scale=SPREAD, x_scale=scale, bounds=(lower, upper)
         )
-        for f in FOCAL_STARTS
-        for tilt in TILT_STARTS_RAD
-    ]
-    best = min(fits, key=lambda fit: fit.cost)
+
+    # every start on a sample of the boxes, then the best of them on all the boxes used
+    sample = used[np.unique(np.linspace(0, len(used) - 1, START_BOXES).round().astype(int))]
+    starts = [fit([f * width_px, tilt, 0.0, 5.0], sample) for f in FOCAL_STARTS for tilt in TILT_STARTS_RAD]
+    best = fit(min(starts, key=lambda f: f.cost).x, used)
     x = best.x
     at = np.flatnonzero((np.abs(x - lower) < AT_BOUND * scale) | (np.abs(upper - x) < AT_BOUND * scale))
     if abs(x[1]) < LEVEL_RAD:
