@@ -1,17 +1,14 @@
 """`bench meva --calibration auto` on a synthetic camera in MEVA's layout (where the answer is
-known), and on the shared MEVA set (where every camera is refused, each with its reason); `bench
-meva --calibration people` on G505's clips with people and on G301's, which has too few."""
+known), and on the shared MEVA set (where every camera is refused, each with its reason)."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from traffic3d.core.bench.meva import bench_meva
 from traffic3d.core.errors import CalibrationError
-from traffic3d.core.formats.camera_yaml import read_camera_yaml
-from traffic3d.core.formats.krtd import format_krtd, read_krtd
+from traffic3d.core.formats.krtd import format_krtd
 from traffic3d.core.runtime.eventlog import read_table
 from traffic3d.core.synth.lane_traffic import lane_traffic
 from traffic3d.core.synth.world import world_camera
@@ -100,40 +97,3 @@ def test_a_camera_frame_that_is_no_image_is_a_one_line_error_naming_it(tmp_path)
     (tmp_path / "frames" / "G000.png").write_bytes(b"not a png")
     with pytest.raises(FormatError, match=r"frames/G000.png: not a readable image"):
         camera_frame(tmp_path, "G000")
-
-
-def test_a_camera_calibrated_from_its_people_is_run_and_scored_beside_its_krtd_model(shared, tmp_path):
-    """G505's two clips with people: its camera from them (through the KRTD lens) stands 3.5 m
-    above the road where KRTD's stands 5.9 m above z = 0, and its vehicles' speeds come out
-    smaller by that ratio (README: KRTD's road is not G505's)."""
-    from .test_benches import WITH_PEOPLE, _slice
-
-    (tmp_path / "data").mkdir()
-    data = _slice(tmp_path / "data", shared, WITH_PEOPLE)
-    out = tmp_path / "out"
-    result = bench_meva(data, out, REPO / "configs" / "meva.yaml", [], workers=1, calibration="people")
-    camera = result["cameras"]["G505"]
-    assert camera["people"] >= 20 and camera["focal_rel_error"] < 0.02 and camera["tilt_error_deg"] < 1.5
-    assert camera["people_plane_height_m"] == pytest.approx(3.26, rel=0.1)
-    assert result["calibration"] == "people" and result["clips"] == 2
-    assert set(result["krtd_on_the_same_clips"]) == {"mean", "activities"}
-    from_people, _ = read_camera_yaml(Path(camera["camera_file"]))
-    krtd_camera = read_krtd(data / WITH_PEOPLE[0] / "camera.krtd")
-    ratio = from_people.centre_m[2] / krtd_camera.centre_m[2]
-    assert 0.5 < ratio < 0.7
-    people, krtd = _speeds(out / "runs" / WITH_PEOPLE[0]), _speeds(out / "krtd" / "runs" / WITH_PEOPLE[0])
-    assert np.median(people) == pytest.approx(ratio * np.median(krtd), rel=0.1)
-
-
-def test_a_camera_with_too_few_people_is_refused_with_the_reason(shared, tmp_path):
-    from .test_benches import _slice
-
-    (tmp_path / "data").mkdir()
-    name = next(p.name for p in sorted((shared / "data" / "meva").iterdir()) if p.name.endswith("G301"))
-    data = _slice(tmp_path / "data", shared, [name])
-    with pytest.raises(
-        CalibrationError, match=r"none of its 1 cameras calibrates from its people .*G301: \d+ people"
-    ):
-        bench_meva(
-            data, tmp_path / "out", REPO / "configs" / "meva.yaml", [], workers=1, calibration="people"
-        )

@@ -5,14 +5,10 @@
     in light and in busy traffic (20 and 100 vehicles a lane: the vanishing points' precision
     grows with the number of trajectories, so a figure means nothing without the traffic it came
     from); the same through a barrel lens, with the lens fitted to the trajectories' bend and
-    ignored; one road with a level horizon and one known distance along it, or one along
-    and one across; and people walking in its view (`core/synth/people.py`), 40 and 150 of
-    them, ten draws each;
+    ignored; and one road with a level horizon and one known distance along it, or one along
+    and one across;
 (b) **MEVA DEV**: each camera's annotated vehicle tracks (all its clips pooled) and its one
     frame (`frames/<camera>.png`) against its KRTD model (`core/bench/meva_calibration.py`);
-    and each camera from its annotated people, through the KRTD lens
-    (`core/calibration/from_people.py`), its height compared with KRTD's and with the road
-    plane that makes the people 1.70 m through KRTD;
 (c) **real clips**: each clip run as a user runs it (its config: bgsub, deepsort), then
     `calibrate --auto` on the run with its first frame, against the hand calibration; and the
     same with a level horizon and the hand calibration's two distances (along and across the
@@ -35,7 +31,6 @@ from traffic3d.core.bench.clips import CLIPS, run_clip
 from traffic3d.core.bench.meva_calibration import calibrate_cameras
 from traffic3d.core.bench.meva_clips import discover
 from traffic3d.core.calibration.against_truth import GROUND_DISTANCES_M, compare
-from traffic3d.core.calibration.from_people import calibrate_from_people
 from traffic3d.core.calibration.from_traffic import calibrate_from_traffic
 from traffic3d.core.calibration.known_distances import Distance
 from traffic3d.core.calibration.lines_file import LinesFile, read_lines
@@ -44,7 +39,6 @@ from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.config import read_yaml
 from traffic3d.core.synth.lane_traffic import lane_traffic
-from traffic3d.core.synth.people import walking_people
 from traffic3d.core.synth.world import world_camera
 from traffic3d.core.tools.run_tracks import run_first_frame, run_trajectories
 
@@ -55,7 +49,6 @@ TWO_ROADS_SEEDS = 10  # the two-road world is quick: more draws, so that the wor
 # vehicles per lane in the evidence (3 lanes on one road, 2 on the other): in five minutes of
 # tracks, light traffic (240 vehicles an hour a lane) and busy (1,200, a busy urban lane)
 TRAFFIC_PER_LANE = {"light": 20, "busy": 100}
-PEOPLE_COUNTS = (40, 150)  # people in view over the evidence: a quiet square, a busy one
 
 
 def _attempt(truth: Camera | None, calibrate) -> dict:
@@ -95,39 +88,6 @@ def synthetic() -> dict:
     out["one_road_level_two_distances"] = _attempt(
         truth, lambda: calibrate_from_traffic(one_road, w, h, known_distances=both, level=True)
     )
-    out["people"] = people(truth)
-    return out
-
-
-def people(truth: Camera, seeds: int = TWO_ROADS_SEEDS) -> dict:
-    """The camera from people walking 20 m each in its view, their statures N(1.70, 0.07) m,
-    boxes with 0.5 px of noise, `PEOPLE_COUNTS` of them, `seeds` draws: how many calibrate, the
-    focal length's median and worst error, the worst tilt, roll and height, and the stated
-    spread of the focal length beside the error (the errors should be within a few spreads)."""
-    w, h = truth.image_size("the synthetic calibration benchmark")
-    out: dict = {"stature_sd_m": 0.07, "walk_m": 20.0, "noise_px": 0.5}
-    for count in PEOPLE_COUNTS:
-        runs = []
-        for seed in range(seeds):
-            walkers, _ = walking_people(
-                truth, np.random.default_rng(seed), people=count, walk_m=20.0, noise_px=0.5
-            )
-            runs.append(_attempt(truth, lambda walkers=walkers: calibrate_from_people(walkers, w, h)))
-        done = [r for r in runs if "refused" not in r]
-        focal = [r["focal_rel_error"] for r in done]
-        out[f"{count}_people"] = {
-            "calibrated": len(done),
-            "refused": len(runs) - len(done),
-            "focal_rel_error_median": float(np.median(focal)) if focal else None,
-            "focal_rel_error_worst": max(focal, default=None),
-            "focal_error_over_stated_spread_worst": max(
-                (r["focal_rel_error"] / r["focal_rel_spread"] for r in done), default=None
-            ),
-            **{
-                f"{key}_worst": max((r[key] for r in done), default=None)
-                for key in ("tilt_error_deg", "roll_error_deg", "height_rel_error")
-            },
-        }
     return out
 
 
@@ -235,12 +195,11 @@ def _worst(runs: list[dict]) -> dict:
     return worst
 
 
-def meva(data: Path, out: Path, configs: Path, evidence: str = "traffic") -> dict:
-    """Each camera from its annotated tracks and its frame (or its annotated people, through
-    the KRTD lens), against its KRTD model (the cameras written to `out`; `configs/meva.yaml`
-    says which cameras were annotated turned)."""
+def meva(data: Path, out: Path, configs: Path) -> dict:
+    """Each camera from its annotated tracks and its frame, against its KRTD model (the cameras
+    written to `out`; `configs/meva.yaml` says which cameras were annotated turned)."""
     settings = read_yaml(configs / "meva.yaml").get("cameras") or {}
-    return calibrate_cameras(data, discover(data), out, settings, evidence)
+    return calibrate_cameras(data, discover(data), out, settings)
 
 
 def real_clips(configs: Path, shared: Path, out: Path) -> dict:
@@ -282,7 +241,6 @@ def bench_calibration(out: Path, shared: Path, configs: Path) -> dict:
     result = {
         "synthetic": synthetic(),
         "meva": meva(shared / "data" / "meva", out / "meva-cameras", configs),
-        "meva_from_people": meva(shared / "data" / "meva", out / "meva-people-cameras", configs, "people"),
         "real_clips": real_clips(configs, shared, out),
     }
     return write_result(out, "calibration", result)

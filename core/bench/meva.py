@@ -19,8 +19,6 @@ model (`meva_calibration.py`: all its clips' annotated tracks and, where the fol
 The clips of the cameras it calibrates are run with those cameras and again, in `OUT/krtd/`,
 with their KRTD models, and both are scored (`krtd_on_the_same_clips`); a camera it refuses is
 left out with its reason, and when it refuses them all the bench stops with the first reason.
-`--calibration people` does the same from each camera's annotated people
-(`core/calibration/from_people.py`), through the KRTD model's lens.
 """
 
 import argparse
@@ -143,8 +141,8 @@ def bench_meva(
     clips = discover(data)
     out.mkdir(parents=True, exist_ok=True)
     cameras: dict[str, dict] = {}
-    if calibration in ("auto", "people"):
-        cameras = _calibrated_cameras(data, clips, out, template.get("cameras") or {}, calibration)
+    if calibration == "auto":
+        cameras = _auto_cameras(data, clips, out, template.get("cameras") or {})
         clips = [c for c in clips if "camera_file" in cameras[c.camera]]
     configs = [
         clip_config(c, template, out, overrides, perception, cameras.get(c.camera, {}).get("camera_file"))
@@ -178,20 +176,16 @@ def bench_meva(
     return data_summary
 
 
-def _calibrated_cameras(
-    data: Path, clips: list[Clip], out: Path, settings: dict, calibration: str
-) -> dict[str, dict]:
-    """Each camera calibrated from its own traffic (`auto`) or its people (`people`; see
-    `meva_calibration.py`), written to `OUT/cameras/` and reported in `OUT/calibration.json`;
-    an error when none calibrates. `settings` are the template's per-camera ground settings
-    (their `quarter_turns`)."""
-    evidence = "people" if calibration == "people" else "traffic"
-    cameras = calibrate_cameras(data, clips, out / "cameras", settings, evidence)
+def _auto_cameras(data: Path, clips: list[Clip], out: Path, settings: dict) -> dict[str, dict]:
+    """Each camera calibrated from its own traffic (`meva_calibration.py`), written to
+    `OUT/cameras/` and reported in `OUT/calibration.json`; an error when none calibrates.
+    `settings` are the template's per-camera ground settings (their `quarter_turns`)."""
+    cameras = calibrate_cameras(data, clips, out / "cameras", settings)
     (out / "calibration.json").write_text(json.dumps(cameras, indent=2))
     if not any("camera_file" in c for c in cameras.values()):
         name, first = next(iter(cameras.items()))
         raise CalibrationError(
-            f"{data}: none of its {len(cameras)} cameras calibrates from its {evidence} "
+            f"{data}: none of its {len(cameras)} cameras calibrates from its traffic "
             f"(every reason in {out / 'calibration.json'}; {name}: {first['refused']})"
         )
     return cameras
@@ -337,10 +331,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--calibration",
-        choices=["krtd", "auto", "people"],
+        choices=["krtd", "auto"],
         default="krtd",
-        help="auto: each camera calibrated from its own vehicle tracks and frame; people: from its annotated people, "
-        "through the KRTD lens; either way its clips scored beside the KRTD cameras' (uncalibrated cameras left out)",
+        help="auto: each camera calibrated from its own tracks and frame, its clips scored beside the KRTD cameras' (uncalibrated cameras left out)",
     )
 
 

@@ -44,7 +44,7 @@ class ImageSize(BaseModel):
 
 class Obtained(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    method: Literal["krtd", "vanishing_points", "four_points", "traffic", "people", "synthetic", "manual"]
+    method: Literal["krtd", "vanishing_points", "four_points", "traffic", "synthetic", "manual"]
     source: str | None = None
     notes: str | None = None
 

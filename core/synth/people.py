@@ -1,8 +1,8 @@
-"""Synthetic people for calibration from people: each one walks a few metres on the road in
-front of a known camera, their stature drawn about the adults' mean, and is seen as the image
-boxes of the vertical from their feet to the top of their head (half a metre wide at the feet),
-with pixel noise on every side. The answers (the camera, the statures) are exact, so
-`core/geometry/stature.py` and `core/calibration/from_people.py` can be measured against them."""
+"""Synthetic people: each one walks a few metres on the road in front of a known camera, their
+stature drawn about the adults' mean, and is seen as the image boxes of the vertical from their
+feet to the top of their head (half a metre wide at the feet), with pixel noise on every side.
+The answers (the camera, the statures) are exact, so `core/geometry/stature.py` can be measured
+against them."""
 
 import numpy as np
 
