@@ -52,6 +52,20 @@ def meva_cameras(shared):
     return sorted((shared / "data" / "meva").glob("*/camera.krtd"))
 
 
+@settings(max_examples=40, deadline=None)
+@given(
+    st.floats(-0.4, 0.1),
+    st.floats(-0.1, 0.15),
+    st.lists(st.tuples(st.floats(0, 1279), st.floats(0, 719)), min_size=1, max_size=20),
+)
+def test_undistorting_then_distorting_returns_the_pixel(k1, k2, pixels):
+    camera = look_at_camera(np.array([0, 0, 8.0]), 0.0, 0.4, 1000, 1280, 720, np.array([k1, k2, 0, 0, 0]))
+    pixels = np.array(pixels)
+    _, invertible = camera.normalised(pixels)  # a strong barrel lens folds back in the far corners
+    ideal = camera.undistort_pixels(pixels[invertible])
+    assert np.all(np.abs(camera.distort_pixels(ideal) - pixels[invertible]) < 1e-3)
+
+
 def test_meva_cameras_round_trip_within_a_thousandth_of_a_pixel(shared):
     grid = np.stack(np.meshgrid(np.linspace(0, 1919, 25), np.linspace(0, 1071, 15)), -1).reshape(-1, 2)
     worst = 0.0

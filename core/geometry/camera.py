@@ -136,6 +136,12 @@ class Camera:
         ideal, _ = self.normalised(pixels)
         return self.to_pixels(ideal, distorted=False)
 
+    def distort_pixels(self, ideal_px: np.ndarray) -> np.ndarray:
+        """Ideal pixels to the pixels the lens puts them at (`undistort_pixels` undone)."""
+        uv = _as_points(ideal_px, 2)
+        homogeneous = np.column_stack([uv, np.ones(len(uv))]) @ np.linalg.inv(self.K).T
+        return self.to_pixels(homogeneous[:, :2])
+
     # -- world <-> image --------------------------------------------------------------------
 
     def project(self, points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

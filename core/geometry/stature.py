@@ -80,14 +80,9 @@ def _axis_ends(camera: Camera, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     def level_with(edge: np.ndarray) -> np.ndarray:
         along = (edge[:, 1] - centre[:, 1]) / np.where(np.abs(direction[:, 1]) > 1e-9, direction[:, 1], 1.0)
-        return camera.to_pixels(_normalised(camera, centre + along[:, None] * direction))
+        return camera.distort_pixels(centre + along[:, None] * direction)
 
     return level_with(bottom), level_with(top)
-
-
-def _normalised(camera: Camera, ideal_px: np.ndarray) -> np.ndarray:
-    homogeneous = np.column_stack([ideal_px, np.ones(len(ideal_px))]) @ np.linalg.inv(camera.K).T
-    return homogeneous[:, :2]
 
 
 def road_height_m(camera: Camera, boxes_px: np.ndarray, stature_m: float = STATURE_M) -> float:
