@@ -141,6 +141,24 @@ def test_run_over_many_inputs_then_rerun_the_archive_from_events(tmp_path):
     code, _, err = cli("rerun", tmp_path / "out", "--from", "events", "-o", tmp_path / "again")
     assert code == 0 and "1 completed run(s) hold no frame" in err and "empty" in err
     assert sorted(p.name for p in (tmp_path / "again").iterdir()) == ["east", "west"]
+    # one run that fails does not stop the batch: it is reported with its reason, the others run
+    ground = tmp_path / "out" / "east" / "ground.arrow"
+    ground.write_bytes(ground.read_bytes()[:100])
+    code, out, err = cli("rerun", tmp_path / "out", "--from", "events", "-o", tmp_path / "damaged")
+    assert code == 1 and err.splitlines()[-1] == "traffic3d: 1 of 2 runs failed", err
+    assert (
+        out.splitlines()[0]
+        == f"{tmp_path / 'damaged' / 'east'}: failed: {ground}: not a whole Arrow file log (Not an Arrow file)"
+    )
+    assert read_manifest(tmp_path / "damaged" / "west").status == "completed"
+    (tmp_path / "broken.avi").write_bytes(b"not a video" * 100)
+    code, out, err = cli(
+        "run", tmp_path / "run.yaml", "--inputs", str(tmp_path / "*.avi"), "-o", tmp_path / "three"
+    )
+    assert code == 1 and "traffic3d: 1 of 3 runs failed" in err
+    lines = out.splitlines()
+    assert lines[0].startswith(f"{tmp_path / 'three' / 'broken'}: failed: ") and "broken.avi" in lines[0], out
+    assert [line.split(": ")[1] for line in lines[1:]] == ["completed, 60 frames", "completed, 60 frames"]
 
 
 def test_two_cameras_share_one_pooled_detector_and_detect_what_they_detect_alone(tmp_path, local_ray):

@@ -5,7 +5,9 @@ import duckdb
 import polars as pl
 import pyarrow.dataset as ds
 import pyarrow.feather as feather
+import pytest
 
+from traffic3d.core.errors import Traffic3dWarning
 from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.eventlog import IPC_FILE_MAGIC
 from traffic3d.core.runtime.manifest import read_manifest
@@ -71,3 +73,78 @@ def test_query_joins_the_runs_of_an_archive_by_camera_and_leaves_unfinished_ones
     assert code == 0 and out.splitlines()[0] == "camera,n" and len(out.splitlines()) == 3
     code, _, err = cli("query", tmp_path / "archive", "SELEKT 1")
     assert code == 2 and err.startswith("traffic3d: error: query: Parser Error") and err.count("\n") == 1
+
+
+def test_an_archive_leaves_out_what_cannot_be_read_says_so_and_lists_it_in_runs(tmp_path):
+    """Three cameras' runs: one whose manifest another schema version wrote, one whose events log
+    was cut in half after it completed, one whole. The query counts the whole ones' records, warns
+    once a problem, and the runs view names each problem; the page tiles the readable runs."""
+    import json
+
+    from fastapi.testclient import TestClient
+
+    from traffic3d.core.serve.archive_app import make_archive_app
+
+    from .test_cli import cli
+
+    archive = tmp_path / "archive"
+    for camera in ("east", "north", "south"):
+        run_dir = archive / camera / "2026-12-15" / "run"
+        run(
+            load_config(write_yaml(tmp_path / f"{camera}.yaml", chain_config(run_dir, frames=60))),
+            run_dir,
+            quiet=True,
+        )
+    north = archive / "north" / "2026-12-15" / "run" / "manifest.json"
+    north.write_text(json.dumps({**json.loads(north.read_text()), "schema_version": 99}))
+    events = archive / "east" / "2026-12-15" / "run" / "events.arrow"
+    events.write_bytes(events.read_bytes()[: events.stat().st_size // 2])
+    single = read_manifest(archive / "south" / "2026-12-15" / "run").counts
+
+    code, out, err = cli(
+        "query", archive, "SELECT camera, count(*) AS n FROM events GROUP BY ALL", "--format", "csv"
+    )
+    assert code == 0 and out.splitlines() == ["camera,n", f"south,{single['events']}"]
+    assert err.splitlines() == [
+        f"traffic3d: warning: run north/2026-12-15/run left out: {north}: written with record schema version 99, "
+        "this traffic3d reads record schema version 3",
+        f"traffic3d: warning: run east/2026-12-15/run: its events left out: {events}: not a whole Arrow file log "
+        "(Not an Arrow file)",
+    ]
+    code, out, _ = cli(
+        "query",
+        archive,
+        "SELECT camera, count(*) AS n FROM tracks GROUP BY ALL ORDER BY 1",
+        "--format",
+        "csv",
+    )
+    assert out.splitlines() == ["camera,n", f"east,{single['tracks']}", f"south,{single['tracks']}"]
+    code, out, _ = cli(
+        "query",
+        archive,
+        "SELECT camera, status, problem IS NULL AS fine FROM runs ORDER BY 1",
+        "--format",
+        "csv",
+    )
+    assert out.splitlines() == [
+        "camera,status,fine",
+        "east,completed,False",
+        "north,unreadable,False",
+        "south,completed,True",
+    ]
+
+    with pytest.warns(Traffic3dWarning, match="run north/2026-12-15/run left out"):
+        page = TestClient(make_archive_app(archive))
+        tiled = page.get("/api/runs").json()  # each look at the archive warns again (the CLI prints it once)
+    assert [r["run_id"] for r in tiled] == [
+        "east/2026-12-15/run",
+        "south/2026-12-15/run",
+    ]
+
+    for camera in ("east", "south"):
+        manifest = archive / camera / "2026-12-15" / "run" / "manifest.json"
+        manifest.write_text("{")
+    code, _, err = cli("query", archive, "SELECT 1")
+    assert code == 2 and err.splitlines()[-1].startswith(
+        f"traffic3d: error: archive {archive}: no run can be read (3 tried; "
+    )

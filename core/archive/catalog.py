@@ -5,13 +5,19 @@ A run's camera is the first folder under the archive when runs are laid out as
 `<camera>/<anything>/<run>` (what `traffic3d fleet` writes: `<camera>/<YYYY-MM-DD>/<run>`), else
 the run folder's own name. Only completed runs are queryable: their logs are Arrow IPC files;
 the others are listed with their status and left out.
+
+A run whose manifest cannot be read (damaged, or written by a traffic3d of another record schema
+version) does not stop the archive: `scan_archive` lists it apart with its reason, and
+`find_runs` leaves it out with a one-line warning naming it, so that one bad run of years of
+them neither hides the others nor goes unsaid.
 """
 
+import warnings
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
-from traffic3d.core.errors import ConfigError
+from traffic3d.core.errors import ConfigError, FormatError, Traffic3dWarning
 from traffic3d.core.runtime.manifest import MANIFEST, Manifest, RunStatus, read_manifest
 
 
@@ -31,17 +37,47 @@ class ArchivedRun:
         return datetime.fromisoformat(self.manifest.started_at)
 
 
-def find_runs(archive: Path) -> list[ArchivedRun]:
+@dataclass(frozen=True)
+class UnreadableRun:
+    run_id: str
+    camera: str
+    directory: Path
+    reason: str  # the manifest's error, one line
+
+
+def scan_archive(archive: Path) -> tuple[list[ArchivedRun], list[UnreadableRun]]:
+    """Every run directory below `archive`: those whose manifest reads, and those whose does not."""
     archive = Path(archive)
     if not archive.is_dir():
         raise ConfigError(f"archive {archive} is not a folder")
-    runs = []
+    runs, unreadable = [], []
     for manifest_path in sorted(archive.rglob(MANIFEST)):
         directory = manifest_path.parent
         relative = directory.relative_to(archive)
         parts = relative.parts or (directory.name,)
-        camera = parts[0] if len(parts) >= 2 else parts[-1]
-        runs.append(ArchivedRun("/".join(parts), camera, directory, read_manifest(directory)))
-    if not runs:
+        run_id, camera = "/".join(parts), parts[0] if len(parts) >= 2 else parts[-1]
+        try:
+            runs.append(ArchivedRun(run_id, camera, directory, read_manifest(directory)))
+        except FormatError as exc:
+            unreadable.append(UnreadableRun(run_id, camera, directory, str(exc)))
+    if not runs and not unreadable:
         raise ConfigError(f"archive {archive} holds no run directory (no {MANIFEST} below it)")
-    return runs
+    return runs, unreadable
+
+
+def open_archive(archive: Path) -> tuple[list[ArchivedRun], list[UnreadableRun]]:
+    """`scan_archive`, with a warning for each run left out; an archive with no readable run is an
+    error naming the first one's reason."""
+    runs, unreadable = scan_archive(archive)
+    for run in unreadable:
+        warnings.warn(f"run {run.run_id} left out: {run.reason}", Traffic3dWarning, stacklevel=3)
+    if not runs:
+        raise ConfigError(
+            f"archive {archive}: no run can be read ({len(unreadable)} tried; {unreadable[0].reason})"
+        )
+    return runs, unreadable
+
+
+def find_runs(archive: Path) -> list[ArchivedRun]:
+    """The runs of `archive` whose manifest reads (`open_archive`)."""
+    return open_archive(archive)[0]

@@ -2,7 +2,7 @@
 
 Views, one row per record with the run's `run_id` and `camera` in front:
 
-    runs        run_id, camera, started_at, status, frames, fps, source
+    runs        run_id, camera, started_at, status, frames, fps, source, problem
     frames      frame, source, timestamp_s, width_px, height_px
     detections  frame, box_px, score, class_name, ...
     tracks      frame, track_id, box_px, state, class_name, velocity_pxps, ...
@@ -12,19 +12,27 @@ Views, one row per record with the run's `run_id` and `camera` in front:
 
 Each log is scanned lazily through a pyarrow dataset (DuckDB reads Arrow IPC files that way);
 nothing is copied. Join on (run_id, frame) or (run_id, track_id).
+
+What cannot be read is left out with a one-line warning and kept in `runs`: a run whose manifest
+cannot be read has the status `unreadable`, and `problem` says why, as it does for a completed
+run's log that is not a whole Arrow file of its record type (that log's rows are left out, the
+run's other logs kept). `SELECT run_id, problem FROM runs WHERE problem IS NOT NULL` lists them.
 """
 
+import warnings
 from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.dataset as ds
 
-from traffic3d.core.archive.catalog import ArchivedRun, find_runs
-from traffic3d.core.errors import ConfigError
+from traffic3d.core.archive.catalog import ArchivedRun, UnreadableRun, open_archive
+from traffic3d.core.errors import ConfigError, FormatError, Traffic3dWarning
+from traffic3d.core.runtime.eventlog import check_log_file
 from traffic3d.core.runtime.stages import EVENTS, FRAME_RECORD, FRAMES_LOG, STAGES
+from traffic3d.schemas import Record
 from traffic3d.schemas.arrow import arrow_schema
 
-LOGS = {FRAMES_LOG: FRAME_RECORD, **{stage.log: stage.record for stage in STAGES}}
+LOGS: dict[str, type[Record]] = {FRAMES_LOG: FRAME_RECORD, **{stage.log: stage.record for stage in STAGES}}
 
 
 def _quote(text: str) -> str:
@@ -43,16 +51,21 @@ def _duckdb():
 def connect(archive: Path):
     """A DuckDB connection with the archive's views, and the runs found (completed or not)."""
     duckdb = _duckdb()
-    runs = find_runs(archive)
+    runs, unreadable = open_archive(archive)
     con = duckdb.connect()
-    con.register("runs_table", _runs_table(runs))
-    con.execute("CREATE VIEW runs AS SELECT * FROM runs_table")
+    problems: dict[str, str] = {}
     done = [r for r in runs if r.completed]
     for name, model in LOGS.items():
         parts = []
         for k, run in enumerate(done):
             path = run.directory / f"{name}.arrow"
             if not path.is_file():
+                continue
+            try:
+                check_log_file(path, model)
+            except FormatError as exc:
+                warnings.warn(f"run {run.run_id}: its {name} left out: {exc}", Traffic3dWarning, stacklevel=2)
+                problems[run.run_id] = "; ".join(filter(None, [problems.get(run.run_id), str(exc)]))
                 continue
             table = f"{name}_{k}"
             con.register(table, ds.dataset(path, format="ipc"))
@@ -72,19 +85,35 @@ def connect(archive: Path):
                 f"SELECT CAST(NULL AS VARCHAR) AS run_id, CAST(NULL AS VARCHAR) AS camera, *{extra} FROM {name}_empty WHERE false"
             )
         con.execute(f"CREATE VIEW {name} AS " + " UNION ALL ".join(parts))
+    con.register("runs_table", _runs_table(runs, unreadable, problems))
+    con.execute("CREATE VIEW runs AS SELECT * FROM runs_table")
     return con, runs
 
 
-def _runs_table(runs: list[ArchivedRun]) -> pa.Table:
+def _runs_table(
+    runs: list[ArchivedRun], unreadable: list[UnreadableRun], problems: dict[str, str]
+) -> pa.Table:
+    """One row a run: the readable ones from their manifests, then the unreadable ones."""
+    none = [None] * len(unreadable)
     return pa.table(
         {
-            "run_id": [r.run_id for r in runs],
-            "camera": [r.camera for r in runs],
-            "started_at": pa.array([r.started_at.replace(tzinfo=None) for r in runs], pa.timestamp("us")),
-            "status": [str(r.manifest.status) for r in runs],
-            "frames": [r.manifest.frames for r in runs],
-            "fps": [r.manifest.source.fps if r.manifest.source else None for r in runs],
-            "source": [r.manifest.source.description if r.manifest.source else None for r in runs],
+            "run_id": [r.run_id for r in runs] + [r.run_id for r in unreadable],
+            "camera": [r.camera for r in runs] + [r.camera for r in unreadable],
+            "started_at": pa.array(
+                [r.started_at.replace(tzinfo=None) for r in runs] + none, pa.timestamp("us")
+            ),
+            "status": [str(r.manifest.status) for r in runs] + ["unreadable"] * len(unreadable),
+            "frames": pa.array([r.manifest.frames for r in runs] + none, pa.int64()),
+            "fps": pa.array(
+                [r.manifest.source.fps if r.manifest.source else None for r in runs] + none, pa.float64()
+            ),
+            "source": pa.array(
+                [r.manifest.source.description if r.manifest.source else None for r in runs] + none,
+                pa.string(),
+            ),
+            "problem": pa.array(
+                [problems.get(r.run_id) for r in runs] + [r.reason for r in unreadable], pa.string()
+            ),
         }
     )
 

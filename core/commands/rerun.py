@@ -30,16 +30,15 @@ def main(args: argparse.Namespace) -> int:
 
     holds_runs = args.run_dir.is_dir() and any(args.run_dir.rglob("manifest.json"))
     if not (args.run_dir / "manifest.json").is_file() and holds_runs:
-        from traffic3d.core.fleet.batch import rerun_archive
+        from traffic3d.core.fleet.batch import report, rerun_archive
 
         if args.output is None:
             raise ConfigError("rerun of an archive needs -o OUTPUT (one run directory per run inside it)")
-        results = rerun_archive(
-            args.run_dir, args.from_stage, args.output, args.overrides, args.engine, args.workers
+        return report(
+            rerun_archive(
+                args.run_dir, args.from_stage, args.output, args.overrides, args.engine, args.workers
+            )
         )
-        for result in results:
-            print(f"{result['run_dir']}: {result['status']}, {result['frames']} frames")
-        return 0
     if args.engine != "local" or args.workers is not None:
         flag = "--engine" if args.engine != "local" else "--workers"
         raise ConfigError(f"{args.run_dir}: {flag} applies to an archive of runs, not to one run")

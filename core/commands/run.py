@@ -64,15 +64,13 @@ def main(args: argparse.Namespace) -> int:
     if args.config is None:
         raise ConfigError("run needs a CONFIG (or --resume RUN_DIR)")
     if args.inputs:
-        from traffic3d.core.fleet.batch import run_inputs
+        from traffic3d.core.fleet.batch import report, run_inputs
 
         if args.output is None:
             raise ConfigError("run --inputs needs -o OUTPUT (one run directory per input inside it)")
-        for result in run_inputs(
-            args.config, args.inputs, args.output, args.overrides, args.engine, args.workers
-        ):
-            print(f"{result['run_dir']}: {result['status']}, {result['frames']} frames")
-        return 0
+        return report(
+            run_inputs(args.config, args.inputs, args.output, args.overrides, args.engine, args.workers)
+        )
     loaded = load_config(args.config, args.overrides)
     run_dir = args.output or loaded.config.output.dir
     if run_dir is None:

@@ -3,14 +3,18 @@ Ray tasks (`--engine ray`):
 
     traffic3d run CONFIG --inputs 'videos/*.mp4' -o OUT      # OUT/<video stem>, source.path set
     traffic3d rerun ARCHIVE --from events --set ... -o OUT   # OUT/<run id> for every completed run
+
+One input or run that fails (a damaged video, a damaged log) does not stop the batch: its result
+says `failed` with the error's one line, and the others run.
 """
 
 import glob
+import sys
 import warnings
 from pathlib import Path
 
 from traffic3d.core.archive.catalog import find_runs
-from traffic3d.core.errors import ConfigError, Traffic3dWarning
+from traffic3d.core.errors import ConfigError, Traffic3dError, Traffic3dWarning
 from traffic3d.core.fleet.camera_run import summary
 from traffic3d.core.runtime.config import load_config
 from traffic3d.core.runtime.runner import rerun, run
@@ -18,13 +22,39 @@ from traffic3d.core.runtime.runner import rerun, run
 
 def _run_one(job: tuple[str, list[str], str]) -> dict:
     config, overrides, out = job
-    loaded = load_config(Path(config), [*overrides, f"output.dir={out}"])
-    return summary(Path(out).name, Path(out), run(loaded, Path(out), quiet=True))
+    try:
+        loaded = load_config(Path(config), [*overrides, f"output.dir={out}"])
+        return summary(Path(out).name, Path(out), run(loaded, Path(out), quiet=True))
+    except Traffic3dError as exc:
+        return failed(Path(out), exc)
 
 
 def _rerun_one(job: tuple[str, str, str, list[str]]) -> dict:
     source, from_stage, out, overrides = job
-    return summary(Path(out).name, Path(out), rerun(Path(source), from_stage, Path(out), overrides))
+    try:
+        return summary(Path(out).name, Path(out), rerun(Path(source), from_stage, Path(out), overrides))
+    except Traffic3dError as exc:
+        return failed(Path(out), exc)
+
+
+def failed(out: Path, error: Traffic3dError) -> dict:
+    """The result of a batch's run that stopped on a user error: its one line, no frames."""
+    return {"camera": out.name, "run_dir": str(out), "status": "failed", "frames": 0, "error": str(error)}
+
+
+def report(results: list[dict]) -> int:
+    """Print a batch's results, one line a run, and return the exit code: 0 when every run
+    completed its work, 1 when any failed (each failure's line says why; a batch-wide error,
+    such as a pattern that matches nothing, is an error of its own, code 2)."""
+    for result in results:
+        if result["status"] == "failed":
+            print(f"{result['run_dir']}: failed: {result['error']}")
+        else:
+            print(f"{result['run_dir']}: {result['status']}, {result['frames']} frames")
+    failures = sum(result["status"] == "failed" for result in results)
+    if failures:
+        print(f"traffic3d: {failures} of {len(results)} runs failed", file=sys.stderr)
+    return 1 if failures else 0
 
 
 def _map(function, jobs: list, engine: str, workers: int | None) -> list[dict]:

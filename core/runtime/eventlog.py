@@ -162,11 +162,7 @@ def _is_ipc_file(path: Path) -> bool:
 
 def _file_batches(path: Path, model: type[Record]) -> Iterator[pa.RecordBatch]:
     """The batches of a finished log (an IPC file: whole, or damaged)."""
-    try:
-        reader = pa.ipc.open_file(str(path))
-    except (pa.ArrowInvalid, OSError) as exc:
-        raise FormatError(f"{path}: not a whole Arrow file log ({exc})") from None
-    _check_schema(path, reader.schema, model)
+    reader = _open_file(path, model)
     rows = 0
     for index in range(reader.num_record_batches):
         try:
@@ -178,6 +174,24 @@ def _file_batches(path: Path, model: type[Record]) -> Iterator[pa.RecordBatch]:
             raise FormatError(f"{path}: batch {index} (after {rows} rows) is damaged: its checksum differs")
         rows += batch.num_rows
         yield batch
+
+
+def check_log_file(path: Path, model: type[Record]) -> None:
+    """Refuse, with a FormatError naming it, a finished log that is missing, not a whole Arrow
+    file, or of another record type or schema version; its batches are not read (a lazy reader,
+    such as an archive query, reads them later)."""
+    if not path.is_file():
+        raise FormatError(f"log {path} does not exist")
+    _open_file(path, model)
+
+
+def _open_file(path: Path, model: type[Record]) -> pa.ipc.RecordBatchFileReader:
+    try:
+        reader = pa.ipc.open_file(str(path))
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise FormatError(f"{path}: not a whole Arrow file log ({str(exc).splitlines()[0]})") from None
+    _check_schema(path, reader.schema, model)
+    return reader
 
 
 def finish_log(path: Path, model: type[Record]) -> None:
