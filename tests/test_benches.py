@@ -207,3 +207,14 @@ def test_a_template_setting_may_name_the_run_it_sits_in(given, applied):
     parser = argparse.ArgumentParser()
     add_template(parser, "roadtrack.yaml")
     assert parser.parse_args(["--set", given]).overrides == [applied]
+
+
+def test_the_soak_bench_reports_memory_over_the_run_and_over_its_rerun(tmp_path):
+    from traffic3d.core.bench.soak import bench_soak
+
+    report = bench_soak(tmp_path, hours=0.02, fps=10.0, sample_s=0.05)  # 720 frames
+    assert report["frames"] == 720 and report["samples"] >= 4
+    assert 50 < report["rss_mb_first"] <= report["rss_mb_peak"] < 2000
+    assert 50 < report["rerun_rss_mb_peak"] < 2000 and report["rerun_from_tracker_wall_s"] > 0
+    run_events = read_records(tmp_path / "run" / "events.arrow", Event)
+    assert read_records(tmp_path / "rerun" / "events.arrow", Event) == run_events

@@ -8,6 +8,10 @@ event detectors, with every log written. The process's resident memory is sample
 frame it has reached; the slope of a least-squares line through the samples of the second half
 (after the first half has warmed every cache and buffer) is the growth per hour of video.
 The target is flat: under 1 MB per hour.
+
+Then the run is rerun from the tracker (`traffic3d rerun RUN --from tracker`), which reads the
+run's detections back from its logs: its peak resident memory, beside the run's own, shows that
+a rerun holds a batch of the logs, not the logs (it held them whole before: 1.2 GB for an hour).
 """
 
 import argparse
@@ -71,22 +75,17 @@ def bench_soak(out: Path, hours: float = 2.0, fps: float = 10.0, sample_s: float
     run_dir = out / "run"
     config.write_text(yaml.safe_dump(soak_config(run_dir, frames, fps, homography)))
     started = time.perf_counter()
-    process = subprocess.Popen(
-        [sys.executable, "-m", "traffic3d.core.cli", "run", str(config), "-q", "--force"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    samples: list[tuple[float, float]] = []  # (video hours reached, RSS MB)
-    while process.poll() is None:
-        time.sleep(sample_s)
-        rss, frame = _rss_mb(process.pid), _committed(run_dir)
-        if rss is not None and frame is not None:
-            samples.append(((frame + 1) / fps / 3600.0, rss))
-    _, stderr = process.communicate()
+    samples = _sampled(["run", str(config), "-q", "--force"], run_dir, fps, sample_s)
     seconds = time.perf_counter() - started
-    if process.returncode != 0:
-        raise RuntimeError(f"bench soak: the run failed: {stderr.strip()[-300:]}")
+    started = time.perf_counter()
+    rerun_dir = out / "rerun"
+    rerun_samples = _sampled(
+        ["rerun", str(run_dir), "--from", "tracker", "-o", str(rerun_dir), "--force"],
+        rerun_dir,
+        fps,
+        sample_s,
+    )
+    rerun_seconds = time.perf_counter() - started
     hours_at, rss_at = np.array(samples).T
     second_half = hours_at >= hours_at.max() / 2
     slope, _ = np.polyfit(hours_at[second_half], rss_at[second_half], 1)
@@ -107,9 +106,34 @@ def bench_soak(out: Path, hours: float = 2.0, fps: float = 10.0, sample_s: float
         "rss_slope_mb_per_video_hour": round(float(slope), 3),
         "rss_noise_mb": round(float(residual.std()), 3),
         "target_mb_per_hour": 1.0,
+        "rerun_from_tracker_wall_s": round(rerun_seconds, 1),
+        "rerun_rss_mb_peak": round(max(rss for _, rss in rerun_samples), 1),
     }
     (out / "soak.json").write_text(json.dumps(report, indent=2))
     return report
+
+
+def _sampled(arguments: list[str], run_dir: Path, fps: float, sample_s: float) -> list[tuple[float, float]]:
+    """Run `traffic3d ARGUMENTS` and sample its resident memory with the frame its run directory
+    has committed: (video hours reached, RSS MB) pairs."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "traffic3d.core.cli", *arguments],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    samples: list[tuple[float, float]] = []
+    while process.poll() is None:
+        time.sleep(sample_s)
+        rss, frame = _rss_mb(process.pid), _committed(run_dir)
+        if rss is not None and frame is not None:
+            samples.append(((frame + 1) / fps / 3600.0, rss))
+    _, stderr = process.communicate()
+    if process.returncode != 0:
+        raise RuntimeError(f"bench soak: traffic3d {arguments[0]} failed: {stderr.strip()[-300:]}")
+    if not samples:
+        raise RuntimeError(f"bench soak: traffic3d {arguments[0]} ended before a sample was taken")
+    return samples
 
 
 HELP = "hours of synthetic stream at full speed: memory per hour of video"

@@ -1,4 +1,6 @@
-"""What a run directory holds: per log, its record count, schema and the config hash behind it."""
+"""What a run directory holds: per log, its record count, schema and the config hash behind it.
+Each log is read a batch at a time (its checksums checked, its rows counted), so a day's run is
+inspected in a batch's memory."""
 
 from pathlib import Path
 from typing import Any
@@ -6,8 +8,9 @@ from typing import Any
 import pyarrow as pa
 
 from traffic3d.core.runtime.manifest import read_manifest
-from traffic3d.core.runtime.run_logs import read_log
+from traffic3d.core.runtime.run_logs import log_batches
 from traffic3d.core.runtime.stages import FRAME_RECORD, FRAMES_LOG, STAGES
+from traffic3d.schemas.arrow import arrow_schema
 
 
 def inspect_run(run_dir: Path) -> dict[str, Any]:
@@ -19,13 +22,15 @@ def inspect_run(run_dir: Path) -> dict[str, Any]:
         path = run_dir / f"{log}.arrow"
         if not path.exists():
             continue
-        table = read_log(run_dir, log, model, manifest)
+        rows, schema = 0, arrow_schema(model)
+        for batch in log_batches(run_dir, log, model, manifest):
+            rows, schema = rows + batch.num_rows, batch.schema
         logs[log] = {
             "stage": stage_name,
-            "records": table.num_rows,
+            "records": rows,
             "bytes": path.stat().st_size,
             "config_hash": manifest.stage_hashes.get(stage_name, "")[:16],
-            "schema": _schema_text(table.schema),
+            "schema": _schema_text(schema),
         }
     return {
         "run_dir": str(run_dir),

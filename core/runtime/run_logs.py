@@ -3,12 +3,13 @@ and the commit of each chunk of frames."""
 
 import os
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pyarrow as pa
 
 from traffic3d.core.errors import FormatError
-from traffic3d.core.runtime.eventlog import LogWriter, finish_log, read_records, read_table
+from traffic3d.core.runtime.eventlog import LogWriter, finish_log, read_batches, read_records, read_table
 from traffic3d.core.runtime.latency_sketch import LatencySketch
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, write_manifest
 from traffic3d.core.runtime.sinks import EventSinks
@@ -31,15 +32,30 @@ def read_log(run_dir: Path, name: str, model: type[Record], manifest: Manifest) 
     hold exactly the rows the manifest counts; an unfinished run's log at least the rows it
     committed, past which a torn tail is left out with a warning."""
     path = log_path(run_dir, name)
-    counted = manifest.counts.get(name)
     done = manifest.status == RunStatus.COMPLETED
-    table = read_table(path, model, None if done else (counted or 0))
-    if counted is not None and (table.num_rows < counted or (done and table.num_rows != counted)):
-        raise FormatError(
-            f"{path}: holds {table.num_rows} records, the manifest committed {counted}; "
-            "the log was cut or replaced"
-        )
+    table = read_table(path, model, None if done else (manifest.counts.get(name) or 0))
+    _check_count(path, table.num_rows, manifest.counts.get(name), done)
     return table
+
+
+def log_batches(
+    run_dir: Path, name: str, model: type[Record], manifest: Manifest
+) -> Iterator[pa.RecordBatch]:
+    """`read_log` a batch at a time: the same checks, the row count's once the last batch is read."""
+    path = log_path(run_dir, name)
+    done = manifest.status == RunStatus.COMPLETED
+    rows = 0
+    for batch in read_batches(path, model, None if done else (manifest.counts.get(name) or 0)):
+        rows += batch.num_rows
+        yield batch
+    _check_count(path, rows, manifest.counts.get(name), done)
+
+
+def _check_count(path: Path, rows: int, counted: int | None, done: bool) -> None:
+    if counted is not None and (rows < counted or (done and rows != counted)):
+        raise FormatError(
+            f"{path}: holds {rows} records, the manifest committed {counted}; the log was cut or replaced"
+        )
 
 
 class RunLogs:

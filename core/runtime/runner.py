@@ -26,8 +26,9 @@ from traffic3d.core.formats.camera_yaml import RUN_CAMERA
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.chain import Chain
 from traffic3d.core.runtime.config import LoadedConfig, apply_overrides, validate_config
-from traffic3d.core.runtime.eventlog import read_table, records_by_frame
+from traffic3d.core.runtime.eventlog import read_table
 from traffic3d.core.runtime.interrupts import RunInterrupted, few_collections, stop_on_signals
+from traffic3d.core.runtime.log_feed import batch_feed, table_feed
 from traffic3d.core.runtime.manifest import (
     MANIFEST,
     Manifest,
@@ -40,7 +41,14 @@ from traffic3d.core.runtime.manifest import (
 from traffic3d.core.runtime.parallel import ParallelDetector
 from traffic3d.core.runtime.plugin_files import check_plugin_files
 from traffic3d.core.runtime.progress import Progress
-from traffic3d.core.runtime.run_logs import LATENCY_LOG, LATENCY_RECORD, RunLogs, log_path, read_log
+from traffic3d.core.runtime.run_logs import (
+    LATENCY_LOG,
+    LATENCY_RECORD,
+    RunLogs,
+    log_batches,
+    log_path,
+    read_log,
+)
 from traffic3d.core.runtime.stages import (
     BY_NAME,
     DETECTOR,
@@ -159,22 +167,6 @@ def _source_feed(
         yield frame, image
 
 
-def _table_feed(frames_table, upstream: Stage, table, after: int, through: int | None):
-    """Frames (and the upstream stage's records for each) from logs, for `after < frame <= through`."""
-    frames_table = _frames_window(frames_table, after, through)
-    metas = records_by_frame(frames_table, FRAME_RECORD, frames_table.column("frame").to_pylist())
-    frames = [m[0] for m in metas]
-    table = _frames_window(table, after, through)
-    yield from zip(frames, records_by_frame(table, upstream.record, [f.frame for f in frames]), strict=True)
-
-
-def _frames_window(table, after: int, through: int | None):
-    mask = pc.greater(table.column("frame"), after)
-    if through is not None:
-        mask = pc.and_(mask, pc.less_equal(table.column("frame"), through))
-    return table.filter(mask)
-
-
 def _stamped(frames: Iterator[tuple[FrameMeta, object]], captured: dict[int, float], after: int = -1):
     """The frames, each one after `after` stamped with its capture time into `captured`."""
     for meta, image in frames:
@@ -270,7 +262,7 @@ def _replay(chain: Chain, carried: dict[str, pa.Table] | None, through: int, fir
         return
     stage = chain.stages[first]
     upstream = STAGES[STAGES.index(stage) - 1]
-    feed = _table_feed(carried[FRAMES_LOG], upstream, carried[upstream.log], -1, through)
+    feed = table_feed(carried[FRAMES_LOG], upstream.record, carried[upstream.log], -1, through)
     for frame, records in feed:
         chain.step(frame, records, first=first)
 
@@ -328,8 +320,6 @@ def rerun(
         )
     if run_dir.resolve() == src_dir.resolve():
         raise ConfigError("rerun needs a new run directory (-o), the source run is kept as it was")
-    frames_table = read_log(src_dir, FRAMES_LOG, FRAME_RECORD, src)
-    upstream_table = read_log(src_dir, upstream.log, upstream.record, src)
     _prepare_run_dir(run_dir, force)
     for stage in (None, *STAGES[: STAGES.index(upstream) + 1]):
         name = FRAMES_LOG if stage is None else stage.log
@@ -343,9 +333,21 @@ def rerun(
     chain.start(_stream_info(src).in_run(run_dir))
     if PROJECTOR not in stages and (src_dir / RUN_CAMERA).is_file():  # the projector's camera, kept
         shutil.copyfile(src_dir / RUN_CAMERA, run_dir / RUN_CAMERA)
-    feed = _table_feed(frames_table, upstream, upstream_table, -1, src.committed_frame)
-    _loop(chain, logs, feed, run_dir)
+    _loop(chain, logs, _log_feed(src_dir, src, upstream, -1, src.committed_frame), run_dir)
     return manifest
+
+
+def _log_feed(run_dir: Path, manifest: Manifest, upstream: Stage, after: int, through: int | None):
+    """The frames of a run's logs with `after < frame <= through`, each with the upstream stage's
+    records for it, read a batch at a time (`log_feed.batch_feed`)."""
+    return batch_feed(
+        log_batches(run_dir, FRAMES_LOG, FRAME_RECORD, manifest),
+        log_batches(run_dir, upstream.log, upstream.record, manifest),
+        upstream.record,
+        after,
+        through,
+        str(log_path(run_dir, upstream.log)),
+    )
 
 
 def _link_or_copy(src: Path, dst: Path) -> None:
@@ -372,16 +374,15 @@ def resume(run_dir: Path) -> Manifest:
     stages = stages_from(manifest.first_stage)
     with_frames = stages[0] is DETECTOR
     upstream = None if with_frames else STAGES[STAGES.index(stages[0]) - 1]
-    inputs = {FRAMES_LOG: read_log(run_dir, FRAMES_LOG, FRAME_RECORD, manifest)}
-    if upstream is not None:  # a rerun's input logs, read whole
-        inputs[upstream.log] = read_log(run_dir, upstream.log, upstream.record, manifest)
     kept = {s.log: read_log(run_dir, s.log, s.record, manifest) for s in stages}
     if with_frames:
-        kept[FRAMES_LOG] = inputs[FRAMES_LOG]
+        kept[FRAMES_LOG] = read_log(run_dir, FRAMES_LOG, FRAME_RECORD, manifest)
         if log_path(run_dir, LATENCY_LOG).is_file():
             kept[LATENCY_LOG] = read_table(log_path(run_dir, LATENCY_LOG), LATENCY_RECORD, 0)
     kept = {name: t.filter(pc.less_equal(t.column("frame"), committed)) for name, t in kept.items()}
-    manifest.frames = int(pc.sum(pc.less_equal(inputs[FRAMES_LOG].column("frame"), committed)).as_py() or 0)
+    manifest.frames = (
+        kept[FRAMES_LOG].num_rows if with_frames else _frames_through(run_dir, manifest, committed)
+    )
     manifest.status = RunStatus.RUNNING
     manifest.ended_at = None
     logs = RunLogs(run_dir, manifest, stages, with_frames, loaded.config.output.batch_frames, kept)
@@ -392,7 +393,28 @@ def resume(run_dir: Path) -> Manifest:
         return manifest
     chain = Chain(loaded.plugins, stages)
     chain.start(_stream_info(manifest).in_run(run_dir))
-    _replay(chain, inputs, committed, first=0)
-    feed = _table_feed(inputs[FRAMES_LOG], upstream, inputs[upstream.log], committed, None)
-    _loop(chain, logs, feed, run_dir)
+    _loop(
+        chain,
+        logs,
+        _after_replay(chain, _log_feed(run_dir, manifest, upstream, -1, None), committed),
+        run_dir,
+    )
     return manifest
+
+
+def _after_replay(chain: Chain, feed, through: int):
+    """The frames of `feed` after `through`; those before are stepped through the chain unlogged,
+    to bring its stages to their state after `through` (a resumed rerun)."""
+    for frame, records in feed:
+        if frame.frame <= through:
+            chain.step(frame, records)
+        else:
+            yield frame, records
+
+
+def _frames_through(run_dir: Path, manifest: Manifest, through: int) -> int:
+    """How many frames of the run's frames log are at or before `through`."""
+    frames = 0
+    for batch in log_batches(run_dir, FRAMES_LOG, FRAME_RECORD, manifest):
+        frames += int(pc.sum(pc.less_equal(batch.column("frame"), through)).as_py() or 0)
+    return frames

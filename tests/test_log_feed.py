@@ -1,0 +1,125 @@
+"""A rerun reads its input logs a batch at a time: the same frames with the same records as the
+logs read whole, with only a batch's records turned into models at once, whatever the logs' size."""
+
+import pytest
+
+from traffic3d.core.errors import FormatError
+from traffic3d.core.runtime import log_feed
+from traffic3d.core.runtime.config import load_config
+from traffic3d.core.runtime.log_feed import batch_feed, table_feed
+from traffic3d.core.runtime.run_logs import log_batches, read_log
+from traffic3d.core.runtime.runner import rerun, run
+from traffic3d.core.runtime.stages import FRAME_RECORD, FRAMES_LOG, STAGES
+from traffic3d.schemas import Track
+from traffic3d.schemas.arrow import to_batch
+
+from .conftest import chain_config, write_yaml
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    """120 frames, three tracks a frame, committed every 8 frames: 15 batches a log."""
+    tmp = tmp_path_factory.mktemp("feed")
+    run(
+        load_config(write_yaml(tmp / "run.yaml", chain_config(tmp / "run", frames=120))),
+        tmp / "run",
+        quiet=True,
+    )
+    return tmp / "run"
+
+
+def _both(run_dir, stage, after, through):
+    from traffic3d.core.runtime.manifest import read_manifest
+
+    m = read_manifest(run_dir)
+    whole = table_feed(
+        read_log(run_dir, FRAMES_LOG, FRAME_RECORD, m),
+        stage.record,
+        read_log(run_dir, stage.log, stage.record, m),
+        after,
+        through,
+    )
+    batched = batch_feed(
+        log_batches(run_dir, FRAMES_LOG, FRAME_RECORD, m),
+        log_batches(run_dir, stage.log, stage.record, m),
+        stage.record,
+        after,
+        through,
+    )
+    return list(whole), list(batched)
+
+
+@pytest.mark.parametrize("stage", STAGES[:-1], ids=lambda s: s.log)
+@pytest.mark.parametrize(
+    "after, through", [(-1, None), (-1, 119), (20, 70), (23, 24), (63, 64), (200, None), (5, 5)]
+)
+def test_a_batch_feed_gives_what_the_logs_read_whole_give(run_dir, stage, after, through):
+    whole, batched = _both(run_dir, stage, after, through)
+    assert batched == whole
+    expected = max(0, min(119 if through is None else through, 119) - after) if after < 119 else 0
+    assert len(batched) == expected and all(frame.frame > after for frame, _ in batched)
+    if stage.log == "tracks" and batched:
+        assert sum(len(records) for _, records in batched) >= 2 * len(batched)  # the records came too
+
+
+def test_only_a_batch_of_records_is_made_into_models_at_once(run_dir, monkeypatch):
+    from traffic3d.core.runtime.manifest import read_manifest
+
+    made = []
+    real = log_feed.records_by_frame
+
+    def counting(table, model, frames):
+        made.append(table.num_rows)
+        return real(table, model, frames)
+
+    monkeypatch.setattr(log_feed, "records_by_frame", counting)
+    m = read_manifest(run_dir)
+    tracker = STAGES[1]
+    batches = [b.num_rows for b in log_batches(run_dir, tracker.log, tracker.record, m)]
+    feed = batch_feed(
+        log_batches(run_dir, FRAMES_LOG, FRAME_RECORD, m),
+        log_batches(run_dir, tracker.log, tracker.record, m),
+        Track,
+        -1,
+        None,
+    )
+    assert sum(len(records) for _, records in feed) == sum(batches) == m.counts["tracks"]
+    assert len(made) >= 10 and max(made) <= max(batches) and sum(made) == sum(batches)
+
+
+def test_a_rerun_never_reads_a_log_whole(run_dir, tmp_path, monkeypatch):
+    import traffic3d.core.runtime.runner as runner
+
+    def refused(*args, **kwargs):
+        raise AssertionError("a rerun read a whole log")
+
+    monkeypatch.setattr(runner, "read_log", refused)
+    monkeypatch.setattr(runner, "read_table", refused)
+    rerun(run_dir, "tracker", tmp_path / "re", [])
+    assert (tmp_path / "re" / "events.arrow").stat().st_size > 0
+
+
+def _tracks(frames):
+    return to_batch(
+        Track,
+        [
+            Track(frame=f, track_id=1, box_px=(0.0, 0.0, 1.0, 1.0), state="confirmed", class_name="car")
+            for f in frames
+        ],
+    )
+
+
+def test_records_that_go_back_in_frame_are_refused_with_the_log_named():
+    frames = [
+        FRAME_RECORD(frame=f, source="s", timestamp_s=f / 10, width_px=4, height_px=4) for f in range(6)
+    ]
+    feed = batch_feed(
+        iter([to_batch(FRAME_RECORD, frames)]),
+        iter([_tracks([0, 1, 4]), _tracks([2, 3])]),
+        Track,
+        -1,
+        None,
+        "tracks.arrow",
+    )
+    with pytest.raises(FormatError, match=r"tracks.arrow: its records go back from frame 4 to 2"):
+        list(feed)
