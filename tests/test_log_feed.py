@@ -123,3 +123,27 @@ def test_records_that_go_back_in_frame_are_refused_with_the_log_named():
     )
     with pytest.raises(FormatError, match=r"tracks.arrow: its records go back from frame 4 to 2"):
         list(feed)
+
+
+@pytest.mark.parametrize("first, end", [(0, 120), (20, 21), (30, 77), (119, 500), (200, 300)])
+def test_a_window_of_a_log_is_its_rows_in_those_frames_read_a_batch_at_a_time(run_dir, first, end):
+    import pyarrow.compute as pc
+
+    from traffic3d.core.runtime.manifest import read_manifest
+    from traffic3d.core.runtime.run_logs import read_log_window
+
+    m = read_manifest(run_dir)
+    for stage in STAGES:
+        whole = read_log(run_dir, stage.log, stage.record, m)
+        frames = whole.column("frame")
+        expected = whole.filter(pc.and_(pc.greater_equal(frames, first), pc.less(frames, end)))
+        assert read_log_window(run_dir, stage.log, stage.record, m, first, end).equals(expected)
+
+
+def test_the_birds_eye_view_of_frames_with_no_valid_road_position_is_drawn_about_the_origin():
+    from traffic3d.core.tools.render import BirdsEye
+    from traffic3d.schemas import GroundState
+
+    invalid = GroundState(frame=0, track_id=1, valid=False, invalid_reason="no camera")
+    bev = BirdsEye([invalid], 400)
+    assert tuple(bev.centre) == (0.0, 0.0) and bev.background().shape == (400, 400, 3)

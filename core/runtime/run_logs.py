@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute as pc
 
 from traffic3d.core.errors import FormatError
 from traffic3d.core.runtime.eventlog import LogWriter, finish_log, read_batches, read_records, read_table
@@ -49,6 +50,18 @@ def log_batches(
         rows += batch.num_rows
         yield batch
     _check_count(path, rows, manifest.counts.get(name), done)
+
+
+def read_log_window(
+    run_dir: Path, name: str, model: type[Record], manifest: Manifest, first: int, end: int
+) -> pa.Table:
+    """The rows of a run's log with `first <= frame < end`, read a batch at a time (`log_batches`),
+    so that a slice of a long run costs the slice's memory."""
+    kept = []
+    for batch in log_batches(run_dir, name, model, manifest):
+        frames = batch.column("frame")
+        kept.append(batch.filter(pc.and_(pc.greater_equal(frames, first), pc.less(frames, end))))
+    return pa.Table.from_batches(kept, arrow_schema(model))
 
 
 def _check_count(path: Path, rows: int, counted: int | None, done: bool) -> None:

@@ -20,7 +20,7 @@ from traffic3d.core.errors import ConfigError, SourceError
 from traffic3d.core.formats.camera_yaml import RUN_CAMERA, load_camera
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.manifest import read_manifest
-from traffic3d.core.runtime.run_logs import read_log
+from traffic3d.core.runtime.run_logs import read_log, read_log_window
 from traffic3d.core.runtime.stages import EVENTS, FRAMES_LOG, PROJECTOR, TRACKER
 from traffic3d.schemas import Event, FrameMeta, GroundState, Track, TrackState
 from traffic3d.schemas.arrow import from_table
@@ -71,10 +71,13 @@ def _colour(track_id: int) -> tuple[int, int, int]:
 
 
 class BirdsEye:
-    """Metres to panel pixels, fitted to the road the run's vehicles covered."""
+    """Metres to panel pixels, fitted to the road the vehicles drawn covered (around the origin
+    when none has a valid road position)."""
 
     def __init__(self, states: list[GroundState], size: int):
-        pts = np.array([(s.x_m, s.y_m) for s in states if s.valid]) if states else np.zeros((1, 2))
+        pts = np.array([(s.x_m, s.y_m) for s in states if s.valid]).reshape(-1, 2)
+        if not len(pts):
+            pts = np.zeros((1, 2))
         lo, hi = pts.min(axis=0) - 8, pts.max(axis=0) + 8
         self.centre = (lo + hi) / 2
         self.scale = (size - 20) / max(float((hi - lo).max()), 10.0)
@@ -118,17 +121,20 @@ def render_run(
     if source.get("kind") not in ("video", "images") or manifest.source is None:
         raise ConfigError(f"{run_dir}: render needs a run over a video file or image folder")
     camera = run_camera(run_dir)
-    tracks = _by_frame(from_table(Track, read_log(run_dir, TRACKER.log, Track, manifest)))
-    ground_list = from_table(GroundState, read_log(run_dir, PROJECTOR.log, GroundState, manifest))
+    start, end = parse_span(span, manifest.frames)
+
+    def window(name: str, model):  # the frames drawn, read a batch at a time (a slice of a long run)
+        return from_table(model, read_log_window(run_dir, name, model, manifest, start, end))
+
+    tracks = _by_frame(window(TRACKER.log, Track))
+    ground_list = window(PROJECTOR.log, GroundState)
     ground = _by_frame(ground_list)
     events = from_table(Event, read_log(run_dir, EVENTS.log, Event, manifest))
-    metas = from_table(FrameMeta, read_log(run_dir, FRAMES_LOG, FrameMeta, manifest))
-    moved = {m.frame for m in metas if m.camera_moved}
+    moved = {m.frame for m in window(FRAMES_LOG, FrameMeta) if m.camera_moved}
     fps = manifest.source.fps
     capture = cv2.VideoCapture(source["path"]) if source["kind"] == "video" else None
     if capture is not None and not capture.isOpened():
         raise SourceError(f"video {source['path']} of run {run_dir} cannot be opened")
-    start, end = parse_span(span, manifest.frames)
     if capture is not None:
         capture.set(cv2.CAP_PROP_POS_FRAMES, start)
     bev = BirdsEye(ground_list, BEV_PX)
