@@ -216,5 +216,6 @@ def test_the_soak_bench_reports_memory_over_the_run_and_over_its_rerun(tmp_path)
     assert report["frames"] == 720 and report["samples"] >= 4
     assert 50 < report["rss_mb_first"] <= report["rss_mb_peak"] < 2000
     assert 50 < report["rerun_rss_mb_peak"] < 2000 and report["rerun_from_tracker_wall_s"] > 0
+    assert report["page_looks"] == report["samples"] and report["page_look_ms_max"] > 0
     run_events = read_records(tmp_path / "run" / "events.arrow", Event)
     assert read_records(tmp_path / "rerun" / "events.arrow", Event) == run_events

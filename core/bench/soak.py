@@ -9,6 +9,11 @@ frame it has reached; the slope of a least-squares line through the samples of t
 (after the first half has warmed every cache and buffer) is the growth per hour of video.
 The target is flat: under 1 MB per hour.
 
+While it runs, the operator's page looks at it as a page polling it would (`RunView`: the
+logs' new batches indexed, the vehicles of the newest committed frame read), once a sample, in
+this process: the time of each look over the hours of video, and this process's peak memory,
+show that a look costs what the run appended since the last one, not its length.
+
 Then the run is rerun from the tracker (`traffic3d rerun RUN --from tracker`), which reads the
 run's detections back from its logs: its peak resident memory, beside the run's own, shows that
 a rerun holds a batch of the logs, not the logs (it held them whole before: 1.2 GB for an hour).
@@ -16,6 +21,7 @@ a rerun holds a batch of the logs, not the logs (it held them whole before: 1.2 
 
 import argparse
 import json
+import resource
 import subprocess
 import sys
 import time
@@ -23,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+
+from traffic3d.core.serve.run_view import RunView
 
 
 def _rss_mb(pid: int) -> float | None:
@@ -75,8 +83,10 @@ def bench_soak(out: Path, hours: float = 2.0, fps: float = 10.0, sample_s: float
     run_dir = out / "run"
     config.write_text(yaml.safe_dump(soak_config(run_dir, frames, fps, homography)))
     started = time.perf_counter()
-    samples = _sampled(["run", str(config), "-q", "--force"], run_dir, fps, sample_s)
+    looks: list[tuple[float, float]] = []  # (video hours reached, seconds of the page's look)
+    samples = _sampled(["run", str(config), "-q", "--force"], run_dir, fps, sample_s, looks)
     seconds = time.perf_counter() - started
+    page_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     started = time.perf_counter()
     rerun_dir = out / "rerun"
     rerun_samples = _sampled(
@@ -106,6 +116,11 @@ def bench_soak(out: Path, hours: float = 2.0, fps: float = 10.0, sample_s: float
         "rss_slope_mb_per_video_hour": round(float(slope), 3),
         "rss_noise_mb": round(float(residual.std()), 3),
         "target_mb_per_hour": 1.0,
+        "page_looks": len(looks),
+        "page_look_ms_median_first_half": _median_ms(looks, lambda h: h < hours / 2),
+        "page_look_ms_median_second_half": _median_ms(looks, lambda h: h >= hours / 2),
+        "page_look_ms_max": round(1000 * max((s for _, s in looks), default=0.0), 1),
+        "page_process_rss_mb_peak": round(page_rss_mb, 1),
         "rerun_from_tracker_wall_s": round(rerun_seconds, 1),
         "rerun_rss_mb_peak": round(max(rss for _, rss in rerun_samples), 1),
     }
@@ -113,9 +128,30 @@ def bench_soak(out: Path, hours: float = 2.0, fps: float = 10.0, sample_s: float
     return report
 
 
-def _sampled(arguments: list[str], run_dir: Path, fps: float, sample_s: float) -> list[tuple[float, float]]:
+def _median_ms(looks: list[tuple[float, float]], when) -> float | None:
+    chosen = [s for h, s in looks if when(h)]
+    return round(1000 * float(np.median(chosen)), 2) if chosen else None
+
+
+def _look(view: RunView, frame: int) -> float:
+    """One look of the page at a live run: its new records indexed, the newest frame's vehicles."""
+    started = time.perf_counter()
+    view._checked_s = 0.0  # look now, not after the page's own pause between looks
+    view.ground_at(frame)
+    return time.perf_counter() - started
+
+
+def _sampled(
+    arguments: list[str],
+    run_dir: Path,
+    fps: float,
+    sample_s: float,
+    looks: list[tuple[float, float]] | None = None,
+) -> list[tuple[float, float]]:
     """Run `traffic3d ARGUMENTS` and sample its resident memory with the frame its run directory
-    has committed: (video hours reached, RSS MB) pairs."""
+    has committed: (video hours reached, RSS MB) pairs. With `looks`, the page also looks at the
+    run at each sample, and each look's (video hours, seconds) is appended to it."""
+    view: RunView | None = None
     process = subprocess.Popen(
         [sys.executable, "-m", "traffic3d.core.cli", *arguments],
         stdout=subprocess.DEVNULL,
@@ -128,6 +164,9 @@ def _sampled(arguments: list[str], run_dir: Path, fps: float, sample_s: float) -
         rss, frame = _rss_mb(process.pid), _committed(run_dir)
         if rss is not None and frame is not None:
             samples.append(((frame + 1) / fps / 3600.0, rss))
+            if looks is not None:
+                view = view or RunView(run_dir)
+                looks.append(((frame + 1) / fps / 3600.0, _look(view, frame)))
     _, stderr = process.communicate()
     if process.returncode != 0:
         raise RuntimeError(f"bench soak: traffic3d {arguments[0]} failed: {stderr.strip()[-300:]}")

@@ -42,6 +42,12 @@ def _checksum(batch: pa.RecordBatch) -> str:
     return str(zlib.crc32(batch.serialize()))
 
 
+def checksum_matches(batch: pa.RecordBatch, meta) -> bool:
+    """Whether a batch's bytes match the checksum its writer put in its metadata."""
+    expected = meta.get(CHECKSUM_KEY) if meta is not None else None
+    return expected is not None and expected.decode() == _checksum(batch)
+
+
 class LogWriter:
     """Appends records of one model to `<path>` as an Arrow IPC stream."""
 
@@ -142,8 +148,7 @@ def read_batches(
                 raise FormatError(
                     f"{path}: batch {index} (after {rows} rows) cannot be read: {exc}"
                 ) from None
-            expected = meta.get(CHECKSUM_KEY) if meta is not None else None
-            if expected is None or expected.decode() != _checksum(batch):
+            if not checksum_matches(batch, meta):
                 raise FormatError(
                     f"{path}: batch {index} (after {rows} rows) is damaged: its checksum differs"
                 )
@@ -169,8 +174,7 @@ def _file_batches(path: Path, model: type[Record]) -> Iterator[pa.RecordBatch]:
             batch, meta = reader.get_batch_with_custom_metadata(index)
         except (pa.ArrowInvalid, OSError) as exc:
             raise FormatError(f"{path}: batch {index} (after {rows} rows) cannot be read: {exc}") from None
-        expected = meta.get(CHECKSUM_KEY) if meta is not None else None
-        if expected is None or expected.decode() != _checksum(batch):
+        if not checksum_matches(batch, meta):
             raise FormatError(f"{path}: batch {index} (after {rows} rows) is damaged: its checksum differs")
         rows += batch.num_rows
         yield batch

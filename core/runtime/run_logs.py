@@ -56,10 +56,13 @@ def read_log_window(
     run_dir: Path, name: str, model: type[Record], manifest: Manifest, first: int, end: int
 ) -> pa.Table:
     """The rows of a run's log with `first <= frame < end`, read a batch at a time (`log_batches`),
-    so that a slice of a long run costs the slice's memory."""
+    so that a slice of a long run costs the slice's memory; reading stops at the first batch past
+    the slice (logs are in frame order)."""
     kept = []
     for batch in log_batches(run_dir, name, model, manifest):
         frames = batch.column("frame")
+        if batch.num_rows and pc.min(frames).as_py() >= end:
+            break
         kept.append(batch.filter(pc.and_(pc.greater_equal(frames, first), pc.less(frames, end))))
     return pa.Table.from_batches(kept, arrow_schema(model))
 

@@ -1,9 +1,12 @@
 """A run directory as the page sees it: its manifest, its records by frame, its video frames
 with the overlays `render` draws, and its events as they are written.
 
-A live run's logs grow: the view reloads them when the manifest's committed frame moves (at
-most every `RELOAD_S`). Events are read from `events.jsonl`, which the run appends as events
-happen, so the page sees an event as soon as it is decided.
+A live run's logs grow: the view reads what they gained when the manifest's committed frame
+moves (at most every `RELOAD_S`). Its records are looked up by frame through an index of each
+log's batches (`core/runtime/log_index.py`), decoded only when asked for, so a look costs what
+the run appended since the last one and memory does not grow with the run. Events are read from
+`events.jsonl`, which the run appends as events happen, so the page sees an event as soon as it
+is decided.
 """
 
 import json
@@ -21,12 +24,12 @@ from traffic3d.core.errors import Traffic3dError
 from traffic3d.core.formats.homography_yaml import load_homography
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.geometry.homography import Homography
+from traffic3d.core.runtime.log_index import FrameIndexedLog
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, read_manifest
-from traffic3d.core.runtime.run_logs import read_log
+from traffic3d.core.runtime.run_logs import log_path
 from traffic3d.core.runtime.stages import FRAMES_LOG, PROJECTOR, TRACKER
 from traffic3d.core.tools.render import draw_overlays, run_camera
 from traffic3d.schemas import FrameMeta, GroundState, Record, Track
-from traffic3d.schemas.arrow import from_table
 
 RELOAD_S = 0.5
 TRAIL_S = 4.0
@@ -45,10 +48,9 @@ class RunView:
         self._loaded_through: int | None = -2
         self._checked_s = 0.0
         self.manifest: Manifest = read_manifest(self.run_dir)
-        self.tracks: dict[int, list[Track]] = defaultdict(list)
-        self.ground: dict[int, list[GroundState]] = defaultdict(list)
-        self.frames: dict[int, list[FrameMeta]] = defaultdict(list)  # one each: the view's state
-        self._rows: dict[str, int] = {}
+        self.tracks = FrameIndexedLog(log_path(self.run_dir, TRACKER.log), Track)
+        self.ground = FrameIndexedLog(log_path(self.run_dir, PROJECTOR.log), GroundState)
+        self.frames = FrameIndexedLog(log_path(self.run_dir, FRAMES_LOG), FrameMeta)  # the view's state
         self.camera: Camera | None
         try:
             self.camera = run_camera(self.run_dir)
@@ -75,20 +77,9 @@ class RunView:
             if manifest.committed_frame == self._loaded_through and manifest.status == self.manifest.status:
                 return
             self.manifest = manifest
-            self._load(TRACKER.log, Track, self.tracks)
-            self._load(PROJECTOR.log, GroundState, self.ground)
-            self._load(FRAMES_LOG, FrameMeta, self.frames)
+            for log in (self.tracks, self.ground, self.frames):
+                log.update()
             self._loaded_through = manifest.committed_frame
-
-    def _load(self, log: str, model: type[R], into: dict[int, list[R]]) -> None:
-        table = read_log(self.run_dir, log, model, self.manifest)
-        done = self._rows.get(log, 0)
-        if table.num_rows < done:  # rewritten (a rerun into the folder): start again
-            into.clear()
-            done = 0
-        for record in from_table(model, table.slice(done)):  # only the new rows become records
-            into[record.frame].append(record)
-        self._rows[log] = table.num_rows
 
     @property
     def live(self) -> bool:

@@ -11,7 +11,7 @@ import numpy as np
 from traffic3d.core.calibration.from_traffic import Trajectory, trajectory_of_boxes
 from traffic3d.core.errors import ConfigError
 from traffic3d.core.runtime.manifest import read_manifest
-from traffic3d.core.runtime.run_logs import read_log
+from traffic3d.core.runtime.run_logs import read_log_window
 from traffic3d.core.runtime.stages import TRACKER
 from traffic3d.schemas import Track, TrackState
 from traffic3d.schemas.arrow import from_table
@@ -24,8 +24,8 @@ def run_trajectories(run_dir: Path, minutes: float) -> tuple[list[Trajectory], i
         raise ConfigError(f"{run_dir}: the run records no source (its image size and frame rate are unknown)")
     last = int(minutes * 60 * manifest.source.fps)
     rows: dict[int, list[tuple[int, float, float, float, float]]] = defaultdict(list)
-    for track in from_table(Track, read_log(run_dir, TRACKER.log, Track, manifest)):
-        if track.frame <= last and track.state == TrackState.CONFIRMED:
+    for track in from_table(Track, read_log_window(run_dir, TRACKER.log, Track, manifest, 0, last + 1)):
+        if track.state == TrackState.CONFIRMED:
             rows[track.track_id].append((track.frame, *track.box_px))
     trajectories = [trajectory_of_boxes(track_id, boxes) for track_id, boxes in sorted(rows.items())]
     seconds = min(manifest.frames, last + 1) / manifest.source.fps
