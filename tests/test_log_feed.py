@@ -6,7 +6,7 @@ import pytest
 from traffic3d.core.errors import FormatError
 from traffic3d.core.runtime import log_feed
 from traffic3d.core.runtime.config import load_config
-from traffic3d.core.runtime.log_feed import batch_feed, table_feed
+from traffic3d.core.runtime.log_feed import batch_feed, frames_window
 from traffic3d.core.runtime.run_logs import log_batches, read_log
 from traffic3d.core.runtime.runner import rerun, run
 from traffic3d.core.runtime.stages import FRAME_RECORD, FRAMES_LOG, STAGES
@@ -26,6 +26,16 @@ def run_dir(tmp_path_factory):
         quiet=True,
     )
     return tmp / "run"
+
+
+def table_feed(frames_table, model, table, after, through):
+    """The reference: both logs read whole, each frame's records picked from them."""
+    from traffic3d.core.runtime.eventlog import records_by_frame
+    from traffic3d.schemas.arrow import from_table
+
+    frames = from_table(FRAME_RECORD, frames_window(frames_table, after, through))
+    records = records_by_frame(frames_window(table, after, through), model, [f.frame for f in frames])
+    return zip(frames, records, strict=True)
 
 
 def _both(run_dir, stage, after, through):
@@ -87,16 +97,55 @@ def test_only_a_batch_of_records_is_made_into_models_at_once(run_dir, monkeypatc
     assert len(made) >= 10 and max(made) <= max(batches) and sum(made) == sum(batches)
 
 
-def test_a_rerun_never_reads_a_log_whole(run_dir, tmp_path, monkeypatch):
+def test_a_rerun_and_a_resume_never_read_a_log_whole(run_dir, tmp_path, monkeypatch):
+    """A rerun, a resumed rerun and a resumed run read their logs a batch at a time: reading
+    one whole is refused here (every whole read goes through `read_table`), and each ends with
+    the same logs as the run."""
+    import json
+    import shutil
+
+    import traffic3d.core.runtime.eventlog as eventlog
+    import traffic3d.core.runtime.run_logs as run_logs
     import traffic3d.core.runtime.runner as runner
+    from traffic3d.core.runtime.runner import resume
 
-    def refused(*args, **kwargs):
-        raise AssertionError("a rerun read a whole log")
+    from .test_runner import logs_of
 
-    monkeypatch.setattr(runner, "read_log", refused)
-    monkeypatch.setattr(runner, "read_table", refused)
-    rerun(run_dir, "tracker", tmp_path / "re", [])
-    assert (tmp_path / "re" / "events.arrow").stat().st_size > 0
+    whole = eventlog.read_table
+
+    def refused(path, *args, **kwargs):  # but the events: few, and the ActEV output is made of them all
+        if not str(path).endswith("events.arrow"):
+            raise AssertionError(f"{path} was read whole")
+        return whole(path, *args, **kwargs)
+
+    def interrupted(directory, frame):
+        path = directory / "manifest.json"
+        path.write_text(
+            json.dumps({**json.loads(path.read_text()), "status": "interrupted", "committed_frame": frame})
+        )
+
+    expected = logs_of(run_dir)
+    rerun(run_dir, "tracker", tmp_path / "re", [])  # before the refusal: a whole rerun to resume
+    killed = tmp_path / "killed"
+    shutil.copytree(run_dir, killed)
+    config = json.loads((killed / "manifest.json").read_text())["config"]
+    config["output"]["dir"] = str(killed)
+    interrupted(killed, 57)
+    manifest = json.loads((killed / "manifest.json").read_text())
+    (killed / "manifest.json").write_text(json.dumps({**manifest, "config": config}))
+    interrupted(tmp_path / "re", 50)
+    for module, name in [
+        (run_logs, "read_log"),
+        (eventlog, "read_table"),
+        (runner, "read_log"),
+        (runner, "read_table"),
+    ]:
+        monkeypatch.setattr(module, name, refused, raising=False)
+    rerun(run_dir, "tracker", tmp_path / "again", [])
+    resume(tmp_path / "re")
+    resume(killed)
+    monkeypatch.undo()
+    assert logs_of(tmp_path / "again") == logs_of(tmp_path / "re") == logs_of(killed) == expected
 
 
 def _tracks(frames):

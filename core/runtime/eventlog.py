@@ -73,9 +73,13 @@ class LogWriter:
 
     def write_table(self, table: pa.Table) -> None:
         """Write records that are already Arrow (a log carried over from an earlier run)."""
-        batches = table.to_batches()
-        self._write(batches)
-        self.count += table.num_rows
+        for batch in table.to_batches():
+            self.write_batch(batch)
+
+    def write_batch(self, batch: pa.RecordBatch) -> None:
+        """Write one batch of records that are already Arrow, as it is."""
+        self._write((batch,))
+        self.count += batch.num_rows
 
     def flush(self) -> None:
         """Write the buffered records as one record batch (nothing when there are none)."""

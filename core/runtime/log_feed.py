@@ -1,13 +1,12 @@
 """A run's logs read back as a chain's input: each frame with the records an upstream stage
 gave for it.
 
-`rerun` (and the resume of a killed rerun) feeds the stages from `--from` on with the frames log
-and the log of the stage before them, read from disk. Every log of a run is committed in the
-same chunks of frames, in frame order, so the two logs are read side by side one record batch at
-a time, and only the records of the frames at hand are turned into models: memory holds a chunk,
-not the logs. (Read whole, an hour of a camera's tracks took a rerun to 1 GB; a day would not
-fit.) A resumed source run, which keeps its logs' committed rows in memory anyway to write them
-again, replays its stages from those tables instead (`table_feed`).
+`rerun` feeds the stages from `--from` on with the frames log and the log of the stage before
+them, read from disk, and a resumed run replays its stages from its own logs the same way. Every
+log of a run is committed in the same chunks of frames, in frame order, so the two logs are read
+side by side one record batch at a time, and only the records of the frames at hand are turned
+into models: memory holds a chunk, not the logs. (Read whole, an hour of a camera's tracks took a
+rerun to 1.2 GB, and its resume to 1.1 GB; a day would not fit.)
 """
 
 from collections.abc import Iterator
@@ -30,17 +29,6 @@ def frames_window(table: pa.Table, after: int, through: int | None) -> pa.Table:
     return table.filter(mask)
 
 
-def table_feed(
-    frames_table: pa.Table, model: type[Record], table: pa.Table, after: int, through: int | None
-) -> Iterator[tuple[FrameMeta, list]]:
-    """Each frame of `frames_table` with `after < frame <= through`, with its records of `table`
-    (records of `model`), both tables in memory."""
-    frames_table = frames_window(frames_table, after, through)
-    frames = from_table(FRAME_RECORD, frames_table)
-    table = frames_window(table, after, through)
-    yield from zip(frames, records_by_frame(table, model, [f.frame for f in frames]), strict=True)
-
-
 def batch_feed(
     frames: Iterator[pa.RecordBatch],
     records: Iterator[pa.RecordBatch],
@@ -49,8 +37,9 @@ def batch_feed(
     through: int | None,
     name: str = "log",
 ) -> Iterator[tuple[FrameMeta, list]]:
-    """`table_feed` over two logs read a batch at a time: each batch of frames, and the record
-    batches up to its last frame, are all that is held. Records must come in frame order (as
+    """Each frame of the `frames` batches with `after < frame <= through`, with its records from
+    the `records` batches (records of `model`): each batch of frames, and the record batches up to
+    its last frame, are all that is held. Records must come in frame order (as
     every log is written); a log that goes back raises a FormatError naming `name`."""
     schema = arrow_schema(model)
     pending: list[pa.RecordBatch] = []  # records read but not yet handed out

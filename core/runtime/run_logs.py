@@ -3,7 +3,7 @@ and the commit of each chunk of frames."""
 
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
 import pyarrow as pa
@@ -84,22 +84,31 @@ class RunLogs:
         stages: tuple[Stage, ...],
         with_frames: bool,
         batch_frames: int,
-        carried: dict[str, pa.Table] | None = None,
+        carried: Mapping[str, Iterable[pa.RecordBatch]] | None = None,
     ):
+        """`carried`: for a resumed run, each log's kept batches, written again a batch at a time
+        into a new file that then replaces the log (the events' JSON lines start again from them)."""
         self.run_dir = run_dir
         self.manifest = manifest
         self.batch_frames = batch_frames
         self.writers: dict[str, LogWriter] = {}
+        carried = carried or {}
         names = ([(FRAMES_LOG, FRAME_RECORD)] if with_frames else []) + [(s.log, s.record) for s in stages]
+        source = manifest.source.description.split(":", 1)[-1] if manifest.source else "stream"
+        has_events = any(name == EVENTS.log for name, _ in names)
+        self.sinks = EventSinks(run_dir, Path(source).name or "stream") if has_events else None
         for name, model in names:
             path = log_path(run_dir, name)
-            tmp = path.with_suffix(".arrow.tmp") if carried and name in carried else path
-            writer = LogWriter(tmp, model)
-            if carried and name in carried:
-                writer.write_table(carried[name])
-                os.replace(tmp, path)
-                writer.path = path
-            self.writers[name] = writer
+            if name not in carried:
+                self.writers[name] = LogWriter(path, model)
+                continue
+            writer = self.writers[name] = LogWriter(path.with_suffix(".arrow.tmp"), model)
+            for batch in carried[name]:
+                writer.write_batch(batch)
+                if name == EVENTS.log and self.sinks is not None:
+                    self.sinks.write(from_table(Event, batch))
+            os.replace(writer.path, path)
+            writer.path = path
         self._order = [name for name, _ in names]
         self.latency = None
         self.sketch = LatencySketch()
@@ -107,18 +116,11 @@ class RunLogs:
         self._latencies: list[float] = []
         if with_frames:
             self.latency = LogWriter(log_path(run_dir, LATENCY_LOG).with_suffix(".arrow.tmp"), FrameLatency)
-            if carried and LATENCY_LOG in carried:
-                self.latency.write_table(carried[LATENCY_LOG])
-                self.sketch.add(carried[LATENCY_LOG].column("latency_s").to_numpy())
+            for batch in carried.get(LATENCY_LOG, ()):
+                self.latency.write_batch(batch)
+                self.sketch.add(batch.column("latency_s").to_numpy())
             os.replace(self.latency.path, log_path(run_dir, LATENCY_LOG))
             self.latency.path = log_path(run_dir, LATENCY_LOG)
-        source = manifest.source.description.split(":", 1)[-1] if manifest.source else "stream"
-        self.sinks = (
-            EventSinks(run_dir, Path(source).name or "stream") if EVENTS.log in self.writers else None
-        )
-        if self.sinks is not None and carried and EVENTS.log in carried:
-            # a resumed run: the JSON lines start again from the events kept in the log
-            self.sinks.write(from_table(Event, carried[EVENTS.log]))
         self._since_commit = 0
         self._started = time.perf_counter() - manifest.seconds
         self._flushed_through = manifest.committed_frame

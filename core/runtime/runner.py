@@ -26,9 +26,9 @@ from traffic3d.core.formats.camera_yaml import RUN_CAMERA
 from traffic3d.core.hooks import StreamInfo
 from traffic3d.core.runtime.chain import Chain
 from traffic3d.core.runtime.config import LoadedConfig, apply_overrides, validate_config
-from traffic3d.core.runtime.eventlog import read_table
+from traffic3d.core.runtime.eventlog import read_batches
 from traffic3d.core.runtime.interrupts import RunInterrupted, few_collections, stop_on_signals
-from traffic3d.core.runtime.log_feed import batch_feed, table_feed
+from traffic3d.core.runtime.log_feed import batch_feed
 from traffic3d.core.runtime.manifest import (
     MANIFEST,
     Manifest,
@@ -47,7 +47,6 @@ from traffic3d.core.runtime.run_logs import (
     RunLogs,
     log_batches,
     log_path,
-    read_log,
 )
 from traffic3d.core.runtime.stages import (
     BY_NAME,
@@ -185,7 +184,7 @@ def run(loaded: LoadedConfig, run_dir: Path, force: bool = False, quiet: bool = 
         manifest.source = _source_entry(source)
         logs = RunLogs(run_dir, manifest, STAGES, True, loaded.config.output.batch_frames)
         progress = Progress(getattr(source, "frames_total", None), quiet)
-        _run_source(loaded, source, logs, run_dir, -1, None, progress)
+        _run_source(loaded, source, logs, run_dir, -1, progress)
     return manifest
 
 
@@ -195,12 +194,11 @@ def _run_source(
     logs: RunLogs,
     run_dir: Path,
     skip_through: int,
-    carried: dict[str, pa.Table] | None,
     progress: Progress | None = None,
 ) -> None:
-    """The whole chain on the source's frames after `skip_through`. A resumed run (`carried`,
-    the logs kept up to `skip_through`) first replays the stages after the detector from them
-    and shows the detector its warm-up frames, in the same worker layout as the first part."""
+    """The whole chain on the source's frames after `skip_through`. A resumed run (its logs
+    already cut to `skip_through`) first replays the stages after the detector from them and
+    shows the detector its warm-up frames, in the same worker layout as the first part."""
     workers = loaded.config.detector.workers
     warmup = warmup_frames(loaded)
     captured: dict[int, float] = {}
@@ -208,7 +206,7 @@ def _run_source(
     if workers == 1:
         chain = Chain(loaded.plugins, STAGES)
         chain.start(source.info.in_run(run_dir))
-        _replay(chain, carried, skip_through, first=1)
+        _replay(chain, run_dir, skip_through, first=1)
         feed = _source_feed(source, skip_through, warmup, chain.detect_only)
         try:
             _loop(chain, logs, _stamped(feed, captured), run_dir, captured=captured, progress=progress)
@@ -218,7 +216,7 @@ def _run_source(
     (detector,) = loaded.for_stage(DETECTOR)
     chain = Chain(loaded.plugins, STAGES[1:])
     chain.start(source.info.in_run(run_dir))
-    _replay(chain, carried, skip_through, first=0)
+    _replay(chain, run_dir, skip_through, first=0)
     parallel = ParallelDetector(
         detector.spec.canonical_ref,
         loaded.base_dir,
@@ -255,14 +253,16 @@ def warmup_frames(loaded: LoadedConfig) -> int | None:
     return max((int(n) for n in counts), default=0)
 
 
-def _replay(chain: Chain, carried: dict[str, pa.Table] | None, through: int, first: int) -> None:
-    """Bring the chain's stages from `first` on to their state after frame `through`, by
-    feeding them the carried log of the stage before them."""
-    if not carried or through < 0 or first >= len(chain.stages):
+def _replay(chain: Chain, run_dir: Path, through: int, first: int) -> None:
+    """Bring the chain's stages from `first` on to their state after frame `through`, by feeding
+    them the frames and the log of the stage before them as the run kept them (a resumed run's
+    logs, just cut to `through`), a batch at a time."""
+    if through < 0 or first >= len(chain.stages):
         return
-    stage = chain.stages[first]
-    upstream = STAGES[STAGES.index(stage) - 1]
-    feed = table_feed(carried[FRAMES_LOG], upstream.record, carried[upstream.log], -1, through)
+    upstream = STAGES[STAGES.index(chain.stages[first]) - 1]
+    path = log_path(run_dir, upstream.log)
+    frames = read_batches(log_path(run_dir, FRAMES_LOG), FRAME_RECORD)
+    feed = batch_feed(frames, read_batches(path, upstream.record), upstream.record, -1, through, str(path))
     for frame, records in feed:
         chain.step(frame, records, first=first)
 
@@ -374,22 +374,22 @@ def resume(run_dir: Path) -> Manifest:
     stages = stages_from(manifest.first_stage)
     with_frames = stages[0] is DETECTOR
     upstream = None if with_frames else STAGES[STAGES.index(stages[0]) - 1]
-    kept = {s.log: read_log(run_dir, s.log, s.record, manifest) for s in stages}
+    # each log's rows through the committed frame, read and written again a batch at a time
+    kept = {s.log: _through(log_batches(run_dir, s.log, s.record, manifest), committed) for s in stages}
     if with_frames:
-        kept[FRAMES_LOG] = read_log(run_dir, FRAMES_LOG, FRAME_RECORD, manifest)
+        kept[FRAMES_LOG] = _through(log_batches(run_dir, FRAMES_LOG, FRAME_RECORD, manifest), committed)
         if log_path(run_dir, LATENCY_LOG).is_file():
-            kept[LATENCY_LOG] = read_table(log_path(run_dir, LATENCY_LOG), LATENCY_RECORD, 0)
-    kept = {name: t.filter(pc.less_equal(t.column("frame"), committed)) for name, t in kept.items()}
-    manifest.frames = (
-        kept[FRAMES_LOG].num_rows if with_frames else _frames_through(run_dir, manifest, committed)
-    )
+            kept[LATENCY_LOG] = _through(
+                read_batches(log_path(run_dir, LATENCY_LOG), LATENCY_RECORD, 0), committed
+            )
+    manifest.frames = _frames_through(run_dir, manifest, committed)
     manifest.status = RunStatus.RUNNING
     manifest.ended_at = None
     logs = RunLogs(run_dir, manifest, stages, with_frames, loaded.config.output.batch_frames, kept)
     if upstream is None:  # the detector is resumed: the frames come from the source again
         source = open_source(loaded.config.source)
         with source:
-            _run_source(loaded, source, logs, run_dir, committed, kept)
+            _run_source(loaded, source, logs, run_dir, committed)
         return manifest
     chain = Chain(loaded.plugins, stages)
     chain.start(_stream_info(manifest).in_run(run_dir))
@@ -410,6 +410,12 @@ def _after_replay(chain: Chain, feed, through: int):
             chain.step(frame, records)
         else:
             yield frame, records
+
+
+def _through(batches: Iterator[pa.RecordBatch], frame: int) -> Iterator[pa.RecordBatch]:
+    """The batches' rows up to and including `frame`."""
+    for batch in batches:
+        yield batch.filter(pc.less_equal(batch.column("frame"), frame))
 
 
 def _frames_through(run_dir: Path, manifest: Manifest, through: int) -> int:
