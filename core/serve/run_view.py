@@ -9,7 +9,6 @@ the run appended since the last one and memory does not grow with the run. Event
 is decided.
 """
 
-import json
 import threading
 import time
 from collections import defaultdict
@@ -28,6 +27,7 @@ from traffic3d.core.runtime.log_index import FrameIndexedLog
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, read_manifest
 from traffic3d.core.runtime.run_logs import log_path
 from traffic3d.core.runtime.stages import FRAMES_LOG, PROJECTOR, TRACKER
+from traffic3d.core.serve.jsonl_tail import JsonlTail
 from traffic3d.core.tools.render import draw_overlays, run_camera
 from traffic3d.schemas import FrameMeta, GroundState, Record, Track
 
@@ -60,6 +60,9 @@ class RunView:
         self._capture: cv2.VideoCapture | None = None
         self._position = 0
         self._jpegs: dict[tuple, bytes] = {}
+        self._events_tail = JsonlTail(self.run_dir / "events.jsonl")
+        self._events: list[dict] = []
+        self._events_lock = threading.Lock()
 
     # -- records ------------------------------------------------------------------------------
 
@@ -145,16 +148,15 @@ class RunView:
         ]
 
     def events(self) -> list[dict]:
-        path = self.run_dir / "events.jsonl"
-        if not path.is_file():
-            return []
-        out = []
-        for line in path.read_text(encoding="utf-8").splitlines():
-            try:
-                out.append(json.loads(line))
-            except json.JSONDecodeError:
-                break  # a line being written: it comes whole next time
-        return out
+        """The run's events so far: the lines its events.jsonl gained since the last call are read,
+        the rest kept (all again when the file was written anew, by a resume)."""
+        with self._events_lock:
+            restarts = self._events_tail.restarts
+            new = self._events_tail.new_records()
+            if self._events_tail.restarts != restarts:
+                self._events = []
+            self._events.extend(new)
+            return list(self._events)
 
     # -- pictures -----------------------------------------------------------------------------
 
