@@ -1,7 +1,11 @@
 """A rerun reads its input logs a batch at a time: the same frames with the same records as the
 logs read whole, with only a batch's records turned into models at once, whatever the logs' size."""
 
+import itertools
+
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from traffic3d.core.errors import FormatError
 from traffic3d.core.runtime import log_feed
@@ -196,3 +200,48 @@ def test_the_birds_eye_view_of_frames_with_no_valid_road_position_is_drawn_about
     invalid = GroundState(frame=0, track_id=1, valid=False, invalid_reason="no camera")
     bev = BirdsEye([invalid], 400)
     assert tuple(bev.centre) == (0.0, 0.0) and bev.background().shape == (400, 400, 3)
+
+
+@settings(max_examples=150, deadline=None)
+@example(counts=[2] * 8, frame_cuts=[5], record_cuts=[(4, 1)], after=-1, span=None)  # frame 4 split at a cut
+@given(
+    counts=st.lists(st.integers(0, 3), min_size=1, max_size=30),
+    frame_cuts=st.lists(st.integers(0, 30), max_size=5),
+    record_cuts=st.lists(st.tuples(st.integers(0, 30), st.integers(0, 3)), max_size=6),
+    after=st.integers(-1, 32),
+    span=st.one_of(st.none(), st.integers(0, 35)),
+)
+def test_a_batch_feed_is_the_whole_logs_feed_however_the_logs_are_cut_into_batches(
+    counts, frame_cuts, record_cuts, after, span
+):
+    """Any cut of either log into batches: a record cut is a frame and a place among its records,
+    so that one frame's records split over two batches, at a cut of the frames or not."""
+    import pyarrow as pa
+
+    def table(model, rows):
+        return pa.Table.from_batches([to_batch(model, rows)])
+
+    def cut(whole: pa.Table, at: list[int]) -> list[pa.RecordBatch]:
+        edges = sorted({0, whole.num_rows, *(min(a, whole.num_rows) for a in at)})
+        return [b for lo, hi in itertools.pairwise(edges) for b in whole.slice(lo, hi - lo).to_batches()]
+
+    frames = [
+        FRAME_RECORD(frame=f, source="s", timestamp_s=f / 10, width_px=4, height_px=4)
+        for f in range(len(counts))
+    ]
+    records = [
+        Track(frame=f, track_id=k, box_px=(0.0, 0.0, 1.0, 1.0), state="confirmed", class_name="car")
+        for f, n in enumerate(counts)
+        for k in range(n)
+    ]
+    starts = [0, *itertools.accumulate(counts)]  # where each frame's records begin
+    record_at = [
+        starts[min(f, len(counts) - 1)] + min(k, counts[min(f, len(counts) - 1)]) for f, k in record_cuts
+    ]
+    frames_table, records_table = table(FRAME_RECORD, frames), table(Track, records)
+    through = None if span is None else after + span
+    expected = list(table_feed(frames_table, Track, records_table, after, through))
+    fed = batch_feed(
+        iter(cut(frames_table, frame_cuts)), iter(cut(records_table, record_at)), Track, after, through
+    )
+    assert list(fed) == expected

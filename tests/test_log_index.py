@@ -123,3 +123,17 @@ def test_only_the_batches_asked_for_become_records_and_a_few_are_kept(tmp_path, 
     for f in range(0, 320, 8):
         log.get(f)
     assert len(log._cache) == 4 and len(decoded) == 41
+
+
+def test_a_frame_whose_records_two_batches_share_is_read_whole_from_both(tmp_path):
+    path = tmp_path / "tracks.arrow"
+    writer = LogWriter(path, Track)
+    records = [_track(f, k) for f in range(16) for k in range(3)]
+    for part in (records[:26], records[26:]):  # frame 8's three records: two in one batch, one in the next
+        writer.extend(part)
+        writer.flush()
+    log = FrameIndexedLog(path, Track, cached_batches=1)
+    log.update()
+    assert len(log) == 2
+    for f in (7, 8, 9, 15):
+        assert log.get(f) == _expected([f])[f]
