@@ -202,3 +202,31 @@ def test_the_page_in_headless_chromium_shows_the_video_the_map_and_the_events(ru
     assert (tmp_path / "run-page.png").stat().st_size > 10_000 and (
         tmp_path / "tiles.png"
     ).stat().st_size > 5_000
+
+
+def test_an_archive_shows_a_tile_a_camera_its_latest_run_with_links_to_the_earlier_ones(run_dir, tmp_path):
+    """north has two days of runs, south one: two tiles, north's for its newer day, linking the
+    older; every run still has its page, and a run's summary counts its events."""
+    import json
+    import shutil
+
+    from traffic3d.core.serve.archive_app import make_archive_app
+
+    days = [("north", "2026-12-14"), ("north", "2026-12-15"), ("south", "2026-12-15")]
+    for camera, day in days:
+        target = tmp_path / "archive" / camera / day / "run"
+        shutil.copytree(run_dir, target)
+        manifest = json.loads((target / "manifest.json").read_text())
+        (target / "manifest.json").write_text(json.dumps({**manifest, "started_at": f"{day}T08:00:00+00:00"}))
+    client = TestClient(make_archive_app(tmp_path / "archive"))
+    page = client.get("/").text
+    assert page.count('class="tile"') == 2 and "2 cameras" in page
+    runs = {r["run_id"]: r["path"] for r in client.get("/api/runs").json()}
+    assert len(runs) == 3
+    north, south = page.split('<div><a class="tile"')[1:]
+    assert f'data-base="{runs["north/2026-12-15/run"]}"><img' in north and "<b>north</b>" in north
+    assert f'earlier: <a data-base="{runs["north/2026-12-14/run"]}">2026-12-14</a>' in north
+    assert "<b>south</b>" in south and "earlier" not in south
+    events = len((run_dir / "events.jsonl").read_text().splitlines())
+    for path in runs.values():
+        assert client.get(f"{path}api/run").json()["events"] == events

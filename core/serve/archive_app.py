@@ -1,7 +1,9 @@
-"""Several cameras on one page: `traffic3d serve ARCHIVE|FLEET.yaml` serves a tile per run of
-an archive (a fleet's archive while the fleet writes it), each tile the camera's latest frame
-with its overlays and its event count, linking to that run's own page under `/runs/<k>/`.
-Runs that appear later (a fleet still starting) are picked up on the next look."""
+"""Several cameras on one page: `traffic3d serve ARCHIVE|FLEET.yaml` serves a tile per camera of
+an archive (a fleet's archive while the fleet writes it): the camera's latest run, its newest
+frame with its overlays and its event count, linking to that run's own page under `/runs/<k>/`,
+and under it links to the camera's earlier runs (a fleet's archive holds a run a camera a day).
+Every run has its page; runs that appear later (a fleet still starting, a new day) are picked up
+on the next look. A tile asks only for its run's summary each second, events counted in it."""
 
 import html
 from pathlib import Path
@@ -20,22 +22,23 @@ TILES = """<!doctype html>
 body {{ margin: 0; font: 14px system-ui, sans-serif; background: #111; color: #ddd; }}
 header {{ padding: 8px 12px; background: #222; }}
 #tiles {{ display: grid; grid-template-columns: repeat(auto-fill, minmax(320px, 1fr)); gap: 8px; padding: 8px; }}
-.tile {{ background: #1b1b1b; color: #ddd; text-decoration: none; padding: 4px; }}
+.tile {{ display: block; background: #1b1b1b; color: #ddd; text-decoration: none; padding: 4px; }}
 .tile img {{ width: 100%; display: block; background: #000; }}
+.earlier {{ font-size: 12px; color: #999; }}
+.earlier a {{ color: #9cf; margin-right: 6px; }}
 </style></head>
 <body><header><b>traffic3d</b> {count} cameras</header><div id="tiles">{tiles}</div>
 <script>
 "use strict";
 const token = new URLSearchParams(location.search).get("token");
 const q = (path) => path + (token ? "?token=" + encodeURIComponent(token) : "");
-for (const a of document.querySelectorAll("a.tile")) a.href = q(a.dataset.base);
+for (const a of document.querySelectorAll("a[data-base]")) a.href = q(a.dataset.base);
 async function refresh() {{
   for (const tile of document.querySelectorAll(".tile")) {{
     const base = tile.dataset.base;
     const run = await (await fetch(q(base + "api/run"))).json();
-    const events = await (await fetch(q(base + "api/events"))).json();
     tile.querySelector("img").src = q(base + "api/frame/" + Math.max(0, (run.committed_frame || 0)) + ".jpg");
-    tile.querySelector(".state").textContent = run.status + ", " + run.frames + " frames, " + events.length + " events";
+    tile.querySelector(".state").textContent = run.status + ", " + run.frames + " frames, " + run.events + " events";
   }}
 }}
 refresh(); setInterval(refresh, 1000);
@@ -43,29 +46,47 @@ refresh(); setInterval(refresh, 1000);
 """
 
 
+EARLIER_SHOWN = 10  # a camera's earlier runs linked under its tile, newest first
+
+
 def make_archive_app(archive: Path, token: str | None = None) -> FastAPI:
     app = FastAPI(title="traffic3d", docs_url=None, redoc_url=None, openapi_url=None)
     mounted: dict[str, int] = {}
+    runs_of: dict[str, list[tuple[str, str]]] = {}  # camera: (started_at, run_id) of its runs
 
     def mount_new() -> None:
         for run in find_runs(archive):
             if run.run_id not in mounted:
                 mounted[run.run_id] = len(mounted)
                 app.mount(f"/runs/{mounted[run.run_id]}", make_app(RunView(run.directory), token))
+                runs_of.setdefault(run.camera, []).append((run.manifest.started_at, run.run_id))
+                runs_of[run.camera].sort(reverse=True)
 
     mount_new()
 
     require_token(app, token, exempt=lambda path: path.startswith("/runs/"))  # a run's app checks its own
 
+    def tile(camera: str) -> str:
+        (_, latest), *earlier = runs_of[camera]
+        links = "".join(
+            f'<a data-base="/runs/{mounted[run_id]}/">{html.escape(started[:10])}</a>'
+            for started, run_id in earlier[:EARLIER_SHOWN]
+        )
+        more = f" and {len(earlier) - EARLIER_SHOWN} more" if len(earlier) > EARLIER_SHOWN else ""
+        run = (
+            "" if latest == camera else f" {html.escape(latest.removeprefix(camera + '/'))}"
+        )  # a run folder is its own camera
+        return (
+            f'<div><a class="tile" data-base="/runs/{mounted[latest]}/"><img alt=""><div><b>'
+            f'{html.escape(camera)}</b>{run} <span class="state"></span></div></a>'
+            + (f'<div class="earlier">earlier: {links}{more}</div>' if earlier else "")
+            + "</div>"
+        )
+
     @app.get("/", response_class=HTMLResponse)
     def tiles() -> str:
         mount_new()
-        cells = "".join(
-            f'<a class="tile" data-base="/runs/{k}/"><img alt=""><div><b>{html.escape(run_id)}</b> '
-            f'<span class="state"></span></div></a>'
-            for run_id, k in mounted.items()
-        )
-        return TILES.format(count=len(mounted), tiles=cells)
+        return TILES.format(count=len(runs_of), tiles="".join(tile(c) for c in sorted(runs_of)))
 
     @app.get("/api/runs")
     def runs() -> list[dict]:

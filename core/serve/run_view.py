@@ -101,6 +101,7 @@ class RunView:
             "height_px": source.height_px if source else None,
             "source": source.description if source else None,
             "has_video": self._video_path() is not None,
+            "events": len(self.events()),
         }
 
     def ground_at(self, frame: int) -> dict:
