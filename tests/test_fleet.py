@@ -192,3 +192,37 @@ def test_two_cameras_share_one_pooled_detector_and_detect_what_they_detect_alone
         read_table(alone / "detections.arrow", model)
     )
     assert str(PLUGINS) in blobs
+
+
+@pytest.mark.parametrize("one", ["_run_one", "_rerun_one"])
+def test_a_signal_stops_a_batch_but_a_failed_run_does_not(one, tmp_path, monkeypatch):
+    import signal
+
+    from traffic3d.core.errors import SourceError
+    from traffic3d.core.fleet import batch
+    from traffic3d.core.runtime.interrupts import RunInterrupted
+
+    def interrupted(*args, **kwargs):
+        raise RunInterrupted(signal.SIGINT, tmp_path / "out", 7)
+
+    def broken(*args, **kwargs):
+        raise SourceError("video broken.avi cannot be opened")
+
+    monkeypatch.setattr(batch, "load_config", lambda *args, **kwargs: None)
+    job = (
+        (str(tmp_path / "c.yaml"), [], str(tmp_path / "out"))
+        if one == "_run_one"
+        else (str(tmp_path), "events", str(tmp_path / "out"), [])
+    )
+    name = "run" if one == "_run_one" else "rerun"
+    monkeypatch.setattr(batch, name, broken)
+    assert getattr(batch, one)(job) == {
+        "camera": "out",
+        "run_dir": str(tmp_path / "out"),
+        "status": "failed",
+        "frames": 0,
+        "error": "video broken.avi cannot be opened",
+    }
+    monkeypatch.setattr(batch, name, interrupted)
+    with pytest.raises(RunInterrupted):
+        getattr(batch, one)(job)

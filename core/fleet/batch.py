@@ -5,7 +5,7 @@ Ray tasks (`--engine ray`):
     traffic3d rerun ARCHIVE --from events --set ... -o OUT   # OUT/<run id> for every completed run
 
 One input or run that fails (a damaged video, a damaged log) does not stop the batch: its result
-says `failed` with the error's one line, and the others run.
+says `failed` with the error's one line, and the others run. Ctrl-C or SIGTERM stops the batch.
 """
 
 import glob
@@ -17,6 +17,7 @@ from traffic3d.core.archive.catalog import find_runs
 from traffic3d.core.errors import ConfigError, Traffic3dError, Traffic3dWarning
 from traffic3d.core.fleet.camera_run import summary
 from traffic3d.core.runtime.config import load_config
+from traffic3d.core.runtime.interrupts import RunInterrupted
 from traffic3d.core.runtime.runner import rerun, run
 
 
@@ -25,6 +26,8 @@ def _run_one(job: tuple[str, list[str], str]) -> dict:
     try:
         loaded = load_config(Path(config), [*overrides, f"output.dir={out}"])
         return summary(Path(out).name, Path(out), run(loaded, Path(out), quiet=True))
+    except RunInterrupted:
+        raise  # Ctrl-C or SIGTERM stops the batch, not just this run
     except Traffic3dError as exc:
         return failed(Path(out), exc)
 
@@ -33,6 +36,8 @@ def _rerun_one(job: tuple[str, str, str, list[str]]) -> dict:
     source, from_stage, out, overrides = job
     try:
         return summary(Path(out).name, Path(out), rerun(Path(source), from_stage, Path(out), overrides))
+    except RunInterrupted:
+        raise
     except Traffic3dError as exc:
         return failed(Path(out), exc)
 
