@@ -46,7 +46,7 @@ def test_a_live_log_is_indexed_as_it_grows_and_again_when_its_run_completes(tmp_
         assert len(log) == k + 3
         for f in (0, 8 * k, 8 * k + 23):
             assert log.get(f) == _expected([f])[f]
-    assert log.get(96) == [] and log.get(-1) == [] and log.get(5, default=None) == _expected([5])[5]
+    assert log.get(96) == [] and log.get(-1) == [] and log.get(96, default=["none"]) == ["none"]
     writer.close()
     finish_log(path, Track)  # the run completed: a file, replacing the stream
     log.update()
