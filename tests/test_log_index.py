@@ -137,3 +137,21 @@ def test_a_frame_whose_records_two_batches_share_is_read_whole_from_both(tmp_pat
     assert len(log) == 2
     for f in (7, 8, 9, 15):
         assert log.get(f) == _expected([f])[f]
+
+
+@pytest.mark.parametrize(
+    "read_bytes",
+    [64, 1500, 1 << 20],
+    ids=["chunks smaller than a batch", "a few batches a chunk", "one chunk"],
+)
+def test_a_live_log_is_indexed_the_same_whatever_the_chunk_it_is_read_in(tmp_path, monkeypatch, read_bytes):
+    monkeypatch.setattr(log_index, "READ_BYTES", read_bytes)
+    path = tmp_path / "tracks.arrow"
+    writer = LogWriter(path, Track)
+    _write_chunks(writer, [range(8 * k, 8 * k + 8) for k in range(10)])
+    log = FrameIndexedLog(path, Track)
+    log.update()
+    _write_chunks(writer, [range(80, 88)])
+    writer.close()  # the stream's end marker too
+    log.update()
+    assert len(log) == 11 and all(log.get(f) == _expected([f])[f] for f in range(0, 88, 3))

@@ -21,8 +21,8 @@ from traffic3d.schemas import FrameMeta, Record
 from traffic3d.schemas.arrow import arrow_schema, from_table
 
 
-def frames_window(table: pa.Table, after: int, through: int | None) -> pa.Table:
-    """The rows of `table` with `after < frame <= through` (no upper bound for None)."""
+def frames_window(table: pa.Table | pa.RecordBatch, after: int, through: int | None):
+    """The rows of a table or batch with `after < frame <= through` (no upper bound for None)."""
     mask = pc.greater(table.column("frame"), after)
     if through is not None:
         mask = pc.and_(mask, pc.less_equal(table.column("frame"), through))

@@ -32,6 +32,7 @@ from traffic3d.schemas import Record
 from traffic3d.schemas.arrow import from_table
 
 R = TypeVar("R", bound=Record)
+READ_BYTES = 16 << 20  # how much of a live log one step of a look reads (doubled for a larger batch)
 
 
 @dataclass(frozen=True)
@@ -145,26 +146,40 @@ class FrameIndexedLog(Generic[R]):
             with open(self.path, "rb") as handle:
                 self._prefix = handle.read(schema_end)
             self._scanned = schema_end
+        size = READ_BYTES
         with open(self.path, "rb") as handle:
-            handle.seek(self._scanned)
-            tail = handle.read()
-        buffer = pa.BufferReader(self._prefix + tail)
+            while True:  # the new bytes a chunk at a time: a first look at a day's live log too
+                handle.seek(self._scanned)
+                chunk = handle.read(size)
+                indexed = self._index_chunk(chunk)
+                if indexed is None:
+                    return  # the index ended (damage)
+                if not indexed:
+                    if len(chunk) < size:
+                        return  # all read; a batch being written comes whole next time
+                    size *= 2  # a batch larger than a chunk
+
+    def _index_chunk(self, chunk: bytes) -> int | None:
+        """Index the whole batches at the start of `chunk` (the stream's bytes from `_scanned`):
+        how many it held, or None when one ends the index."""
+        buffer = pa.BufferReader(self._prefix + chunk)
         reader = pa.ipc.open_stream(buffer)
-        start = buffer.tell()
+        start, indexed = buffer.tell(), 0
         while True:
             try:
                 batch, meta = reader.read_next_batch_with_custom_metadata()
             except StopIteration:
-                return  # the stream's end (the writer closed it)
+                return indexed  # the chunk's end at a batch's end, or the stream's (the writer closed it)
             except (pa.ArrowInvalid, OSError):
-                return  # a batch being written: the next look reads it whole
+                return indexed  # a batch cut by the chunk's end, or being written
             end = buffer.tell()
             if not checksum_matches(batch, meta):
-                return self._end(f"the batch at byte {self._scanned} is damaged: its checksum differs")
+                self._end(f"the batch at byte {self._scanned} is damaged: its checksum differs")
+                return None
             span = (self._scanned, self._scanned + end - start)
             if not self._add(batch, span):
-                return
-            self._scanned, start = span[1], end
+                return None
+            self._scanned, start, indexed = span[1], end, indexed + 1
 
     # -- reading ----------------------------------------------------------------------------
 

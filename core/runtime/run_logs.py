@@ -12,6 +12,7 @@ import pyarrow.compute as pc
 from traffic3d.core.errors import FormatError
 from traffic3d.core.runtime.eventlog import LogWriter, finish_log, read_batches, read_records, read_table
 from traffic3d.core.runtime.latency_sketch import LatencySketch
+from traffic3d.core.runtime.log_feed import frames_window
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, write_manifest
 from traffic3d.core.runtime.sinks import EventSinks
 from traffic3d.core.runtime.stages import EVENTS, FRAME_RECORD, FRAMES_LOG, Stage
@@ -63,7 +64,7 @@ def read_log_window(
         frames = batch.column("frame")
         if batch.num_rows and pc.min(frames).as_py() >= end:
             break
-        kept.append(batch.filter(pc.and_(pc.greater_equal(frames, first), pc.less(frames, end))))
+        kept.append(frames_window(batch, first - 1, end - 1))
     return pa.Table.from_batches(kept, arrow_schema(model))
 
 

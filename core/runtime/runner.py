@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 
 from traffic3d.core.errors import ConfigError, FormatError
 from traffic3d.core.formats.camera_yaml import RUN_CAMERA
@@ -28,7 +27,7 @@ from traffic3d.core.runtime.chain import Chain
 from traffic3d.core.runtime.config import LoadedConfig, apply_overrides, validate_config
 from traffic3d.core.runtime.eventlog import read_batches
 from traffic3d.core.runtime.interrupts import RunInterrupted, few_collections, stop_on_signals
-from traffic3d.core.runtime.log_feed import batch_feed
+from traffic3d.core.runtime.log_feed import batch_feed, frames_window
 from traffic3d.core.runtime.manifest import (
     MANIFEST,
     Manifest,
@@ -415,12 +414,10 @@ def _after_replay(chain: Chain, feed, through: int):
 def _through(batches: Iterator[pa.RecordBatch], frame: int) -> Iterator[pa.RecordBatch]:
     """The batches' rows up to and including `frame`."""
     for batch in batches:
-        yield batch.filter(pc.less_equal(batch.column("frame"), frame))
+        yield frames_window(batch, -1, frame)
 
 
 def _frames_through(run_dir: Path, manifest: Manifest, through: int) -> int:
     """How many frames of the run's frames log are at or before `through`."""
-    frames = 0
-    for batch in log_batches(run_dir, FRAMES_LOG, FRAME_RECORD, manifest):
-        frames += int(pc.sum(pc.less_equal(batch.column("frame"), through)).as_py() or 0)
-    return frames
+    batches = log_batches(run_dir, FRAMES_LOG, FRAME_RECORD, manifest)
+    return sum(frames_window(batch, -1, through).num_rows for batch in batches)
