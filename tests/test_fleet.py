@@ -146,9 +146,9 @@ def test_run_over_many_inputs_then_rerun_the_archive_from_events(tmp_path):
     ground.write_bytes(ground.read_bytes()[:100])
     code, out, err = cli("rerun", tmp_path / "out", "--from", "events", "-o", tmp_path / "damaged")
     assert code == 1 and err.splitlines()[-1] == "traffic3d: 1 of 2 runs failed", err
-    assert (
-        out.splitlines()[0]
-        == f"{tmp_path / 'damaged' / 'east'}: failed: {ground}: not a whole Arrow file log (Not an Arrow file)"
+    # after our words, pyarrow's own reason, whose wording changes between its versions
+    assert out.splitlines()[0].startswith(
+        f"{tmp_path / 'damaged' / 'east'}: failed: {ground}: not a whole Arrow file log ("
     )
     assert read_manifest(tmp_path / "damaged" / "west").status == "completed"
     (tmp_path / "broken.avi").write_bytes(b"not a video" * 100)

@@ -105,12 +105,15 @@ def test_an_archive_leaves_out_what_cannot_be_read_says_so_and_lists_it_in_runs(
         "query", archive, "SELECT camera, count(*) AS n FROM events GROUP BY ALL", "--format", "csv"
     )
     assert code == 0 and out.splitlines() == ["camera,n", f"south,{single['events']}"]
-    assert err.splitlines() == [
+    left_out_north, left_out_east = err.splitlines()  # one line each
+    assert left_out_north == (
         f"traffic3d: warning: run north/2026-12-15/run left out: {north}: written with record schema version 99, "
-        "this traffic3d reads record schema version 3",
-        f"traffic3d: warning: run east/2026-12-15/run: its events left out: {events}: not a whole Arrow file log "
-        "(Not an Arrow file)",
-    ]
+        "this traffic3d reads record schema version 3"
+    )
+    # after our words, pyarrow's own reason, whose wording changes between its versions
+    assert left_out_east.startswith(
+        f"traffic3d: warning: run east/2026-12-15/run: its events left out: {events}: not a whole Arrow file log ("
+    )
     code, out, _ = cli(
         "query",
         archive,
