@@ -264,19 +264,37 @@ class CollisionEvents:
         ttc: float | None,
         gap_time: float | None,
     ) -> list[Event]:
-        c = self.config
+        """One near pair's frame: its predicted contact (warned once it holds), the conflicts of
+        crossing paths, and the watch for its contact."""
         key = (a_id, b_id)
+        if self._one_vehicle(key, gap):
+            return []
+        c = self.config
+        closing = _closing_speed(a, b) if c.rule == "paper" else _closing_at_contact(a, b, ttc or 0.0)
+        events = self._predicted(frame, key, ttc, closing)
+        if c.rule == "paper":
+            return events
+        events += self._crossing(frame, key, a, b, gap_time)
+        self._watch_contact(frame, key, a, b, gap, ttc, closing)
+        return events
+
+    def _one_vehicle(self, key: tuple[int, int], gap: float) -> bool:
+        """Whether the pair's tracks overlapped the first time they were seen together: one
+        vehicle seen twice (a split or merged blob), not two vehicles that can collide."""
         if key not in self.first_gap:
-            # two tracks that overlap the first time they are seen together are one vehicle
-            # seen twice (a split or merged blob), not two vehicles that can collide
             self.first_gap[key] = gap
+            a_id, b_id = key
             if self._born_in_wake(a_id, b_id) or self._born_in_wake(b_id, a_id):
                 self.born_in_wake.add(key)
-        if self.first_gap[key] <= c.contact_margin_m:
-            return []
+        return self.first_gap[key] <= self.config.contact_margin_m
+
+    def _predicted(
+        self, frame: FrameMeta, key: tuple[int, int], ttc: float | None, closing: float
+    ) -> list[Event]:
+        """The predicted contact: counted while it holds, and warned (by the paper's rule,
+        reported as a collision) once it has held `confirm_frames` frames."""
+        c = self.config
         pair = self.pairs.get(key)
-        closing = _closing_speed(a, b) if c.rule == "paper" else _closing_at_contact(a, b, ttc or 0.0)
-        events = []
         least_closing = c.min_closing_speed_mps if c.rule == "paper" else c.near_miss_closing_mps
         if ttc is not None and ttc <= c.ttc_max_s and (closing >= least_closing or ttc == 0):
             pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
@@ -284,11 +302,20 @@ class CollisionEvents:
             pair.ttc_s = min(pair.ttc_s, ttc)
             pair.closing_mps = max(pair.closing_mps, closing)
             if pair.streak >= c.confirm_frames:
-                events += self._warned(frame, key, pair, ttc, closing)
+                return self._warned(frame, key, pair, ttc, closing)
         elif pair is not None:
             pair.streak = 0
-        if c.rule == "paper":
-            return events
+        return []
+
+    def _crossing(
+        self, frame: FrameMeta, key: tuple[int, int], a: Shape, b: Shape, gap_time: float | None
+    ) -> list[Event]:
+        """The conflicts of crossing paths, a near miss once a pair: a gap time under
+        `gap_time_max_s` held `confirm_frames` frames, or a post-encroachment time under
+        `pet_max_s`."""
+        c = self.config
+        events = []
+        pair = self.pairs.get(key)
         if gap_time is not None and gap_time <= c.gap_time_max_s:
             pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
             pair.gap_streak += 1
@@ -298,12 +325,30 @@ class CollisionEvents:
         elif pair is not None:
             pair.gap_streak = 0
         measured_pet = not (pair is not None and pair.near_miss) and key not in self.born_in_wake
-        pet = self._post_encroachment(a_id, b_id, a, b) if measured_pet else None
+        pet = self._post_encroachment(*key, a, b) if measured_pet else None
         if pet is not None:
             pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
             if not pair.near_miss:
                 pair.near_miss = True
                 events.append(self._near_miss(frame, key, pair, "post_encroachment_s", pet))
+        return events
+
+    def _watch_contact(
+        self,
+        frame: FrameMeta,
+        key: tuple[int, int],
+        a: Shape,
+        b: Shape,
+        gap: float,
+        ttc: float | None,
+        closing: float,
+    ) -> None:
+        """Mark the pair's contact for the evidence that follows to decide (`_decide_contacts`):
+        one to come (`imminent`: a held prediction of contact within `merge_ttc_s`, for boxes
+        that merge before their footprints meet), or one now (footprints within the tolerance,
+        closing at impact speed, both velocities measured)."""
+        c = self.config
+        pair = self.pairs.get(key)
         if (
             pair is not None
             and pair.streak >= c.confirm_frames  # a prediction that has held
@@ -326,7 +371,6 @@ class CollisionEvents:
                     closing,
                     *self._settled_velocities(key, frame.timestamp_s),
                 )
-        return events
 
     def _warned(self, frame: FrameMeta, key, pair: _Pair, ttc: float, closing: float) -> list[Event]:
         """A predicted contact that has held: the paper's collision, or our near miss."""

@@ -219,7 +219,20 @@ def score(
 def _score_activity(name, protocol, refs, systems, index, fps, minutes, congruence) -> ActivityResult:
     a_refs = [r for r in refs if r.activity == name]
     a_sys = [s for s in systems if s.activity == name]
-    alignment, pairs = [], []
+    matched, false_alarms, alignment = _align_files(protocol, a_refs, a_sys, index, fps, congruence)
+    points = _det_points(protocol, matched, false_alarms, a_refs, index, minutes)
+    pairs, n_mide_by_pair, rejected = _pair_measures(matched, index)
+    metrics = _metrics(protocol, points, n_mide_by_pair, rejected)
+    values = [v for _, v in n_mide_by_pair.values()]
+    return ActivityResult(name, len(a_refs), len(a_sys), points, metrics, alignment, pairs, values, rejected)
+
+
+def _align_files(
+    protocol, a_refs, a_sys, index, fps, congruence
+) -> tuple[list[tuple[Instance, Instance]], list[Instance], list[tuple]]:
+    """One activity's instances aligned file by file: the (system, reference) pairs matched,
+    the false alarms, and the alignment rows (CD, FA and MD) of the scorer's alignment.csv."""
+    alignment: list[tuple] = []
     matched: list[tuple[Instance, Instance]] = []
     false_alarms: list[Instance] = []
     for file in index:
@@ -235,21 +248,23 @@ def _score_activity(name, protocol, refs, systems, index, fps, minutes, congruen
             alignment.append(("FA", None, sys_i.activity_id, sys_i.presence, None, None))
         for ref_i in missed:
             alignment.append(("MD", ref_i.activity_id, None, None, None, None))
+    return matched, false_alarms, alignment
 
+
+def _det_points(protocol, matched, false_alarms, a_refs, index, minutes) -> list[DetPoint]:
+    """The DET curve: one point a distinct system confidence, highest first, each counting the
+    detections and false alarms at or above it."""
     # no-reference time per file on frames [0, N_f): the scorer's own domain (quirk 4)
-    nonref, nonref_signal = {}, {}
+    nonref_signal, nr = {}, 0
     for file, entry in index.items():
         n_frames = duration(entry.selected)
         merged = union([r.segments for r in a_refs if r.file == file])
-        nonref[file] = subtract([(0, n_frames)], merged)
+        nr += duration(subtract([(0, n_frames)], merged))
         nonref_signal[file] = _scorer_nonref_signal(merged, n_frames)
-    nr = sum(duration(v) for v in nonref.values())
-
     aligned = [(s, True) for s, _ in matched] + [(s, False) for s in false_alarms]
-    thresholds = sorted({s.presence for s, _ in aligned}, reverse=True)
     n_ref = len(a_refs)
     points = []
-    for t in thresholds:
+    for t in sorted({s.presence for s, _ in aligned}, reverse=True):
         cd = sum(1 for s, hit in aligned if hit and s.presence >= t)
         fa = sum(1 for s, hit in aligned if not hit and s.presence >= t)
         above = [s for s, _ in aligned if s.presence >= t]
@@ -274,11 +289,14 @@ def _score_activity(name, protocol, refs, systems, index, fps, minutes, congruen
                 (misses + 8) / (misses + cd + 10),
             )
         )
+    return points
 
-    metrics: dict[str, float | int | None] = {}
-    rfa_x = [p.rfa for p in points]
-    tfa_points = [p for p in points if p.tfa is not None]
-    tfa_x = [p.tfa for p in tfa_points if p.tfa is not None]
+
+def _pair_measures(matched, index) -> tuple[list[tuple], dict[int, tuple[float, float]], int]:
+    """Each matched pair's temporal measures: the pair_metrics rows (ref id, sys id,
+    intersection, union, extra, miss), each pair's n-MIDE by its system instance (with its
+    confidence), and how many pairs n-MIDE rejects (a reference as long as nothing, or as its file)."""
+    pairs = []
     n_mide_by_pair = {}
     rejected = 0
     for sys_i, ref_i in matched:
@@ -301,6 +319,16 @@ def _score_activity(name, protocol, refs, systems, index, fps, minutes, congruen
                 miss,
             )
         )
+    return pairs, n_mide_by_pair, rejected
+
+
+def _metrics(protocol, points: list[DetPoint], n_mide_by_pair: dict, rejected: int) -> dict:
+    """The activity's metrics read off its DET curve: Pmiss and weighted Pmiss at each target
+    false-alarm rate (Rfa and Tfa), n-MIDE, and the area under the curve to each limit."""
+    metrics: dict[str, float | int | None] = {}
+    rfa_x = [p.rfa for p in points]
+    tfa_points = [p for p in points if p.tfa is not None]
+    tfa_x = [p.tfa for p in tfa_points if p.tfa is not None]
     for target in protocol.targets:
         metrics[f"p_miss@{target}rfa"] = _lookup(rfa_x, [p.p_miss for p in points], target)
         metrics[f"p_miss@{target}tfa"] = _lookup(tfa_x, [p.p_miss for p in tfa_points], target)
@@ -318,7 +346,7 @@ def _score_activity(name, protocol, refs, systems, index, fps, minutes, congruen
             area = _audc(xs, ys, limit)
             metrics[f"AUDC@{limit}{kind}"] = area
             metrics[f"nAUDC@{limit}{kind}"] = area / limit
-    return ActivityResult(name, n_ref, len(a_sys), points, metrics, alignment, pairs, values, rejected)
+    return metrics
 
 
 def _n_mide_at(points: list[DetPoint], target: float, by_pair: dict) -> float | None:

@@ -238,12 +238,11 @@ def calibrate_from_traffic(
     calibration does."""
     diagonal = float(np.hypot(width_px, height_px))
     p = np.array(principal_point_px or ((width_px - 1) / 2, (height_px - 1) / 2), np.float64)
-    lens: RadialDistortion | None = None
-    lens_report: dict = {"fitted": "no: not asked"}
-    if fit_lens:
-        lens, lens_report = lens_from_trajectories(
-            [t.points_px for t in trajectories], width_px, height_px, p
-        )
+    lens, lens_report = (
+        lens_from_trajectories([t.points_px for t in trajectories], width_px, height_px, p)
+        if fit_lens
+        else (None, {"fitted": "no: not asked"})
+    )
     lines = frame_segments(frame) if frame is not None else np.zeros((0, 4))
     if lens is not None:
         trajectories = [_undistorted(t, lens) for t in trajectories]
@@ -275,22 +274,9 @@ def calibrate_from_traffic(
         spread = focal_rel_spread(segs[road.inliers], evidence["segments"], p, report["focal_px"])
         report["focal_rel_spread"] = round(spread, 4) if np.isfinite(spread) else None
     if known_distances:
-        fit_horizon = bool(evidence.get("fit_horizon"))
-        if _along_and_across(unit, known_distances):
-            unit, spread = _focal_from_distances(
-                u, v - u, p, width_px, height_px, known_distances, fit_horizon
-            )
-            report["focal_px"] = float(unit.K[0, 0])
-            report["focal_rel_spread"] = round(spread, 4)
-            report["focal_from"] = f"the {len(known_distances)} known distances, along and across the road"
-        elif fit_horizon:
-            raise CalibrationError(
-                "the focal length is unknown: the known distances all run one way on the road, so they "
-                "fix neither it nor the horizon (give some along the road and some across it)"
-            )
-        camera = fit_height(unit, known_distances)
-        report["scale_from"] = f"{len(known_distances)} known distance(s)"
-        report["distances"] = residuals(camera, known_distances)
+        camera = _scaled_by_distances(
+            unit, u, v, p, known_distances, bool(evidence.get("fit_horizon")), report
+        )
     elif not focal_known:
         raise CalibrationError(
             "the focal length is assumed, so lane widths cannot give the scale: give a known distance along the road"
@@ -306,6 +292,35 @@ def calibrate_from_traffic(
         camera = Camera(camera.K, camera.R, camera.t, np.array([k1, 0, 0, 0, 0.0]), width_px, height_px)
         lens_report["k1"] = round(k1, 5)
     return camera, report
+
+
+def _scaled_by_distances(
+    unit: Camera,
+    u: np.ndarray,
+    v: np.ndarray,
+    p: np.ndarray,
+    known_distances: Sequence[Distance],
+    fit_horizon: bool,
+    report: dict,
+) -> Camera:
+    """The unit-height camera scaled to the known distances (its height by least squares); where
+    they run both along and across the road, its focal length (and with `fit_horizon` the
+    horizon's angle) fitted to them first. Each distance's residual goes into the report."""
+    if _along_and_across(unit, known_distances):
+        width_px, height_px = unit.image_size("fitting the focal length to known distances")
+        unit, spread = _focal_from_distances(u, v - u, p, width_px, height_px, known_distances, fit_horizon)
+        report["focal_px"] = float(unit.K[0, 0])
+        report["focal_rel_spread"] = round(spread, 4)
+        report["focal_from"] = f"the {len(known_distances)} known distances, along and across the road"
+    elif fit_horizon:
+        raise CalibrationError(
+            "the focal length is unknown: the known distances all run one way on the road, so they "
+            "fix neither it nor the horizon (give some along the road and some across it)"
+        )
+    camera = fit_height(unit, known_distances)
+    report["scale_from"] = f"{len(known_distances)} known distance(s)"
+    report["distances"] = residuals(camera, known_distances)
+    return camera
 
 
 def _undistorted(trajectory: Trajectory, lens: RadialDistortion) -> Trajectory:
