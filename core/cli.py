@@ -56,6 +56,8 @@ def _one_line_warning(message, category, filename, lineno, line=None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The `traffic3d` command: parse `argv`, run the command, and turn a user error into one line on stderr
+    and exit code 2 (an interrupt into 128 + its signal)."""
     argv = sys.argv[1:] if argv is None else argv
     args = _parser(argv).parse_args(argv)
     if getattr(args, "overrides", None):  # a path typed on the command line means the working directory

@@ -41,6 +41,8 @@ from traffic3d.schemas import Detection
 
 
 class BgSubConfig(BaseModel):
+    """The background-subtraction detector's settings."""
+
     model_config = ConfigDict(extra="forbid")
     method: Literal["mog2", "knn"] = Field("mog2", description="OpenCV background model")
     scale: float = Field(0.5, gt=0, le=1, description="processing scale of the frame")

@@ -74,6 +74,9 @@ SETTLED_S = 0.5  # how long a velocity must have held to be the one a change is 
 
 
 class CollisionConfig(BaseModel):
+    """The collision plugin's settings: the prediction, the conflict thresholds of a near miss, the evidence a
+    collision needs, and the physical limits of a vehicle."""
+
     model_config = ConfigDict(extra="forbid")
     rule: Literal["contact", "paper"] = Field(
         "contact",

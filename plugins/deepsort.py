@@ -22,6 +22,8 @@ from traffic3d.core.tracking.lifecycle import BoxTrackerBase, TrackedBox
 
 
 class DeepSortConfig(BaseModel):
+    """Deep SORT's settings: the appearance match, the IoU stage, and the tracks' life."""
+
     model_config = ConfigDict(extra="forbid")
     max_cosine_distance: float = Field(0.2, gt=0, le=2, description="largest appearance distance of a match")
     gallery_size: int = Field(30, ge=1, description="appearance vectors kept per track")

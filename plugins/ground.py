@@ -57,6 +57,9 @@ FOOTPRINT_SWITCH_S = 1.0  # how long into a track its point may change to the fo
 
 
 class GroundConfig(BaseModel):
+    """The ground projector's settings: the camera (a file, or `auto` from the traffic), which point of a box
+    stands on the road, and when a position is too uncertain to keep."""
+
     model_config = ConfigDict(extra="forbid")
     camera: Literal["auto"] | ConfigFile = Field(
         description="camera file: our YAML format or a KRTD file (.krtd); auto: calibrated from the traffic"

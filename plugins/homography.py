@@ -41,6 +41,9 @@ from traffic3d.schemas import GroundState, Track, TrackState
 
 
 class HomographyConfig(BaseModel):
+    """The homography projector's settings: the homography file and which point of a box stands on the
+    road."""
+
     model_config = ConfigDict(extra="forbid")
     homography: ConfigFile = Field(
         description="homography file (YAML or JSON): image_to_road, units_per_m, image"

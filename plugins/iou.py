@@ -11,6 +11,8 @@ from traffic3d.core.tracking.lifecycle import BoxTrackerBase
 
 
 class IouTrackerConfig(BaseModel):
+    """The IoU tracker's settings."""
+
     model_config = ConfigDict(extra="forbid")
     iou_min: float = Field(0.3, gt=0, lt=1, description="smallest IoU that may continue a track")
     n_init: int = Field(3, ge=1, description="hits before a track is confirmed")

@@ -27,6 +27,9 @@ from traffic3d.schemas import Event, FrameMeta, GroundState
 
 
 class KinematicConfig(BaseModel):
+    """The kinematic plugin's settings: the paper's eleven physical parameters, then the method switches (a
+    preset names a set of them)."""
+
     model_config = ConfigDict(extra="forbid")
     preset: Literal["paper", "extended", "meva-annotations", "video"] | None = Field(
         None,

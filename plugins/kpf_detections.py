@@ -23,6 +23,9 @@ _DEFAULTS = DegradeParams()
 
 
 class KpfDetectionsConfig(BaseModel):
+    """Which annotated KPF boxes to report as detections, and whether to pass them through the detector error
+    model."""
+
     model_config = ConfigDict(extra="forbid")
     geom: ConfigPath = Field(description="the KPF geom.yml (per-frame boxes)")
     types: ConfigPath = Field(description="the KPF types.yml (object types)")

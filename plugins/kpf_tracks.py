@@ -15,6 +15,8 @@ from traffic3d.schemas import Track, TrackState
 
 
 class KpfTracksConfig(BaseModel):
+    """Which annotated KPF tracks to report."""
+
     model_config = ConfigDict(extra="forbid")
     geom: ConfigPath = Field(description="the KPF geom.yml (per-frame boxes)")
     types: ConfigPath = Field(description="the KPF types.yml (object types)")
@@ -23,6 +25,9 @@ class KpfTracksConfig(BaseModel):
 
 
 class KpfTracks:
+    """The annotated KPF tracks of each frame as confirmed tracks: perfect tracking, for the event rules alone
+    (`bench meva`)."""
+
     name = "kpf_tracks"
     config_model = KpfTracksConfig
 

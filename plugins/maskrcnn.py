@@ -23,6 +23,8 @@ COCO_VEHICLE_LABELS = {3: "car", 6: "bus", 8: "truck"}  # torchvision's COCO cat
 
 
 class MaskRcnnConfig(BaseModel):
+    """The Mask R-CNN detector's settings."""
+
     model_config = ConfigDict(extra="forbid")
     weights: ConfigPath | Literal["torchvision"] = Field(
         "torchvision", description="a state-dict file, or torchvision's cache"
@@ -37,6 +39,8 @@ class MaskRcnnConfig(BaseModel):
 
 
 def build_model(config: MaskRcnnConfig):
+    """torchvision's Mask R-CNN (ResNet-50 FPN) with the configured weights, in evaluation mode; without torch
+    and torchvision it says which extra to install."""
     try:
         import torch
         from torchvision.models.detection import MaskRCNN_ResNet50_FPN_Weights, maskrcnn_resnet50_fpn
@@ -70,6 +74,8 @@ def build_model(config: MaskRcnnConfig):
 
 
 def mask_outline(mask: np.ndarray) -> list[tuple[float, float]] | None:
+    """The convex hull of a mask's largest blob, as image points (None when the mask holds no blob of three
+    points)."""
     contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     if not contours:
         return None

@@ -19,6 +19,8 @@ from traffic3d.core.hooks import hookimpl
 
 
 class RayPoolConfig(BaseModel):
+    """A pool of Ray actors each holding one detector model, shared by every camera that names the pool."""
+
     model_config = ConfigDict(extra="forbid")
     detector: str = Field(description="the pooled detector plugin: a name or a .py file")
     settings: dict = Field(default_factory=dict, description="the pooled detector's own settings")
@@ -44,6 +46,9 @@ class RayPoolConfig(BaseModel):
 
 
 class RayPoolDetector:
+    """Sends each frame to the named pool's detector actors (starting the pool if it is the first camera to
+    name it) and returns their detections."""
+
     name = "ray_pool"
     config_model = RayPoolConfig
 

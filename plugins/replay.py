@@ -19,6 +19,8 @@ from traffic3d.schemas import Detection
 
 
 class ReplayConfig(BaseModel):
+    """Detections replayed from a file: a run's detections log or a MOTChallenge det.txt."""
+
     model_config = ConfigDict(extra="forbid")
     path: ConfigFile = Field(description="a detections.arrow log or a MOTChallenge det.txt")
     format: Literal["auto", "arrow", "mot"] = Field("auto", description="auto: by the file's suffix")

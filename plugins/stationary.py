@@ -94,6 +94,9 @@ from traffic3d.schemas.event import ONGOING
 
 
 class StationaryConfig(BaseModel):
+    """The stopped-vehicle plugin's settings: how long a rest must last, how its speed is measured, and when a
+    track's rest is believed."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     min_duration_s: float = Field(
         1.5, gt=0, le=3600, description="shortest rest that is reported (and the speed's window)"

@@ -24,6 +24,9 @@ from traffic3d.schemas import Detection
 
 
 class YoloxConfig(BaseModel):
+    """The YOLOX detector's settings: the ONNX model, its input size, the score and NMS thresholds, threads,
+    and how boxes are outlined."""
+
     model_config = ConfigDict(extra="forbid")
     model: ConfigPath | None = Field(
         None, description="the ONNX file; default: model_name in the models directory"
@@ -39,6 +42,8 @@ class YoloxConfig(BaseModel):
 
 
 def open_session(path, threads: int):
+    """An onnxruntime session over the model file on the CPU with `threads` threads; without onnxruntime it
+    says which extra to install."""
     try:
         import onnxruntime as ort
     except ImportError:

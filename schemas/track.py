@@ -8,6 +8,8 @@ from traffic3d.schemas.record import BoxPx, PointPx, Record
 
 
 class TrackState(StrEnum):
+    """A track's state in its tracker: tentative (not yet confirmed), confirmed, or lost (coasting unseen)."""
+
     TENTATIVE = "tentative"
     CONFIRMED = "confirmed"
     LOST = "lost"

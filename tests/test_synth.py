@@ -4,6 +4,7 @@ import json
 
 import cv2
 import numpy as np
+import pyarrow as pa
 import pytest
 
 from traffic3d.core.actev.files import read_instances
@@ -28,6 +29,13 @@ def test_the_video_has_every_frame_at_the_chosen_size(left_turn):
     while capture.read()[0]:
         frames += 1
     assert frames == json.loads((left_turn / "scene.json").read_text())["frames"]
+
+
+@pytest.mark.parametrize("log", ["frames", "detections", "tracks", "ground", "events"])
+def test_each_truth_log_is_a_whole_arrow_file_as_a_finished_run_s_logs_are(left_turn, log):
+    with pa.ipc.open_file(left_turn / "truth" / f"{log}.arrow") as reader:
+        assert reader.num_record_batches >= 1
+        assert reader.read_all().num_rows > 0
 
 
 def test_the_true_ground_state_projects_into_its_detection(left_turn):

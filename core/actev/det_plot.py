@@ -20,6 +20,8 @@ WIDTH, HEIGHT, MARGIN = 900, 640, 80
 
 
 def draw_det(result: ScoreResult, kind: str, path: Path) -> None:
+    """Draw the DET curves of every scored activity (Pmiss against Rfa, or against Tfa with `kind="tfa"`) as a
+    PNG at `path`, as the official scorer's DET_RFA.png and DET_TFA.png."""
     image = np.full((HEIGHT, WIDTH, 3), 255, np.uint8)
     curves = {}
     for name, r in result.activities.items():

@@ -17,6 +17,9 @@ from traffic3d.core.formats.text_file import read_json
 
 @dataclass
 class Instance:
+    """One activity instance of a reference or a system output: its activity, its id, the file it is in, the
+    frames it spans (half-open segments) and, for a system's, its presence confidence."""
+
     activity: str
     activity_id: int
     file: str
@@ -35,6 +38,8 @@ class Instance:
 
 @dataclass
 class FileEntry:
+    """One file of a file index: its frame rate and the frames selected for scoring."""
+
     framerate: float
     selected: Segments
 
@@ -75,6 +80,8 @@ def read_instances(path: Path, system: bool) -> tuple[list[Instance], list[str]]
 
 
 def read_file_index(path: Path) -> dict[str, FileEntry]:
+    """A file index (`file-index.json`): each file's frame rate and selected frames; a malformed entry names
+    the file and the key."""
     data = _load(path)
     if not isinstance(data, dict):
         raise FormatError(f"{path}: expected an object of file names")
@@ -93,6 +100,7 @@ def read_file_index(path: Path) -> dict[str, FileEntry]:
 
 
 def read_activity_index(path: Path) -> list[str]:
+    """An activity index (`activity-index.json`): the names of the activities to score."""
     data = _load(path)
     if not isinstance(data, dict):
         raise FormatError(f"{path}: expected an object of activity names")
@@ -112,6 +120,7 @@ def system_output(instances: list[Instance], files: list[str]) -> dict[str, Any]
 
 
 def reference(instances: list[Instance], files: list[str]) -> dict[str, Any]:
+    """A reference document (`filesProcessed` and `activities`) of these instances."""
     return {"filesProcessed": files, "activities": [_activity(i) for i in instances]}
 
 
@@ -127,14 +136,17 @@ def _activity(instance: Instance) -> dict[str, Any]:
 
 
 def file_index(entries: dict[str, FileEntry]) -> dict[str, Any]:
+    """A file index document of these files, as `read_file_index` reads it."""
     return {
         name: {"framerate": e.framerate, "selected": format_signal(e.selected)} for name, e in entries.items()
     }
 
 
 def activity_index(names: list[str]) -> dict[str, Any]:
+    """An activity index document naming these activities."""
     return {name: {} for name in names}
 
 
 def write_json(path: Path, data: Any) -> None:
+    """Write an ActEV document as JSON, indented as the official tools write theirs."""
     path.write_text(json.dumps(data, indent=1))

@@ -21,6 +21,9 @@ def _write_rows(path: Path, header: str, rows: list[str]) -> None:
 
 
 def write_report(result: ScoreResult, out: Path) -> None:
+    """Write a score's files into `out` as the official scorer names and formats them: scores_by_activity.csv,
+    scores_aggregated.csv, scores_by_activity_and_threshold.csv, alignment.csv, pair_metrics.csv, scores.json
+    (the headline numbers) and the DET plots."""
     out.mkdir(parents=True, exist_ok=True)
     by_activity = [f"{a}|{m}|{_text(v)}" for a, r in result.activities.items() for m, v in r.metrics.items()]
     _write_rows(out / "scores_by_activity.csv", "activity|metric_name|metric_value", by_activity)

@@ -31,6 +31,9 @@ EXACT = 1e-10
 
 @dataclass(frozen=True)
 class Protocol:
+    """A scoring protocol's rules: whose length decides the short-instance overlap rule, which Tfa numerator
+    it counts, and its target false-alarm rates."""
+
     name: str
     short_rule: str  # "sys" or "ref": whose short duration switches to the ratio rule
     tfa: str  # "v1" or "v2" numerator
@@ -45,6 +48,9 @@ PROTOCOLS = {
 
 @dataclass
 class DetPoint:
+    """One point of an activity's DET curve: at a confidence threshold, Pmiss, Rfa (false alarms a minute),
+    Tfa (with its numerator and denominator in frames) and the weighted Pmiss."""
+
     threshold: float
     p_miss: float
     rfa: float
@@ -56,6 +62,9 @@ class DetPoint:
 
 @dataclass
 class ActivityResult:
+    """Everything scored for one activity: its counts, DET curve, metrics, alignment rows, matched pairs'
+    measures and n-MIDE values."""
+
     name: str
     n_ref: int
     n_sys: int
@@ -71,6 +80,9 @@ class ActivityResult:
 
 @dataclass
 class ScoreResult:
+    """A whole scoring: the protocol, the minutes scored, each activity's result and the metrics averaged over
+    activities."""
+
     protocol: str
     minutes: float
     activities: dict[str, ActivityResult]
@@ -190,6 +202,9 @@ def score(
     protocol_name: str = "ActEV19_AD_V2",
     system_files: list[str] | None = None,
 ) -> ScoreResult:
+    """Score system instances against reference instances over the files of `index` for `activities`, as the
+    official scorer does under `protocol_name`; the activities with no reference instance are left out, as
+    there. `system_files`, the files the system says it processed, must be the index's."""
     if protocol_name not in PROTOCOLS:
         raise FormatError(f"unknown protocol {protocol_name!r} (known: {', '.join(PROTOCOLS)})")
     protocol = PROTOCOLS[protocol_name]

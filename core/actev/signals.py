@@ -14,6 +14,8 @@ Segments = list[tuple[int, int]]
 
 
 def parse_signal(signal: Mapping[str, int], where: str) -> Segments:
+    """Half-open frame segments from an ActEV temporal signal ({frame: 1 | 0}, on at 1 and off at 0); a
+    malformed one names `where`."""
     if not isinstance(signal, Mapping) or not signal:
         raise FormatError(f"{where}: a temporal signal must be a non-empty object of frame: 0|1")
     keys = []
@@ -39,6 +41,7 @@ def parse_signal(signal: Mapping[str, int], where: str) -> Segments:
 
 
 def format_signal(segments: Segments) -> dict[str, int]:
+    """The ActEV temporal signal of these segments: 1 at each start, 0 at each end."""
     out: dict[str, int] = {}
     for start, end in segments:
         out[str(start)] = 1
@@ -47,10 +50,12 @@ def format_signal(segments: Segments) -> dict[str, int]:
 
 
 def duration(segments: Segments) -> int:
+    """How many frames the segments cover (they must not overlap)."""
     return sum(end - start for start, end in segments)
 
 
 def intersect(a: Segments, b: Segments) -> Segments:
+    """The frames both sorted, non-overlapping segment lists cover."""
     out, i, j = [], 0, 0
     while i < len(a) and j < len(b):
         start, end = max(a[i][0], b[j][0]), min(a[i][1], b[j][1])
@@ -64,6 +69,7 @@ def intersect(a: Segments, b: Segments) -> Segments:
 
 
 def union(spans: list[Segments]) -> Segments:
+    """The frames any of the segment lists covers, as sorted segments with touching ones joined."""
     flat = sorted(s for span in spans for s in span)
     out: Segments = []
     for start, end in flat:
@@ -91,4 +97,5 @@ def subtract(a: Segments, b: Segments) -> Segments:
 
 
 def inside(span: Segments, region: Segments) -> bool:
+    """Whether every frame of `span` lies in `region`."""
     return duration(intersect(span, region)) == duration(span)

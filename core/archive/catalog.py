@@ -23,6 +23,9 @@ from traffic3d.core.runtime.manifest import MANIFEST, Manifest, RunStatus, read_
 
 @dataclass(frozen=True)
 class ArchivedRun:
+    """A run of an archive whose manifest could be read: its id (its folder relative to the archive), its
+    camera and its manifest."""
+
     run_id: str  # the run directory relative to the archive, with / between folders
     camera: str
     directory: Path
@@ -39,6 +42,9 @@ class ArchivedRun:
 
 @dataclass(frozen=True)
 class UnreadableRun:
+    """A run of an archive whose manifest could not be read, and why: left out of queries and pages, listed
+    with its problem."""
+
     run_id: str
     camera: str
     directory: Path

@@ -15,6 +15,8 @@ def _plain(value: object) -> object:
 
 
 def print_rows(columns: list[str], rows: list[tuple], form: str = "table") -> None:
+    """Print query rows to standard output as an aligned table, CSV (`form="csv"`) or one JSON object a line
+    (`form="json"`)."""
     if form == "json":
         for row in rows:
             print(json.dumps({c: _plain(v) for c, v in zip(columns, row, strict=True)}, default=str))

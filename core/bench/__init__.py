@@ -48,10 +48,12 @@ def configs_default() -> Path:
 
 
 def add_shared(parser: argparse.ArgumentParser, what: str = "the shared data folder") -> None:
+    """`--shared`: the shared data folder (default: `../shared` beside the checkout, or $TRAFFIC3D_SHARED)."""
     parser.add_argument("--shared", type=Path, default=shared_default(), help=what)
 
 
 def add_configs(parser: argparse.ArgumentParser) -> None:
+    """`--configs`: the repository's configs folder."""
     parser.add_argument(
         "--configs", type=Path, default=configs_default(), help="the repository's configs folder"
     )

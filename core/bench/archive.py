@@ -165,6 +165,8 @@ def bench_archive(
     vehicles: int = 8,
     events_per_hour: int = 600,
 ) -> dict:
+    """Build an archive of `cameras` synthetic camera-hours (ground states, tracks and events at `rate_hz`, as
+    finished runs), then time opening it and the README's example queries over it."""
     archive = out / "archive"
     start = datetime(2026, 1, 5, 7, 30, tzinfo=UTC)
     began = time.perf_counter()
@@ -213,11 +215,13 @@ HELP = "SQL over a synthetic archive of many cameras: open and query times, size
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench archive`."""
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument("--cameras", type=int, default=100)
     parser.add_argument("--hours", type=float, default=1.0)
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench archive` with the parsed arguments; returns the exit code."""
     bench_archive(args.output, args.cameras, args.hours)
     return 0

@@ -71,6 +71,9 @@ def _attempt(truth: Camera | None, calibrate) -> dict:
 
 
 def synthetic() -> dict:
+    """Calibration from traffic in the synthetic world, whose camera is known exactly: two roads in busy and
+    light traffic at several pixel noises, one road with known distances, a barrel lens, and the vehicles'
+    widths as the scale."""
     truth = world_camera()
     w, h = truth.image_size("the synthetic calibration benchmark")
     out = two_roads(truth)
@@ -203,6 +206,8 @@ def meva(data: Path, out: Path, configs: Path) -> dict:
 
 
 def real_clips(configs: Path, shared: Path, out: Path) -> dict:
+    """The real clips with hand calibrations: each run's tracks calibrated from traffic (with the hand
+    calibration's distances where it needs them), compared with the hand camera."""
     result = {}
     for clip in CLIPS:
         if clip.lines is None:
@@ -238,6 +243,8 @@ def _hand_distances(lines: LinesFile) -> list[Distance]:
 
 
 def bench_calibration(out: Path, shared: Path, configs: Path) -> dict:
+    """`traffic3d bench calibration`: the synthetic world, MEVA's cameras and the real clips, written to
+    `out/calibration.json`."""
     result = {
         "synthetic": synthetic(),
         "meva": meva(shared / "data" / "meva", out / "meva-cameras", configs),
@@ -250,11 +257,13 @@ HELP = "calibration from traffic against synthetic, MEVA and hand cameras"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench calibration`."""
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_shared(parser)
     add_configs(parser)
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench calibration` with the parsed arguments; returns the exit code."""
     bench_calibration(args.output, args.shared, args.configs)
     return 0

@@ -35,6 +35,9 @@ from traffic3d.schemas import Event, GroundState, Track, TrackState
 
 @dataclass(frozen=True)
 class Clip:
+    """One of the real clips: its run config, its video in the shared folder, and its hand calibration's lines
+    file."""
+
     name: str
     config: str  # relative to the repository's configs/
     video: str  # relative to shared/data/videos/
@@ -164,6 +167,7 @@ HELP = "the real straight-road clips end to end: false alarms and speeds"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench clips`."""
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_shared(parser)
     add_configs(parser)
@@ -181,6 +185,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench clips` with the parsed arguments; returns the exit code."""
     result = bench_clips(args.configs, args.shared, args.output, args.detector, args.model)
     print(json.dumps(result, indent=2))
     return 0

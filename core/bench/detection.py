@@ -30,11 +30,15 @@ FIRST, LAST = 469, 1699  # video frames of ground truth 470..1700
 
 
 def gt_mask(folder: Path, video_frame: int) -> np.ndarray | None:
+    """CDnet's ground-truth mask of a video frame (the dataset counts frames from 1), or None outside its
+    labelled frames."""
     path = folder / f"gt{video_frame + 1:06d}.png"
     return cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.is_file() else None
 
 
 def gt_boxes(mask: np.ndarray, min_area: int = 100) -> np.ndarray:
+    """The boxes of a mask's moving-vehicle blobs of at least `min_area` pixels (touching vehicles are one
+    blob)."""
     n, _, stats, _ = cv2.connectedComponentsWithStats((mask == 255).astype(np.uint8))
     return np.array([[x, y, x + w, y + h] for x, y, w, h, a in stats[1:n] if a >= min_area], float).reshape(
         -1, 4
@@ -42,6 +46,7 @@ def gt_boxes(mask: np.ndarray, min_area: int = 100) -> np.ndarray:
 
 
 def box_recall(truth: list[np.ndarray], found: list[np.ndarray]) -> float:
+    """The share of true boxes, over all frames, that some found box overlaps at IoU 0.5 or more."""
     hits = total = 0
     for t, f in zip(truth, found, strict=True):
         total += len(t)
@@ -154,12 +159,14 @@ HELP = "bgsub and yolox on the CDnet highway clip against its masks"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench detection`."""
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_shared(parser)
     parser.add_argument("--model", type=Path, help="YOLOX ONNX file (default: shared/models/yolox_nano)")
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench detection` with the parsed arguments; returns the exit code."""
     videos = args.shared / "data" / "videos"
     model = args.model or args.shared / "models" / "yolox_nano" / "yolox_nano.onnx"
     result = bench_detection(

@@ -40,6 +40,8 @@ def _timed_fleet(path: Path) -> tuple[dict, float]:
 
 
 def bench_fleet(out: Path, shared: Path, configs: Path) -> dict:
+    """`traffic3d bench fleet`: one camera through `fleet` against `run`, two cameras on a Ray of 2 CPUs
+    against 1, and 16 small synthetic cameras at once."""
     out.mkdir(parents=True, exist_ok=True)
     clip = next(c for c in CLIPS if c.name == "cdnet-highway")
     video = (shared / "data" / "videos" / clip.video).resolve()
@@ -84,11 +86,13 @@ HELP = "Ray's cost and gain: one camera against run, 2 CPUs against 1, 16 camera
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench fleet`."""
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_shared(parser)
     add_configs(parser)
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench fleet` with the parsed arguments; returns the exit code."""
     bench_fleet(args.output, args.shared, args.configs)
     return 0

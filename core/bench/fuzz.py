@@ -80,6 +80,9 @@ class Target:
 
 @dataclass
 class Tally:
+    """What one parser did with its damaged files: how many it accepted and refused, the failures (tracebacks,
+    NaNs, stray warnings), and its error messages by kind."""
+
     accepted: int = 0
     rejected: int = 0
     failures: list[str] = field(default_factory=list)
@@ -155,6 +158,8 @@ def _trimmed_system(path: Path) -> bytes:
 
 
 def targets(shared: Path, repo: Path, folder: Path) -> list[Target]:
+    """Every parser the fuzz bench damages input for, each with its real seed files (from the shared data and
+    the repository's configs) and how it is called."""
     meva = shared / "data" / "meva"
     clips = sorted(p for p in meva.iterdir() if (p / "geom.yml").is_file())[:3]
     vectors = sorted((shared / "scorer-vectors").glob("v*"))
@@ -303,6 +308,8 @@ def _has_nan(value: object, depth: int = 0) -> bool:
 
 
 def fuzz_target(target: Target, cases: int, rng: np.random.Generator, folder: Path) -> Tally:
+    """Feed one parser `cases` damaged copies of its seed files and tally what it did: a clean refusal
+    (one-line error), an acceptance with no NaN let through, or a failure."""
     tally = Tally()
     case_dir = folder / re.sub(r"\W+", "-", target.name)
     case_dir.mkdir(parents=True, exist_ok=True)
@@ -382,6 +389,7 @@ HELP = "every input parser on thousands of damaged files: zero tracebacks"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench fuzz`."""
     add_shared(parser, "the shared data folder (the seeds)")
     parser.add_argument("-o", "--output", type=Path, help="keep the cases and fuzz.json here")
     parser.add_argument("--cases", type=int, default=1000, help="damaged files per parser")
@@ -389,5 +397,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench fuzz` with the parsed arguments; returns the exit code."""
     print(json.dumps(bench_fuzz(args.shared, args.output, args.cases, args.seed), indent=2))
     return 0

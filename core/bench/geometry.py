@@ -92,6 +92,8 @@ def _clip_ground(clip, cameras_cfg: dict, quarter_turns: int | None = None):
 
 
 def meva_cameras(data: Path, config: Path) -> tuple[dict, dict]:
+    """Each MEVA camera's annotated tracks through its KRTD camera: speeds of moving and parked vehicles and
+    the share of points with no road position; also each clip's tracks on the road."""
     cameras_cfg = read_yaml(config).get("cameras") or {}
     stats: dict[str, dict] = {}
     per_clip = {}
@@ -175,6 +177,9 @@ def _start_s(name: str) -> tuple[str, int]:
 
 
 def cross_camera(data: Path, config: Path, pair=("G300", "G639"), rotate: bool = True) -> dict:
+    """How far apart two overlapping MEVA cameras place the same vehicles, in metres, with or without
+    `pair[1]`'s quarter turn (clips that start within a minute of each other; tracks seen together
+    1 s or more, paired by the Hungarian method)."""
     cameras_cfg = read_yaml(config).get("cameras") or {}
     clips = {c.name: c for c in discover(data)}
     a_clips = [c for c in clips.values() if c.camera == pair[0]]
@@ -212,6 +217,8 @@ def cross_camera(data: Path, config: Path, pair=("G300", "G639"), rotate: bool =
 
 
 def synthetic(seed: int = 3) -> dict:
+    """Random cameras: the round trip image to road to image, the focal length from two vanishing points, the
+    road error a pixel of noise makes at 50 m, and the 3D boxes."""
     rng = np.random.default_rng(seed)
     roundtrip, focal = 0.0, 0.0
     noise_errors = []
@@ -364,6 +371,8 @@ def _projector_boxes() -> tuple[float, float]:
 
 
 def bench_geometry(meva: Path, out: Path, config: Path) -> dict:
+    """`traffic3d bench geometry`: MEVA's cameras, its overlapping pair, the standing people's heights, and
+    the synthetic checks, written to `out/geometry.json`."""
     start = time.perf_counter()
     meva = meva.resolve()
     cameras, _ = meva_cameras(meva, config)
@@ -384,6 +393,7 @@ HELP = "MEVA cameras, cross-camera agreement, synthetic geometry"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench geometry`."""
     add_dataset(parser, "meva", "meva")
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument(
@@ -392,5 +402,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench geometry` with the parsed arguments; returns the exit code."""
     print(json.dumps(bench_geometry(args.meva, args.output, args.config), indent=2))
     return 0

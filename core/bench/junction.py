@@ -25,6 +25,8 @@ SIDE_M = 300.0
 
 
 def junction_states(n: int, frames: int, seed: int = 0) -> list[tuple[FrameMeta, list[GroundState]]]:
+    """`frames` frames of `n` vehicles driving straight across a square in the four directions at 5-15 m/s
+    (wrapping at its sides), as ground states."""
     rng = np.random.default_rng(seed)
     starts = rng.uniform(-SIDE_M / 2, SIDE_M / 2, (n, 2))
     headings = rng.choice([0.0, math.pi / 2, math.pi, -math.pi / 2], n)
@@ -58,6 +60,8 @@ def junction_states(n: int, frames: int, seed: int = 0) -> list[tuple[FrameMeta,
 def bench_junction(
     out: Path | None, counts: tuple[int, ...] = (10, 20, 40, 80), seconds: float = 30.0
 ) -> dict:
+    """`traffic3d bench junction`: the collision plugin's time a frame with 10 to 80 vehicles at the junction,
+    and the events it raised."""
     report: dict = {"seconds_of_traffic": seconds, "fps": FPS, "side_m": SIDE_M, "runs": {}}
     for n in counts:
         frames = junction_states(n, round(seconds * FPS))
@@ -84,9 +88,11 @@ HELP = "the collision plugin's cost with 10 to 80 vehicles in view"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench junction`."""
     parser.add_argument("-o", "--output", type=Path, help="write junction.json here")
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench junction` with the parsed arguments; returns the exit code."""
     print(json.dumps(bench_junction(args.output), indent=2))
     return 0

@@ -104,6 +104,9 @@ def _logs(run_dir: Path) -> dict[str, list]:
 
 
 def bench_kill(shared: Path, out: Path, kills: int = 6, seed: int = 0) -> dict:
+    """`traffic3d bench kill`: runs of each detector with 1 and 2 workers killed by SIGKILL at random frames
+    (`kills` times, some while resuming), each resumed to the end and compared with the uninterrupted run;
+    orphan processes and shared-memory segments left are counted."""
     repo = Path(__file__).resolve().parents[2]
     shared, out = shared.resolve(), out.resolve()
     rng = np.random.default_rng(seed)
@@ -217,6 +220,7 @@ HELP = "SIGKILL runs at random points, resume: identical logs, nothing left"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench kill`."""
     add_shared(parser, "the shared data folder (the clips)")
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument("--kills", type=int, default=6, help="kills per detector and worker count")
@@ -224,5 +228,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench kill` with the parsed arguments; returns the exit code."""
     print(json.dumps(bench_kill(args.shared, args.output, args.kills, args.seed), indent=2))
     return 0

@@ -196,6 +196,9 @@ def _lens(browser: str, shared: Path, work: Path) -> dict:
 
 
 def bench_labeller(shared: Path, configs: Path, out: Path, browser: str | None = None) -> dict:
+    """`traffic3d bench labeller`: the labelling page in headless Chromium, clicked as a user would (the
+    motorway clip, and a BrnoCompSpeed still through a lens); the cameras it gives against the hand
+    calibrations, and each click's answer time."""
     browser = browser or shutil.which("chromium") or shutil.which("chromium-browser")
     if browser is None:
         raise ConfigError("bench labeller needs Chromium: apt-get install chromium, or --chromium PATH")
@@ -228,6 +231,7 @@ def bench_labeller(shared: Path, configs: Path, out: Path, browser: str | None =
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench labeller`."""
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument("--chromium", help="the browser (default: chromium on the PATH)")
     add_shared(parser)
@@ -235,5 +239,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench labeller` with the parsed arguments; returns the exit code."""
     bench_labeller(args.shared, args.configs, args.output, args.chromium)
     return 0

@@ -132,6 +132,9 @@ def bench_meva(
     perception: str = "clean",
     calibration: str = "krtd",
 ) -> dict:
+    """`traffic3d bench meva`: every MEVA clip's annotated tracks (or their boxes as a detector reports them)
+    through the projector and the event rules, scored with the ActEV metrics; also the event stage's speed
+    alone. Writes `out/scores.json` and `out/table.md`."""
     start = time.perf_counter()
     data, out = data.resolve(), out.resolve()
     template = read_yaml(config_path)
@@ -287,6 +290,7 @@ def event_stage_pass(out: Path, clips: list[Clip], configs: list[dict]) -> dict:
 
 
 def table_markdown(data: dict) -> str:
+    """The MEVA scores as a Markdown table beside the paper's figures."""
     lines = [
         f"MEVA: {data['clips']} clips, {data['minutes']:.1f} min, protocol {data['protocol']}, scored at the lowest threshold (every detection).",
         "",
@@ -311,6 +315,7 @@ HELP = "annotated MEVA tracks through the projector and event rules, scored"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench meva`."""
     add_dataset(parser, "data", "meva")
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_template(parser, "meva.yaml")
@@ -338,6 +343,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench meva` with the parsed arguments; returns the exit code."""
     result = bench_meva(
         args.data,
         args.output,

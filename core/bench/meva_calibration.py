@@ -23,6 +23,7 @@ from traffic3d.core.formats.krtd import read_krtd
 
 
 def by_camera(clips: Sequence[Clip]) -> dict[str, list[Clip]]:
+    """The clips grouped by camera."""
     cameras: dict[str, list[Clip]] = defaultdict(list)
     for clip in clips:
         cameras[clip.camera].append(clip)

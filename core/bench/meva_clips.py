@@ -16,6 +16,8 @@ _CLIP_TIME = re.compile(r"\.(\d\d)-(\d\d)-(\d\d)\.(\d\d)-(\d\d)-(\d\d)\.")
 
 @dataclass
 class Clip:
+    """One MEVA clip: its name, folder, camera and frame size and count."""
+
     name: str
     folder: Path
     camera: str
@@ -25,6 +27,7 @@ class Clip:
 
 
 def clip_seconds(name: str) -> float:
+    """A clip's length in seconds, from the start and end times in its name."""
     match = _CLIP_TIME.search(name)
     if not match:
         raise FormatError(
@@ -35,6 +38,8 @@ def clip_seconds(name: str) -> float:
 
 
 def discover(data: Path) -> list[Clip]:
+    """Every clip of a MEVA folder, with its frame size from `clips.csv`; a folder not laid out so is
+    named."""
     table = data / "clips.csv"
     if not table.is_file():
         raise FormatError(f"{data} has no clips.csv (one row per clip with its frame_size)")

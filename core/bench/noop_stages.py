@@ -13,6 +13,8 @@ from traffic3d.schemas import Detection, GroundState, Track, TrackState
 
 
 class NoopSettings(BaseModel):
+    """How many records a no-op stage emits a frame, and whether it builds them new each frame."""
+
     model_config = ConfigDict(extra="forbid")
     records: int = Field(20, ge=0, description="records emitted per frame")
     fresh_records: bool = Field(True, description="build new records every frame")
@@ -35,6 +37,8 @@ class _Noop:
 
 
 class NoopDetector(_Noop):
+    """A detector that emits `records` fixed boxes a frame and reads no pixel."""
+
     name = "noop_detector"
 
     @hookimpl
@@ -50,6 +54,8 @@ class NoopDetector(_Noop):
 
 
 class NoopTracker(_Noop):
+    """A tracker that turns each detection into a confirmed track of the same index."""
+
     name = "noop_tracker"
 
     @hookimpl
@@ -70,6 +76,8 @@ class NoopTracker(_Noop):
 
 
 class NoopProjector(_Noop):
+    """A projector that puts each track at a fixed road position."""
+
     name = "noop_projector"
 
     @hookimpl
@@ -93,6 +101,8 @@ class NoopProjector(_Noop):
 
 
 class NoopEvents(_Noop):
+    """An event detector that finds nothing."""
+
     name = "noop_events"
 
     @hookimpl

@@ -20,6 +20,7 @@ from traffic3d.core.runtime.runner import run
 
 
 def overhead_config(frames: int, records: int, validate: bool, run_dir: Path) -> dict:
+    """A run config of the synthetic source through the four no-op stages, `records` records a frame."""
     path = Path(noop_stages.__file__)
     settings = {"records": records, "fresh_records": validate}
     config: dict = {
@@ -58,6 +59,8 @@ def _one(folder: Path, frames: int, records: int, validate: bool) -> dict:
 
 
 def bench_overhead(out: Path | None, frames: int = 20000, records: int = 20) -> dict:
+    """`traffic3d bench overhead`: frames a second of the spine with the no-op stages, records built fresh
+    each frame and reused, and the peak of Python's memory."""
     with tempfile.TemporaryDirectory() as tmp:
         folder = out or Path(tmp)
         runs = [_one(folder, frames, records, validate) for validate in (True, False)]
@@ -84,11 +87,13 @@ HELP = "frames/s of the spine with four no-op stages"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench overhead`."""
     parser.add_argument("-o", "--output", type=Path, help="folder for the run and overhead.json")
     parser.add_argument("--frames", type=int, default=20000)
     parser.add_argument("--records", type=int, default=20, help="records per frame and stage")
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench overhead` with the parsed arguments; returns the exit code."""
     bench_overhead(args.output, frames=args.frames, records=args.records)
     return 0

@@ -175,6 +175,8 @@ def _children_cpu_s() -> float:
 
 
 def bench_page(out: Path, browser: str | None = None, port: int = 8765) -> dict:
+    """`traffic3d bench page`: the operator's page in headless Chromium over the demo's run, finished and live
+    (events shown, their latency), over an archive, and the server's CPU against the chain's."""
     browser = browser or shutil.which("chromium") or shutil.which("chromium-browser")
     if browser is None:
         raise ConfigError("bench page needs Chromium: apt-get install chromium (or --chromium PATH)")
@@ -260,10 +262,12 @@ HELP = "the operator's page in headless Chromium: events shown, event latency, t
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench page`."""
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument("--chromium", help="the browser (default: chromium on the PATH)")
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench page` with the parsed arguments; returns the exit code."""
     bench_page(args.output, args.chromium)
     return 0

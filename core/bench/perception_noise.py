@@ -56,6 +56,8 @@ def _runs(flags: list[bool]) -> list[int]:
 
 
 def roadtrack_noise(data: Path) -> dict:
+    """How YOLO11m errs on RoadTrack's stopped vehicles: its boxes' edge jitter against the ground truth's,
+    and the frames it misses and in what runs."""
     jitter_all, jitter_tall, missed, frames, bursts = [], [], 0, 0, []
     for seq in (s for s in discover(data) if s.positive):
         by_frame: dict[int, list] = {}
@@ -114,6 +116,8 @@ def _cdnet_detections(shared: Path, configs: Path, out: Path) -> list[Detection]
 
 
 def cdnet_noise(shared: Path, configs: Path, out: Path) -> dict:
+    """How yolox-nano errs on CDnet's highway: false boxes a frame (on no foreground) and how long they last,
+    and the car-sized blobs it misses."""
     truth_dir = shared / "data" / "videos" / "cdnet2014_highway_groundtruth"
     roi = read_image(truth_dir / "ROI.bmp", "CDnet region of interest", cv2.IMREAD_GRAYSCALE) > 0
     by_frame: dict[int, list] = {}
@@ -161,6 +165,7 @@ def cdnet_noise(shared: Path, configs: Path, out: Path) -> dict:
 
 
 def bench_perception_noise(shared: Path, configs: Path, out: Path) -> dict:
+    """`traffic3d bench perception-noise`: RoadTrack and CDnet, written to `out/perception-noise.json`."""
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     result: dict[str, object] = {
@@ -175,11 +180,13 @@ HELP = "how real detectors err (jitter, misses, false boxes), measured on RoadTr
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench perception-noise`."""
     add_shared(parser)
     add_configs(parser)
     parser.add_argument("-o", "--output", type=Path, required=True)
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench perception-noise` with the parsed arguments; returns the exit code."""
     bench_perception_noise(args.shared, args.configs, args.output)
     return 0

@@ -57,6 +57,8 @@ ANCHOR = {
 def sequence_config(
     seq: Sequence, template: dict[str, Any], cameras: Path, out: Path, overrides: list[str]
 ) -> dict:
+    """The run config of one RoadTrack sequence: a timeline of its frames, its detections replayed, its
+    camera's homography, and the template's tracker and events."""
     frames = max(last_frame(seq.detections), last_frame(seq.ground_truth) if seq.positive else -1) + 1
     run_template = json.loads(json.dumps(template.get("run", {})))
     detector = run_template.pop("detector", {})
@@ -148,6 +150,8 @@ def bench_roadtrack(
     workers: int = 2,
     pattern: str = "*",
 ) -> dict:
+    """`traffic3d bench roadtrack`: every sequence matching `pattern` through the chain on `workers`
+    processes, scored with the benchmark's protocol; writes `out/roadtrack.json` and `out/errors.jsonl`."""
     start = time.perf_counter()
     data, out = data.resolve(), out.resolve()
     template = read_yaml(config_path)
@@ -212,6 +216,7 @@ HELP = "RoadTrack's stopped-vehicle benchmark on its detections, scored"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench roadtrack`."""
     add_dataset(parser, "data", "roadtrack")
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_template(parser, "roadtrack.yaml")
@@ -230,6 +235,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench roadtrack` with the parsed arguments; returns the exit code."""
     result = bench_roadtrack(
         args.data, args.output, args.config, args.overrides, args.workers, args.sequences
     )

@@ -51,6 +51,8 @@ def _committed(run_dir: Path) -> int | None:
 
 
 def soak_config(run_dir: Path, frames: int, fps: float, homography: Path) -> dict:
+    """The soak's run config: `frames` frames of the synthetic source through bgsub, iou, a homography and
+    every event plugin."""
     return {
         "source": {
             "kind": "synthetic",
@@ -72,6 +74,8 @@ def soak_config(run_dir: Path, frames: int, fps: float, homography: Path) -> dic
 
 
 def bench_soak(out: Path, hours: float = 2.0, fps: float = 10.0, sample_s: float = 0.5) -> dict:
+    """`traffic3d bench soak`: `hours` of video through the chain with its memory sampled every `sample_s`, a
+    page looking at the live run, and the run rerun from the tracker; writes `out/soak.json`."""
     out = out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     homography = out / "homography.yaml"
@@ -179,11 +183,13 @@ HELP = "hours of synthetic stream at full speed: memory per hour of video"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench soak`."""
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument("--hours", type=float, default=2.0, help="hours of video (at --fps)")
     parser.add_argument("--fps", type=float, default=10.0)
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench soak` with the parsed arguments; returns the exit code."""
     print(json.dumps(bench_soak(args.output, args.hours, args.fps), indent=2))
     return 0

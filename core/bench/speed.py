@@ -31,6 +31,7 @@ HIGHWAY_CAMERA = (
 
 
 def scaled_clip(video: Path, camera_file: Path, out: Path, frames: int) -> tuple[Path, Path]:
+    """A clip scaled up to 1080p, and its camera file scaled with it."""
     capture = cv2.VideoCapture(str(video))
     writer = cv2.VideoWriter(
         str(out / "clip1080.mp4"), cv2.VideoWriter.fourcc(*"mp4v"), capture.get(cv2.CAP_PROP_FPS), SIZE
@@ -59,6 +60,7 @@ def scaled_clip(video: Path, camera_file: Path, out: Path, frames: int) -> tuple
 def chain_config(
     video: Path, camera: Path, detector: str, workers: int, model: Path | None, run_dir: Path
 ) -> dict:
+    """The real-time run config of a 1080p video with `detector` on `workers` processes."""
     settings = (
         {"bgsub": {"scale": 0.5, "min_area_px": 600}}
         if detector == "bgsub"
@@ -105,6 +107,7 @@ def _child(config: dict, answer) -> None:
 
 
 def one_run(config: dict) -> dict:
+    """Run a config in a fresh process and return its figures (fps, latency percentiles) from the manifest."""
     ctx = mp.get_context("spawn")
     answer = ctx.Queue()
     proc = ctx.Process(target=_child, args=(config, answer))
@@ -125,6 +128,8 @@ def one_run(config: dict) -> dict:
 
 
 def bench_speed(shared: Path, out: Path, model: Path | None = None, frames: int = 300) -> dict:
+    """`traffic3d bench speed`: bgsub and yolox at 1080p, with one and two workers, on the synthetic world and
+    on CDnet scaled up."""
     from traffic3d.core.synth.world import synthesize
 
     shared = shared.resolve()
@@ -176,11 +181,13 @@ HELP = "the whole chain at 1080p: bgsub and yolox, 1 and 2 workers"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench speed`."""
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_shared(parser)
     parser.add_argument("--frames", type=int, default=300, help="frames of the real clip")
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench speed` with the parsed arguments; returns the exit code."""
     bench_speed(args.shared, args.output, frames=args.frames)
     return 0

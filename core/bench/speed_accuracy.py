@@ -214,6 +214,9 @@ def _surveyed(gt: GroundTruth, along: bool) -> Distance:
 
 
 def bench_speed_accuracy(brno: Path, out: Path, minutes: float = 5.0) -> dict:
+    """`traffic3d bench speed-accuracy`: the BrnoCompSpeed evaluation reproduced on the published systems,
+    then our geometry with each calibration (published, assisted, automatic) on the published tracks; writes
+    `out/speed-accuracy.json` and the result files in the dataset's format."""
     videos = video_dirs(brno)
     anchors_path = Path(brno) / "anchors.json"
     anchors = json.loads(anchors_path.read_text())["systems"] if anchors_path.is_file() else None
@@ -306,6 +309,7 @@ HELP = "BrnoCompSpeed: speeds against LiDAR with published, assisted and automat
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench speed-accuracy`."""
     add_dataset(parser, "brno", "brnocompspeed")
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument(
@@ -314,5 +318,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench speed-accuracy` with the parsed arguments; returns the exit code."""
     bench_speed_accuracy(args.brno, args.output, args.minutes)
     return 0

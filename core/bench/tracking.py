@@ -93,6 +93,8 @@ def evaluate(
 
 
 def synthetic_frames(world: Path, detections_from: str) -> list:
+    """Each frame of a synthetic world as (frame, detections, true tracks): detections from its truth, or from
+    bgsub on its video."""
     truth_tracks = read_records(world / "truth" / "tracks.arrow", Track)
     by_frame: dict[int, list[Track]] = {}
     for t in truth_tracks:
@@ -178,6 +180,7 @@ def meva_frames(data: Path, clips: int, seed: int = 5) -> list[list]:
 
 
 def throughput(boxes_per_frame: int = 40, frames: int = 600, seed: int = 9) -> dict:
+    """Frames a second of each tracker with `boxes_per_frame` boxes drifting across a 1080p frame."""
     rng = np.random.default_rng(seed)
     pos = rng.uniform([0, 0], [1800, 1000], size=(boxes_per_frame, 2))
     vel = rng.normal(0, 3, size=(boxes_per_frame, 2))
@@ -214,6 +217,8 @@ def throughput_on_one_core(repeats: int = 3) -> dict:
 
 
 def bench_tracking(meva: Path, out: Path, clips: int = 20) -> dict:
+    """`traffic3d bench tracking`: IDF1 and MOTA on the synthetic world, ID switches on degraded MEVA clips,
+    and each tracker's throughput."""
     from traffic3d.core.synth.world import synthesize
 
     start = time.perf_counter()
@@ -256,11 +261,13 @@ HELP = "deepsort and iou on synthetic scenes and degraded MEVA boxes"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench tracking`."""
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument("--meva", type=Path, default=shared_default() / "data" / "meva")
     parser.add_argument("--clips", type=int, default=20, help="MEVA clips to use")
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench tracking` with the parsed arguments; returns the exit code."""
     print(json.dumps(bench_tracking(args.meva, args.output, args.clips), indent=2))
     return 0

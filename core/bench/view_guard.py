@@ -190,6 +190,8 @@ def demo_through_a_zoom(out: Path) -> dict:
 
 
 def bench_view_guard(out: Path, shared: Path) -> dict:
+    """`traffic3d bench view-guard`: the camera-moved check on each real clip as it is, at dusk, and moved
+    (zoomed, panned, turned, cut away), with how soon each change was flagged and cleared."""
     config = ViewGuardConfig()
     videos = [shared / "data" / "videos" / name for name in CLIPS]
     clips = {}
@@ -225,10 +227,12 @@ HELP = "the view guard on real fixed clips, as they are, at dusk, and with known
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench view-guard`."""
     parser.add_argument("-o", "--output", type=Path, required=True)
     add_shared(parser)
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench view-guard` with the parsed arguments; returns the exit code."""
     bench_view_guard(args.output, args.shared)
     return 0

@@ -27,6 +27,9 @@ def _cut(line, a, b) -> list[float]:
 
 
 def lines_from_ground_truth(gt: GroundTruth, size: tuple[int, int], level: bool = False) -> LinesFile:
+    """A lines file for our hand calibration from a BrnoCompSpeed video's own labels: its lane dividers cut to
+    the measured stretch and its surveyed segments along the road, the surveyed segments across it, and every
+    surveyed distance (with `level`, the horizon held level)."""
     first, last = gt.measurementLines[0], gt.measurementLines[-1]
     surveyed = gt.distanceMeasurement
     along = [_cut(line, first, last) for line in gt.laneDivLines]

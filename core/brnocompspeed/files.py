@@ -34,11 +34,16 @@ class _Record(BaseModel):
 
 
 class Crossing(_Record):
+    """A ground-truth car's crossing of one measurement line, at a video time in seconds."""
+
     measurementLineId: int = Field(ge=0)
     videoTime: float = Field(ge=0, le=MAX_FRAME)
 
 
 class GroundTruthCar(_Record):
+    """A vehicle the LiDAR measured: its speed in km/h, its lanes and its crossings of the measurement
+    lines."""
+
     carId: int
     valid: bool
     speed: float = Field(ge=0, le=1000, description="km/h, from the LiDAR gates")
@@ -47,6 +52,8 @@ class GroundTruthCar(_Record):
 
 
 class MeasuredDistance(_Record):
+    """A distance surveyed on the road between two image points, along the road (`toVP1`) or across it."""
+
     p1: tuple[Coordinate, Coordinate, Coordinate]
     p2: tuple[Coordinate, Coordinate, Coordinate]
     distance: float = Field(gt=0, le=10_000, description="metres, surveyed on the road")
@@ -54,6 +61,9 @@ class MeasuredDistance(_Record):
 
 
 class GroundTruth(_Record):
+    """A video's `gt_data.json`: its frame rate, measurement lines, lane dividers, invalid lanes, surveyed
+    distances and measured cars."""
+
     fps: float = Field(gt=0, le=1000)
     measurementLines: list[Line] = Field(min_length=2)
     laneDivLines: list[Line] = Field(min_length=2)
@@ -81,6 +91,8 @@ class BrnoCalibration(_Record):
 
 
 class SystemCar(_Record):
+    """One vehicle of a system result: the frames it was seen in and its road-contact image point in each."""
+
     id: int
     frames: list[int]
     posX: list[Coordinate]
@@ -96,6 +108,8 @@ class SystemCar(_Record):
 
 
 class SystemResult(_Record):
+    """A system result file (`system_<name>.json`): the camera calibration it used and its cars."""
+
     camera_calibration: BrnoCalibration
     cars: list[SystemCar]
 
@@ -116,14 +130,19 @@ def _read(path: Path, model: type[M], what: str) -> M:
 
 
 def read_ground_truth(video_dir: Path) -> GroundTruth:
+    """The ground truth of the video in `video_dir` (its `gt_data.json`); a malformed file is named with the
+    key at fault."""
     return _read(Path(video_dir) / "gt_data.json", GroundTruth, "BrnoCompSpeed ground truth")
 
 
 def read_system(path: Path) -> SystemResult:
+    """A system result file; a malformed one is named with the key at fault."""
     return _read(path, SystemResult, "BrnoCompSpeed system result")
 
 
 class CalibrationFile(_Record):
+    """A `calibration_<name>.json` file: a published system's camera alone."""
+
     camera_calibration: BrnoCalibration
 
 
@@ -133,6 +152,7 @@ def read_calibration(path: Path) -> BrnoCalibration:
 
 
 def write_system(path: Path, result: SystemResult) -> None:
+    """Write a system result in the dataset's format, so that any BrnoCompSpeed evaluation can score it."""
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result.model_dump(mode="json")), encoding="utf-8")
 

@@ -47,6 +47,8 @@ def road_points_m(calibration: BrnoCalibration, pixels: np.ndarray) -> np.ndarra
 
 
 def camera_height_m(calibration: BrnoCalibration) -> float:
+    """The camera's height above the road, in metres, of a BrnoCompSpeed calibration (its road plane's
+    distance times its scale)."""
     _, n = _focal_and_normal(calibration)
     centre = np.array([calibration.pp[0], calibration.pp[1], 0.0])
     return calibration.scale * abs(PLANE_OFFSET + n @ centre)

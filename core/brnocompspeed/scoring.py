@@ -41,6 +41,8 @@ def lanes_of(points: np.ndarray, dividers: Sequence[Sequence[float]]) -> np.ndar
 
 @dataclass(frozen=True)
 class Crossing:
+    """When (a fractional frame) and where (an image point) a track crosses a measurement line."""
+
     frame: float
     point_px: np.ndarray
 
@@ -160,6 +162,9 @@ class VideoScore:
 def score_video(
     gt: GroundTruth, cars: Sequence[SystemCar], to_road_m: ToRoad, size: tuple[int, int], mode: str = "median"
 ) -> VideoScore:
+    """Match a system's cars to the video's LiDAR-measured cars and measure each matched car's speed error, as
+    the dataset's evaluation does: speeds between the measurement lines through `to_road_m`, by the median of
+    the line pairs (`mode="median"`) or the first and last line."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     times = [c.videoTime for car in gt.cars for c in car.intersections]

@@ -238,11 +238,12 @@ def calibrate_from_traffic(
     calibration does."""
     diagonal = float(np.hypot(width_px, height_px))
     p = np.array(principal_point_px or ((width_px - 1) / 2, (height_px - 1) / 2), np.float64)
-    lens, lens_report = (
-        lens_from_trajectories([t.points_px for t in trajectories], width_px, height_px, p)
-        if fit_lens
-        else (None, {"fitted": "no: not asked"})
-    )
+    lens: RadialDistortion | None = None
+    lens_report: dict = {"fitted": "no: not asked"}
+    if fit_lens:
+        lens, lens_report = lens_from_trajectories(
+            [t.points_px for t in trajectories], width_px, height_px, p
+        )
     lines = frame_segments(frame) if frame is not None else np.zeros((0, 4))
     if lens is not None:
         trajectories = [_undistorted(t, lens) for t in trajectories]

@@ -22,6 +22,8 @@ from traffic3d.core.geometry.camera import Camera
 
 @dataclass(frozen=True)
 class Distance:
+    """A known distance on the road: its name, the image points of its two ends, and its length in metres."""
+
     name: str
     a_px: tuple[float, float]
     b_px: tuple[float, float]

@@ -22,6 +22,10 @@ K1_RANGE = (-1.0, 1.0)  # in the reference normalisation: from strong barrel to 
 
 @dataclass(frozen=True)
 class RadialDistortion:
+    """A one-coefficient radial lens, held as the bend of the pixels (k1 at a reference focal length, radii
+    over the image diagonal) so that it stays the same lens while the focal length is fitted; with the
+    straight lines' rms distance from a line before and after it is undone."""
+
     k1_reference: float
     reference_focal_px: float
     principal_point_px: np.ndarray

@@ -36,12 +36,16 @@ Metres = Annotated[float, Field(gt=0, le=1e5)]
 
 
 class ImageSize(BaseModel):
+    """The size of the image the lines were labelled on."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     width_px: int = Field(gt=0, le=100_000)
     height_px: int = Field(gt=0, le=100_000)
 
 
 class Scale(BaseModel):
+    """The scale of a lines file: one distance between two image points, or the camera's height."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     distance_m: Metres | None = None
     points_px: tuple[Point, Point] | None = None
@@ -57,6 +61,9 @@ class Scale(BaseModel):
 
 
 class Check(BaseModel):
+    """A distance measured only to test the camera: its residual is reported, and it does not enter the
+    fit."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     name: str
     distance_m: Metres
@@ -74,6 +81,10 @@ class KnownAcross(BaseModel):
 
 
 class LinesFile(BaseModel):
+    """A hand calibration's lines file: segments along the road, across it and vertical, the scale or known
+    distances, straight edges for the lens, checks, and the options (`level`, `focal_from`) that say how to
+    solve it."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     image: ImageSize
     principal_point_px: Point | None = None
@@ -127,6 +138,7 @@ def read_calibration_yaml(path: Path) -> Any:
 
 
 def parse_lines(raw: Any, path: Path) -> LinesFile:
+    """A lines file from its parsed YAML; what is wrong is named with `path` and the key, in one line."""
     try:
         return LinesFile.model_validate(raw)
     except ValidationError as exc:
@@ -134,4 +146,5 @@ def parse_lines(raw: Any, path: Path) -> LinesFile:
 
 
 def read_lines(path: Path) -> LinesFile:
+    """The lines file at `path`."""
     return parse_lines(read_calibration_yaml(path), path)

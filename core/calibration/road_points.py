@@ -33,12 +33,17 @@ from traffic3d.core.geometry.homography import Homography
 
 
 class RoadPoint(BaseModel):
+    """An image point and where it lies on the road, in metres."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     image_px: Point
     road_m: tuple[float, float]
 
 
 class PointsFile(BaseModel):
+    """A four-point calibration file: at least four road points, and whether to write a homography or a
+    camera."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     image: ImageSize
     road_points: list[RoadPoint] = Field(min_length=4)
@@ -49,10 +54,12 @@ class PointsFile(BaseModel):
 
 
 def is_points_file(raw: object) -> bool:
+    """Whether a parsed calibration file is a points file (it has `road_points`) rather than a lines file."""
     return isinstance(raw, dict) and "road_points" in raw
 
 
 def parse_points(raw: object, path: Path) -> PointsFile:
+    """A points file from its parsed YAML; what is wrong is named with `path` and the key, in one line."""
     try:
         return PointsFile.model_validate(raw)
     except ValidationError as exc:
@@ -125,6 +132,8 @@ def camera_from_homography(
 
 
 def calibrate_points(points: PointsFile) -> tuple[Homography | Camera, dict]:
+    """The homography of the road points (or, with `write: camera`, the camera it factors into, principal
+    point at the centre unless given) and a report with each point's residual."""
     homography, residuals = homography_from_points(points)
     report: dict = {"points": residuals, "write": points.write}
     if points.write == "homography":

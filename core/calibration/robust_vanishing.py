@@ -29,6 +29,9 @@ INSIDE_MARGIN = 0.05  # a point this far (of the segment's length) inside an end
 
 @dataclass(frozen=True)
 class RobustVanishingPoint:
+    """A vanishing point fitted robustly to segments: the point, which segments agree with it, and its
+    bootstrap spread in pixels."""
+
     point: VanishingPoint
     inliers: np.ndarray  # bool per segment
     spread_px: float  # bootstrap standard deviation of the point's position (inf when at infinity)

@@ -22,6 +22,10 @@ from traffic3d.schemas import Track, TrackState
 
 
 class TrafficCalibrator:
+    """Gathers a live stream's tracks for its first minutes, then calibrates the camera from them
+    (`calibrate_from_traffic`) for the `ground` projector's `camera: auto`; while the evidence is short, it
+    says why and keeps gathering."""
+
     def __init__(
         self,
         width_px: int,

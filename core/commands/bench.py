@@ -12,11 +12,13 @@ DESCRIPTION = "Each benchmark has its own options: traffic3d bench NAME --help."
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d bench`."""
     p.add_argument("name", choices=sorted(BENCHES), metavar="NAME", help=", ".join(sorted(BENCHES)))
     p.add_argument("options", nargs=argparse.REMAINDER, help="the benchmark's own options")
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d bench` with the parsed arguments; returns the exit code."""
     from traffic3d.core.runtime.config import paths_from
 
     module = importlib.import_module(f"traffic3d.core.bench.{BENCHES[args.name]}")

@@ -15,6 +15,7 @@ HELP = "a camera from hand-labelled lines, or from a run's traffic (--auto RUN_D
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d calibrate`."""
     p.add_argument("lines", type=Path, nargs="?", help="the labelled lines (YAML)")
     p.add_argument(
         "--auto",
@@ -84,6 +85,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d calibrate` with the parsed arguments; returns the exit code."""
     from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M
     from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
     from traffic3d.core.tools.calibrate import run_calibrate, run_calibrate_auto

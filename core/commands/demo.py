@@ -8,6 +8,7 @@ HELP = "the whole chain on the synthetic intersection, scored (no network, weigh
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d demo`."""
     p.add_argument("-o", "--output", type=Path, default=Path("runs/demo"))
     p.add_argument("--scenario", default="intersection")
     p.add_argument("--size", default="1280x720")
@@ -15,6 +16,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d demo` with the parsed arguments; returns the exit code."""
     from traffic3d.core.actev.report import format_summary
     from traffic3d.core.synth.world import parse_size
     from traffic3d.core.tools.demo import run_demo

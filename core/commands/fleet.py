@@ -8,12 +8,14 @@ HELP = "many cameras at once, each camera's chain a Ray actor"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d fleet`."""
     p.add_argument("fleet", type=Path, help="the fleet file (YAML): archive, base config, cameras, engine")
     p.add_argument("--address", help="join this Ray cluster instead of starting a local one")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d fleet` with the parsed arguments; returns the exit code."""
     from traffic3d.core.fleet.runner import run_fleet
 
     result = run_fleet(args.fleet, args.address, args.quiet)

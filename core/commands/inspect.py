@@ -10,11 +10,13 @@ HELP = "what a run directory holds"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d inspect`."""
     p.add_argument("run_dir", type=Path)
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d inspect` with the parsed arguments; returns the exit code."""
     from traffic3d.core.runtime.inspect import inspect_run
 
     info = inspect_run(args.run_dir)

@@ -12,6 +12,7 @@ DESCRIPTION = (
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d models`."""
     models = p.add_subparsers(dest="models_command", required=True)
     models.add_parser("list", help="the known models and where they are looked for")
     m = models.add_parser("fetch", help="download a known model with its SHA-256 checked")
@@ -21,6 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d models` with the parsed arguments; returns the exit code."""
     from traffic3d.core.models.store import MODELS, fetch, models_dir
 
     if args.models_command == "list":

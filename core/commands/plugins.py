@@ -10,6 +10,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(_args: argparse.Namespace) -> int:
+    """Run `traffic3d plugins` with the parsed arguments; returns the exit code."""
     from traffic3d.core.runtime.config import StageConfig
     from traffic3d.core.runtime.plugin_listing import describe_plugins
 

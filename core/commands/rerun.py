@@ -11,6 +11,7 @@ HELP = "recompute the stages from one on, from a run's logs"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d rerun`."""
     p.add_argument("run_dir", type=Path)
     p.add_argument("--from", dest="from_stage", required=True, choices=["tracker", "projector", "events"])
     p.add_argument("-o", "--output", type=Path, help="the new run directory (default: RUN_DIR-<stage>)")
@@ -26,6 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d rerun` with the parsed arguments; returns the exit code."""
     from traffic3d.core.runtime.runner import rerun
 
     holds_runs = args.run_dir.is_dir() and any(args.run_dir.rglob("manifest.json"))

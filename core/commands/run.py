@@ -14,6 +14,7 @@ HELP = "run a config through the whole chain"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d run`."""
     p.add_argument("config", nargs="?", type=Path, help="the run config (YAML)")
     p.add_argument("-o", "--output", type=Path, help="the run directory (default: output.dir)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -46,6 +47,7 @@ def summary(manifest: "Manifest", run_dir: Path) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d run` with the parsed arguments; returns the exit code."""
     from traffic3d.core.runtime.config import load_config
     from traffic3d.core.runtime.runner import resume, run
 

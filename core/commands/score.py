@@ -8,6 +8,7 @@ HELP = "ActEV metrics of a system output against a reference"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d score`."""
     p.add_argument("--ref", type=Path, required=True)
     p.add_argument("--sys", type=Path, required=True)
     p.add_argument("--file-index", type=Path, required=True)
@@ -17,6 +18,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d score` with the parsed arguments; returns the exit code."""
     from traffic3d.core.actev.files import read_activity_index, read_file_index, read_instances
     from traffic3d.core.actev.report import format_summary, summary, write_report
     from traffic3d.core.actev.scoring import score

@@ -9,6 +9,7 @@ HELP = "the operator's web page over a run (live or finished)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d serve`."""
     p.add_argument(
         "target",
         type=Path,
@@ -22,6 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d serve` with the parsed arguments; returns the exit code."""
     from traffic3d.core.serve.extra import require_serve_extra
 
     require_serve_extra("traffic3d serve")

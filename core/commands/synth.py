@@ -8,6 +8,7 @@ HELP = "render a synthetic scene with its camera and exact truth"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `traffic3d synth`."""
     p.add_argument("output", type=Path)
     p.add_argument(
         "--scenario",
@@ -18,6 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `traffic3d synth` with the parsed arguments; returns the exit code."""
     from traffic3d.core.synth.world import parse_size, synthesize
 
     result = synthesize(args.scenario, args.output, parse_size(args.size))

@@ -7,6 +7,9 @@ import numpy as np
 
 
 class Background:
+    """A background model (OpenCV's MOG2 or KNN) on frames shrunk by `scale`, giving each frame's foreground
+    mask with shadows removed and its blobs cleaned by morphology."""
+
     def __init__(
         self,
         width_px: int,

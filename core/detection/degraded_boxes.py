@@ -30,6 +30,10 @@ from traffic3d.core.tracking.boxes import iou_matrix
 
 @dataclass(frozen=True)
 class DegradeParams:
+    """The detector error model that turns annotated boxes into what a detector reports: edge jitter as a
+    share of the box size, missed frames in runs, overlapping boxes suppressed, and short-lived false boxes
+    (the figures `bench perception-noise` measures)."""
+
     jitter_of_size: float = 0.03
     miss_share: float = 0.05
     miss_run_s: float = 0.8

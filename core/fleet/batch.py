@@ -73,6 +73,8 @@ def _map(function, jobs: list, engine: str, workers: int | None) -> list[dict]:
 def run_inputs(
     config: Path, patterns: list[str], out: Path, overrides: list[str], engine: str, workers: int | None
 ) -> list[dict]:
+    """One run of `config` per file the patterns match, into `out/<file stem>/run`, locally or on Ray; a run
+    that fails is reported and the others go on. Returns each run's summary."""
     inputs = sorted({Path(p).resolve() for pattern in patterns for p in glob.glob(pattern)})
     if not inputs:
         raise ConfigError(f"--inputs {' '.join(patterns)}: matches no file")
@@ -90,6 +92,8 @@ def run_inputs(
 def rerun_archive(
     archive: Path, from_stage: str, out: Path, overrides: list[str], engine: str, workers: int | None
 ) -> list[dict]:
+    """Rerun every completed run of an archive from `from_stage` with the overrides, into the same layout
+    under `out`; a run that fails is reported and the others go on. Returns each rerun's summary."""
     completed = [r for r in find_runs(archive) if r.completed]
     runs = [r for r in completed if r.manifest.committed_frame is not None]
     if len(runs) < len(completed):

@@ -12,6 +12,7 @@ from traffic3d.core.runtime.runner import resume, run
 
 
 def summary(name: str, run_dir: Path, manifest: Manifest) -> dict:
+    """One camera's state for the fleet manifest: its run's status, frames, fps and latency percentiles."""
     runtime = manifest.runtime
     return {
         "camera": name,
@@ -28,6 +29,9 @@ def summary(name: str, run_dir: Path, manifest: Manifest) -> dict:
 
 
 class CameraRun:
+    """One camera's chain as a Ray actor, run into its run directory. When Ray restarts it, a file source's
+    run resumes after its last committed frame, and a live source's goes on in a new part (`run-2`, ...)."""
+
     def __init__(self, name: str, config: str, overrides: list[str], run_dir: str):
         self.name = name
         self.config = Path(config)

@@ -33,6 +33,9 @@ CAMERA_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 
 
 class CameraEntry(BaseModel):
+    """One camera of a fleet: its folder name in the archive, and its own config or overrides of the base
+    config."""
+
     model_config = ConfigDict(extra="forbid")
     name: str = Field(description="the camera's folder in the archive")
     config: ConfigFile | None = None
@@ -46,6 +49,9 @@ class CameraEntry(BaseModel):
 
 
 class EngineConfig(BaseModel):
+    """Where and how the fleet runs: a Ray cluster's address or a local Ray, CPUs a camera, and how often a
+    dead actor is restarted."""
+
     model_config = ConfigDict(extra="forbid")
     address: str | None = Field(
         None, description="a Ray cluster to join (ray.init(address)); None: a local Ray"
@@ -56,6 +62,9 @@ class EngineConfig(BaseModel):
 
 
 class FleetFile(BaseModel):
+    """A fleet file: the archive folder, the base run config, and the cameras (listed, or one per file matched
+    by `inputs`)."""
+
     model_config = ConfigDict(extra="forbid")
     archive: ConfigPath
     base: ConfigFile | None = None

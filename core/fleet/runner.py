@@ -92,6 +92,8 @@ class Fleet:
 
 
 def start_fleet(path: Path, address: str | None = None) -> Fleet:
+    """Start every camera of the fleet file as a Ray actor (starting a local Ray unless one runs or `address`
+    is given) and return the started fleet, without waiting for it."""
     fleet_file, cameras = read_fleet(path)
     ray = ray_module()
     started = not ray.is_initialized()
@@ -145,4 +147,5 @@ def _detector_pools(ray, fleet_file, cameras) -> list:
 
 
 def run_fleet(path: Path, address: str | None = None, quiet: bool = False) -> dict:
+    """Run a fleet to its end, printing its progress unless `quiet`; returns the fleet manifest."""
     return start_fleet(path, address).wait(quiet)

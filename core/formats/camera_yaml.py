@@ -25,24 +25,32 @@ Row3 = tuple[float, float, float]
 
 
 class Intrinsics(BaseModel):
+    """A camera file's intrinsics: the matrix K and OpenCV's distortion coefficients."""
+
     model_config = ConfigDict(extra="forbid")
     K: tuple[Row3, Row3, Row3]
     distortion: list[float] = Field(default_factory=lambda: [0.0] * 5, max_length=5)
 
 
 class Extrinsics(BaseModel):
+    """A camera file's extrinsics: rotation R and translation t from the road frame to the camera."""
+
     model_config = ConfigDict(extra="forbid")
     R: tuple[Row3, Row3, Row3]
     t: Row3
 
 
 class ImageSize(BaseModel):
+    """The size of the images the camera file is for."""
+
     model_config = ConfigDict(extra="forbid")
     width_px: int = Field(gt=0)
     height_px: int = Field(gt=0)
 
 
 class Obtained(BaseModel):
+    """How a camera file was obtained (its method, source and notes), for whoever reads it later."""
+
     model_config = ConfigDict(extra="forbid")
     method: Literal["krtd", "vanishing_points", "four_points", "traffic", "synthetic", "manual"]
     source: str | None = None
@@ -50,6 +58,8 @@ class Obtained(BaseModel):
 
 
 class CameraFile(BaseModel):
+    """The camera file format (`cameras/*.yaml`): intrinsics, extrinsics, image size and provenance."""
+
     model_config = ConfigDict(extra="forbid")
     intrinsics: Intrinsics
     extrinsics: Extrinsics
@@ -60,6 +70,7 @@ class CameraFile(BaseModel):
 def camera_to_file(
     camera: Camera, method: str, source: str | None = None, notes: str | None = None
 ) -> CameraFile:
+    """The camera file of a camera, with how it was obtained."""
     image = (
         None if camera.width_px is None else ImageSize(width_px=camera.width_px, height_px=camera.height_px)
     )
@@ -79,11 +90,13 @@ draw with it)."""
 def write_camera_yaml(
     path: Path, camera: Camera, method: str, source: str | None = None, notes: str | None = None
 ) -> None:
+    """Write a camera as a camera file at `path`."""
     data = camera_to_file(camera, method, source, notes).model_dump(mode="json", exclude_none=True)
     path.write_text(yaml.safe_dump(data, sort_keys=False))
 
 
 def read_camera_yaml(path: Path) -> tuple[Camera, CameraFile]:
+    """The camera of a camera file, and the file's contents; a malformed file names the file and the key."""
     text = read_text(path, "camera")
     try:
         raw = yaml.safe_load(text)

@@ -24,6 +24,8 @@ Region = tuple[float, float, float, float]
 
 
 class Obtained(BaseModel):
+    """How a homography file was obtained (its method, source and notes)."""
+
     model_config = ConfigDict(extra="forbid")
     method: str = Field(min_length=1)
     source: str | None = None
@@ -31,6 +33,9 @@ class Obtained(BaseModel):
 
 
 class HomographyFile(BaseModel):
+    """A homography file: the image-to-road matrix, road units a metre, the image size, regions of the image
+    to ignore, and provenance."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     image_to_road: tuple[Row3, Row3, Row3]
     units_per_m: float = Field(1.0, gt=0)
@@ -48,6 +53,7 @@ class HomographyFile(BaseModel):
 
 
 def read_homography_file(path: Path) -> HomographyFile:
+    """The homography file at `path` (YAML or JSON); what is wrong is named with the file and the key."""
     try:
         raw = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
     except OSError as error:
@@ -63,6 +69,7 @@ def read_homography_file(path: Path) -> HomographyFile:
 
 
 def write_homography_file(path: Path, content: HomographyFile) -> None:
+    """Write a homography file at `path`."""
     Path(path).write_text(yaml.safe_dump(content.model_dump(mode="json", exclude_none=True), sort_keys=False))
 
 

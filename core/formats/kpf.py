@@ -48,6 +48,8 @@ class BoxTrack:
 
 @dataclass
 class Actor:
+    """One actor of a KPF activity: its track and the frames it takes part in (inclusive)."""
+
     track_id: int
     start_frame: int
     end_frame: int
@@ -55,6 +57,8 @@ class Actor:
 
 @dataclass
 class Activity:
+    """One KPF activity: its id, canonical ActEV name, inclusive frame span and actors."""
+
     activity_id: int
     name: str  # canonical ActEV name
     start_frame: int  # inclusive
@@ -134,6 +138,8 @@ def _span(timespan, where: str) -> tuple[int, int]:
 
 
 def read_activities(path: Path) -> list[Activity]:
+    """Every activity of a KPF `activities.yml`, named by its most likely label; a malformed record names the
+    file and line."""
     activities = []
     for number, record in _records(path, "act"):
         where = f"{path} line {number}"

@@ -14,6 +14,8 @@ from traffic3d.core.geometry.camera import Camera
 
 
 def parse_krtd(text: str, origin: str = "<krtd>") -> Camera:
+    """A camera from KRTD text (K, R, t and distortion, rows of numbers); a malformed one names `origin` and
+    the line."""
     rows = []
     for number, line in enumerate(text.splitlines(), 1):
         if not line.strip():
@@ -43,6 +45,7 @@ def parse_krtd(text: str, origin: str = "<krtd>") -> Camera:
 
 
 def read_krtd(path: Path, width_px: int | None = None, height_px: int | None = None) -> Camera:
+    """The camera of a KRTD file, with its image size where given."""
     camera = parse_krtd(read_text(path, "camera"), str(path))
     if width_px is None:
         return camera
@@ -50,6 +53,8 @@ def read_krtd(path: Path, width_px: int | None = None, height_px: int | None = N
 
 
 def format_krtd(camera: Camera) -> str:
+    """A camera as KRTD text, numbers at full precision."""
+
     def row(values) -> str:
         return " ".join(repr(float(v)) for v in values)
 

@@ -28,6 +28,9 @@ _SIDE_TOLERANCE = 1e-7
 
 @dataclass(frozen=True)
 class Box3D:
+    """A vehicle's 3D box standing on the road: footprint centre, heading of its length axis, and its length,
+    width and height, in metres."""
+
     centre_m: np.ndarray  # (2,) footprint centre on the road
     heading_rad: float  # direction of the length axis
     length_m: float

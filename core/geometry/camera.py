@@ -259,4 +259,5 @@ class Camera:
 
 
 def reason_text(code: int) -> str:
+    """The words for an invalid-projection code (why a point has no road position)."""
     return REASONS[Invalid(code)]

@@ -16,6 +16,9 @@ from traffic3d.core.errors import CalibrationError
 
 @dataclass(frozen=True)
 class VanishingPoint:
+    """A vanishing point (homogeneous, possibly at infinity) and each segment's angle from the line through
+    it."""
+
     point: np.ndarray  # homogeneous (3,), unit norm; last entry ~0 for a point at infinity
     residuals_deg: np.ndarray  # one per segment
 
@@ -33,6 +36,8 @@ class VanishingPoint:
 
 
 def vanishing_point(segments: np.ndarray) -> VanishingPoint:
+    """The least-squares vanishing point of image segments (rows x1, y1, x2, y2): the point nearest every
+    segment's line, the lines weighted by their lengths, in normalised coordinates."""
     segs = np.asarray(segments, np.float64).reshape(-1, 4)
     if len(segs) < 2:
         raise CalibrationError(f"a vanishing point needs at least 2 segments, got {len(segs)}")

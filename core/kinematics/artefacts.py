@@ -42,6 +42,9 @@ from traffic3d.core.kinematics.track import Sample
 
 @dataclass(frozen=True)
 class ArtefactParams:
+    """The physical limits past which a track's motion is a tracking artefact: top speed, top acceleration,
+    the speed a heading is judged at, and the windows' reach."""
+
     speed_max_mps: float  # no road vehicle moves faster
     accel_max_mps2: float  # nor accelerates, brakes or corners harder
     speed_min_mps: float  # heading is judged only under way

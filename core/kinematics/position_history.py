@@ -14,6 +14,9 @@ from traffic3d.schemas import GroundState
 
 
 class PositionHistory:
+    """The recent road positions of one track, of one kind of point (footprint centres or box bottom centres),
+    for its velocity, heading and the switch between kinds."""
+
     __slots__ = ("born_s", "from_footprint", "had_footprint", "heading_rad", "last_seen_s", "positions")
 
     def __init__(self) -> None:

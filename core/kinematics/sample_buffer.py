@@ -10,6 +10,9 @@ import numpy as np
 
 
 class SampleBuffer:
+    """A growing window of fixed-width rows (one a sample, one column the time) in one NumPy array, trimmed
+    from the front by time without copying each step."""
+
     __slots__ = ("_end", "_rows", "_start", "_time_column")
 
     def __init__(self, width: int, time_column: int, capacity: int = 64) -> None:

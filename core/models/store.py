@@ -20,6 +20,8 @@ from traffic3d.core.runtime.progress import Progress
 
 @dataclass(frozen=True)
 class ModelEntry:
+    """A known model file: where to fetch it, its SHA-256 and size, and its licence."""
+
     name: str
     filename: str
     url: str
@@ -41,6 +43,7 @@ MODELS = {
 
 
 def models_dir() -> Path:
+    """Where model files live: $TRAFFIC3D_MODELS, else traffic3d/models in the user's cache directory."""
     if os.environ.get("TRAFFIC3D_MODELS"):
         return Path(os.environ["TRAFFIC3D_MODELS"]).expanduser()
     cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
@@ -48,6 +51,7 @@ def models_dir() -> Path:
 
 
 def entry(name: str) -> ModelEntry:
+    """The known model of that name; an unknown name lists the known ones."""
     if name not in MODELS:
         raise FormatError(f"unknown model {name!r} (known: {', '.join(MODELS)})")
     return MODELS[name]
@@ -65,6 +69,7 @@ def model_path(name: str) -> Path:
 
 
 def sha256_of(path: Path) -> str:
+    """The SHA-256 of a file, read a megabyte at a time."""
     digest = hashlib.sha256()
     with path.open("rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):

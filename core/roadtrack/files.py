@@ -31,6 +31,9 @@ Box = tuple[float, float, float, float]
 
 @dataclass(frozen=True)
 class Sequence:
+    """One RoadTrack sequence: its folder, its camera, and whether it comes from the positive set (it holds
+    stopped vehicles)."""
+
     name: str
     folder: Path
     camera: str

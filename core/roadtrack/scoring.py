@@ -35,6 +35,7 @@ TRACK_RECALL_THRESHOLDS = (0.0, 0.1, 0.2, 0.3)
 
 
 def box_iou(a: Box, b: Box) -> float:
+    """The intersection over union of two boxes (x1, y1, x2, y2)."""
     w = min(a[2], b[2]) - max(a[0], b[0])
     h = min(a[3], b[3]) - max(a[1], b[1])
     if w <= 0 or h <= 0:
@@ -57,6 +58,9 @@ def _by_frame(boxes: Boxes) -> dict[int, list[Box]]:
 
 @dataclass
 class SequenceScore:
+    """One sequence's score: true positives, misses, false positives, each true positive's latency in frames,
+    and each error's description."""
+
     tp: int = 0
     misses: int = 0
     fp: int = 0

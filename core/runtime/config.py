@@ -51,12 +51,17 @@ class StageConfig(BaseModel):
 
 
 class OutputConfig(BaseModel):
+    """Where a run writes (its directory) and how many frames go in each Arrow record batch."""
+
     model_config = ConfigDict(extra="forbid")
     dir: ConfigPath | None = Field(None, description="the run directory; `-o` overrides it")
     batch_frames: int = Field(32, ge=1, description="frames per Arrow record batch")
 
 
 class RunConfig(BaseModel):
+    """A run config: its source, one plugin each for detector, tracker and projector, any number of event
+    plugins, and its output."""
+
     model_config = ConfigDict(extra="forbid")
     source: SourceConfig
     detector: StageConfig
@@ -137,6 +142,8 @@ def paths_from(overrides: list[str], base: Path) -> list[str]:
 
 
 def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """The raw config with each `--set key.path=value` applied (the value read as YAML); a path through a
+    non-mapping is named."""
     for text in overrides:
         path, value = parse_override(text)
         node = raw
@@ -150,6 +157,7 @@ def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
+    """A YAML config file as a mapping; malformed YAML names the file and line."""
     text = read_text(path, "config", ConfigError)
     try:
         raw = yaml.safe_load(text)

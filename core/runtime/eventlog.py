@@ -69,7 +69,13 @@ class LogWriter:
             self._writer.write_batch(batch, custom_metadata={CHECKSUM_KEY: _checksum(batch)})
 
     def extend(self, records: Sequence[Record]) -> None:
+        """Buffer records for the next `flush` (one record batch)."""
         self._pending.extend(records)
+
+    @property
+    def buffered(self) -> int:
+        """How many records wait for the next `flush`."""
+        return len(self._pending)
 
     def write_table(self, table: pa.Table) -> None:
         """Write records that are already Arrow (a log carried over from an earlier run)."""
@@ -91,6 +97,7 @@ class LogWriter:
         self._pending.clear()
 
     def close(self) -> None:
+        """Flush the buffered records and close the stream."""
         self.flush()
         self._writer.close()
         self._sink.close()

@@ -6,6 +6,9 @@ from bisect import bisect_right
 
 
 class FrameClock:
+    """The media time of any frame seen so far: an anchor is kept only where a frame's timestamp leaves the
+    constant-rate line through the last anchor, and other frames are read off that line."""
+
     def __init__(self, fps: float):
         self.period_s = 1.0 / fps if fps > 0 else 0.0
         self.frames: list[int] = []

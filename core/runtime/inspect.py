@@ -14,6 +14,8 @@ from traffic3d.schemas.arrow import arrow_schema
 
 
 def inspect_run(run_dir: Path) -> dict[str, Any]:
+    """What a run directory holds: each log's records, bytes, schema and config hash, and the manifest's
+    state."""
     manifest = read_manifest(run_dir)
     logs: dict[str, Any] = {}
     for stage_name, log, model in [("source", FRAMES_LOG, FRAME_RECORD)] + [

@@ -86,6 +86,7 @@ def _entry_points() -> dict[str, importlib.metadata.EntryPoint]:
 
 
 def known_names() -> list[str]:
+    """Every plugin name the loader can resolve: the built-in ones and those installed as entry points."""
     return sorted(set(builtin_names()) | set(_entry_points()))
 
 

@@ -22,6 +22,8 @@ MANIFEST = "manifest.json"
 
 
 class RunStatus(StrEnum):
+    """Where a run stands: running, completed, interrupted (Ctrl-C or a signal) or failed."""
+
     RUNNING = "running"
     COMPLETED = "completed"
     INTERRUPTED = "interrupted"
@@ -29,6 +31,9 @@ class RunStatus(StrEnum):
 
 
 class PluginEntry(BaseModel):
+    """A plugin as a run used it: how it was named, its name, version and origin, and for a file plugin the
+    hash of its code."""
+
     ref: str
     name: str
     version: str
@@ -37,6 +42,8 @@ class PluginEntry(BaseModel):
 
 
 class SourceEntry(BaseModel):
+    """The source as a run read it: its description, frame rate, size, and whether it is live."""
+
     model_config = ConfigDict(allow_inf_nan=False)
     description: str
     fps: float
@@ -46,6 +53,9 @@ class SourceEntry(BaseModel):
 
 
 class Manifest(BaseModel):
+    """A run directory's `manifest.json`: the resolved config, the plugins, each stage's config hash, the
+    source, the last committed frame, the counts and the run's status."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     traffic3d_version: str = __version__
     schema_version: int = SCHEMA_VERSION
@@ -75,6 +85,8 @@ class Manifest(BaseModel):
 
 
 def write_manifest(run_dir: Path, manifest: Manifest) -> None:
+    """Write the manifest through a temporary file renamed over the old one, so that a crash never leaves half
+    a manifest."""
     path = run_dir / MANIFEST
     tmp = path.with_suffix(".json.tmp")
     try:
@@ -86,6 +98,7 @@ def write_manifest(run_dir: Path, manifest: Manifest) -> None:
 
 
 def read_manifest(run_dir: Path) -> Manifest:
+    """The manifest of a run directory; a missing, malformed or other-version manifest names the file."""
     path = run_dir / MANIFEST
     if not path.is_file():
         raise FormatError(f"{run_dir} is not a run directory (no {MANIFEST})")

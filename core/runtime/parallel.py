@@ -31,6 +31,9 @@ PARENT_CHECK_S = 0.5
 
 @dataclass
 class ParallelStats:
+    """What the parallel detector did: workers, frames dropped (live sources), frames failed and retried, and
+    worker restarts, with their messages."""
+
     workers: int
     dropped_frames: int = 0
     failed_frames: int = 0
@@ -97,6 +100,10 @@ def _worker(
 
 
 class ParallelDetector:
+    """A detector run in worker processes: frames go out with their indices and come back in frame order
+    through a bounded reorder buffer; a file source never drops a frame, a live one drops and counts those it
+    cannot keep up with, and a dead worker is restarted and its frames retried."""
+
     def __init__(
         self,
         ref: str,

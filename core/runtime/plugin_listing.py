@@ -10,6 +10,8 @@ from traffic3d.core.runtime.loader import known_names, resolve
 
 
 def describe_plugins() -> list[dict[str, Any]]:
+    """Every known plugin with its stages, origin and settings (name, type, default and description), for
+    `traffic3d plugins`; one that cannot be loaded is listed with its error."""
     entries: list[dict[str, Any]] = []
     for name in known_names():
         try:

@@ -26,6 +26,7 @@ LATENCY_RECORD = FrameLatency
 
 
 def log_path(run_dir: Path, name: str) -> Path:
+    """The path of the log `name` in a run directory."""
     return run_dir / f"{name}.arrow"
 
 

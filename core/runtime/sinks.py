@@ -13,6 +13,9 @@ ACTEV = "actev-sys.json"
 
 
 class EventSinks:
+    """Where a run's events leave it: `events.jsonl`, one line an event flushed at once, and at the end
+    `actev-sys.json`."""
+
     def __init__(self, run_dir: Path, file_name: str):
         self.run_dir = run_dir
         self.file_name = file_name

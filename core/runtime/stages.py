@@ -7,6 +7,9 @@ from traffic3d.schemas import Detection, Event, FrameMeta, GroundState, Record, 
 
 @dataclass(frozen=True)
 class Stage:
+    """One stage of the chain: its config key, its hook, the keyword its upstream records are passed by, the
+    record it emits, its log, and whether it takes several plugins."""
+
     name: str  # the key in a run config
     hook: str  # the hookspec every plugin of the stage must implement
     argument: str  # the hook's keyword for the upstream records

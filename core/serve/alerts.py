@@ -35,6 +35,9 @@ POST_TIMEOUT_S = 5.0
 
 
 class Rule(BaseModel):
+    """One alert rule: the event types, least score, hours of the day and road zone that fire it, and the
+    webhook it is posted to."""
+
     model_config = ConfigDict(extra="forbid")
     name: str = Field(min_length=1)
     event_types: list[str] = Field(default_factory=list, description="empty: every type")
@@ -47,11 +50,14 @@ class Rule(BaseModel):
 
 
 class AlertsFile(BaseModel):
+    """An alerts file: its rules."""
+
     model_config = ConfigDict(extra="forbid")
     rules: list[Rule] = Field(min_length=1)
 
 
 def read_alerts(path: Path) -> AlertsFile:
+    """The alerts file at `path`; what is wrong is named with the file and the key, in one line."""
     try:
         return AlertsFile.model_validate(yaml.safe_load(read_text(path, "alerts", ConfigError)))
     except yaml.YAMLError as exc:
@@ -61,10 +67,13 @@ def read_alerts(path: Path) -> AlertsFile:
 
 
 def inside(polygon: list[tuple[float, float]], point: tuple[float, float]) -> bool:
+    """Whether a road point lies in a polygon (its edge counts)."""
     return cv2.pointPolygonTest(np.array(polygon, np.float32), (float(point[0]), float(point[1])), False) >= 0
 
 
 def matches(rule: Rule, event: dict, at: datetime, positions: Sequence[tuple[float, float]] = ()) -> bool:
+    """Whether an event fires a rule: its type, score, the hour it happened at, and whether any of its
+    vehicles' road positions lie in the rule's zone."""
     if rule.event_types and event["event_type"] not in rule.event_types:
         return False
     if event["score"] < rule.min_score:

@@ -30,6 +30,8 @@ KEEP_ALIVE_S = 2.0
 
 
 def make_app(view: RunView, token: str | None = None, alerts=None) -> FastAPI:
+    """The operator's page over one run (live or finished): the page itself, and the API it polls for the
+    run's summary, frames, tracks, events and the video frame."""
     app = page_app("traffic3d", "index.html", token)
 
     @app.get("/api/run")

@@ -50,6 +50,8 @@ EARLIER_SHOWN = 10  # a camera's earlier runs linked under its tile, newest firs
 
 
 def make_archive_app(archive: Path, token: str | None = None) -> FastAPI:
+    """The page over a whole archive: one tile a camera (its latest run, with links to earlier ones), each
+    run's page mounted under it as runs appear."""
     app = FastAPI(title="traffic3d", docs_url=None, redoc_url=None, openapi_url=None)
     mounted: dict[str, int] = {}
     runs_of: dict[str, list[tuple[str, str]]] = {}  # camera: (started_at, run_id) of its runs

@@ -16,6 +16,10 @@ from traffic3d.core.errors import Traffic3dWarning
 
 
 class JsonlTail:
+    """Follows a JSON-lines file as it grows: each call returns the whole lines appended since the last, holds
+    back a half-written one, skips a malformed line with a warning, and starts again (counting `restarts`)
+    when the file is rewritten or replaced."""
+
     def __init__(self, path: Path):
         self.path = Path(path)
         self.restarts = 0

@@ -26,6 +26,8 @@ from traffic3d.core.serve.page_app import page_app
 
 
 def make_labeller_app(session: LabelSession, token: str | None = None) -> FastAPI:
+    """The labelling page of `calibrate --label`: the frame, the traced edges, and an API that calibrates the
+    lines after each click and saves them."""
     app = page_app("traffic3d labeller", "labeller.html", token)
 
     @app.get("/api/frame.jpg")

@@ -42,6 +42,9 @@ GRID_RANGE_M = 150.0  # the operator's grid: the road where the traffic is, in l
 
 
 class RunView:
+    """What the page shows of one run, read as it grows: its manifest, its logs by frame through an index
+    (`FrameIndexedLog`), and its events as they are appended."""
+
     def __init__(self, run_dir: Path):
         self.run_dir = Path(run_dir)
         self._lock = threading.Lock()

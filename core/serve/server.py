@@ -96,6 +96,8 @@ def serve(
     alerts: Path | None = None,
     force: bool = False,
 ) -> None:
+    """Serve the operator's page over a run directory, an archive, or a config (run as a child process while
+    the page follows it), until interrupted."""
     token, shown = _address(host, port, token)
     archive = _archive_of(target)
     if archive is not None:

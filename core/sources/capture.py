@@ -37,6 +37,8 @@ def open_stream(url: str, timeout_s: float) -> cv2.VideoCapture:
 
 
 class CameraSourceConfig(GuardedSourceConfig):
+    """A local camera device as a live source."""
+
     model_config = ConfigDict(extra="forbid")
     kind: Literal["camera"]
     index: int = Field(0, ge=0, description="the camera's device index")
@@ -45,6 +47,8 @@ class CameraSourceConfig(GuardedSourceConfig):
 
 
 class UrlSourceConfig(GuardedSourceConfig):
+    """A stream URL (RTSP, HTTP, HLS) as a live source, reopened with backoff when it drops."""
+
     model_config = ConfigDict(extra="forbid")
     kind: Literal["url"]
     url: str = Field(min_length=1)
@@ -56,6 +60,9 @@ class UrlSourceConfig(GuardedSourceConfig):
 
 
 class LiveCaptureSource(Source):
+    """A live source read by OpenCV: frames are numbered by their capture time, so a stall or a reconnection
+    leaves a gap in the indices, recorded with its cause."""
+
     live = True
 
     def __init__(self, config: CameraSourceConfig | UrlSourceConfig):

@@ -20,6 +20,8 @@ IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
 
 
 class ImagesSourceConfig(GuardedSourceConfig):
+    """A folder of still images as a source, read in name order at a given frame rate."""
+
     model_config = ConfigDict(extra="forbid")
     kind: Literal["images"]
     path: ConfigPath
@@ -28,6 +30,8 @@ class ImagesSourceConfig(GuardedSourceConfig):
 
 
 class ImageFolderSource(Source):
+    """The frames of a folder of images; an image that cannot be read is named."""
+
     def __init__(self, config: ImagesSourceConfig):
         super().__init__()
         self.folder = config.path

@@ -17,6 +17,8 @@ from traffic3d.schemas import FrameMeta
 
 
 class SyntheticSourceConfig(BaseModel):
+    """Moving squares on grey: a source with no file, for the spine's tests and benchmarks."""
+
     model_config = ConfigDict(extra="forbid")
     kind: Literal["synthetic"]
     frames: int = Field(300, ge=0)
@@ -28,6 +30,7 @@ class SyntheticSourceConfig(BaseModel):
 
 
 def draw_pattern(config: SyntheticSourceConfig, index: int) -> np.ndarray:
+    """Frame `index` of the synthetic pattern."""
     image = np.full((config.height_px, config.width_px, 3), 96, np.uint8)
     side = max(4, config.height_px // 12)
     for k in range(config.objects):
@@ -39,6 +42,8 @@ def draw_pattern(config: SyntheticSourceConfig, index: int) -> np.ndarray:
 
 
 class SyntheticSource(Source):
+    """The frames of the synthetic pattern."""
+
     def __init__(self, config: SyntheticSourceConfig):
         super().__init__()
         self.config = config

@@ -13,6 +13,9 @@ from traffic3d.schemas import FrameMeta
 
 
 class TimelineSourceConfig(BaseModel):
+    """Frames without pixels: a timeline for records that come from elsewhere (replayed detections, annotated
+    tracks)."""
+
     model_config = ConfigDict(extra="forbid")
     kind: Literal["timeline"]
     name: str = Field(min_length=1, description="what the frames belong to, e.g. a clip name")
@@ -23,6 +26,8 @@ class TimelineSourceConfig(BaseModel):
 
 
 class TimelineSource(Source):
+    """The frames of a timeline: their numbers, times and size, with no image."""
+
     def __init__(self, config: TimelineSourceConfig):
         super().__init__()
         self.config = config

@@ -32,6 +32,8 @@ shortfall against the container's count is damage."""
 
 
 class VideoSourceConfig(GuardedSourceConfig):
+    """A video file as a source."""
+
     model_config = ConfigDict(extra="forbid")
     kind: Literal["video"]
     path: ConfigPath
@@ -56,6 +58,9 @@ def frame_index_from_time(timestamp_s: float, fps: float, previous: int | None) 
 
 
 class VideoFileSource(Source):
+    """The frames of a video file, decoded by OpenCV; a file cut short or damaged is warned of with how many
+    frames could be decoded."""
+
     def __init__(self, config: VideoSourceConfig):
         super().__init__()
         self.path = config.path

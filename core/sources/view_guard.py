@@ -54,6 +54,9 @@ STILL_SHARE = 0.25  # between two checks, a view within a quarter of the toleran
 
 
 class ViewGuardConfig(BaseModel):
+    """The camera-moved check: how often the view is compared with the stream's first frame, and how far it
+    may zoom, shift or turn before the tracks are held."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     enabled: bool = Field(True, description="check the view against the stream's first frame")
     every_s: float = Field(0.5, gt=0, le=60, description="how often the view is checked")

@@ -32,6 +32,8 @@ COLOURS = [
 
 @dataclass
 class Vehicle:
+    """One vehicle of a synthetic scene: its track id, trajectory, size and colour."""
+
     track_id: int
     trajectory: Trajectory
     size_m: tuple[float, float, float] = CAR  # length, width, height
@@ -44,6 +46,8 @@ class Vehicle:
 
 @dataclass
 class TrueEvent:
+    """An event a synthetic scene scripts: its type, vehicles and time span."""
+
     event_type: str
     track_ids: list[int]
     start_s: float
@@ -52,6 +56,8 @@ class TrueEvent:
 
 @dataclass
 class Scene:
+    """A synthetic scene: its vehicles and the events they make."""
+
     name: str
     vehicles: list[Vehicle] = field(default_factory=list)
     events: list[TrueEvent] = field(default_factory=list)
@@ -87,16 +93,19 @@ def _one_vehicle(name: str, script: Script, event_type: str) -> Scene:
 
 
 def left_turn(t0: float = 0.0) -> Scene:
+    """One car turning left at the junction, starting at `t0` seconds."""
     script = Script(-40, -LANE_M / 2, 0, 6, start_s=t0).straight(5.5).mark("in").arc(LANE_M / 2 + 6, 90)
     return _one_vehicle("left_turn", script.mark("out").straight(4), TURNS_LEFT)
 
 
 def right_turn(t0: float = 0.0) -> Scene:
+    """One car turning right at the junction, starting at `t0` seconds."""
     script = Script(-40, -LANE_M / 2, 0, 5, start_s=t0).straight(6.8).mark("in").arc(5.0, -90)
     return _one_vehicle("right_turn", script.mark("out").straight(4), TURNS_RIGHT)
 
 
 def u_turn(t0: float = 0.0) -> Scene:
+    """One car making a U-turn at the junction, starting at `t0` seconds."""
     # from one outer lane round to the opposite outer lane: a 5.25 m radius, about the tightest a
     # car can drive (kerb-to-kerb turning circles are 10-11 m across)
     script = Script(-30, -LANE_M * 1.5, 0, 4.0, start_s=t0).straight(6).mark("in").arc(LANE_M * 1.5, 180)
@@ -104,11 +113,13 @@ def u_turn(t0: float = 0.0) -> Scene:
 
 
 def stop(t0: float = 0.0) -> Scene:
+    """One car braking to rest and waiting, starting at `t0` seconds."""
     script = Script(-40, -LANE_M / 2, 0, 10, start_s=t0).straight(2.0).mark("in").change_speed(0, 3.0)
     return _one_vehicle("stop", script.mark("out").wait(3), STOPS)
 
 
 def start(t0: float = 0.0) -> Scene:
+    """One car waiting at rest, then pulling away, starting at `t0` seconds."""
     script = Script(-12, -LANE_M / 2, 0, 0, start_s=t0).wait(3).mark("in").change_speed(10, 2.5)
     return _one_vehicle("start", script.mark("out").straight(3), STARTS)
 
@@ -159,6 +170,8 @@ def _collide(scene: Scene, a: Vehicle, b: Vehicle) -> None:
 
 
 def rear_end(t0: float = 0.0) -> Scene:
+    """A car running into the back of a slower one ahead in its lane; both brake to rest after the impact, and
+    each rest reached a second or more after it is a stop of its own."""
     scene = Scene("rear_end")
     leader = _vehicle(scene, Script(10, -LANE_M / 2, 0, 3, start_s=t0).straight(10))
     follower = _vehicle(scene, Script(-12, -LANE_M / 2, 0, 11, start_s=t0).straight(10))
@@ -179,6 +192,8 @@ def _crossing(name: str, delay_s: float) -> Scene:
 
 
 def t_bone(t0: float = 0.0) -> Scene:
+    """A car driving into the side of another crossing its path; both brake to rest after the impact, and each
+    rest reached a second or more after it is a stop of its own."""
     return _shift(_crossing("t_bone", 0.0), t0)
 
 

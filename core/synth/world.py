@@ -23,7 +23,7 @@ from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.geometry.box3d import Box3D
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.geometry.synthetic_camera import look_at_camera
-from traffic3d.core.runtime.eventlog import LogWriter
+from traffic3d.core.runtime.eventlog import LogWriter, finish_log
 from traffic3d.core.synth.render import draw_vehicle, render_background
 from traffic3d.core.synth.scenarios import FPS, SCENARIOS, VAN, Scene
 from traffic3d.schemas import Detection, Event, FrameMeta, GroundState, Record, Track, TrackState
@@ -50,6 +50,7 @@ def world_camera(width_px: int = 1280, height_px: int = 720) -> Camera:
 
 
 def parse_size(text: str) -> tuple[int, int]:
+    """A frame size from `WIDTHxHEIGHT` (at least 64x64); a malformed one is named."""
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
@@ -61,6 +62,8 @@ def parse_size(text: str) -> tuple[int, int]:
 
 @dataclass
 class SynthResult:
+    """What `synthesize` wrote: where, how many frames and events, and the video's file name."""
+
     out_dir: Path
     frames: int
     events: int
@@ -74,6 +77,8 @@ def _state_at(vehicle, frame: int):
 
 
 def synthesize(scenario: str, out_dir: Path, size: tuple[int, int] = (1280, 720)) -> SynthResult:
+    """Render a scenario through the synthetic world's camera: the video, the camera file, the truth as Arrow
+    logs (frames, detections, tracks, ground states, events) and as an ActEV reference with its indices."""
     if scenario not in SCENARIOS:
         raise ConfigError(f"unknown scenario {scenario!r} (known: {', '.join(SCENARIOS)})")
     scene: Scene = SCENARIOS[scenario]()
@@ -118,9 +123,9 @@ def synthesize(scenario: str, out_dir: Path, size: tuple[int, int] = (1280, 720)
                 if pixels is None:
                     continue
                 _record(logs, meta, vehicle, k, box, pixels, size, previous_bottom)
-            for record_list in logs.values():
-                if len(record_list._pending) > 2000:
-                    record_list.flush()
+            for log in logs.values():
+                if log.buffered > 2000:
+                    log.flush()
             writer.write(image)
         events = true_events(scene)
         logs["events"].extend(events)
@@ -128,6 +133,8 @@ def synthesize(scenario: str, out_dir: Path, size: tuple[int, int] = (1280, 720)
         writer.release()
         for log in logs.values():
             log.close()
+    for log in logs.values():  # whole Arrow files, as a finished run's logs are
+        finish_log(log.path, log.model)
     names = [*TARGET_ACTIVITIES, COLLISION]
     refs = event_instances(events, file_name)
     for r in refs:
@@ -192,6 +199,7 @@ def ground_truth(scene: Scene) -> list[tuple[FrameMeta, list[GroundState]]]:
 
 
 def true_events(scene: Scene) -> list[Event]:
+    """The scene's scripted events as event records, clipped to its frames."""
     n_frames = round(scene.duration_s * FPS)
     return [
         Event(

@@ -52,6 +52,8 @@ def run_calibrate(
     show_range_m: float = 60.0,
     frame_median: int = 0,
 ) -> dict:
+    """`traffic3d calibrate LINES.yaml`: calibrate a lines or points file, write the camera (or homography),
+    print the report, and with `show` draw the overlay on the frame."""
     if show is not None and frame is None:
         raise ConfigError("--show needs --frame (an image, or a video with --frame-index)")
     raw = read_calibration_yaml(lines_path)

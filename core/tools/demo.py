@@ -40,6 +40,8 @@ DEMO_BGSUB = {"scale": 0.5, "min_area_px": 400, "warmup_frames": 30, "history": 
 
 
 def demo_config(world: Path, run_dir: Path) -> dict:
+    """The demo's run config over the synthetic world's video: bgsub, Deep SORT, the ground projector and the
+    kinematic and collision rules with the video preset."""
     return {
         "source": {"kind": "video", "path": str(world / "video.mp4")},
         "detector": {
@@ -83,6 +85,8 @@ def _say(step: str) -> None:
 def run_demo(
     out: Path, scenario: str = "intersection", size: tuple[int, int] = (1280, 720), render: bool = True
 ) -> dict:
+    """`traffic3d demo`: render the scenario, run the chain over its video, score the events against its
+    truth, and (with `render`) draw demo.mp4; returns the scores and timings."""
     start = time.perf_counter()
     out = out.resolve()
     world = out / "world"

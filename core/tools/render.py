@@ -40,6 +40,7 @@ PALETTE = [
 
 
 def parse_span(text: str | None, frames: int) -> tuple[int, int]:
+    """The frames A:B of `--frames` (either end may be left out), within the run's frames."""
     if not text:
         return 0, frames
     try:
@@ -116,6 +117,8 @@ class BirdsEye:
 def render_run(
     run_dir: Path, out: Path, span: str | None = None, trail_s: float = 4.0, predict_s: float = 1.0
 ) -> int:
+    """Draw a run over its video (boxes, 3D boxes, speeds, event labels and a bird's-eye view) into a video
+    file, reading only the frames it draws; returns how many frames were drawn."""
     manifest = read_manifest(run_dir)
     source = manifest.config.get("source", {})
     if source.get("kind") not in ("video", "images") or manifest.source is None:

@@ -19,6 +19,8 @@ CHI2_95_4DOF = 9.4877  # gate on the squared Mahalanobis distance of a 4-d measu
 
 
 def new_box_filter(xyah: np.ndarray, dt: float) -> KalmanFilter:
+    """A constant-velocity Kalman filter of a box as (centre x, centre y, aspect, height) and their rates,
+    started at `xyah`, its noise scaled by the box's height (Deep SORT's model)."""
     kf = KalmanFilter(dim_x=8, dim_z=4)
     kf.F = np.eye(8)
     for i in range(4):

@@ -55,6 +55,9 @@ from traffic3d.core.kinematics.track import Sample
 
 @dataclass(frozen=True)
 class LinearParams:
+    """The linear model's settings: the paper's trigger, border, duration and speed limits, and the switches
+    of its extensions."""
+
     # the paper's
     accel_trigger_mps2: float
     accel_border_mps2: float
@@ -90,6 +93,10 @@ DROP: list[Candidate] = []  # a rule that applies and emits nothing
 
 
 class LinearDetector:
+    """Starts and stops of one track: runs of acceleration past the trigger within the border (the paper's
+    model), valid when they go from rest to under way or back; fed sample by sample, it returns each event
+    once it is decided."""
+
     def __init__(self, params: LinearParams):
         self.p = params
         # signs: a braking straight into a pull-away is a stop and then a start, not one run

@@ -25,6 +25,9 @@ class Candidate:
 
 @dataclass
 class Run:
+    """A run of samples past a trigger and within a border: where it started, its last sample, whether it
+    reached the trigger, the settled samples around it, and its sign."""
+
     start: Sample
     last: Sample
     triggered: bool

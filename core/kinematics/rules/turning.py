@@ -47,6 +47,9 @@ from traffic3d.core.kinematics.track import Sample
 
 @dataclass(frozen=True)
 class TurnParams:
+    """The turning model's settings: the paper's trigger, border, speed, duration and angle limits, and the
+    switches of its extensions."""
+
     # the paper's
     trigger_radps: float
     border_radps: float
@@ -92,6 +95,10 @@ def turn_angle_deg(p: TurnParams, run: Run) -> float | None:
 
 
 class TurnDetector:
+    """Left turns, right turns and U-turns of one track: runs of angular rate past the trigger within the
+    border (the paper's model), classified by the heading change; fed sample by sample, it returns each event
+    once it is decided."""
+
     def __init__(self, params: TurnParams):
         self.p = params
         self.runs = RunDetector(
