@@ -48,7 +48,8 @@ class DetectorPlugin(Protocol):
 
     name: str
 
-    def traffic3d_detect(self, frame: FrameMeta, image: "np.ndarray | None") -> list[Detection]: ...
+    def traffic3d_detect(self, frame: FrameMeta, image: "np.ndarray | None") -> list[Detection]:
+        """This frame's vehicles (`traffic3d.core.hooks.traffic3d_detect`)."""
 
 
 @runtime_checkable
@@ -57,7 +58,8 @@ class TrackerPlugin(Protocol):
 
     name: str
 
-    def traffic3d_track(self, frame: FrameMeta, detections: list[Detection]) -> list[Track]: ...
+    def traffic3d_track(self, frame: FrameMeta, detections: list[Detection]) -> list[Track]:
+        """Every track alive after this frame (`traffic3d.core.hooks.traffic3d_track`)."""
 
 
 @runtime_checkable
@@ -66,7 +68,8 @@ class ProjectorPlugin(Protocol):
 
     name: str
 
-    def traffic3d_project(self, frame: FrameMeta, tracks: list[Track]) -> list[GroundState]: ...
+    def traffic3d_project(self, frame: FrameMeta, tracks: list[Track]) -> list[GroundState]:
+        """Each confirmed track on the road (`traffic3d.core.hooks.traffic3d_project`)."""
 
 
 @runtime_checkable
@@ -76,7 +79,8 @@ class EventPlugin(Protocol):
 
     name: str
 
-    def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]: ...
+    def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
+        """The events decided at this frame (`traffic3d.core.hooks.traffic3d_detect_events`)."""
 
 
 STAGE_PROTOCOLS: dict[str, type] = {

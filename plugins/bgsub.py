@@ -130,6 +130,8 @@ class BackgroundSubtraction:
         return self.blobs(frame.frame, mask, image)
 
     def blobs(self, frame: int, mask: np.ndarray, image: np.ndarray) -> list[Detection]:
+        """The detections of a foreground mask: its blobs of at least `min_area_px`, each with its box,
+        outline and appearance features, in full-frame pixels."""
         c = self.config
         inv = 1.0 / c.scale
         n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)

@@ -141,6 +141,7 @@ class KinematicConfig(BaseModel):
         return self
 
     def turn_params(self) -> TurnParams:
+        """The turning model's settings, in radians."""
         return TurnParams(
             trigger_radps=math.radians(self.turn_rate_trigger_degps),
             border_radps=math.radians(self.turn_rate_border_degps),
@@ -159,6 +160,7 @@ class KinematicConfig(BaseModel):
         )
 
     def linear_params(self) -> LinearParams:
+        """The linear model's settings."""
         return LinearParams(
             accel_trigger_mps2=self.accel_trigger_mps2,
             accel_border_mps2=self.accel_border_mps2,
@@ -175,6 +177,7 @@ class KinematicConfig(BaseModel):
         )
 
     def kinematics_params(self, fps: float) -> KinematicsParams:
+        """A track's kinematics settings at the stream's frame rate."""
         return KinematicsParams(
             fps=fps,
             accel_window_s=self.window_s,
@@ -188,6 +191,7 @@ class KinematicConfig(BaseModel):
         )
 
     def artefact_params(self) -> ArtefactParams | None:
+        """The artefact limits (None without `split_on_artefacts`)."""
         if not self.split_on_artefacts:
             return None
         return ArtefactParams(

@@ -49,6 +49,7 @@ class KpfDetectionsConfig(BaseModel):
     seed: int = Field(0, ge=0, description="seed of the noise")
 
     def params(self) -> DegradeParams:
+        """The detector error model's parameters."""
         return DegradeParams(
             jitter_of_size=self.jitter_of_size,
             miss_share=self.miss_share,

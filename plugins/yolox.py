@@ -98,6 +98,7 @@ class Yolox:
         )
 
     def infer(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The network's vehicle boxes (in the image's pixels), scores and classes, after NMS."""
         c = self.config
         blob, ratio = letterbox(image, c.input_size)
         (output,) = self.session.run(None, {self.input_name: blob})

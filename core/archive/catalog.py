@@ -33,10 +33,12 @@ class ArchivedRun:
 
     @property
     def completed(self) -> bool:
+        """Whether the run completed (its logs are whole Arrow files)."""
         return self.manifest.status == RunStatus.COMPLETED
 
     @property
     def started_at(self) -> datetime:
+        """When the run started, from its manifest."""
         return datetime.fromisoformat(self.manifest.started_at)
 
 

@@ -152,10 +152,12 @@ class VideoScore:
 
     @property
     def recall(self) -> float:
+        """The share of the valid measured cars that were matched (NaN with none valid)."""
         return len(self.errors_kmh) / self.valid if self.valid else float("nan")
 
     @property
     def precision(self) -> float:
+        """The share of the system's kept tracks that matched a measured car (NaN with none kept)."""
         return 1.0 - self.false_positives / self.kept_tracks if self.kept_tracks else float("nan")
 
 

@@ -67,6 +67,7 @@ class LabelSession:
 
     @property
     def size(self) -> tuple[int, int]:
+        """The frame's (width, height) in pixels."""
         h, w = self.frame.shape[:2]
         return w, h
 
@@ -92,6 +93,7 @@ class LabelSession:
         return self._edges
 
     def frame_jpeg(self) -> bytes:
+        """The frame being labelled, as JPEG."""
         return _jpeg(self.frame)
 
     def solve(self, raw: Any) -> tuple[Camera | Homography, dict, bytes]:

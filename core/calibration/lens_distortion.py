@@ -37,6 +37,7 @@ class RadialDistortion:
         return undistort_radial(np.asarray(pixels, np.float64).reshape(-1, 2), self.k1_reference, self._K())
 
     def k1_for_focal(self, focal_px: float) -> float:
+        """OpenCV's k1 (in coordinates normalised by the focal length) of this lens at `focal_px`."""
         return self.k1_reference * (focal_px / self.reference_focal_px) ** 2
 
     def _K(self) -> np.ndarray:

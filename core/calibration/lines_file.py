@@ -125,6 +125,7 @@ class LinesFile(BaseModel):
 
     @property
     def note(self) -> str:
+        """What gave the scale, for the camera file's notes."""
         note = self.scale.note if self.scale is not None else f"{len(self.distances)} known distances"
         return note + (f"; {self.notes}" if self.notes else "")
 

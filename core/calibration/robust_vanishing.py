@@ -38,6 +38,7 @@ class RobustVanishingPoint:
 
     @property
     def count(self) -> int:
+        """How many segments agree with the point."""
         return int(self.inliers.sum())
 
 

@@ -39,6 +39,7 @@ class Background:
         self.close_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px))
 
     def resized(self, image: np.ndarray) -> np.ndarray:
+        """The image at processing scale."""
         return image if self.scale == 1 else cv2.resize(image, self.size, interpolation=cv2.INTER_AREA)
 
     def apply(self, image: np.ndarray) -> np.ndarray:

@@ -39,6 +39,8 @@ class CameraRun:
         self.run_dir = Path(run_dir)
 
     def run(self) -> dict:
+        """Run the camera's chain to its end (resuming or continuing what a dead actor left) and return its
+        summary."""
         run_dir = self.run_dir
         if (run_dir / MANIFEST).is_file():
             manifest = read_manifest(run_dir)

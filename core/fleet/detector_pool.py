@@ -53,6 +53,8 @@ class PooledDetector:
         self.frames = 0
 
     def start(self, source: str, fps: float, width_px: int, height_px: int) -> None:
+        """Start the pooled detector on the first camera's stream; a later camera must have the same frame
+        size."""
         if self.size is None:
             self.pm.hook.traffic3d_stream_start(stream=StreamInfo(source, fps, width_px, height_px))
             self.size = (width_px, height_px)
@@ -63,8 +65,10 @@ class PooledDetector:
             )
 
     def detect(self, frame, image) -> list:
+        """The detections of one camera's frame."""
         self.frames += 1
         return self.pm.hook.traffic3d_detect(frame=frame, image=image)
 
     def served(self) -> int:
+        """How many frames this actor has detected on."""
         return self.frames

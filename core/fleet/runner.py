@@ -49,6 +49,7 @@ class Fleet:
     started_s: float = field(default_factory=time.perf_counter)
 
     def progress_line(self) -> str:
+        """One line of each camera's frames and status, from the runs' manifests."""
         parts = []
         for name, run_dir in self.run_dirs.items():
             try:
@@ -59,6 +60,8 @@ class Fleet:
         return "fleet: " + ", ".join(parts)
 
     def wait(self, quiet: bool = False, poll_s: float = 1.0) -> dict:
+        """Wait for every camera's run to end, printing progress every `poll_s` unless `quiet`; write and
+        return the fleet manifest."""
         ray = ray_module()
         by_ref = {ref: name for name, ref in self.pending.items()}
         while by_ref:

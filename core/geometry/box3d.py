@@ -38,6 +38,7 @@ class Box3D:
     height_m: float
 
     def axes(self) -> tuple[np.ndarray, np.ndarray]:
+        """The unit vectors along the box's length and across it, on the road."""
         a = np.array([np.cos(self.heading_rad), np.sin(self.heading_rad)])
         return a, np.array([-a[1], a[0]])
 

@@ -99,6 +99,7 @@ class Camera:
 
     @property
     def has_distortion(self) -> bool:
+        """Whether the camera has a lens distortion to undo."""
         return bool(np.any(self.distortion))
 
     # -- normalised coordinates <-> pixels --------------------------------------------------

@@ -24,10 +24,12 @@ class VanishingPoint:
 
     @property
     def finite(self) -> bool:
+        """Whether the point is finite (not at infinity)."""
         return abs(self.point[2]) > 1e-12
 
     @property
     def pixel(self) -> np.ndarray:
+        """The point in pixels; one at infinity (parallel segments) has none, and says so."""
         if not self.finite:
             raise CalibrationError(
                 "the vanishing point is at infinity (the segments are parallel in the image)"

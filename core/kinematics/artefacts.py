@@ -124,6 +124,7 @@ class RestWatch:
         return False
 
     def reset(self) -> None:
+        """Forget the track's rest (its kinematics were cut)."""
         self.times.clear()
         for window in self.extremes:
             window.clear()

@@ -28,6 +28,8 @@ class PositionHistory:
         self.born_s: float | None = None  # when the first position came
 
     def add(self, t: float, xy: np.ndarray, from_footprint: bool, window_s: float) -> None:
+        """Add a road position at time `t`, keeping `window_s` of them; a change of the kind of point
+        starts the history again."""
         if self.born_s is None:
             self.born_s = t
         self.had_footprint |= from_footprint

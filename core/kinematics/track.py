@@ -66,10 +66,12 @@ class KinematicsParams:
 
     @property
     def max_velocity_half(self) -> int:
+        """The velocity window's largest half-width, in samples."""
         return self._half_of_span(self.velocity_max_span_s)
 
     @property
     def accel_half(self) -> int:
+        """The slope window's half-width w, in samples."""
         return max(1, round(self.accel_window_s * self.fps))
 
 

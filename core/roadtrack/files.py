@@ -41,10 +41,12 @@ class Sequence:
 
     @property
     def detections(self) -> Path:
+        """The sequence's detections (`det.txt`, MOTChallenge format)."""
         return self.folder / "det.txt"
 
     @property
     def ground_truth(self) -> Path:
+        """The sequence's stopped vehicles (`gt.txt`)."""
         return self.folder / "gt.txt"
 
 

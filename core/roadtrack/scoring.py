@@ -68,6 +68,7 @@ class SequenceScore:
     errors: list[dict] = field(default_factory=list)  # one per miss and false positive (`_error`)
 
     def add(self, other: "SequenceScore") -> None:
+        """Add another sequence's counts, latencies and errors to these."""
         self.tp += other.tp
         self.misses += other.misses
         self.fp += other.fp
@@ -75,6 +76,7 @@ class SequenceScore:
         self.errors += other.errors
 
     def summary(self) -> dict:
+        """Precision, recall, F1 and mean latency of the counts."""
         precision = self.tp / (self.tp + self.fp) if self.tp + self.fp else 0.0
         recall = self.tp / (self.tp + self.misses) if self.tp + self.misses else 0.0
         f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0

@@ -49,6 +49,7 @@ class Chain:
         self.clock = FrameClock(0.0)
 
     def start(self, stream: StreamInfo) -> None:
+        """Tell every plugin a stream starts."""
         self.clock = FrameClock(stream.fps)
         self.pm.hook.traffic3d_stream_start(stream=stream)
 
@@ -87,6 +88,7 @@ class Chain:
             self.step_stage(0, frame, image)
 
     def step_stage(self, index: int, frame: FrameMeta, upstream: object) -> list[Record]:
+        """One frame through the stage at `index` alone, given its upstream records."""
         stage = self.stages[index]
         return self._steps[index][0](**{"frame": frame, stage.argument: upstream})
 

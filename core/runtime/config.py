@@ -40,6 +40,7 @@ class StageConfig(BaseModel):
     workers: int = Field(1, ge=1, le=64, description="detector only: worker processes running the detector")
 
     def plugin_refs(self) -> list[str]:
+        """The stage's plugins, as named (`plugin` for one, `plugins` for several)."""
         if self.plugin is not None and self.plugins is not None:
             raise ValueError("give 'plugin' or 'plugins', not both")
         if self.plugins is not None:
@@ -47,6 +48,7 @@ class StageConfig(BaseModel):
         return [self.plugin] if self.plugin is not None else []
 
     def settings(self) -> dict[str, Any]:
+        """The settings given under each plugin's name."""
         return dict(self.model_extra or {})
 
 
@@ -91,6 +93,7 @@ class ChosenPlugin:
     settings: BaseModel
 
     def settings_json(self) -> dict[str, Any]:
+        """The plugin's validated settings as JSON values, defaults filled in."""
         return self.settings.model_dump(mode="json")
 
 
@@ -183,6 +186,7 @@ class LoadedConfig:
     base_dir: Path
 
     def for_stage(self, stage: Stage) -> list[ChosenPlugin]:
+        """The plugins chosen for a stage, in the config's order."""
         return [p for p in self.plugins if p.stage == stage]
 
     def resolved(self) -> dict[str, Any]:

@@ -24,6 +24,7 @@ class LatencySketch:
         self.max_s = 0.0
 
     def add(self, latencies_s) -> None:
+        """Count latencies (seconds; NaNs left out)."""
         values = np.asarray(latencies_s, dtype=np.float64).ravel()
         if not values.size:
             return

@@ -49,6 +49,7 @@ class PluginSpec:
 
     @property
     def name(self) -> str:
+        """The plugin's name."""
         name: str = getattr(self.cls, "name")  # noqa: B009 - checked by _class_of
         return name
 
@@ -59,17 +60,21 @@ class PluginSpec:
 
     @property
     def version(self) -> str:
+        """The plugin's version (traffic3d's, for a plugin that states none)."""
         return str(getattr(self.cls, "version", None) or __version__)
 
     @property
     def config_model(self) -> type[BaseModel]:
+        """The pydantic model of the plugin's settings (none: no settings)."""
         return getattr(self.cls, "config_model", None) or NoSettings
 
     def implements(self, stage: Stage) -> bool:
+        """Whether the plugin implements the stage's hook."""
         return hasattr(getattr(self.cls, stage.hook, None), f"{PROJECT}_impl")
 
     @property
     def stages(self) -> list[str]:
+        """The stages whose hooks the plugin implements."""
         return [s.name for s in STAGES if self.implements(s)]
 
 

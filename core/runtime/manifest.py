@@ -80,6 +80,7 @@ class Manifest(BaseModel):
     )
 
     def finish(self, status: RunStatus) -> None:
+        """Mark the run ended with `status`, now."""
         self.status = status
         self.ended_at = datetime.now(UTC).isoformat()
 

@@ -243,6 +243,7 @@ class ParallelDetector:
             return False
 
     def close(self) -> None:
+        """Stop the workers (killing any that do not stop within 5 s) and free the shared frame slots."""
         for q, proc in zip(self.jobs, self.procs, strict=True):
             if proc.is_alive():
                 q.put(None)

@@ -37,6 +37,7 @@ class Progress:
         return f"{per_s / self.scale:.1f} {self.unit}/s"
 
     def tick(self, amount: int = 1, dropped: int = 0) -> None:
+        """Count `amount` more (and `dropped` frames); redraw the line at most every `every_s`."""
         self.count += amount
         if not self.enabled:
             return
@@ -59,5 +60,6 @@ class Progress:
         sys.stderr.flush()
 
     def close(self) -> None:
+        """End the progress line."""
         if self.enabled and self.count:
             sys.stderr.write("\n")

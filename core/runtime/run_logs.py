@@ -150,6 +150,7 @@ class RunLogs:
             self.commit()
 
     def add_events(self, events: list) -> None:
+        """Buffer events for the events log and write them to the sinks at once."""
         if events and EVENTS.log in self.writers:
             self.writers[EVENTS.log].extend(events)
             if self.sinks is not None:

@@ -22,6 +22,7 @@ class EventSinks:
         self._jsonl = (run_dir / JSONL).open("w", encoding="utf-8")
 
     def write(self, events: list[Event]) -> None:
+        """Append the events to `events.jsonl`, flushed."""
         for event in events:
             self._jsonl.write(json.dumps(event.model_dump(mode="json")) + "\n")
         if events:

@@ -103,10 +103,12 @@ class AlertWatcher:
         self._thread = threading.Thread(target=self._follow, daemon=True, name="traffic3d-alerts")
 
     def start(self) -> "AlertWatcher":
+        """Start following the events in a background thread."""
         self._thread.start()
         return self
 
     def stop(self) -> None:
+        """Stop following, waiting for the thread (and a post in flight)."""
         self._stop.set()
         self._thread.join(timeout=2 * self.poll_s + POST_TIMEOUT_S)
 

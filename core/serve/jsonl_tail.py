@@ -29,6 +29,7 @@ class JsonlTail:
         self._pending = b""
 
     def new_records(self) -> list[dict]:
+        """The records of the whole lines appended since the last call (none when the file is missing)."""
         try:
             stat = os.stat(self.path)
         except FileNotFoundError:

@@ -89,9 +89,11 @@ class RunView:
 
     @property
     def live(self) -> bool:
+        """Whether the run is still running."""
         return self.manifest.status == RunStatus.RUNNING
 
     def summary(self) -> dict:
+        """The run's summary for the page: its status, source, frames, counts and events so far."""
         self.refresh()
         source = self.manifest.source
         return {

@@ -119,6 +119,8 @@ class LiveCaptureSource(Source):
         return 0 < total < 1e12 and self._capture.get(cv2.CAP_PROP_POS_FRAMES) >= total - END_FRAMES
 
     def read(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
+        """Yield frames as they are captured, numbered by their time since the first; a dropped stream is
+        reopened within `reconnect_for_s`."""
         start = time.monotonic()
         previous = -1
         fps = self.info.fps
@@ -155,4 +157,5 @@ class LiveCaptureSource(Source):
             )
 
     def close(self) -> None:
+        """Release the capture."""
         self._capture.release()

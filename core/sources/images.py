@@ -61,6 +61,7 @@ class ImageFolderSource(Source):
         return image
 
     def read(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
+        """Yield the images in name order, one frame each."""
         for index in range(len(self.files)):
             image = self._read(index)
             height, width = image.shape[:2]

@@ -52,6 +52,7 @@ class SyntheticSource(Source):
         self.frames_total = config.frames
 
     def read(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
+        """Yield the pattern's frames."""
         c = self.config
         for index in range(c.frames):
             if c.delay_s:

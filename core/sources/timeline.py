@@ -36,6 +36,7 @@ class TimelineSource(Source):
         self.frames_total = config.frames
 
     def read(self) -> Iterator[tuple[FrameMeta, np.ndarray | None]]:
+        """Yield the timeline's frames, with no image."""
         c = self.config
         for index in range(c.frames):
             yield (

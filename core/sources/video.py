@@ -85,6 +85,8 @@ class VideoFileSource(Source):
             self.frames_total = min(self.frames_total, self.stop_frame)
 
     def read(self) -> Iterator[tuple[FrameMeta, np.ndarray]]:
+        """Yield the video's frames in order, numbered by their container timestamps (a gap in them is
+        recorded); a video that ends before its container says is warned of."""
         previous: int | None = None
         first_time_s: float | None = None
         tagged, fps = self.tagged_fps, self.info.fps
@@ -130,4 +132,5 @@ class VideoFileSource(Source):
             )
 
     def close(self) -> None:
+        """Release the capture."""
         self._capture.release()

@@ -126,6 +126,8 @@ class ViewGuard:
         self.change_count = 0
 
     def stamp(self, meta: FrameMeta, image: np.ndarray) -> FrameMeta:
+        """The frame's meta with the view check's verdict (`camera_moved`, `view_epoch`, and the last zoom,
+        shift and rotation measured); the view is checked every `every_s`."""
         c = self.config
         if self.reference is None:
             self.reference = self.previous = ViewFeatures(image, c.width_px)
@@ -269,6 +271,7 @@ class ViewEpoch:
         self.epoch = 0
 
     def moved_on(self, frame: FrameMeta) -> bool:
+        """Whether the frame is in a view adopted since the last call (once for each new view)."""
         if frame.view_epoch is None or frame.view_epoch == self.epoch:
             return False
         self.epoch = frame.view_epoch

@@ -40,6 +40,7 @@ class Vehicle:
     colour: tuple[int, int, int] = (40, 40, 200)
 
     def footprint(self, i: int) -> np.ndarray:
+        """The vehicle's footprint corners at trajectory sample `i`."""
         tr = self.trajectory
         return box_footprint(np.array([tr.x[i], tr.y[i]]), tr.heading[i], self.size_m[0], self.size_m[1])
 
@@ -64,6 +65,7 @@ class Scene:
 
     @property
     def duration_s(self) -> float:
+        """How long the scene runs: its last vehicle's last moment, and a second more."""
         return max(v.trajectory.t[-1] for v in self.vehicles) + 1.0
 
 

@@ -39,6 +39,7 @@ class Script:
         self._pts.append((self.x, self.y, self.h, self.speed))
 
     def mark(self, name: str) -> "Script":
+        """Name the last sample, for the scene's events to refer to."""
         self.marks[name] = len(self._pts) - 1
         return self
 
@@ -58,6 +59,7 @@ class Script:
         self._emit()
 
     def straight(self, seconds: float) -> "Script":
+        """Drive straight on at the current speed for `seconds`."""
         for _ in range(round(seconds * self.fps)):
             self._step()
         return self
@@ -73,19 +75,23 @@ class Script:
         return self
 
     def change_speed(self, target: float, accel: float) -> "Script":
+        """Speed up or brake at `accel` to `target` m/s."""
         a = abs(accel) if target > self.speed else -abs(accel)
         while abs(self.speed - target) > 1e-9:
             self._step(accel=a, target=target)
         return self
 
     def wait(self, seconds: float) -> "Script":
+        """Stand still for `seconds`."""
         self.speed = 0.0
         return self.straight(seconds)
 
     def trajectory(self) -> Trajectory:
+        """The script's samples as a trajectory (times, positions, headings, speeds)."""
         pts = np.array(self._pts)
         t = self.start_s + np.arange(len(pts)) / self.fps
         return Trajectory(t, pts[:, 0], pts[:, 1], pts[:, 2], pts[:, 3])
 
     def time_of(self, mark: str) -> float:
+        """The time of a named sample, in seconds."""
         return self.start_s + self.marks[mark] / self.fps

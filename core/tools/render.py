@@ -85,10 +85,12 @@ class BirdsEye:
         self.size = size
 
     def px(self, xy) -> tuple[int, int]:
+        """The panel pixel of a road point."""
         x, y = (np.asarray(xy) - self.centre) * self.scale
         return int(self.size / 2 + x), int(self.size / 2 - y)
 
     def background(self) -> np.ndarray:
+        """The empty panel with its 10 m grid."""
         panel = np.full((self.size, self.size, 3), 30, np.uint8)
         step = 10.0
         span = self.size / self.scale / 2

@@ -56,6 +56,7 @@ class BoxTrackerBase:
         self.start(stream.fps)
 
     def start(self, fps: float) -> None:
+        """Start a stream at `fps` with no tracks."""
         self.fps = fps
         self.tracks: list[TrackedBox] = []
         self.hits = np.zeros(0, np.int64)
@@ -77,6 +78,7 @@ class BoxTrackerBase:
         return bool(frame.camera_moved)
 
     def spawn(self, detection: Detection, gallery_size: int) -> None:
+        """Start a tentative track on an unmatched detection."""
         self.tracks.append(TrackedBox(self.next_id, detection, gallery_size))
         self.hits = np.append(self.hits, 1)
         self.age = np.append(self.age, 0)

@@ -132,6 +132,7 @@ class LinearDetector:
         return self._last
 
     def push(self, s: Sample) -> list[Candidate]:
+        """Add the next sample; return the starts and stops it decided."""
         if self._first is None:
             self._first = s
         self._last = s

@@ -103,6 +103,8 @@ class RunDetector:
         return done
 
     def finish(self) -> list[Run]:
+        """The track ended: the runs waiting for their settled samples, and the open run (marked as cut by
+        the track's end)."""
         done = list(self.pending)
         if self.run is not None and (self.run.triggered or self.untriggered):
             self.run.at_track_end = True

@@ -106,6 +106,7 @@ class TurnDetector:
         )
 
     def push(self, s: Sample) -> list[Candidate]:
+        """Add the next sample; return the turns it decided."""
         p = self.p
         rate = abs(s.turn_rate_radps) if s.turn_rate_radps is not None else -1.0
         speed = s.speed_mps if s.speed_mps is not None else -1.0
@@ -116,6 +117,7 @@ class TurnDetector:
         return self._valid(closed) if closed else []
 
     def finish(self) -> list[Candidate]:
+        """The track ended: the turns of the runs still open."""
         return self._valid(self.runs.finish())
 
     def cut(self) -> list[Candidate]:
