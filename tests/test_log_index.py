@@ -10,7 +10,7 @@ import pytest
 from traffic3d.core.runtime import log_index
 from traffic3d.core.runtime.eventlog import LogWarning, LogWriter, finish_log
 from traffic3d.core.runtime.log_index import FrameIndexedLog
-from traffic3d.schemas import Track
+from traffic3d.schemas import GroundState, Track
 
 
 def _track(frame: int, track_id: int) -> Track:
@@ -155,3 +155,30 @@ def test_a_live_log_is_indexed_the_same_whatever_the_chunk_it_is_read_in(tmp_pat
     writer.close()  # the stream's end marker too
     log.update()
     assert len(log) == 11 and all(log.get(f) == _expected([f])[f] for f in range(0, 88, 3))
+
+
+def _state(frame: int, track_id: int, valid: bool) -> GroundState:
+    if not valid:
+        return GroundState(frame=frame, track_id=track_id, valid=False, invalid_reason="above the horizon")
+    return GroundState(
+        frame=frame, track_id=track_id, valid=True, x_m=frame - 40.0 * track_id, y_m=2.0 * frame
+    )
+
+
+def test_the_range_of_the_road_positions_is_kept_as_a_log_is_indexed_live_and_as_a_file(tmp_path):
+    path = tmp_path / "ground.arrow"
+    writer = LogWriter(path, GroundState)
+    log = FrameIndexedLog(path, GroundState, extent_of=("x_m", "y_m"))
+    writer.extend([_state(f, 0, valid=False) for f in range(5)])  # no position yet
+    writer.flush()
+    log.update()
+    assert log.extent() == {}
+    for first in (5, 20):
+        writer.extend([_state(f, k, valid=True) for f in range(first, first + 15) for k in range(2)])
+        writer.flush()
+    log.update()
+    assert log.extent() == {"x_m": (5.0 - 40.0, 34.0), "y_m": (10.0, 68.0)}
+    writer.close()
+    finish_log(path, GroundState)
+    log.update()
+    assert log.extent() == {"x_m": (5.0 - 40.0, 34.0), "y_m": (10.0, 68.0)}

@@ -7,14 +7,17 @@ import threading
 import time
 
 import httpx
+import pyarrow.compute as pc
 import pytest
 from fastapi.testclient import TestClient
 
 from traffic3d.core.runtime.config import load_config
+from traffic3d.core.runtime.eventlog import read_table
 from traffic3d.core.runtime.runner import run
 from traffic3d.core.serve.alerts import AlertsFile, AlertWatcher
 from traffic3d.core.serve.app import make_app
 from traffic3d.core.serve.run_view import RunView
+from traffic3d.schemas import GroundState
 
 from .conftest import chain_config, headless_page, serve_app, write_yaml
 
@@ -34,6 +37,10 @@ def test_the_page_and_its_data(run_dir):
     assert "http://" not in page.text and "https://" not in page.text  # no CDN: everything is served here
     info = client.get("/api/run").json()
     assert info["frames"] == 120 and info["status"] == "completed"
+    road = read_table(run_dir / "ground.arrow", GroundState).filter(pc.field("valid"))
+    for axis in ("x_m", "y_m"):  # the map spans every road position of the run
+        low, high = pc.min_max(road.column(axis)).values()
+        assert info["road_extent_m"][axis] == [round(low.as_py(), 2), round(high.as_py(), 2)]
     jpeg = client.get("/api/frame/60.jpg")
     assert jpeg.headers["content-type"] == "image/jpeg" and jpeg.content[:2] == b"\xff\xd8"
     ground = client.get("/api/ground/60").json()
@@ -191,8 +198,13 @@ def test_the_page_in_headless_chromium_shows_the_video_the_map_and_the_events(ru
         page.wait_for_function(f"document.querySelectorAll('#feed li').length >= {expected}", timeout=30_000)
         page.wait_for_function("document.getElementById('video').naturalWidth > 0", timeout=30_000)
         page.wait_for_function("document.getElementById('frame').textContent !== '0'", timeout=30_000)
-        page.screenshot(path=str(tmp_path / "run-page.png"))
         assert page.locator("#timeline .mark").count() == expected
+        event = page.locator("#feed li").first  # clicked, the page goes to the frame of its thumbnail
+        at = event.get_attribute("data-frame")
+        event.click()
+        page.wait_for_function(f"document.getElementById('frame').textContent === '{at}'", timeout=30_000)
+        page.screenshot(path=str(tmp_path / "run-page.png"))
+        assert int(page.locator("#bev").get_attribute("data-vehicles")) >= 1  # its vehicle on the map
         page.check("#grid")  # the frame asked for again, with the metre grid
         page.wait_for_function("document.getElementById('video').src.includes('grid=1')", timeout=30_000)
         page.goto(f"{url}/")

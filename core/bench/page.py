@@ -73,15 +73,28 @@ def _browse(browser: str, url: str, screenshot: Path, events: int, timeout_s: fl
                 f"document.querySelectorAll('#feed li').length >= {events}", timeout=timeout_s * 1000
             )
         page.wait_for_function("document.getElementById('video').naturalWidth > 0", timeout=timeout_s * 1000)
-        page.wait_for_timeout(1000)
-        drawn = page.evaluate("document.getElementById('bev').toDataURL().length")
+        seconds_to_show = round(time.perf_counter() - opened, 2)
+        # as an operator would: click the latest collision (else the latest event) to see it
+        clicked = page.locator("#feed li.collision").first
+        if not clicked.count():
+            clicked = page.locator("#feed li").first
+        at = clicked.get_attribute("data-frame")  # its thumbnail's frame, the middle of the event
+        clicked.click()
+        page.wait_for_function(
+            f"document.getElementById('frame').textContent === '{at}'", timeout=timeout_s * 1000
+        )
+        page.wait_for_timeout(500)
         page.screenshot(path=str(screenshot))
+        bev = page.locator("#bev")
         shown = {
             "events_on_page": page.locator("#feed li").count(),
             "marks_on_timeline": page.locator("#timeline .mark").count(),
             "video_frame_shown": True,  # waited for above
-            "birds_eye_png_bytes": drawn,
-            "seconds_to_show": round(time.perf_counter() - opened, 2),
+            "clicked_event": clicked.get_attribute("data-type"),
+            "clicked_event_frame": int(at) if at else None,
+            "birds_eye_vehicles_there": int(bev.get_attribute("data-vehicles") or 0),
+            "birds_eye_conflicts_there": int(bev.get_attribute("data-conflicts") or 0),
+            "seconds_to_show": seconds_to_show,
             "screenshot": str(screenshot),
         }
     return shown

@@ -45,10 +45,13 @@ class _Batch:
 class FrameIndexedLog(Generic[R]):
     """The records of one log by frame (see the module docstring)."""
 
-    def __init__(self, path: Path, model: type[R], cached_batches: int = 16):
+    def __init__(self, path: Path, model: type[R], cached_batches: int = 16, extent_of: tuple[str, ...] = ()):
+        """`extent_of`: numeric columns whose range over the whole log is kept as it is indexed
+        (`extent`), read off each batch once (the page's map takes the road's from it)."""
         self.path = Path(path)
         self.model = model
         self.cached_batches = cached_batches
+        self.extent_of = extent_of
         self._lock = threading.Lock()
         self._reset(None)
 
@@ -61,6 +64,7 @@ class FrameIndexedLog(Generic[R]):
         self._prefix = b""  # a stream's schema message, put before a batch's bytes to read it alone
         self._scanned = 0  # how far the log has been indexed: a stream's bytes, a file's batches
         self._ended: str | None = None  # why indexing stopped for good (damage), if it did
+        self._extent: dict[str, tuple[float, float]] = {}
 
     def update(self) -> None:
         """Index what was appended since the last update; start again if the file was replaced
@@ -105,6 +109,12 @@ class FrameIndexedLog(Generic[R]):
         """How many batches are indexed."""
         return len(self._batches)
 
+    def extent(self) -> dict[str, tuple[float, float]]:
+        """The (lowest, highest) value of each `extent_of` column over the batches indexed so far
+        (nulls left out; a column with no value yet is absent)."""
+        with self._lock:
+            return dict(self._extent)
+
     # -- indexing ---------------------------------------------------------------------------
 
     def _add(self, batch: pa.RecordBatch, where: int | tuple[int, int]) -> bool:
@@ -117,6 +127,11 @@ class FrameIndexedLog(Generic[R]):
             return False
         self._batches.append(_Batch(low, high, where))
         self._firsts.append(low)
+        for name in self.extent_of:
+            lo, hi = (v.as_py() for v in pc.min_max(batch.column(name)).values())
+            if lo is not None:
+                old_lo, old_hi = self._extent.get(name, (lo, hi))
+                self._extent[name] = (min(old_lo, lo), max(old_hi, hi))
         return True
 
     def _end(self, why: str) -> None:

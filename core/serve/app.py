@@ -2,7 +2,7 @@
 bird's-eye view's data, and the event feed as server-sent events.
 
     GET /                      the page (served from the package: no CDN)
-    GET /api/run               the run: status, frames, fps, size, events so far
+    GET /api/run               the run: status, frames, fps, size, events so far, where its vehicles have been
     GET /api/frame/{n}.jpg     frame n with boxes, ids, km/h, 3D boxes and event labels (?grid=1:
                                and the road's metre grid from the run's camera, to check it)
     GET /api/ground/{n}        the vehicles on the road at frame n, their trails, and whether the

@@ -52,7 +52,9 @@ class RunView:
         self._checked_s = 0.0
         self.manifest: Manifest = read_manifest(self.run_dir)
         self.tracks = FrameIndexedLog(log_path(self.run_dir, TRACKER.log), Track)
-        self.ground = FrameIndexedLog(log_path(self.run_dir, PROJECTOR.log), GroundState)
+        self.ground = FrameIndexedLog(
+            log_path(self.run_dir, PROJECTOR.log), GroundState, extent_of=("x_m", "y_m")
+        )
         self.frames = FrameIndexedLog(log_path(self.run_dir, FRAMES_LOG), FrameMeta)  # the view's state
         self.camera: Camera | None
         try:
@@ -107,7 +109,16 @@ class RunView:
             "source": source.description if source else None,
             "has_video": self._video_path() is not None,
             "events": len(self.events()),
+            "road_extent_m": self.road_extent_m(),
         }
+
+    def road_extent_m(self) -> dict[str, list[float]] | None:
+        """Where the run's vehicles have been on the road so far: {"x_m": [lowest, highest],
+        "y_m": [...]} (None before the first road position), for the page's map to span."""
+        extent = self.ground.extent()
+        if "x_m" not in extent or "y_m" not in extent:
+            return None
+        return {name: [round(lo, 2), round(hi, 2)] for name, (lo, hi) in extent.items()}
 
     def ground_at(self, frame: int) -> dict:
         """The vehicles on the road at a frame, with their trails over the last TRAIL_S, and
