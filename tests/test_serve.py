@@ -209,6 +209,9 @@ def test_the_page_in_headless_chromium_shows_the_video_the_map_and_the_events(ru
         page.wait_for_function("document.getElementById('video').src.includes('grid=1')", timeout=30_000)
         page.goto(f"{url}/")
         page.wait_for_function("[...document.querySelectorAll('.tile img')].every((i) => i.naturalWidth > 0)")
+        page.wait_for_function(
+            "[...document.querySelectorAll('.tile .latest')].every((l) => l.textContent.startsWith('latest: '))"
+        )
         page.screenshot(path=str(tmp_path / "tiles.png"))
         assert page.locator(".tile").count() == 2
     assert (tmp_path / "run-page.png").stat().st_size > 10_000 and (
@@ -239,6 +242,10 @@ def test_an_archive_shows_a_tile_a_camera_its_latest_run_with_links_to_the_earli
     assert f'data-base="{runs["north/2026-12-15/run"]}"><img' in north and "<b>north</b>" in north
     assert f'earlier: <a data-base="{runs["north/2026-12-14/run"]}">2026-12-14</a>' in north
     assert "<b>south</b>" in south and "earlier" not in south
-    events = len((run_dir / "events.jsonl").read_text().splitlines())
+    lines = (run_dir / "events.jsonl").read_text().splitlines()
+    latest = json.loads(lines[-1])
     for path in runs.values():
-        assert client.get(f"{path}api/run").json()["events"] == events
+        summary = client.get(f"{path}api/run").json()
+        assert summary["events"] == len(lines)
+        assert summary["latest_event"]["event_type"] == latest["event_type"]  # what its tile says
+        assert summary["latest_event"]["track_ids"] == latest["track_ids"]

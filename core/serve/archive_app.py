@@ -1,6 +1,6 @@
 """Several cameras on one page: `traffic3d serve ARCHIVE|FLEET.yaml` serves a tile per camera of
 an archive (a fleet's archive while the fleet writes it): the camera's latest run, its newest
-frame with its overlays and its event count, linking to that run's own page under `/runs/<k>/`,
+frame with its overlays, its event count and its latest event, linking to that run's own page under `/runs/<k>/`,
 and under it links to the camera's earlier runs (a fleet's archive holds a run a camera a day).
 Every run has its page; runs that appear later (a fleet still starting, a new day) are picked up
 on the next look. A tile asks only for its run's summary each second, events counted in it."""
@@ -25,6 +25,8 @@ header {{ padding: 8px 12px; background: #222; }}
 .tile {{ display: block; background: #1b1b1b; color: #ddd; text-decoration: none; padding: 4px; }}
 .tile img {{ width: 100%; display: block; background: #000; }}
 .earlier {{ font-size: 12px; color: #999; }}
+.latest {{ font-size: 12px; }}
+.collision {{ color: #f55; }} .near_miss {{ color: #fa3; }}
 .earlier a {{ color: #9cf; margin-right: 6px; }}
 </style></head>
 <body><header><b>traffic3d</b> {count} cameras</header><div id="tiles">{tiles}</div>
@@ -33,12 +35,17 @@ header {{ padding: 8px 12px; background: #222; }}
 const token = new URLSearchParams(location.search).get("token");
 const q = (path) => path + (token ? "?token=" + encodeURIComponent(token) : "");
 for (const a of document.querySelectorAll("a[data-base]")) a.href = q(a.dataset.base);
+function kind(type) {{ return type.includes("collision") ? "collision" : type.includes("near_miss") ? "near_miss" : ""; }}
 async function refresh() {{
   for (const tile of document.querySelectorAll(".tile")) {{
     const base = tile.dataset.base;
     const run = await (await fetch(q(base + "api/run"))).json();
     tile.querySelector("img").src = q(base + "api/frame/" + Math.max(0, (run.committed_frame || 0)) + ".jpg");
     tile.querySelector(".state").textContent = run.status + ", " + run.frames + " frames, " + run.events + " events";
+    const e = run.latest_event, latest = tile.querySelector(".latest");  // the camera's newest event, at a glance
+    latest.className = "latest " + (e ? kind(e.event_type) : "");
+    latest.textContent = e ? "latest: " + e.event_type.replace("vehicle_", "") + " #" + e.track_ids.join("+") +
+      (e.start_s != null ? " at " + e.start_s.toFixed(1) + " s" : " at frame " + e.start_frame) : "no event yet";
   }}
 }}
 refresh(); setInterval(refresh, 1000);
@@ -80,7 +87,7 @@ def make_archive_app(archive: Path, token: str | None = None) -> FastAPI:
         )  # a run folder is its own camera
         return (
             f'<div><a class="tile" data-base="/runs/{mounted[latest]}/"><img alt=""><div><b>'
-            f'{html.escape(camera)}</b>{run} <span class="state"></span></div></a>'
+            f'{html.escape(camera)}</b>{run} <span class="state"></span></div><div class="latest"></div></a>'
             + (f'<div class="earlier">earlier: {links}{more}</div>' if earlier else "")
             + "</div>"
         )

@@ -108,7 +108,8 @@ class RunView:
             "height_px": source.height_px if source else None,
             "source": source.description if source else None,
             "has_video": self._video_path() is not None,
-            "events": len(self.events()),
+            "events": len(events := self.events()),
+            "latest_event": _brief(events[-1]) if events else None,
             "road_extent_m": self.road_extent_m(),
         }
 
@@ -233,6 +234,11 @@ class RunView:
             ok, image = capture.read()
             self._position = frame + 1
         return image if ok else np.full((h, w, 3), 40, np.uint8)
+
+
+def _brief(event: dict) -> dict:
+    """What a camera's tile says of an event: its type, vehicles, when it began and its score."""
+    return {key: event.get(key) for key in ("event_type", "track_ids", "start_frame", "start_s", "score")}
 
 
 def _run_homography(config: dict) -> Homography | None:
