@@ -151,3 +151,39 @@ def test_an_archive_leaves_out_what_cannot_be_read_says_so_and_lists_it_in_runs(
     assert code == 2 and err.splitlines()[-1].startswith(
         f"traffic3d: error: archive {archive}: no run can be read (3 tried; "
     )
+
+
+def test_the_vehicles_view_is_one_row_a_track_on_the_road_with_its_times_speed_and_travel(tmp_path):
+    """Every field of the view against the run's ground and frames logs read directly."""
+    import math
+    import statistics
+    from datetime import datetime, timedelta
+
+    from traffic3d.core.archive.query import connect
+    from traffic3d.core.runtime.eventlog import read_records
+    from traffic3d.schemas import FrameMeta, GroundState
+
+    run_dir = tmp_path / "archive" / "north" / "2026-12-15" / "run"
+    config = write_yaml(tmp_path / "north.yaml", chain_config(run_dir, frames=60))
+    run(load_config(config), run_dir, quiet=True)
+    started = datetime.fromisoformat(read_manifest(run_dir).started_at).replace(tzinfo=None)
+    times = {m.frame: m.timestamp_s for m in read_records(run_dir / "frames.arrow", FrameMeta)}
+    by_track: dict[int, list[GroundState]] = {}
+    for state in read_records(run_dir / "ground.arrow", GroundState):
+        if state.valid:
+            by_track.setdefault(state.track_id, []).append(state)
+    con, _ = connect(tmp_path / "archive")
+    rows = con.sql(
+        "SELECT track_id, first_frame, last_frame, road_states, first_seen, last_seen, median_speed_mps, "
+        "travel_m, travel_heading_rad FROM vehicles ORDER BY track_id"
+    ).fetchall()
+    assert [r[0] for r in rows] == sorted(by_track) and len(rows) >= 3
+    for track_id, first, last, states, seen, gone, speed, travel, heading in rows:
+        track = sorted(by_track[track_id], key=lambda s: s.frame)
+        assert (first, last, states) == (track[0].frame, track[-1].frame, len(track))
+        assert abs((seen - started - timedelta(seconds=times[first])).total_seconds()) < 1e-5
+        assert abs((gone - started - timedelta(seconds=times[last])).total_seconds()) < 1e-5
+        speeds = [s.speed_mps for s in track if s.speed_mps is not None]
+        assert speed == pytest.approx(statistics.median(speeds))
+        dx, dy = track[-1].x_m - track[0].x_m, track[-1].y_m - track[0].y_m
+        assert travel == pytest.approx(math.hypot(dx, dy)) and heading == pytest.approx(math.atan2(dy, dx))

@@ -3,12 +3,17 @@
 Views, one row per record with the run's `run_id` and `camera` in front:
 
     runs        run_id, camera, started_at, status, frames, fps, source, problem
-    frames      frame, source, timestamp_s, width_px, height_px
+    frames      frame, source, timestamp_s, width_px, height_px, and `frame_time`: the run's
+                start time plus timestamp_s (UTC)
     detections  frame, box_px, score, class_name, ...
     tracks      frame, track_id, box_px, state, class_name, velocity_pxps, ...
     ground      frame, track_id, valid, x_m, y_m, vx_mps, vy_mps, speed_mps, heading_rad, ...
     events      event_type, start_frame, end_frame, track_ids, score, attributes, start_s,
                 end_s, and `event_time`: the run's start time plus start_s (UTC)
+    vehicles    one row a vehicle track on the road: track_id, first_frame, last_frame,
+                road_states, first_seen, last_seen (UTC), median_speed_mps, max_speed_mps, its
+                first and last road positions, travel_m and travel_heading_rad between them
+                (volumes and speed percentiles, by direction, come from it: see `VEHICLES`)
 
 Each log is scanned lazily through a pyarrow dataset (DuckDB reads Arrow IPC files that way);
 nothing is copied. Join on (run_id, frame) or (run_id, track_id).
@@ -33,6 +38,30 @@ from traffic3d.schemas import Record
 from traffic3d.schemas.arrow import arrow_schema
 
 LOGS: dict[str, type[Record]] = {FRAMES_LOG: FRAME_RECORD, **{stage.log: stage.record for stage in STAGES}}
+# the wall-clock time of a view's rows: (its column, the seconds into the run it is read from)
+TIME_COLUMNS = {EVENTS.log: ("event_time", "start_s"), FRAMES_LOG: ("frame_time", "timestamp_s")}
+
+# One row a vehicle track on the road: what counts and speed statistics are made of (a track the
+# tracker broke in two is two rows). Its speed is the median of its states', and its way across
+# the view is from its first road position to its last (`travel_heading_rad`, counter-clockwise
+# from the road frame's +x, splits the directions of a road).
+VEHICLES = """
+CREATE VIEW vehicles AS
+SELECT *,
+    sqrt(pow(last_x_m - first_x_m, 2) + pow(last_y_m - first_y_m, 2)) AS travel_m,
+    atan2(last_y_m - first_y_m, last_x_m - first_x_m) AS travel_heading_rad
+FROM (
+    SELECT g.run_id, g.camera, g.track_id,
+        min(g.frame) AS first_frame, max(g.frame) AS last_frame, count(*) AS road_states,
+        min(f.frame_time) AS first_seen, max(f.frame_time) AS last_seen,
+        median(g.speed_mps) AS median_speed_mps, max(g.speed_mps) AS max_speed_mps,
+        arg_min(g.x_m, g.frame) AS first_x_m, arg_min(g.y_m, g.frame) AS first_y_m,
+        arg_max(g.x_m, g.frame) AS last_x_m, arg_max(g.y_m, g.frame) AS last_y_m
+    FROM ground g JOIN frames f ON f.run_id = g.run_id AND f.frame = g.frame
+    WHERE g.valid
+    GROUP BY g.run_id, g.camera, g.track_id
+)
+"""
 
 
 def _quote(text: str) -> str:
@@ -69,10 +98,11 @@ def connect(archive: Path):
                 continue
             table = f"{name}_{k}"
             con.register(table, ds.dataset(path, format="ipc"))
+            clock = TIME_COLUMNS.get(name)
             extra = (
                 f", TIMESTAMP {_quote(run.started_at.strftime('%Y-%m-%d %H:%M:%S.%f'))}"
-                " + to_microseconds(CAST(round(start_s * 1e6) AS BIGINT)) AS event_time"
-                if name == EVENTS.log
+                f" + to_microseconds(CAST(round({clock[1]} * 1e6) AS BIGINT)) AS {clock[0]}"
+                if clock
                 else ""
             )
             parts.append(
@@ -80,13 +110,14 @@ def connect(archive: Path):
             )
         if not parts:  # an empty view of the right columns
             con.register(f"{name}_empty", arrow_schema(model).empty_table())
-            extra = ", CAST(NULL AS TIMESTAMP) AS event_time" if name == EVENTS.log else ""
+            extra = f", CAST(NULL AS TIMESTAMP) AS {TIME_COLUMNS[name][0]}" if name in TIME_COLUMNS else ""
             parts.append(
                 f"SELECT CAST(NULL AS VARCHAR) AS run_id, CAST(NULL AS VARCHAR) AS camera, *{extra} FROM {name}_empty WHERE false"
             )
         con.execute(f"CREATE VIEW {name} AS " + " UNION ALL ".join(parts))
     con.register("runs_table", _runs_table(runs, unreadable, problems))
     con.execute("CREATE VIEW runs AS SELECT * FROM runs_table")
+    con.execute(VEHICLES)
     return con, runs
 
 

@@ -40,6 +40,10 @@ QUERIES = {
     "vehicles over 20 m/s per camera": (
         "SELECT camera, count(DISTINCT track_id) AS vehicles FROM ground WHERE speed_mps > 20 GROUP BY camera"
     ),
+    "volume and 85th-percentile speed per camera per quarter hour": (
+        "SELECT camera, time_bucket(INTERVAL 15 MINUTE, first_seen) AS quarter, count(*) AS vehicles, "
+        "quantile_cont(median_speed_mps, 0.85) AS v85_mps FROM vehicles GROUP BY ALL"
+    ),
     "near misses at one camera in one half hour": (
         "SELECT * FROM events WHERE camera = 'cam007' AND event_type = 'vehicle_near_miss' "
         "AND event_time BETWEEN TIMESTAMP '2026-01-05 08:00:00' AND TIMESTAMP '2026-01-05 08:30:00'"
