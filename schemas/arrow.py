@@ -58,11 +58,15 @@ def arrow_type(annotation: object) -> pa.DataType:
 
 @cache
 def arrow_schema(model: type[BaseModel]) -> pa.Schema:
-    """The Arrow schema of a record model, with the model name and schema version as metadata."""
+    """The Arrow schema of a record model, with the model name and schema version as metadata, and
+    each field's description (its meaning and unit) as the field's own `description` metadata,
+    so that a log says what its columns are to any Arrow reader. Metadata is no part of a schema's
+    equality: logs written before descriptions were added read and append as before."""
     fields = []
     for name, info in model.model_fields.items():
         inner, nullable = _strip_optional(info.annotation)
-        fields.append(pa.field(name, arrow_type(inner), nullable=nullable))
+        described = {"description": info.description} if info.description else None
+        fields.append(pa.field(name, arrow_type(inner), nullable=nullable, metadata=described))
     metadata = {"traffic3d.record": model.__name__, "traffic3d.schema_version": str(SCHEMA_VERSION)}
     return pa.schema(fields, metadata=metadata)
 

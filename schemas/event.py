@@ -18,8 +18,8 @@ class Event(Record):
     event_type: str = Field(min_length=1, description="ActEV name, e.g. vehicle_turns_left")
     start_frame: FrameIndex
     end_frame: FrameIndex
-    track_ids: list[int] = Field(min_length=1)
-    score: float = Field(ge=0, le=1)
+    track_ids: list[int] = Field(min_length=1, description="the tracks of the vehicles taking part")
+    score: float = Field(ge=0, le=1, description="how sure the rule is, 0 to 1 (ActEV's presence confidence)")
     attributes: dict[str, float] = Field(
         default_factory=dict, description="measured quantities, e.g. turn_angle_deg"
     )

@@ -10,8 +10,8 @@ class FrameMeta(Record):
 
     source: str = Field(description="the source's description, e.g. 'video:clip.mp4'")
     timestamp_s: float = Field(ge=0, description="media time of the frame from the stream start")
-    width_px: int = Field(gt=0)
-    height_px: int = Field(gt=0)
+    width_px: int = Field(gt=0, description="the frame's width in pixels")
+    height_px: int = Field(gt=0, description="the frame's height in pixels")
     camera_moved: bool | None = Field(
         None,
         description="whether the camera has left the view it held at the stream's start (the view it "

@@ -14,14 +14,16 @@ class GroundState(Record):
     `valid = False`, a reason, and no position: never a NaN.
     """
 
-    track_id: int = Field(ge=0)
-    valid: bool
-    invalid_reason: str | None = None
-    x_m: float | None = None
-    y_m: float | None = None
-    vx_mps: float | None = None
-    vy_mps: float | None = None
-    speed_mps: float | None = Field(None, ge=0)
+    track_id: int = Field(ge=0, description="the track this is the road state of")
+    valid: bool = Field(description="whether the track has a road position this frame")
+    invalid_reason: str | None = Field(
+        None, description="why it has none (at or above the horizon, cut by the image border, ...)"
+    )
+    x_m: float | None = Field(None, description="road position in the camera's road frame, metres")
+    y_m: float | None = Field(None, description="road position in the camera's road frame, metres")
+    vx_mps: float | None = Field(None, description="velocity on the road, metres per second")
+    vy_mps: float | None = Field(None, description="velocity on the road, metres per second")
+    speed_mps: float | None = Field(None, ge=0, description="speed on the road, metres per second")
     heading_rad: float | None = Field(None, description="direction of motion, counter-clockwise from +x")
     position_sigma_m: float | None = Field(
         None,

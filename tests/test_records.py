@@ -8,7 +8,17 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from traffic3d.schemas import SCHEMA_VERSION, Detection, Event, FrameMeta, GroundState, Track, TrackState
+from traffic3d.core.runtime.eventlog import LogWriter, finish_log, read_records
+from traffic3d.schemas import (
+    SCHEMA_VERSION,
+    Detection,
+    Event,
+    FrameLatency,
+    FrameMeta,
+    GroundState,
+    Track,
+    TrackState,
+)
 from traffic3d.schemas.arrow import arrow_schema, from_table, to_batch
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64, min_value=-1e9, max_value=1e9)
@@ -99,6 +109,44 @@ def test_schema_carries_record_name_and_version():
     meta = arrow_schema(Track).metadata
     assert meta[b"traffic3d.record"] == b"Track"
     assert meta[b"traffic3d.schema_version"] == str(SCHEMA_VERSION).encode()
+
+
+@pytest.mark.parametrize("model", [FrameMeta, Detection, Track, GroundState, Event, FrameLatency])
+def test_every_column_of_a_log_says_what_it_is_in_its_arrow_metadata(model, tmp_path):
+    schema = arrow_schema(model)
+    for field in schema:
+        assert field.metadata[b"description"].decode() == model.model_fields[field.name].description
+    writer = LogWriter(tmp_path / "log.arrow", model)
+    writer.close()
+    finish_log(tmp_path / "log.arrow", model)
+    with pa.ipc.open_file(tmp_path / "log.arrow") as reader:  # what any Arrow reader sees
+        assert (
+            reader.schema.field("frame").metadata[b"description"] == b"0-based frame index inside the project"
+        )
+
+
+def test_a_log_written_before_its_columns_were_described_is_read_and_appended_as_before(
+    tmp_path, monkeypatch
+):
+    from traffic3d.core.runtime import eventlog
+
+    described = arrow_schema(Track)
+    bare = pa.schema([f.remove_metadata() for f in described], metadata=described.metadata)
+    record = Track(frame=3, track_id=1, box_px=(0, 0, 10, 10), state="confirmed", class_name="car")
+    with monkeypatch.context() as patched:  # the writer of a version before descriptions
+        patched.setattr(eventlog, "arrow_schema", lambda model: bare)
+        old = LogWriter(tmp_path / "old.arrow", Track)
+        old.extend([record])
+        old.close()
+    with pa.ipc.open_stream(tmp_path / "old.arrow") as reader:
+        assert reader.schema.field("frame").metadata is None
+        batches = [b for b in reader if b.num_rows]
+    assert read_records(tmp_path / "old.arrow", Track) == [record]
+    writer = LogWriter(tmp_path / "new.arrow", Track)  # a rerun carrying the old batch over
+    writer.write_batch(batches[0])
+    writer.close()
+    finish_log(tmp_path / "new.arrow", Track)
+    assert read_records(tmp_path / "new.arrow", Track) == [record]
 
 
 def test_schema_types_follow_annotations():

@@ -1,5 +1,6 @@
 """`traffic3d inspect RUN_DIR [--json]`: what a run directory holds: status, frames, the frame
-every log is committed through, each log's stage, records, size, config hash and schema, and
+every log is committed through, each log's stage, records, size, config hash and schema (each
+column with what it is, from the log's own metadata), and
 what its source recorded: gaps, and the camera's moves away from its calibrated view and back."""
 
 import argparse
@@ -30,8 +31,10 @@ def main(args: argparse.Namespace) -> int:
         print(
             f"  {log}.arrow  stage {entry['stage']}  {entry['records']} records  {entry['bytes']} bytes  config {entry['config_hash']}"
         )
-        for line in entry["schema"]:
-            print(f"      {line}")
+        width = max((len(line) for line in entry["schema"]), default=0)
+        for line, name in zip(entry["schema"], (line.split(":")[0] for line in entry["schema"]), strict=True):
+            described = entry["descriptions"].get(name)
+            print(f"      {line:<{width}}  {described}" if described else f"      {line}")
     if info["source_gaps"]:
         print(f"  the source skipped or lost frames {info['source_gaps']} times (manifest: stream_gaps)")
     for change in info["view_changes"]:

@@ -33,6 +33,11 @@ def inspect_run(run_dir: Path) -> dict[str, Any]:
             "bytes": path.stat().st_size,
             "config_hash": manifest.stage_hashes.get(stage_name, "")[:16],
             "schema": _schema_text(schema),
+            "descriptions": {
+                f.name: f.metadata[b"description"].decode()
+                for f in schema
+                if f.metadata and b"description" in f.metadata
+            },
         }
     return {
         "run_dir": str(run_dir),
