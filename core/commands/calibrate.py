@@ -86,11 +86,30 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run `traffic3d calibrate` with the parsed arguments; returns the exit code."""
-    from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M
-    from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
-    from traffic3d.core.tools.calibrate import run_calibrate, run_calibrate_auto
-    from traffic3d.core.tools.label import run_label
+    from traffic3d.core.tools.calibrate import run_calibrate
 
+    _check_flags(args)
+    if args.label:
+        _label(args)
+        return 0
+    if args.auto is not None:
+        report = _auto(args)
+    else:
+        report = run_calibrate(
+            args.lines,
+            args.output,
+            args.frame,
+            args.frame_index,
+            args.show,
+            args.show_range_m,
+            frame_median=args.frame_median,
+        )
+    print(json.dumps(report, indent=1))
+    return 0
+
+
+def _check_flags(args: argparse.Namespace) -> None:
+    """Refuse, in one line, a flag that the chosen mode (a lines file, --auto, --label) does not take."""
     if (args.lines is None) == (args.auto is None) and not (args.label and args.lines is not None):
         raise ConfigError("calibrate needs either a lines file or --auto RUN_DIR")
     auto_only = {
@@ -119,56 +138,52 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError(f"calibrate --frame-median {args.frame_median}: needs --frame VIDEO and N >= 2")
     if args.frame_median and args.frame_index:
         raise ConfigError("calibrate: --frame-index or --frame-median, not both")
-    if args.label:
-        if args.lines is None or (args.frame is None and args.auto is None):
-            raise ConfigError(
-                "calibrate --label needs a lines file to write (new or not) and --frame IMG "
-                "(or --auto RUN_DIR|VIDEO|URL)"
-            )
-        if args.show is not None:
-            raise ConfigError(
-                "calibrate --label: the page shows the grid; --show is for a lines file run once"
-            )
-        host, port = args.host or "127.0.0.1", 8000 if args.port is None else args.port
-        run_label(
-            args.lines,
-            args.output,
-            args.frame,
-            args.frame_index,
-            args.show_range_m,
-            host,
-            port,
-            args.token,
-            frame_median=args.frame_median,
-            traffic=args.auto,
-            minutes=5.0 if args.minutes is None else args.minutes,
+    if args.label and (args.lines is None or (args.frame is None and args.auto is None)):
+        raise ConfigError(
+            "calibrate --label needs a lines file to write (new or not) and --frame IMG "
+            "(or --auto RUN_DIR|VIDEO|URL)"
         )
-        return 0
-    if args.auto is not None:
-        report = run_calibrate_auto(
-            args.auto,
-            args.output,
-            args.frame,
-            args.frame_index,
-            args.show,
-            5.0 if args.minutes is None else args.minutes,
-            args.level,
-            args.known,
-            LANE_WIDTH_M if args.lane_width_m is None else args.lane_width_m,
-            args.show_range_m,
-            fleet_width_m=CAR_WIDTH_M if args.fleet_width_m is None else args.fleet_width_m,
-            fit_lens=not args.no_lens,
-            frame_median=args.frame_median,
-        )
-    else:
-        report = run_calibrate(
-            args.lines,
-            args.output,
-            args.frame,
-            args.frame_index,
-            args.show,
-            args.show_range_m,
-            frame_median=args.frame_median,
-        )
-    print(json.dumps(report, indent=1))
-    return 0
+    if args.label and args.show is not None:
+        raise ConfigError("calibrate --label: the page shows the grid; --show is for a lines file run once")
+
+
+def _label(args: argparse.Namespace) -> None:
+    """`calibrate LINES --label`: the labelling page, until interrupted."""
+    from traffic3d.core.tools.label import run_label
+
+    run_label(
+        args.lines,
+        args.output,
+        args.frame,
+        args.frame_index,
+        args.show_range_m,
+        args.host or "127.0.0.1",
+        8000 if args.port is None else args.port,
+        args.token,
+        frame_median=args.frame_median,
+        traffic=args.auto,
+        minutes=5.0 if args.minutes is None else args.minutes,
+    )
+
+
+def _auto(args: argparse.Namespace) -> dict:
+    """`calibrate --auto`: the camera from a run's (or a video's) traffic, and its report."""
+    from traffic3d.core.calibration.from_traffic import LANE_WIDTH_M
+    from traffic3d.core.calibration.vehicle_size import CAR_WIDTH_M
+    from traffic3d.core.tools.calibrate import run_calibrate_auto
+
+    return run_calibrate_auto(
+        args.auto,
+        args.output,
+        args.frame,
+        args.frame_index,
+        args.show,
+        5.0 if args.minutes is None else args.minutes,
+        args.level,
+        args.known,
+        LANE_WIDTH_M if args.lane_width_m is None else args.lane_width_m,
+        args.show_range_m,
+        fleet_width_m=CAR_WIDTH_M if args.fleet_width_m is None else args.fleet_width_m,
+        fit_lens=not args.no_lens,
+        frame_median=args.frame_median,
+    )
