@@ -97,7 +97,6 @@ def synthesize(scenario: str, out_dir: Path, size: tuple[int, int] = (1280, 720)
     previous_bottom: dict[int, np.ndarray] = {}
     try:
         for f in range(n_frames):
-            image = background.copy()
             meta = FrameMeta(
                 frame=f,
                 source=f"synthetic:{scenario}",
@@ -106,27 +105,10 @@ def synthesize(scenario: str, out_dir: Path, size: tuple[int, int] = (1280, 720)
                 height_px=size[1],
             )
             logs["frames"].extend([meta])
-            active = [(v, k) for v in scene.vehicles if (k := _state_at(v, f)) is not None]
-            active.sort(
-                key=lambda vk: (
-                    -np.hypot(
-                        vk[0].trajectory.x[vk[1]] - camera.centre_m[0],
-                        vk[0].trajectory.y[vk[1]] - camera.centre_m[1],
-                    )
-                )
-            )
-            for vehicle, k in active:
-                tr = vehicle.trajectory
-                length, width, height = vehicle.size_m
-                box = Box3D(np.array([tr.x[k], tr.y[k]]), float(tr.heading[k]), length, width, height)
-                pixels = draw_vehicle(image, camera, box, vehicle.colour)
-                if pixels is None:
-                    continue
-                _record(logs, meta, vehicle, k, box, pixels, size, previous_bottom)
+            writer.write(_frame(scene, camera, background, meta, logs, previous_bottom))
             for log in logs.values():
                 if log.buffered > 2000:
                     log.flush()
-            writer.write(image)
         events = true_events(scene)
         logs["events"].extend(events)
     finally:
@@ -135,13 +117,7 @@ def synthesize(scenario: str, out_dir: Path, size: tuple[int, int] = (1280, 720)
             log.close()
     for log in logs.values():  # whole Arrow files, as a finished run's logs are
         finish_log(log.path, log.model)
-    names = [*TARGET_ACTIVITIES, COLLISION]
-    refs = event_instances(events, file_name)
-    for r in refs:
-        r.conf = None
-    write_json(truth / "ref.json", reference(refs, [file_name]))
-    write_json(truth / "file-index.json", file_index({file_name: FileEntry(FPS, selected_all(n_frames))}))
-    write_json(truth / "activity-index.json", activity_index(names))
+    _write_reference(truth, events, file_name, n_frames)
     (out_dir / "scene.json").write_text(
         json.dumps(
             {
@@ -160,6 +136,40 @@ def synthesize(scenario: str, out_dir: Path, size: tuple[int, int] = (1280, 720)
         )
     )
     return SynthResult(out_dir, n_frames, len(events), file_name)
+
+
+def _frame(
+    scene: Scene, camera, background: np.ndarray, meta: FrameMeta, logs, previous_bottom
+) -> np.ndarray:
+    """Draw one frame, the vehicles far to near so that the near ones hide the far, and log what
+    the camera sees of each (its detection, track and ground state)."""
+    image = background.copy()
+    active = [(v, k) for v in scene.vehicles if (k := _state_at(v, meta.frame)) is not None]
+    active.sort(
+        key=lambda vk: (
+            -np.hypot(
+                vk[0].trajectory.x[vk[1]] - camera.centre_m[0], vk[0].trajectory.y[vk[1]] - camera.centre_m[1]
+            )
+        )
+    )
+    for vehicle, k in active:
+        tr = vehicle.trajectory
+        length, width, height = vehicle.size_m
+        box = Box3D(np.array([tr.x[k], tr.y[k]]), float(tr.heading[k]), length, width, height)
+        pixels = draw_vehicle(image, camera, box, vehicle.colour)
+        if pixels is not None:
+            _record(logs, meta, vehicle, k, box, pixels, (meta.width_px, meta.height_px), previous_bottom)
+    return image
+
+
+def _write_reference(truth: Path, events: list[Event], file_name: str, n_frames: int) -> None:
+    """The true events as an ActEV reference, with its file and activity indices."""
+    refs = event_instances(events, file_name)
+    for r in refs:
+        r.conf = None
+    write_json(truth / "ref.json", reference(refs, [file_name]))
+    write_json(truth / "file-index.json", file_index({file_name: FileEntry(FPS, selected_all(n_frames))}))
+    write_json(truth / "activity-index.json", activity_index([*TARGET_ACTIVITIES, COLLISION]))
 
 
 def true_state(vehicle, k: int, frame: int) -> GroundState:
