@@ -19,7 +19,7 @@ from traffic3d.core.serve.app import make_app
 from traffic3d.core.serve.run_view import RunView
 from traffic3d.schemas import GroundState
 
-from .conftest import chain_config, headless_page, serve_app, write_yaml
+from .conftest import PLUGINS, chain_config, headless_page, serve_app, write_yaml
 
 
 @pytest.fixture(scope="module")
@@ -45,12 +45,29 @@ def test_the_page_and_its_data(run_dir):
     assert jpeg.headers["content-type"] == "image/jpeg" and jpeg.content[:2] == b"\xff\xd8"
     ground = client.get("/api/ground/60").json()
     assert ground["vehicles"] and all(len(t) >= 1 for t in ground["trails"].values())
+    assert all(v["footprint_m"] is None for v in ground["vehicles"])  # this projector fits none
     assert ground["camera_moved"] is None, "a synthetic source's view is not checked"
     events = client.get("/api/events").json()
     lines = [json.loads(x) for x in (run_dir / "events.jsonl").read_text().splitlines()]
     assert events == lines and events
     assert RunView(run_dir).positions(events[0])  # where an alert's zone looks
     assert client.get("/api/events", params={"type": "no_such_type"}).json() == []
+
+
+def test_the_map_draws_each_vehicle_s_footprint_where_the_projector_fitted_one(tmp_path):
+    projector = {"plugin": str(PLUGINS / "pixel_scale_projector.py"), "pixel_scale": {"footprints": True}}
+    config = write_yaml(tmp_path / "run.yaml", chain_config(tmp_path / "run", frames=40, projector=projector))
+    run(load_config(config), tmp_path / "run", quiet=True)
+    ground = TestClient(make_app(RunView(tmp_path / "run"))).get("/api/ground/30").json()
+    fitted = {
+        row["track_id"]: row["footprint_m"]
+        for row in read_table(tmp_path / "run" / "ground.arrow", GroundState).to_pylist()
+        if row["frame"] == 30 and row["valid"]
+    }
+    assert ground["vehicles"] and len(ground["vehicles"]) == len(fitted)
+    for vehicle in ground["vehicles"]:
+        expected = [[round(x, 2), round(y, 2)] for x, y in fitted[vehicle["track_id"]]]
+        assert vehicle["footprint_m"] == expected and len(expected) == 4
 
 
 def test_the_frame_with_the_metre_grid_draws_the_run_s_camera_over_it(run_dir, tmp_path):

@@ -5,7 +5,7 @@ bird's-eye view's data, and the event feed as server-sent events.
     GET /api/run               the run: status, frames, fps, size, events so far, where its vehicles have been
     GET /api/frame/{n}.jpg     frame n with boxes, ids, km/h, 3D boxes and event labels (?grid=1:
                                and the road's metre grid from the run's camera, to check it)
-    GET /api/ground/{n}        the vehicles on the road at frame n, their trails, and whether the
+    GET /api/ground/{n}        the vehicles on the road at frame n (footprints too), their trails, and whether the
                                camera had left its calibrated view (`camera_moved`, `view_zoom`)
     GET /api/events            every event so far (?type= to filter)
     GET /api/events/stream     the events as server-sent events, each as soon as it is written

@@ -122,8 +122,9 @@ class RunView:
         return {name: [round(lo, 2), round(hi, 2)] for name, (lo, hi) in extent.items()}
 
     def ground_at(self, frame: int) -> dict:
-        """The vehicles on the road at a frame, with their trails over the last TRAIL_S, and
-        whether the camera had left its calibrated view then (no road positions: `view_guard`)."""
+        """The vehicles on the road at a frame (with their footprints where a 3D box was fitted), with
+        their trails over the last TRAIL_S, and whether the camera had left its calibrated view then
+        (no road positions: `view_guard`)."""
         self.refresh()
         fps = self.manifest.source.fps if self.manifest.source else 10.0
         span = max(1, int(TRAIL_S * fps))
@@ -141,6 +142,9 @@ class RunView:
                 "vx_mps": s.vx_mps,
                 "vy_mps": s.vy_mps,
                 "speed_kmh": None if s.speed_mps is None else round(s.speed_mps * 3.6, 1),
+                "footprint_m": None
+                if s.footprint_m is None
+                else [[round(x, 2), round(y, 2)] for x, y in s.footprint_m],
             }
             for s in self.ground.get(frame, [])
             if s.valid

@@ -11,6 +11,7 @@ from traffic3d.schemas import GroundState, TrackState
 class PixelScaleConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     metres_per_px: float = Field(0.1, gt=0)
+    footprints: bool = Field(False, description="each state's footprint: its box's corners, scaled")
 
 
 class PixelScaleProjector:
@@ -19,6 +20,7 @@ class PixelScaleProjector:
 
     def __init__(self, config: PixelScaleConfig):
         self.scale = config.metres_per_px
+        self.footprints = config.footprints
 
     @hookimpl
     def traffic3d_project(self, frame, tracks):
@@ -27,6 +29,8 @@ class PixelScaleProjector:
             if t.state is not TrackState.CONFIRMED:
                 continue
             vx, vy = t.velocity_pxps[0] * self.scale, -t.velocity_pxps[1] * self.scale
+            x1, y1, x2, y2 = (v * self.scale for v in t.box_px)
+            footprint = [(x1, -y2), (x2, -y2), (x2, -y1), (x1, -y1)] if self.footprints else None
             states.append(
                 GroundState(
                     frame=frame.frame,
@@ -38,6 +42,7 @@ class PixelScaleProjector:
                     vy_mps=vy,
                     speed_mps=math.hypot(vx, vy),
                     heading_rad=math.atan2(vy, vx),
+                    footprint_m=footprint,
                 )
             )
         return states
