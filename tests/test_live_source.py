@@ -14,6 +14,7 @@ from traffic3d.core.errors import SourceError, Traffic3dWarning
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.manifest import read_manifest
 from traffic3d.core.runtime.runner import run
+from traffic3d.core.runtime.stills import kept_frames
 from traffic3d.core.sources.capture import LiveCaptureSource, UrlSourceConfig
 
 from .conftest import chain_config, serve_folder, serve_mjpeg
@@ -53,6 +54,7 @@ def test_gaps_reach_the_manifest_of_a_one_process_run(tmp_path):
             run(validate_config(config, "test", tmp_path), tmp_path / "run", quiet=True)
     runtime = read_manifest(tmp_path / "run").runtime
     assert runtime["stream_gap_count"] == 2 and runtime["stream_gaps"][0]["reopened"]
+    assert kept_frames(tmp_path / "run")  # a stream cannot be read again: its page draws these
 
 
 def test_a_file_served_over_http_ends_at_its_last_frame(tmp_path):

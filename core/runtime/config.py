@@ -18,7 +18,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -52,12 +52,28 @@ class StageConfig(BaseModel):
         return dict(self.model_extra or {})
 
 
+class StillsConfig(BaseModel):
+    """Which frames a run keeps as JPEG stills for its page (`core/runtime/stills.py`)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    keep: Literal["live", "always", "never"] = Field(
+        "live", description="live: for a camera or stream, which cannot be read again as a file can"
+    )
+    every_s: float = Field(0.5, gt=0, le=60, description="one still this often")
+    held_s: float = Field(
+        60.0, gt=0, le=3600, description="how long a still is kept (an event's for good): the rules' wait"
+    )
+    width_px: int = Field(640, ge=64, le=4096, description="stills wider than this are shrunk to it")
+
+
 class OutputConfig(BaseModel):
-    """Where a run writes (its directory) and how many frames go in each Arrow record batch."""
+    """Where a run writes (its directory), how many frames go in each Arrow record batch, and which
+    frames it keeps as stills."""
 
     model_config = ConfigDict(extra="forbid")
     dir: ConfigPath | None = Field(None, description="the run directory; `-o` overrides it")
     batch_frames: int = Field(32, ge=1, description="frames per Arrow record batch")
+    stills: StillsConfig = Field(default_factory=StillsConfig)
 
 
 class RunConfig(BaseModel):

@@ -16,6 +16,7 @@ from traffic3d.core.runtime.log_feed import frames_window
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, write_manifest
 from traffic3d.core.runtime.sinks import EventSinks
 from traffic3d.core.runtime.stages import EVENTS, FRAME_RECORD, FRAMES_LOG, Stage
+from traffic3d.core.runtime.stills import Stills
 from traffic3d.schemas import Event, FrameLatency, FrameMeta, Record
 from traffic3d.schemas.arrow import arrow_schema, from_table
 
@@ -87,10 +88,13 @@ class RunLogs:
         with_frames: bool,
         batch_frames: int,
         carried: Mapping[str, Iterable[pa.RecordBatch]] | None = None,
+        stills: Stills | None = None,
     ):
         """`carried`: for a resumed run, each log's kept batches, written again a batch at a time
-        into a new file that then replaces the log (the events' JSON lines start again from them)."""
+        into a new file that then replaces the log (the events' JSON lines start again from them).
+        `stills`: the run's stills, told of each event so as to keep its picture."""
         self.run_dir = run_dir
+        self.stills = stills
         self.manifest = manifest
         self.batch_frames = batch_frames
         self.writers: dict[str, LogWriter] = {}
@@ -143,6 +147,8 @@ class RunLogs:
                 writers[name].extend(records)
         if outputs and outputs[-1] and self.sinks is not None:
             self.sinks.write(outputs[-1])
+            if self.stills is not None:
+                self.stills.keep_for(outputs[-1])
         self.manifest.frames += 1
         self._since_commit += 1
         self._last = frame.frame
@@ -155,6 +161,8 @@ class RunLogs:
             self.writers[EVENTS.log].extend(events)
             if self.sinks is not None:
                 self.sinks.write(events)
+            if self.stills is not None:
+                self.stills.keep_for(events)
 
     def commit(self) -> None:
         """Flush every log, then (at most every MANIFEST_INTERVAL_S) record the frame they all

@@ -57,6 +57,7 @@ from traffic3d.core.runtime.stages import (
     Stage,
     stages_from,
 )
+from traffic3d.core.runtime.stills import Stills, kept_frames, still_path
 from traffic3d.core.sources import open_source
 from traffic3d.schemas import FrameMeta
 
@@ -103,6 +104,8 @@ def _prepare_run_dir(run_dir: Path, force: bool) -> None:
     if run_dir.is_dir():
         for p in [*run_dir.glob("*.arrow"), *run_dir.glob("*.arrow.tmp"), run_dir / MANIFEST]:
             p.unlink(missing_ok=True)
+        for frame in kept_frames(run_dir):  # the earlier run's pictures are not this one's
+            still_path(run_dir, frame).unlink(missing_ok=True)
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
         probe = run_dir / ".traffic3d-write-test"
@@ -181,10 +184,29 @@ def run(loaded: LoadedConfig, run_dir: Path, force: bool = False, quiet: bool = 
     with source:
         manifest = _new_manifest(loaded, DETECTOR, None)
         manifest.source = _source_entry(source)
-        logs = RunLogs(run_dir, manifest, STAGES, True, loaded.config.output.batch_frames)
+        stills = _stills(loaded, source, run_dir)
+        logs = RunLogs(run_dir, manifest, STAGES, True, loaded.config.output.batch_frames, stills=stills)
         progress = Progress(getattr(source, "frames_total", None), quiet)
-        _run_source(loaded, source, logs, run_dir, -1, progress)
+        _run_source(loaded, source, logs, run_dir, -1, progress, stills)
     return manifest
+
+
+def _stills(loaded: LoadedConfig, source, run_dir: Path) -> Stills | None:
+    """The run's stills for its page, if its config keeps them for this source (`output.stills`)."""
+    c = loaded.config.output.stills
+    if c.keep == "never" or (c.keep == "live" and not source.live):
+        return None
+    return Stills(run_dir, c.every_s, c.held_s, c.width_px)
+
+
+def _kept(frames: Iterator[tuple[FrameMeta, np.ndarray]], stills: Stills | None):
+    """The frames, each shown to the stills on its way (all of them as they are, without)."""
+    if stills is None:
+        yield from frames
+        return
+    for meta, image in frames:
+        stills.see(meta, image)
+        yield meta, image
 
 
 def _run_source(
@@ -194,10 +216,12 @@ def _run_source(
     run_dir: Path,
     skip_through: int,
     progress: Progress | None = None,
+    stills: Stills | None = None,
 ) -> None:
-    """The whole chain on the source's frames after `skip_through`. A resumed run (its logs
-    already cut to `skip_through`) first replays the stages after the detector from them and
-    shows the detector its warm-up frames, in the same worker layout as the first part."""
+    """The whole chain on the source's frames after `skip_through` (each shown to `stills` on
+    its way, where the run keeps them). A resumed run (its logs already cut to `skip_through`)
+    first replays the stages after the detector from them and shows the detector its warm-up
+    frames, in the same worker layout as the first part."""
     workers = loaded.config.detector.workers
     warmup = warmup_frames(loaded)
     captured: dict[int, float] = {}
@@ -206,7 +230,7 @@ def _run_source(
         chain = Chain(loaded.plugins, STAGES)
         chain.start(source.info.in_run(run_dir))
         _replay(chain, run_dir, skip_through, first=1)
-        feed = _source_feed(source, skip_through, warmup, chain.detect_only)
+        feed = _kept(_source_feed(source, skip_through, warmup, chain.detect_only), stills)
         try:
             _loop(chain, logs, _stamped(feed, captured), run_dir, captured=captured, progress=progress)
         finally:
@@ -228,7 +252,9 @@ def _run_source(
     def step(frame: FrameMeta, detections: list) -> list[list]:
         return [detections, *chain.step(frame, detections)]
 
-    frames = parallel.run(_stamped(source.frames(), captured, skip_through), skip_through, warmup)
+    frames = parallel.run(
+        _stamped(_kept(source.frames(), stills), captured, skip_through), skip_through, warmup
+    )
     try:
         _loop(chain, logs, frames, run_dir, step, captured, progress)
     finally:
@@ -332,6 +358,9 @@ def rerun(
     chain.start(_stream_info(src).in_run(run_dir))
     if PROJECTOR not in stages and (src_dir / RUN_CAMERA).is_file():  # the projector's camera, kept
         shutil.copyfile(src_dir / RUN_CAMERA, run_dir / RUN_CAMERA)
+    for frame in kept_frames(src_dir):  # a live source's pictures, which its page draws from
+        still_path(run_dir, frame).parent.mkdir(exist_ok=True)
+        _link_or_copy(still_path(src_dir, frame), still_path(run_dir, frame))
     _loop(chain, logs, _log_feed(src_dir, src, upstream, -1, src.committed_frame), run_dir)
     return manifest
 

@@ -11,6 +11,7 @@ is decided.
 
 import threading
 import time
+from bisect import bisect_left
 from collections import defaultdict
 from pathlib import Path
 from typing import TypeVar
@@ -27,6 +28,8 @@ from traffic3d.core.runtime.log_index import FrameIndexedLog
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, read_manifest
 from traffic3d.core.runtime.run_logs import log_path
 from traffic3d.core.runtime.stages import FRAMES_LOG, PROJECTOR, TRACKER
+from traffic3d.core.runtime.stills import FOLDER as STILLS
+from traffic3d.core.runtime.stills import kept_frames, still_path
 from traffic3d.core.serve.jsonl_tail import JsonlTail
 from traffic3d.core.tools.render import draw_overlays, run_camera
 from traffic3d.schemas import FrameMeta, GroundState, Record, Track
@@ -66,6 +69,8 @@ class RunView:
         self._position = 0
         self._jpegs: dict[tuple, bytes] = {}
         self._events_tail = JsonlTail(self.run_dir / "events.jsonl")
+        self._stills: list[int] = []  # the frames of the run's stills, as last listed
+        self._stills_listed_s = 0.0
         self._events: list[dict] = []
         self._events_lock = threading.Lock()
 
@@ -108,6 +113,7 @@ class RunView:
             "height_px": source.height_px if source else None,
             "source": source.description if source else None,
             "has_video": self._video_path() is not None,
+            "has_stills": self._video_path() is None and (self.run_dir / STILLS).is_dir(),
             "events": len(events := self.events()),
             "latest_event": _brief(events[-1]) if events else None,
             "road_extent_m": self.road_extent_m(),
@@ -206,7 +212,7 @@ class RunView:
         return data
 
     def _draw(self, frame: int, events: list[dict], grid: bool = False) -> bytes:
-        image = self._read(frame)
+        image, frame = self._picture(frame)
         states = self.ground.get(frame, [])
         active = [_Event(e) for e in events if e["start_frame"] <= frame <= e["end_frame"]]
         crashing = {t for e in active if e.event_type == "vehicle_collision" for t in e.track_ids}
@@ -218,9 +224,38 @@ class RunView:
         ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
         return data.tobytes() if ok else b""
 
-    def _read(self, frame: int) -> np.ndarray:
+    def _picture(self, frame: int) -> tuple[np.ndarray, int]:
+        """The picture of a frame at the source's size, and the frame it is of: the video's own
+        frame, else (a live source) the nearest of the run's stills, else grey."""
         source = self.manifest.source
         w, h = (source.width_px, source.height_px) if source else (640, 360)
+        if self._video_path() is not None:
+            return self._read(frame, w, h), frame
+        kept = self._stills_near(frame)
+        image = None if kept is None else cv2.imread(str(still_path(self.run_dir, kept)), cv2.IMREAD_COLOR)
+        if kept is None or image is None:  # none kept, or one deleted as it was read
+            return np.full((h, w, 3), 40, np.uint8), frame
+        return cv2.resize(image, (w, h), interpolation=cv2.INTER_LINEAR), kept
+
+    def _stills_near(self, frame: int) -> int | None:
+        """The kept still nearest `frame`; the folder is listed again when a frame past the last
+        one listed is asked for (a live run keeps new ones) or the one chosen has gone."""
+        with self._lock:
+            if (
+                not self._stills
+                or frame > self._stills[-1]
+                or time.monotonic() - self._stills_listed_s > RELOAD_S
+            ):
+                self._stills = kept_frames(self.run_dir)
+                self._stills_listed_s = time.monotonic()
+            stills = self._stills
+        if not stills:
+            return None
+        k = bisect_left(stills, frame)
+        nearby = stills[max(0, k - 1) : k + 1]
+        return min(nearby, key=lambda kept: abs(kept - frame))
+
+    def _read(self, frame: int, w: int, h: int) -> np.ndarray:
         path = self._video_path()
         if path is None:
             return np.full((h, w, 3), 40, np.uint8)
