@@ -11,7 +11,6 @@ is decided.
 
 import threading
 import time
-from bisect import bisect_left
 from collections import defaultdict
 from pathlib import Path
 from typing import TypeVar
@@ -28,16 +27,14 @@ from traffic3d.core.runtime.log_index import FrameIndexedLog
 from traffic3d.core.runtime.manifest import Manifest, RunStatus, read_manifest
 from traffic3d.core.runtime.run_logs import log_path
 from traffic3d.core.runtime.stages import FRAMES_LOG, PROJECTOR, TRACKER
-from traffic3d.core.runtime.stills import FOLDER as STILLS
-from traffic3d.core.runtime.stills import kept_frames, still_path
 from traffic3d.core.serve.jsonl_tail import JsonlTail
+from traffic3d.core.sources.pictures import RunPictures
 from traffic3d.core.tools.render import draw_overlays, run_camera
 from traffic3d.schemas import FrameMeta, GroundState, Record, Track
 
 RELOAD_S = 0.5
 TRAIL_S = 4.0
 JPEG_QUALITY = 80
-SKIP_AHEAD_FRAMES = 90  # frames decoded forward rather than seeking
 JPEG_CACHE = 64  # drawn frames kept
 
 R = TypeVar("R", bound=Record)
@@ -65,12 +62,11 @@ class RunView:
         except (Traffic3dError, OSError, KeyError, TypeError):
             self.camera = None  # no 3D boxes, the rest is drawn
         self.homography = _run_homography(self.manifest.config)  # a homography run's grid
-        self._capture: cv2.VideoCapture | None = None
-        self._position = 0
+        source = self.manifest.source
+        size = (source.width_px, source.height_px) if source else (640, 360)
+        self.pictures = RunPictures(self.run_dir, self.manifest.config.get("source", {}), size)
         self._jpegs: dict[tuple, bytes] = {}
         self._events_tail = JsonlTail(self.run_dir / "events.jsonl")
-        self._stills: list[int] = []  # the frames of the run's stills, as last listed
-        self._stills_listed_s = 0.0
         self._events: list[dict] = []
         self._events_lock = threading.Lock()
 
@@ -112,8 +108,8 @@ class RunView:
             "width_px": source.width_px if source else None,
             "height_px": source.height_px if source else None,
             "source": source.description if source else None,
-            "has_video": self._video_path() is not None,
-            "has_stills": self._video_path() is None and (self.run_dir / STILLS).is_dir(),
+            "has_video": self.pictures.available == "video",
+            "pictures": self.pictures.available,
             "events": len(events := self.events()),
             "latest_event": _brief(events[-1]) if events else None,
             "road_extent_m": self.road_extent_m(),
@@ -188,11 +184,6 @@ class RunView:
 
     # -- pictures -----------------------------------------------------------------------------
 
-    def _video_path(self) -> Path | None:
-        source = self.manifest.config.get("source", {})
-        path = Path(source.get("path", "")) if source.get("kind") == "video" else None
-        return path if path is not None and path.is_file() else None
-
     def frame_jpeg(self, frame: int, grid: bool = False) -> bytes:
         """The frame with its boxes, ids, speeds, 3D boxes and the events under way, and with
         `grid` the road's metre grid and horizon from the run's camera (`calibrate --show`'s,
@@ -225,54 +216,13 @@ class RunView:
         return data.tobytes() if ok else b""
 
     def _picture(self, frame: int) -> tuple[np.ndarray, int]:
-        """The picture of a frame at the source's size, and the frame it is of: the video's own
-        frame, else (a live source) the nearest of the run's stills, else grey."""
-        source = self.manifest.source
-        w, h = (source.width_px, source.height_px) if source else (640, 360)
-        if self._video_path() is not None:
-            return self._read(frame, w, h), frame
-        kept = self._stills_near(frame)
-        image = None if kept is None else cv2.imread(str(still_path(self.run_dir, kept)), cv2.IMREAD_COLOR)
-        if kept is None or image is None:  # none kept, or one deleted as it was read
-            return np.full((h, w, 3), 40, np.uint8), frame
-        return cv2.resize(image, (w, h), interpolation=cv2.INTER_LINEAR), kept
-
-    def _stills_near(self, frame: int) -> int | None:
-        """The kept still nearest `frame`; the folder is listed again when a frame past the last
-        one listed is asked for (a live run keeps new ones) or the one chosen has gone."""
-        with self._lock:
-            if (
-                not self._stills
-                or frame > self._stills[-1]
-                or time.monotonic() - self._stills_listed_s > RELOAD_S
-            ):
-                self._stills = kept_frames(self.run_dir)
-                self._stills_listed_s = time.monotonic()
-            stills = self._stills
-        if not stills:
-            return None
-        k = bisect_left(stills, frame)
-        nearby = stills[max(0, k - 1) : k + 1]
-        return min(nearby, key=lambda kept: abs(kept - frame))
-
-    def _read(self, frame: int, w: int, h: int) -> np.ndarray:
-        path = self._video_path()
-        if path is None:
-            return np.full((h, w, 3), 40, np.uint8)
-        with self._lock:
-            capture = self._capture
-            if capture is None:
-                capture = self._capture = cv2.VideoCapture(str(path))
-                self._position = 0
-            ahead = frame - self._position
-            if not 0 <= ahead <= SKIP_AHEAD_FRAMES:  # a seek decodes from the keyframe before: only when far
-                capture.set(cv2.CAP_PROP_POS_FRAMES, frame)
-                ahead = 0
-            for _ in range(ahead):  # a live page asks for frames a little ahead: decode forward
-                capture.grab()
-            ok, image = capture.read()
-            self._position = frame + 1
-        return image if ok else np.full((h, w, 3), 40, np.uint8)
+        """The picture of a frame (`RunPictures`: the video's own frame, an image folder's file, or
+        a live run's nearest still), and the frame it is of; grey where there is none."""
+        found = self.pictures.picture(frame)
+        if found is not None:
+            return found
+        w, h = self.pictures.size
+        return np.full((h, w, 3), 40, np.uint8), frame
 
 
 def _brief(event: dict) -> dict:

@@ -2,6 +2,7 @@
 
 import warnings
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Literal
 
 import cv2
@@ -17,6 +18,11 @@ from traffic3d.core.sources.view_guard import GuardedSourceConfig
 from traffic3d.schemas import FrameMeta
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
+
+
+def image_files(folder: Path, pattern: str = "*") -> list[Path]:
+    """The images of a folder that `pattern` matches, in name order: frame k is the k-th."""
+    return sorted(p for p in folder.glob(pattern) if p.suffix.lower() in IMAGE_SUFFIXES)
 
 
 class ImagesSourceConfig(GuardedSourceConfig):
@@ -38,7 +44,7 @@ class ImageFolderSource(Source):
         self.description = f"images:{self.folder}"
         if not self.folder.is_dir():
             raise SourceError(f"image folder {self.folder} does not exist")
-        self.files = sorted(p for p in self.folder.glob(config.pattern) if p.suffix.lower() in IMAGE_SUFFIXES)
+        self.files = image_files(self.folder, config.pattern)
         if not self.files:
             raise SourceError(f"image folder {self.folder} holds no images matching '{config.pattern}'")
         first = self._read(0)

@@ -22,6 +22,7 @@ from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.manifest import read_manifest
 from traffic3d.core.runtime.run_logs import read_log, read_log_window
 from traffic3d.core.runtime.stages import EVENTS, FRAMES_LOG, PROJECTOR, TRACKER
+from traffic3d.core.sources.pictures import RunPictures
 from traffic3d.schemas import Event, FrameMeta, GroundState, Track, TrackState
 from traffic3d.schemas.arrow import from_table
 
@@ -137,14 +138,12 @@ def render_run(
     events = from_table(Event, read_log(run_dir, EVENTS.log, Event, manifest))
     moved = {m.frame for m in window(FRAMES_LOG, FrameMeta) if m.camera_moved}
     fps = manifest.source.fps
-    capture = cv2.VideoCapture(source["path"]) if source["kind"] == "video" else None
-    if capture is not None and not capture.isOpened():
-        raise SourceError(f"video {source['path']} of run {run_dir} cannot be opened")
-    if capture is not None:
-        capture.set(cv2.CAP_PROP_POS_FRAMES, start)
+    width, height = manifest.source.width_px, manifest.source.height_px
+    pictures = RunPictures(run_dir, source, (width, height))
+    if pictures.available not in ("video", "images"):
+        raise SourceError(f"{source['kind']} {source['path']} of run {run_dir} cannot be opened")
     bev = BirdsEye(ground_list, BEV_PX)
     panel_base = bev.background()
-    width, height = manifest.source.width_px, manifest.source.height_px
     scale = BEV_PX / height
     writer = cv2.VideoWriter(
         str(out), cv2.VideoWriter.fourcc(*"mp4v"), fps, (width + round(BEV_PX / scale), height)
@@ -154,9 +153,10 @@ def render_run(
     trails: dict[int, deque] = defaultdict(lambda: deque(maxlen=round(trail_s * fps)))
     written = 0
     for f in range(start, end):
-        ok, image = capture.read() if capture is not None else (False, None)
-        if not ok or image is None:
+        found = pictures.picture(f)
+        if found is None:
             break
+        image = found[0]
         states = [s for s in ground.get(f, []) if s.valid]
         active = [e for e in events if e.start_frame <= f <= max(e.end_frame, e.frame)]
         crashing = {t for e in active if e.event_type == "vehicle_collision" for t in e.track_ids}
@@ -180,6 +180,7 @@ def render_run(
         writer.write(np.hstack([image, panel]))
         written += 1
     writer.release()
+    pictures.close()
     if written == 0:
         raise SourceError(f"{run_dir}: no frame of {source['path']} in {start}:{end} could be read to draw")
     if not out.is_file() or out.stat().st_size == 0:

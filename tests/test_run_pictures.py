@@ -1,6 +1,7 @@
-"""A live source's frames kept as stills for its run's page: one every `every_s`, the last
-`held_s` of them kept, and each event's for good; the page draws a frame from the still nearest
-it, with that still's own boxes, where it has no video to read."""
+"""A run's frames read again by number (`RunPictures`) for the page and `render`: a video's
+frames, an image folder's files, and a live source's stills (one every `every_s`, the last
+`held_s` of them kept and each event's for good), the page drawing a frame from the still nearest
+it with that still's own boxes."""
 
 import cv2
 import numpy as np
@@ -63,12 +64,12 @@ def test_a_run_s_page_draws_a_frame_from_its_nearest_still_with_that_still_s_box
     assert kept and len(kept) < 120 / 6  # a few seconds' worth and the events', not every frame
     view = RunView(run_dir)
     client = TestClient(make_app(view))
-    assert client.get("/api/run").json()["has_stills"]
+    assert client.get("/api/run").json()["pictures"] == "stills"
     decided_soon = [e for e in client.get("/api/events").json() if e["frame"] - e["start_frame"] < 30]
     assert decided_soon
     for event in decided_soon:  # decided within held_s of their middle: each thumbnail has its still
         middle = (event["start_frame"] + event["end_frame"]) // 2
-        nearest = view._stills_near(middle)
+        nearest = view.pictures._still_near(middle)
         assert nearest is not None and abs(nearest - middle) <= 7  # a still every 0.2 s at 30 fps
     frame = kept[-1] + 1
     drawn = cv2.imdecode(
@@ -83,3 +84,24 @@ def test_a_file_source_keeps_no_stills_by_default_and_a_rerun_carries_a_live_run
     run_dir = _run(tmp_path / "kept", "always")
     again = rerun(run_dir, "events", tmp_path / "again", [])
     assert again.status == "completed" and kept_frames(tmp_path / "again") == kept_frames(run_dir)
+
+
+def test_an_image_folder_s_run_is_drawn_from_its_files_on_the_page_and_by_render(tmp_path):
+    """`render` of an image folder's run drew nothing ("no frame could be read") and its page was
+    grey: only a video was read again."""
+    from traffic3d.core.sources.pictures import RunPictures
+    from traffic3d.core.tools.render import render_run
+
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for frame in range(30):
+        cv2.imwrite(str(folder / f"{frame:03d}.png"), cv2.resize(_image(frame), (160, 120)))
+    config = chain_config(tmp_path / "run", frames=30)
+    config["source"] = {"kind": "images", "path": str(folder), "fps": 10}
+    run(load_config(write_yaml(tmp_path / "run.yaml", config)), tmp_path / "run", quiet=True)
+    pictures = RunPictures(tmp_path / "run", {"kind": "images", "path": str(folder)}, (160, 120))
+    image, frame = pictures.picture(17)
+    assert frame == 17 and np.array_equal(image, cv2.imread(str(folder / "017.png")))
+    assert pictures.picture(30) is None  # past the folder's last file
+    assert TestClient(make_app(RunView(tmp_path / "run"))).get("/api/run").json()["pictures"] == "images"
+    assert render_run(tmp_path / "run", tmp_path / "out.mp4") == 30
