@@ -1,6 +1,7 @@
 """`traffic3d serve`: the page and its data over a run, its security, the live event feed, and
 webhook alerts against a local receiver."""
 
+import base64
 import http.server
 import json
 import threading
@@ -176,7 +177,8 @@ def test_the_feed_streams_a_new_event_and_an_alert_rule_posts_it(run_dir, tmp_pa
     view = RunView(live)
     from datetime import datetime
 
-    watcher = AlertWatcher(live, rules, datetime.fromisoformat(view.manifest.started_at), poll_s=0.02).start()
+    started = datetime.fromisoformat(view.manifest.started_at)
+    watcher = AlertWatcher(live, rules, started, poll_s=0.02, picture=view.frame_jpeg).start()
     try:
         with (
             serve_app(make_app(view, alerts=watcher)) as url,
@@ -194,6 +196,10 @@ def test_the_feed_streams_a_new_event_and_an_alert_rule_posts_it(run_dir, tmp_pa
                 time.sleep(0.02)
             assert _Receiver.received and _Receiver.received[0]["rule"] == "any"
             assert _Receiver.received[0]["event_type"] == event_type and "event_time" in _Receiver.received[0]
+            event = json.loads(first)
+            still = base64.b64decode(_Receiver.received[0]["still_jpeg_base64"])  # the event's picture
+            assert still == view.frame_jpeg((event["start_frame"] + event["end_frame"]) // 2)
+            assert still[:2] == b"\xff\xd8"
             sent = httpx.get(f"{url}/api/alerts").json()
             assert sent[0]["status"] == "sent (204)"
     finally:

@@ -8,11 +8,13 @@
         zone_m: [[0, 0], [20, 0], [20, 15], [0, 15]]   # road metres: one of its vehicles inside
         webhook: http://127.0.0.1:9000/hook
 
-Each matching event is POSTed as its JSON (with `rule` and `event_time`) once; the page lists
+Each matching event is POSTed as its JSON (with `rule` and `event_time`, and unless the rule says
+`still: false`, `still_jpeg_base64`: its middle frame with the page's overlays) once; the page lists
 what was sent and the receiver's answer. A receiver that fails is recorded, never retried in a
 loop that could stop the feed.
 """
 
+import base64
 import json
 import threading
 import time
@@ -47,6 +49,9 @@ class Rule(BaseModel):
         None, min_length=3, description="a road polygon (metres): a vehicle of the event must be inside"
     )
     webhook: str = Field(pattern=r"^https?://")
+    still: bool = Field(
+        True, description="send the event's still with it: its middle frame with the page's overlays (JPEG)"
+    )
 
 
 class AlertsFile(BaseModel):
@@ -90,10 +95,18 @@ class AlertWatcher:
     """Follows a run's events.jsonl in a thread and sends the alerts its rules ask for."""
 
     def __init__(
-        self, run_dir: Path, alerts: AlertsFile, started_at: datetime, poll_s: float = 0.1, positions=None
+        self,
+        run_dir: Path,
+        alerts: AlertsFile,
+        started_at: datetime,
+        poll_s: float = 0.1,
+        positions=None,
+        picture=None,
     ):
-        """`positions(event)` gives the road points of the event's vehicles (for zones)."""
+        """`positions(event)` gives the road points of the event's vehicles (for zones);
+        `picture(frame)` the JPEG of a frame with its overlays (the event's still)."""
         self.positions: Callable[[dict], list[tuple[float, float]]] = positions or (lambda event: [])
+        self.picture: Callable[[int], bytes] | None = picture
         self.path = Path(run_dir) / "events.jsonl"
         self.rules = alerts.rules
         self.started_at = started_at.astimezone()
@@ -122,15 +135,22 @@ class AlertWatcher:
     def _consider(self, event: dict) -> None:
         at = self.started_at + timedelta(seconds=event.get("start_s") or 0.0)
         points = self.positions(event) if any(r.zone_m for r in self.rules) else []
+        still: bytes | None = None
         for rule in self.rules:
             if matches(rule, event, at, points):
-                self.sent.append({"rule": rule.name, "event": event, "status": self._post(rule, event, at)})
+                if rule.still and still is None and self.picture is not None:
+                    still = self.picture((event["start_frame"] + event["end_frame"]) // 2)
+                status = self._post(rule, event, at, still if rule.still else None)
+                self.sent.append({"rule": rule.name, "event": event, "status": status})
 
     @staticmethod
-    def _post(rule: Rule, event: dict, at: datetime) -> str:
-        body = json.dumps({"rule": rule.name, "event_time": at.isoformat(), **event}).encode()
+    def _post(rule: Rule, event: dict, at: datetime, still: bytes | None) -> str:
+        body = {"rule": rule.name, "event_time": at.isoformat(), **event}
+        if still:  # the picture travels with the alert: its receiver need not reach this server
+            body["still_jpeg_base64"] = base64.b64encode(still).decode("ascii")
+        data = json.dumps(body).encode()
         request = urllib.request.Request(
-            rule.webhook, body, {"Content-Type": "application/json"}, method="POST"
+            rule.webhook, data, {"Content-Type": "application/json"}, method="POST"
         )
         try:
             with urllib.request.urlopen(request, timeout=POST_TIMEOUT_S) as answer:

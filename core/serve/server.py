@@ -117,7 +117,9 @@ def serve(
     watcher = None
     if alerts is not None:
         started = datetime.fromisoformat(view.manifest.started_at)
-        watcher = AlertWatcher(run_dir, read_alerts(alerts), started, positions=view.positions).start()
+        watcher = AlertWatcher(
+            run_dir, read_alerts(alerts), started, positions=view.positions, picture=view.frame_jpeg
+        ).start()
     print(f"traffic3d serve: {run_dir} at {shown}", flush=True)
     try:
         uvicorn.run(make_app(view, token, watcher), host=host, port=port, log_level="warning")
