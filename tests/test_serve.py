@@ -272,3 +272,21 @@ def test_an_archive_shows_a_tile_a_camera_its_latest_run_with_links_to_the_earli
         assert summary["events"] == len(lines)
         assert summary["latest_event"]["event_type"] == latest["event_type"]  # what its tile says
         assert summary["latest_event"]["track_ids"] == latest["track_ids"]
+
+
+def test_a_running_run_that_has_written_nothing_for_a_while_is_said_to_be_silent(run_dir, tmp_path):
+    """A live camera that stalled, or a run killed without a word (its manifest says `running`
+    for ever): the page and the archive's tile say how long it has been silent."""
+    import os
+    import shutil
+
+    copy = tmp_path / "stalled"
+    shutil.copytree(run_dir, copy)
+    assert RunView(copy).summary()["silent"] is False  # completed: nothing more to come
+    manifest = json.loads((copy / "manifest.json").read_text())
+    (copy / "manifest.json").write_text(json.dumps({**manifest, "status": "running"}))
+    assert RunView(copy).summary()["silent"] is False  # just written
+    old = time.time() - 60
+    os.utime(copy / "manifest.json", (old, old))
+    summary = RunView(copy).summary()
+    assert summary["silent"] is True and 59 <= summary["last_written_s_ago"] <= 70

@@ -26,6 +26,7 @@ header {{ padding: 8px 12px; background: #222; }}
 .tile img {{ width: 100%; display: block; background: #000; }}
 .earlier {{ font-size: 12px; color: #999; }}
 .latest {{ font-size: 12px; }}
+.silent {{ font-size: 12px; color: #f55; font-weight: bold; }}
 .collision {{ color: #f55; }} .near_miss {{ color: #fa3; }}
 .earlier a {{ color: #9cf; margin-right: 6px; }}
 </style></head>
@@ -42,6 +43,8 @@ async function refresh() {{
     const run = await (await fetch(q(base + "api/run"))).json();
     tile.querySelector("img").src = q(base + "api/frame/" + Math.max(0, (run.committed_frame || 0)) + ".jpg");
     tile.querySelector(".state").textContent = run.status + ", " + run.frames + " frames, " + run.events + " events";
+    const silent = tile.querySelector(".silent");  // a live camera that stopped, or a run that died
+    silent.textContent = run.silent ? "no frame for " + Math.round(run.last_written_s_ago) + " s: is the run alive?" : "";
     const e = run.latest_event, latest = tile.querySelector(".latest");  // the camera's newest event, at a glance
     latest.className = "latest " + (e ? kind(e.event_type) : "");
     latest.textContent = e ? "latest: " + e.event_type.replace("vehicle_", "") + " #" + e.track_ids.join("+") +
@@ -87,7 +90,7 @@ def make_archive_app(archive: Path, token: str | None = None) -> FastAPI:
         )  # a run folder is its own camera
         return (
             f'<div><a class="tile" data-base="/runs/{mounted[latest]}/"><img alt=""><div><b>'
-            f'{html.escape(camera)}</b>{run} <span class="state"></span></div><div class="latest"></div></a>'
+            f'{html.escape(camera)}</b>{run} <span class="state"></span></div><div class="latest"></div><div class="silent"></div></a>'
             + (f'<div class="earlier">earlier: {links}{more}</div>' if earlier else "")
             + "</div>"
         )

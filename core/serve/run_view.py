@@ -9,6 +9,7 @@ the run appended since the last one and memory does not grow with the run. Event
 is decided.
 """
 
+import os
 import threading
 import time
 from collections import defaultdict
@@ -24,7 +25,7 @@ from traffic3d.core.formats.homography_yaml import load_homography
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.geometry.homography import Homography
 from traffic3d.core.runtime.log_index import FrameIndexedLog
-from traffic3d.core.runtime.manifest import Manifest, RunStatus, read_manifest
+from traffic3d.core.runtime.manifest import MANIFEST, Manifest, RunStatus, read_manifest
 from traffic3d.core.runtime.run_logs import log_path
 from traffic3d.core.runtime.stages import FRAMES_LOG, PROJECTOR, TRACKER
 from traffic3d.core.serve.jsonl_tail import JsonlTail
@@ -33,6 +34,7 @@ from traffic3d.core.tools.render import draw_overlays, run_camera
 from traffic3d.schemas import FrameMeta, GroundState, Record, Track
 
 RELOAD_S = 0.5
+SILENT_S = 10.0  # a running run that writes nothing this long (and 3 commits' time) is said to be silent
 TRAIL_S = 4.0
 JPEG_QUALITY = 80
 JPEG_CACHE = 64  # drawn frames kept
@@ -102,6 +104,7 @@ class RunView:
         return {
             "run_dir": self.run_dir.name,
             "status": str(self.manifest.status),
+            **self._silence(),
             "frames": self.manifest.frames,
             "committed_frame": self.manifest.committed_frame,
             "fps": source.fps if source else None,
@@ -114,6 +117,20 @@ class RunView:
             "latest_event": _brief(events[-1]) if events else None,
             "road_extent_m": self.road_extent_m(),
         }
+
+    def _silence(self) -> dict:
+        """How long a running run has not written its manifest, and whether that is longer than
+        its commits can explain (`silent`: the source stalled, or the run died without a word;
+        a killed run's manifest says `running` for ever)."""
+        if self.manifest.status != RunStatus.RUNNING:
+            return {"last_written_s_ago": None, "silent": False}
+        try:
+            ago = max(0.0, time.time() - os.stat(self.run_dir / MANIFEST).st_mtime)
+        except OSError:
+            return {"last_written_s_ago": None, "silent": False}
+        fps = self.manifest.source.fps if self.manifest.source else 10.0
+        batch = int(self.manifest.config.get("output", {}).get("batch_frames", 32))
+        return {"last_written_s_ago": round(ago, 1), "silent": ago > max(SILENT_S, 3 * batch / fps)}
 
     def road_extent_m(self) -> dict[str, list[float]] | None:
         """Where the run's vehicles have been on the road so far: {"x_m": [lowest, highest],
