@@ -8,6 +8,7 @@ import numpy as np
 from fastapi.testclient import TestClient
 
 from traffic3d.core.runtime.config import load_config
+from traffic3d.core.runtime.inspect import inspect_run
 from traffic3d.core.runtime.runner import rerun, run
 from traffic3d.core.runtime.stills import Stills, kept_frames, still_path
 from traffic3d.core.serve.app import make_app
@@ -65,6 +66,7 @@ def test_a_run_s_page_draws_a_frame_from_its_nearest_still_with_that_still_s_box
     view = RunView(run_dir)
     client = TestClient(make_app(view))
     assert client.get("/api/run").json()["pictures"] == "stills"
+    assert inspect_run(run_dir)["stills"] == len(kept)  # and inspect counts them
     decided_soon = [e for e in client.get("/api/events").json() if e["frame"] - e["start_frame"] < 30]
     assert decided_soon
     for event in decided_soon:  # decided within held_s of their middle: each thumbnail has its still

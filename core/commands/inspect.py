@@ -35,6 +35,8 @@ def main(args: argparse.Namespace) -> int:
         for line, name in zip(entry["schema"], (line.split(":")[0] for line in entry["schema"]), strict=True):
             described = entry["descriptions"].get(name)
             print(f"      {line:<{width}}  {described}" if described else f"      {line}")
+    if info["stills"]:
+        print(f"  {info['stills']} stills of the live source in stills/ (what its page draws)")
     if info["source_gaps"]:
         print(f"  the source skipped or lost frames {info['source_gaps']} times (manifest: stream_gaps)")
     for change in info["view_changes"]:

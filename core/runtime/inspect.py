@@ -10,6 +10,7 @@ import pyarrow as pa
 from traffic3d.core.runtime.manifest import read_manifest
 from traffic3d.core.runtime.run_logs import log_batches
 from traffic3d.core.runtime.stages import FRAME_RECORD, FRAMES_LOG, STAGES
+from traffic3d.core.runtime.stills import kept_frames
 from traffic3d.schemas.arrow import arrow_schema
 
 
@@ -49,6 +50,7 @@ def inspect_run(run_dir: Path) -> dict[str, Any]:
         # what the source recorded of itself: frames that did not come, the camera's moves
         "source_gaps": manifest.runtime.get("stream_gap_count", 0),
         "view_changes": manifest.runtime.get("view_changes", []),
+        "stills": len(kept_frames(run_dir)),  # a live source's pictures, for its page
     }
 
 
