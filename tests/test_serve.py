@@ -290,3 +290,42 @@ def test_a_running_run_that_has_written_nothing_for_a_while_is_said_to_be_silent
     os.utime(copy / "manifest.json", (old, old))
     summary = RunView(copy).summary()
     assert summary["silent"] is True and 59 <= summary["last_written_s_ago"] <= 70
+
+
+def test_an_archive_s_running_cameras_send_their_alerts_each_saying_its_camera(run_dir, tmp_path):
+    """`serve ARCHIVE --alerts`: the running camera's new event is posted with its camera and run;
+    the finished camera's past events are not sent again (its --alerts were ignored before)."""
+    import shutil
+
+    from traffic3d.core.serve.archive_app import make_archive_app
+
+    first = (run_dir / "events.jsonl").read_text().splitlines()[0]
+    for camera in ("north", "south"):
+        shutil.copytree(run_dir, tmp_path / "archive" / camera / "day" / "run")
+    north = tmp_path / "archive" / "north" / "day" / "run"
+    manifest = json.loads((north / "manifest.json").read_text())
+    (north / "manifest.json").write_text(json.dumps({**manifest, "status": "running"}))
+    (north / "events.jsonl").write_text("")
+    receiver = http.server.HTTPServer(("127.0.0.1", 0), _Receiver)
+    threading.Thread(target=receiver.serve_forever, daemon=True).start()
+    _Receiver.received = []
+    rules = AlertsFile.model_validate(
+        {"rules": [{"name": "all", "webhook": f"http://127.0.0.1:{receiver.server_address[1]}/hook"}]}
+    )
+    app = make_archive_app(tmp_path / "archive", alerts=rules)
+    try:
+        assert len(app.state.alert_watchers) == 1  # the running camera's
+        with open(north / "events.jsonl", "a") as handle:
+            handle.write(first + "\n")
+        deadline = time.monotonic() + 10
+        while not _Receiver.received and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.3)  # nothing more comes: south's events are history
+        assert [(a["camera"], a["run_id"], a["rule"]) for a in _Receiver.received] == [
+            ("north", "north/day/run", "all")
+        ]
+        assert _Receiver.received[0]["event_type"] == json.loads(first)["event_type"]
+    finally:
+        for watcher in app.state.alert_watchers:
+            watcher.stop()
+        receiver.shutdown()

@@ -102,11 +102,14 @@ class AlertWatcher:
         poll_s: float = 0.1,
         positions=None,
         picture=None,
+        context: dict | None = None,
     ):
         """`positions(event)` gives the road points of the event's vehicles (for zones);
-        `picture(frame)` the JPEG of a frame with its overlays (the event's still)."""
+        `picture(frame)` the JPEG of a frame with its overlays (the event's still); `context`
+        goes into every alert sent (an archive's `camera` and `run_id`)."""
         self.positions: Callable[[dict], list[tuple[float, float]]] = positions or (lambda event: [])
         self.picture: Callable[[int], bytes] | None = picture
+        self.context = dict(context or {})
         self.path = Path(run_dir) / "events.jsonl"
         self.rules = alerts.rules
         self.started_at = started_at.astimezone()
@@ -140,7 +143,7 @@ class AlertWatcher:
             if matches(rule, event, at, points):
                 if rule.still and still is None and self.picture is not None:
                     still = self.picture((event["start_frame"] + event["end_frame"]) // 2)
-                status = self._post(rule, event, at, still if rule.still else None)
+                status = self._post(rule, {**self.context, **event}, at, still if rule.still else None)
                 self.sent.append({"rule": rule.name, "event": event, "status": status})
 
     @staticmethod

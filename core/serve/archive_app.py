@@ -6,12 +6,14 @@ Every run has its page; runs that appear later (a fleet still starting, a new da
 on the next look. A tile asks only for its run's summary each second, events counted in it."""
 
 import html
+from datetime import UTC, datetime
 from pathlib import Path
 
 from fastapi import FastAPI
 from fastapi.responses import HTMLResponse
 
 from traffic3d.core.archive.catalog import find_runs
+from traffic3d.core.serve.alerts import AlertsFile, AlertWatcher
 from traffic3d.core.serve.app import make_app
 from traffic3d.core.serve.run_view import RunView
 from traffic3d.core.serve.token import require_token
@@ -59,18 +61,34 @@ refresh(); setInterval(refresh, 1000);
 EARLIER_SHOWN = 10  # a camera's earlier runs linked under its tile, newest first
 
 
-def make_archive_app(archive: Path, token: str | None = None) -> FastAPI:
+def make_archive_app(archive: Path, token: str | None = None, alerts: AlertsFile | None = None) -> FastAPI:
     """The page over a whole archive: one tile a camera (its latest run, with links to earlier ones), each
-    run's page mounted under it as runs appear."""
+    run's page mounted under it as runs appear. With `alerts`, every run that is running when it
+    is found, or that started after the page did, has its events sent by the rules, each alert
+    saying its `camera` and `run_id` (a finished run's past events are not sent again)."""
     app = FastAPI(title="traffic3d", docs_url=None, redoc_url=None, openapi_url=None)
     mounted: dict[str, int] = {}
     runs_of: dict[str, list[tuple[str, str]]] = {}  # camera: (started_at, run_id) of its runs
+    watchers: list[AlertWatcher] = []
+    opened = datetime.now(UTC)
+
+    def watcher_for(run, view: RunView) -> AlertWatcher | None:
+        started = datetime.fromisoformat(run.manifest.started_at)
+        if alerts is None or (run.completed and started < opened):
+            return None
+        context = {"camera": run.camera, "run_id": run.run_id}
+        watcher = AlertWatcher(
+            run.directory, alerts, started, positions=view.positions, picture=view.frame_jpeg, context=context
+        )
+        watchers.append(watcher.start())
+        return watcher
 
     def mount_new() -> None:
         for run in find_runs(archive):
             if run.run_id not in mounted:
                 mounted[run.run_id] = len(mounted)
-                app.mount(f"/runs/{mounted[run.run_id]}", make_app(RunView(run.directory), token))
+                view = RunView(run.directory)
+                app.mount(f"/runs/{mounted[run.run_id]}", make_app(view, token, watcher_for(run, view)))
                 runs_of.setdefault(run.camera, []).append((run.manifest.started_at, run.run_id))
                 runs_of[run.camera].sort(reverse=True)
 
@@ -105,4 +123,5 @@ def make_archive_app(archive: Path, token: str | None = None) -> FastAPI:
         mount_new()
         return [{"run_id": run_id, "path": f"/runs/{k}/"} for run_id, k in mounted.items()]
 
+    app.state.alert_watchers = watchers  # stopped by whoever serves the app (`serve.server`)
     return app

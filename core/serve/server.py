@@ -101,8 +101,15 @@ def serve(
     token, shown = _address(host, port, token)
     archive = _archive_of(target)
     if archive is not None:
-        print(f"traffic3d serve: the cameras of {archive} at {shown}", flush=True)
-        uvicorn.run(make_archive_app(archive, token), host=host, port=port, log_level="warning")
+        rules = read_alerts(alerts) if alerts is not None else None
+        app = make_archive_app(archive, token, rules)
+        said = f", alerts by {len(rules.rules)} rule(s) on every running camera" if rules else ""
+        print(f"traffic3d serve: the cameras of {archive} at {shown}{said}", flush=True)
+        try:
+            uvicorn.run(app, host=host, port=port, log_level="warning")
+        finally:
+            for watcher in app.state.alert_watchers:
+                watcher.stop()
         return
     child = None
     if (target / MANIFEST).is_file():
