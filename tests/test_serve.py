@@ -329,3 +329,10 @@ def test_an_archive_s_running_cameras_send_their_alerts_each_saying_its_camera(r
         for watcher in app.state.alert_watchers:
             watcher.stop()
         receiver.shutdown()
+
+
+def test_serve_refuses_force_where_there_is_no_run_to_replace(run_dir):
+    from .test_cli import cli
+
+    code, _, err = cli("serve", run_dir, "--force")
+    assert code == 2 and "--force applies to a run config" in err and err.count("\n") == 1

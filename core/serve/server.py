@@ -100,6 +100,10 @@ def serve(
     the page follows it), until interrupted."""
     token, shown = _address(host, port, token)
     archive = _archive_of(target)
+    if force and (archive is not None or (target / MANIFEST).is_file()):
+        raise ConfigError(
+            f"serve {target}: --force applies to a run config (it replaces the run in its directory)"
+        )
     if archive is not None:
         rules = read_alerts(alerts) if alerts is not None else None
         app = make_archive_app(archive, token, rules)
