@@ -128,6 +128,14 @@ def test_run_over_many_inputs_then_rerun_the_archive_from_events(tmp_path):
     for name in ("east", "west"):
         manifest = read_manifest(tmp_path / "re" / name)
         assert manifest.first_stage == "events" and manifest.config["events"]["dwell"]["frames"] == 5
+    # the same batches again into the same folders: refused run by run, then replaced with --force
+    inputs = ["--inputs", str(tmp_path / "*.avi"), "-o", tmp_path / "out"]
+    code, out, _ = cli("run", tmp_path / "run.yaml", *inputs)
+    assert code == 1 and out.count("already holds a run") == 2
+    code, _, err = cli("run", tmp_path / "run.yaml", *inputs, "--force")
+    assert code == 0, err
+    again = ["rerun", tmp_path / "out", "--from", "events", "-o", tmp_path / "re"]
+    assert cli(*again)[0] == 1 and cli(*again, "--force")[0] == 0
     code, _, err = cli(
         "run", tmp_path / "run.yaml", "--inputs", str(tmp_path / "*.mp4"), "-o", tmp_path / "none"
     )
@@ -210,9 +218,9 @@ def test_a_signal_stops_a_batch_but_a_failed_run_does_not(one, tmp_path, monkeyp
 
     monkeypatch.setattr(batch, "load_config", lambda *args, **kwargs: None)
     job = (
-        (str(tmp_path / "c.yaml"), [], str(tmp_path / "out"))
+        (str(tmp_path / "c.yaml"), [], str(tmp_path / "out"), False)
         if one == "_run_one"
-        else (str(tmp_path), "events", str(tmp_path / "out"), [])
+        else (str(tmp_path), "events", str(tmp_path / "out"), [], False)
     )
     name = "run" if one == "_run_one" else "rerun"
     monkeypatch.setattr(batch, name, broken)

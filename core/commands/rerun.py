@@ -38,7 +38,13 @@ def main(args: argparse.Namespace) -> int:
             raise ConfigError("rerun of an archive needs -o OUTPUT (one run directory per run inside it)")
         return report(
             rerun_archive(
-                args.run_dir, args.from_stage, args.output, args.overrides, args.engine, args.workers
+                args.run_dir,
+                args.from_stage,
+                args.output,
+                args.overrides,
+                args.engine,
+                args.workers,
+                args.force,
             )
         )
     if args.engine != "local" or args.workers is not None:

@@ -71,7 +71,9 @@ def main(args: argparse.Namespace) -> int:
         if args.output is None:
             raise ConfigError("run --inputs needs -o OUTPUT (one run directory per input inside it)")
         return report(
-            run_inputs(args.config, args.inputs, args.output, args.overrides, args.engine, args.workers)
+            run_inputs(
+                args.config, args.inputs, args.output, args.overrides, args.engine, args.workers, args.force
+            )
         )
     loaded = load_config(args.config, args.overrides)
     run_dir = args.output or loaded.config.output.dir

@@ -21,21 +21,23 @@ from traffic3d.core.runtime.interrupts import RunInterrupted
 from traffic3d.core.runtime.runner import rerun, run
 
 
-def _run_one(job: tuple[str, list[str], str]) -> dict:
-    config, overrides, out = job
+def _run_one(job: tuple[str, list[str], str, bool]) -> dict:
+    config, overrides, out, force = job
     try:
         loaded = load_config(Path(config), [*overrides, f"output.dir={out}"])
-        return summary(Path(out).name, Path(out), run(loaded, Path(out), quiet=True))
+        return summary(Path(out).name, Path(out), run(loaded, Path(out), force=force, quiet=True))
     except RunInterrupted:
         raise  # Ctrl-C or SIGTERM stops the batch, not just this run
     except Traffic3dError as exc:
         return failed(Path(out), exc)
 
 
-def _rerun_one(job: tuple[str, str, str, list[str]]) -> dict:
-    source, from_stage, out, overrides = job
+def _rerun_one(job: tuple[str, str, str, list[str], bool]) -> dict:
+    source, from_stage, out, overrides, force = job
     try:
-        return summary(Path(out).name, Path(out), rerun(Path(source), from_stage, Path(out), overrides))
+        return summary(
+            Path(out).name, Path(out), rerun(Path(source), from_stage, Path(out), overrides, force=force)
+        )
     except RunInterrupted:
         raise
     except Traffic3dError as exc:
@@ -71,10 +73,17 @@ def _map(function, jobs: list, engine: str, workers: int | None) -> list[dict]:
 
 
 def run_inputs(
-    config: Path, patterns: list[str], out: Path, overrides: list[str], engine: str, workers: int | None
+    config: Path,
+    patterns: list[str],
+    out: Path,
+    overrides: list[str],
+    engine: str,
+    workers: int | None,
+    force: bool = False,
 ) -> list[dict]:
-    """One run of `config` per file the patterns match, into `out/<file stem>/run`, locally or on Ray; a run
-    that fails is reported and the others go on. Returns each run's summary."""
+    """One run of `config` per file the patterns match, into `out/<file stem>/run`, locally or on Ray
+    (with `force`, replacing the runs already there); a run that fails is reported and the others go
+    on. Returns each run's summary."""
     inputs = sorted({Path(p).resolve() for pattern in patterns for p in glob.glob(pattern)})
     if not inputs:
         raise ConfigError(f"--inputs {' '.join(patterns)}: matches no file")
@@ -83,17 +92,24 @@ def run_inputs(
         raise ConfigError("--inputs: two inputs share a file name; their run directories would collide")
     out.mkdir(parents=True, exist_ok=True)
     jobs = [
-        (str(config.resolve()), [*overrides, f"source.path={p}"], str((out / p.stem).resolve()))
+        (str(config.resolve()), [*overrides, f"source.path={p}"], str((out / p.stem).resolve()), force)
         for p in inputs
     ]
     return _map(_run_one, jobs, engine, workers)
 
 
 def rerun_archive(
-    archive: Path, from_stage: str, out: Path, overrides: list[str], engine: str, workers: int | None
+    archive: Path,
+    from_stage: str,
+    out: Path,
+    overrides: list[str],
+    engine: str,
+    workers: int | None,
+    force: bool = False,
 ) -> list[dict]:
     """Rerun every completed run of an archive from `from_stage` with the overrides, into the same layout
-    under `out`; a run that fails is reported and the others go on. Returns each rerun's summary."""
+    under `out` (with `force`, replacing the reruns already there); a run that fails is reported and the
+    others go on. Returns each rerun's summary."""
     completed = [r for r in find_runs(archive) if r.completed]
     runs = [r for r in completed if r.manifest.committed_frame is not None]
     if len(runs) < len(completed):
@@ -108,6 +124,7 @@ def rerun_archive(
     if not runs:
         raise ConfigError(f"{archive}: no completed run with frames to rerun")
     jobs = [
-        (str(r.directory.resolve()), from_stage, str((out / r.run_id).resolve()), overrides) for r in runs
+        (str(r.directory.resolve()), from_stage, str((out / r.run_id).resolve()), overrides, force)
+        for r in runs
     ]
     return _map(_rerun_one, jobs, engine, workers)
