@@ -136,7 +136,35 @@ BAD_INPUT = [
         "not a run directory",
         id="rerunning a folder that holds no run",
     ),
+    pytest.param(
+        lambda t: ["demo", "--scenario", "nope", "-o", t / "demo"],
+        "unknown scenario 'nope'",
+        id="a demo of a scenario there is none of (before anything is rendered)",
+    ),
+    pytest.param(
+        lambda t: ["render", _finished_images_run(t), "-o", t / "out.mp4", "--frames", "5000:6000"],
+        "the run has 20 frames (0:20)",
+        id="rendering frames past a run's end",
+    ),
 ]
+
+
+def _finished_images_run(tmp_path):
+    import cv2
+    import numpy as np
+
+    from traffic3d.core.runtime.config import load_config
+    from traffic3d.core.runtime.runner import run
+
+    for k in range(20):
+        write_bytes(
+            tmp_path / "frames" / f"{k:02d}.png",
+            cv2.imencode(".png", np.zeros((48, 64, 3), np.uint8))[1].tobytes(),
+        )
+    config = chain_config(tmp_path / "run", frames=20)
+    config["source"] = {"kind": "images", "path": str(tmp_path / "frames"), "fps": 10}
+    run(load_config(write_yaml(tmp_path / "run.yaml", config)), tmp_path / "run", quiet=True)
+    return tmp_path / "run"
 
 
 def write_text(path, text):
@@ -146,6 +174,7 @@ def write_text(path, text):
 
 
 def write_bytes(path, data):
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(data)
     return path
 

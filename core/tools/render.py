@@ -51,6 +51,8 @@ def parse_span(text: str | None, frames: int) -> tuple[int, int]:
         raise ConfigError(f"--frames {text!r}: expected A:B (frame numbers, B exclusive)") from None
     if not 0 <= start < end:
         raise ConfigError(f"--frames {text!r}: needs 0 <= A < B")
+    if start >= frames:
+        raise ConfigError(f"--frames {text!r}: the run has {frames} frames (0:{frames})")
     return start, min(end, frames)
 
 
