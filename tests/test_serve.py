@@ -336,3 +336,20 @@ def test_serve_refuses_force_where_there_is_no_run_to_replace(run_dir):
 
     code, _, err = cli("serve", run_dir, "--force")
     assert code == 2 and "--force applies to a run config" in err and err.count("\n") == 1
+
+
+def test_an_archive_page_opened_before_its_first_run_shows_the_cameras_as_they_come(run_dir, tmp_path):
+    """A fleet's page may be opened before the fleet has written anything: no camera yet, then
+    each as its first run appears (the page draws itself again when the runs it knows change)."""
+    import shutil
+
+    from traffic3d.core.serve.archive_app import make_archive_app
+
+    (tmp_path / "archive").mkdir()
+    client = TestClient(make_archive_app(tmp_path / "archive"))
+    page = client.get("/").text
+    assert "0 cameras" in page and "runs.length !== 0" in page
+    shutil.copytree(run_dir, tmp_path / "archive" / "north" / "day" / "run")
+    assert [r["run_id"] for r in client.get("/api/runs").json()] == ["north/day/run"]
+    page = client.get("/").text
+    assert "1 camera<" in page and page.count('class="tile"') == 1 and "runs.length !== 1" in page

@@ -53,8 +53,9 @@ class UnreadableRun:
     reason: str  # the manifest's error, one line
 
 
-def scan_archive(archive: Path) -> tuple[list[ArchivedRun], list[UnreadableRun]]:
-    """Every run directory below `archive`: those whose manifest reads, and those whose does not."""
+def scan_archive(archive: Path, allow_empty: bool = False) -> tuple[list[ArchivedRun], list[UnreadableRun]]:
+    """Every run directory below `archive`: those whose manifest reads, and those whose does not
+    (none at all is an error unless `allow_empty`: a page waiting for a fleet's first runs)."""
     archive = Path(archive)
     if not archive.is_dir():
         raise ConfigError(f"archive {archive} is not a folder")
@@ -68,24 +69,24 @@ def scan_archive(archive: Path) -> tuple[list[ArchivedRun], list[UnreadableRun]]
             runs.append(ArchivedRun(run_id, camera, directory, read_manifest(directory)))
         except FormatError as exc:
             unreadable.append(UnreadableRun(run_id, camera, directory, str(exc)))
-    if not runs and not unreadable:
+    if not runs and not unreadable and not allow_empty:
         raise ConfigError(f"archive {archive} holds no run directory (no {MANIFEST} below it)")
     return runs, unreadable
 
 
-def open_archive(archive: Path) -> tuple[list[ArchivedRun], list[UnreadableRun]]:
+def open_archive(archive: Path, allow_empty: bool = False) -> tuple[list[ArchivedRun], list[UnreadableRun]]:
     """`scan_archive`, with a warning for each run left out; an archive with no readable run is an
-    error naming the first one's reason."""
-    runs, unreadable = scan_archive(archive)
+    error naming the first one's reason (unless `allow_empty`)."""
+    runs, unreadable = scan_archive(archive, allow_empty)
     for run in unreadable:
         warnings.warn(f"run {run.run_id} left out: {run.reason}", Traffic3dWarning, stacklevel=3)
-    if not runs:
+    if not runs and not allow_empty:
         raise ConfigError(
             f"archive {archive}: no run can be read ({len(unreadable)} tried; {unreadable[0].reason})"
         )
     return runs, unreadable
 
 
-def find_runs(archive: Path) -> list[ArchivedRun]:
+def find_runs(archive: Path, allow_empty: bool = False) -> list[ArchivedRun]:
     """The runs of `archive` whose manifest reads (`open_archive`)."""
-    return open_archive(archive)[0]
+    return open_archive(archive, allow_empty)[0]

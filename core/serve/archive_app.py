@@ -19,7 +19,7 @@ from traffic3d.core.serve.run_view import RunView
 from traffic3d.core.serve.token import require_token
 
 TILES = """<!doctype html>
-<html lang="en"><head><meta charset="utf-8"><title>traffic3d: {count} cameras</title>
+<html lang="en"><head><meta charset="utf-8"><title>traffic3d: {count}</title>
 <style>
 body {{ margin: 0; font: 14px system-ui, sans-serif; background: #111; color: #ddd; }}
 header {{ padding: 8px 12px; background: #222; }}
@@ -32,7 +32,7 @@ header {{ padding: 8px 12px; background: #222; }}
 .collision {{ color: #f55; }} .near_miss {{ color: #fa3; }}
 .earlier a {{ color: #9cf; margin-right: 6px; }}
 </style></head>
-<body><header><b>traffic3d</b> {count} cameras</header><div id="tiles">{tiles}</div>
+<body><header><b>traffic3d</b> {count}</header><div id="tiles">{tiles}</div>
 <script>
 "use strict";
 const token = new URLSearchParams(location.search).get("token");
@@ -40,6 +40,8 @@ const q = (path) => path + (token ? "?token=" + encodeURIComponent(token) : "");
 for (const a of document.querySelectorAll("a[data-base]")) a.href = q(a.dataset.base);
 function kind(type) {{ return type.includes("collision") ? "collision" : type.includes("near_miss") ? "near_miss" : ""; }}
 async function refresh() {{
+  const runs = await (await fetch(q("/api/runs"))).json();  // a camera or a day that appeared: draw the page again
+  if (runs.length !== {runs}) {{ location.reload(); return; }}
   for (const tile of document.querySelectorAll(".tile")) {{
     const base = tile.dataset.base;
     const run = await (await fetch(q(base + "api/run"))).json();
@@ -84,7 +86,7 @@ def make_archive_app(archive: Path, token: str | None = None, alerts: AlertsFile
         return watcher
 
     def mount_new() -> None:
-        for run in find_runs(archive):
+        for run in find_runs(archive, allow_empty=True):  # a fleet's page may open before its first run
             if run.run_id not in mounted:
                 mounted[run.run_id] = len(mounted)
                 view = RunView(run.directory)
@@ -116,7 +118,8 @@ def make_archive_app(archive: Path, token: str | None = None, alerts: AlertsFile
     @app.get("/", response_class=HTMLResponse)
     def tiles() -> str:
         mount_new()
-        return TILES.format(count=len(runs_of), tiles="".join(tile(c) for c in sorted(runs_of)))
+        cameras = f"{len(runs_of)} camera{'' if len(runs_of) == 1 else 's'}"
+        return TILES.format(count=cameras, runs=len(mounted), tiles="".join(tile(c) for c in sorted(runs_of)))
 
     @app.get("/api/runs")
     def runs() -> list[dict]:

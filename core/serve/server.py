@@ -76,7 +76,9 @@ def _archive_of(target: Path) -> Path | None:
             return None  # not a fleet file: load_config says what is wrong with it
         if isinstance(raw, dict) and "cameras" in raw and "archive" in raw:
             fleet, _ = read_fleet(target)
-            return Path(fleet.archive)
+            archive = Path(fleet.archive)
+            archive.mkdir(parents=True, exist_ok=True)  # served before the fleet starts: its cameras join
+            return archive
     return None
 
 
