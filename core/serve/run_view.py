@@ -98,7 +98,9 @@ class RunView:
         return self.manifest.status == RunStatus.RUNNING
 
     def summary(self) -> dict:
-        """The run's summary for the page: its status, source, frames, counts and events so far."""
+        """The run's summary for the page: its status (and whether a running run has gone silent),
+        source, frames, what its pictures come from, its events so far and the latest of them, and
+        where its vehicles have been on the road."""
         self.refresh()
         source = self.manifest.source
         return {
