@@ -370,3 +370,12 @@ def test_a_command_starts_without_the_other_commands_or_their_imports(tmp_path, 
         f"traffic3d.core.commands.{c}" for c in [command, *shares.get(command, [])]
     )
     assert scorer == ""
+
+
+def test_bench_with_no_name_lists_every_benchmark_and_what_it_measures():
+    from traffic3d.core.bench import BENCHES
+
+    code, _, err = cli("bench")
+    assert code == 2 and err.startswith("traffic3d bench NAME [OPTIONS], NAME one of:")
+    listed = {line.split()[0] for line in err.strip().splitlines()[1:]}
+    assert listed == set(BENCHES) and all(len(line.split()) > 2 for line in err.strip().splitlines()[1:])
