@@ -209,6 +209,8 @@ def test_the_page_in_headless_chromium_labels_the_motorway_by_clicks(frame, tmp_
         page.goto(f"{url}/")
         page.wait_for_function("window.solved >= 1", timeout=30_000)
         assert "along" in page.text_content("#message"), "an empty file says what it lacks"
+        # the 320 px frame opens as large as the view holds (twice, in a view 1,000 px wide)
+        assert page.evaluate("document.getElementById('zoom').value") == "2"
         page.select_option("#zoom", str(zoom))
         canvas = page.locator("#canvas")
 
