@@ -1,9 +1,10 @@
 """Several cameras on one page: `traffic3d serve ARCHIVE|FLEET.yaml` serves a tile per camera of
 an archive (a fleet's archive while the fleet writes it): the camera's latest run, its newest
-frame with its overlays, its event count and its latest event, linking to that run's own page under `/runs/<k>/`,
-and under it links to the camera's earlier runs (a fleet's archive holds a run a camera a day).
-Every run has its page; runs that appear later (a fleet still starting, a new day) are picked up
-on the next look. A tile asks only for its run's summary each second, events counted in it."""
+frame with its overlays, its event count and its latest event (and, for a run gone silent, for
+how long), linking to that run's own page under `/runs/<k>/`, and under it links to the
+camera's earlier runs (a fleet's archive holds a run a camera a day). Every run has its page;
+runs that appear later (a fleet still starting, a new day) are picked up on the next look, the
+page drawing itself again. A tile asks only for its run's summary each second."""
 
 import html
 from datetime import UTC, datetime
@@ -110,7 +111,8 @@ def make_archive_app(archive: Path, token: str | None = None, alerts: AlertsFile
         )  # a run folder is its own camera
         return (
             f'<div><a class="tile" data-base="/runs/{mounted[latest]}/"><img alt=""><div><b>'
-            f'{html.escape(camera)}</b>{run} <span class="state"></span></div><div class="latest"></div><div class="silent"></div></a>'
+            f'{html.escape(camera)}</b>{run} <span class="state"></span></div>'
+            '<div class="latest"></div><div class="silent"></div></a>'
             + (f'<div class="earlier">earlier: {links}{more}</div>' if earlier else "")
             + "</div>"
         )
