@@ -165,6 +165,8 @@ def test_the_feed_streams_a_new_event_and_an_alert_rule_posts_it(run_dir, tmp_pa
 
     live = tmp_path / "live"
     shutil.copytree(run_dir, live)
+    manifest = json.loads((live / "manifest.json").read_text())
+    (live / "manifest.json").write_text(json.dumps({**manifest, "status": "running"}))  # still writing
     first = (live / "events.jsonl").read_text().splitlines()[0]
     (live / "events.jsonl").write_text("")
     receiver = http.server.HTTPServer(("127.0.0.1", 0), _Receiver)
@@ -353,3 +355,36 @@ def test_an_archive_page_opened_before_its_first_run_shows_the_cameras_as_they_c
     assert [r["run_id"] for r in client.get("/api/runs").json()] == ["north/day/run"]
     page = client.get("/").text
     assert "1 camera<" in page and page.count('class="tile"') == 1 and "runs.length !== 1" in page
+
+
+def test_an_alert_watcher_sends_a_finished_run_s_events_then_stops_watching(run_dir, monkeypatch):
+    """A page over an archive watches each camera's day; a day that has ended is not polled for
+    as long as the page is up."""
+    from datetime import datetime
+
+    from traffic3d.core.serve import alerts as alert_module
+
+    receiver = http.server.HTTPServer(("127.0.0.1", 0), _Receiver)
+    threading.Thread(target=receiver.serve_forever, daemon=True).start()
+    _Receiver.received = []
+    rules = AlertsFile.model_validate(
+        {
+            "rules": [
+                {
+                    "name": "all",
+                    "webhook": f"http://127.0.0.1:{receiver.server_address[1]}/hook",
+                    "still": False,
+                }
+            ]
+        }
+    )
+    started = datetime.fromisoformat(RunView(run_dir).manifest.started_at)
+    monkeypatch.setattr(alert_module, "ENDED_CHECK_S", 0.05)
+    try:
+        watcher = AlertWatcher(run_dir, rules, started, poll_s=0.02).start()
+        watcher._thread.join(timeout=10)
+        assert not watcher._thread.is_alive()
+    finally:
+        receiver.shutdown()
+    assert len(_Receiver.received) == len((run_dir / "events.jsonl").read_text().splitlines())
+    assert "still_jpeg_base64" not in _Receiver.received[0]  # the rule said still: false

@@ -29,11 +29,13 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from traffic3d.core.errors import ConfigError, validation_line
+from traffic3d.core.errors import ConfigError, Traffic3dError, validation_line
 from traffic3d.core.formats.text_file import read_text
+from traffic3d.core.runtime.manifest import RunStatus, read_manifest
 from traffic3d.core.serve.jsonl_tail import JsonlTail
 
 POST_TIMEOUT_S = 5.0
+ENDED_CHECK_S = 1.0  # how often a watcher looks whether its run has ended
 
 
 class Rule(BaseModel):
@@ -92,7 +94,8 @@ def matches(rule: Rule, event: dict, at: datetime, positions: Sequence[tuple[flo
 
 
 class AlertWatcher:
-    """Follows a run's events.jsonl in a thread and sends the alerts its rules ask for."""
+    """Follows a run's events.jsonl in a thread and sends the alerts its rules ask for, until the
+    run has ended and its last events are sent."""
 
     def __init__(
         self,
@@ -129,11 +132,27 @@ class AlertWatcher:
         self._thread.join(timeout=2 * self.poll_s + POST_TIMEOUT_S)
 
     def _follow(self) -> None:
+        """Send the events as they are written; once the run has ended and its last events are
+        sent, stop (a page over an archive watches every camera's day, and would otherwise keep
+        polling each finished day for as long as it is up)."""
         tail = JsonlTail(self.path)
+        checked_s = time.monotonic()
         while not self._stop.is_set():
             for event in tail.new_records():
                 self._consider(event)
+            if time.monotonic() - checked_s >= ENDED_CHECK_S:
+                checked_s = time.monotonic()
+                if self._run_ended():
+                    for event in tail.new_records():  # what it wrote as it ended
+                        self._consider(event)
+                    return
             time.sleep(self.poll_s)
+
+    def _run_ended(self) -> bool:
+        try:
+            return read_manifest(self.path.parent).status != RunStatus.RUNNING
+        except Traffic3dError:
+            return False  # being written this instant, or not yet there
 
     def _consider(self, event: dict) -> None:
         at = self.started_at + timedelta(seconds=event.get("start_s") or 0.0)
