@@ -113,7 +113,6 @@ class RunView:
             "width_px": source.width_px if source else None,
             "height_px": source.height_px if source else None,
             "source": source.description if source else None,
-            "has_video": self.pictures.available == "video",
             "pictures": self.pictures.available,
             "events": len(events := self.events()),
             "latest_event": _brief(events[-1]) if events else None,

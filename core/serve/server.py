@@ -76,9 +76,7 @@ def _archive_of(target: Path) -> Path | None:
             return None  # not a fleet file: load_config says what is wrong with it
         if isinstance(raw, dict) and "cameras" in raw and "archive" in raw:
             fleet, _ = read_fleet(target)
-            archive = Path(fleet.archive)
-            archive.mkdir(parents=True, exist_ok=True)  # served before the fleet starts: its cameras join
-            return archive
+            return Path(fleet.archive)
     return None
 
 
@@ -107,6 +105,7 @@ def serve(
             f"serve {target}: --force applies to a run config (it replaces the run in its directory)"
         )
     if archive is not None:
+        archive.mkdir(parents=True, exist_ok=True)  # a fleet's, served before it starts: its cameras join
         rules = read_alerts(alerts) if alerts is not None else None
         app = make_archive_app(archive, token, rules)
         said = f", alerts by {len(rules.rules)} rule(s) on every running camera" if rules else ""

@@ -50,7 +50,7 @@ class RunPictures:
             return "video"
         if self.images:
             return "images"
-        return "stills" if kept_frames(self.run_dir) else None
+        return "stills" if self._still_near(0) is not None else None
 
     def picture(self, frame: int) -> tuple[np.ndarray, int] | None:
         """The picture of `frame` and the frame it is of (a still's may be another), or None."""

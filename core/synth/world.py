@@ -76,11 +76,16 @@ def _state_at(vehicle, frame: int):
     return k if 0 <= k < len(tr.t) else None
 
 
+def check_scenario(scenario: str) -> None:
+    """Refuse, naming the known ones, a scenario there is none of."""
+    if scenario not in SCENARIOS:
+        raise ConfigError(f"unknown scenario {scenario!r} (known: {', '.join(SCENARIOS)})")
+
+
 def synthesize(scenario: str, out_dir: Path, size: tuple[int, int] = (1280, 720)) -> SynthResult:
     """Render a scenario through the synthetic world's camera: the video, the camera file, the truth as Arrow
     logs (frames, detections, tracks, ground states, events) and as an ActEV reference with its indices."""
-    if scenario not in SCENARIOS:
-        raise ConfigError(f"unknown scenario {scenario!r} (known: {', '.join(SCENARIOS)})")
+    check_scenario(scenario)
     scene: Scene = SCENARIOS[scenario]()
     camera = world_camera(*size)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -22,12 +22,10 @@ from traffic3d.core.actev.instances import event_instances
 from traffic3d.core.actev.names import COLLISION, NEAR_MISS, TARGET_ACTIVITIES
 from traffic3d.core.actev.report import summary, write_report
 from traffic3d.core.actev.scoring import score
-from traffic3d.core.errors import ConfigError
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.eventlog import read_records
 from traffic3d.core.runtime.runner import run
-from traffic3d.core.synth.scenarios import SCENARIOS
-from traffic3d.core.synth.world import synthesize
+from traffic3d.core.synth.world import check_scenario, synthesize
 from traffic3d.core.tools.render import render_run
 from traffic3d.schemas import Event
 
@@ -89,8 +87,7 @@ def run_demo(
 ) -> dict:
     """`traffic3d demo`: render the scenario, run the chain over its video, score the events against its
     truth, and (with `render`) draw demo.mp4; returns the scores and timings."""
-    if scenario not in SCENARIOS:
-        raise ConfigError(f"unknown scenario {scenario!r} (known: {', '.join(SCENARIOS)})")
+    check_scenario(scenario)  # before anything is said or rendered
     start = time.perf_counter()
     out = out.resolve()
     world = out / "world"
