@@ -58,6 +58,29 @@ def test_two_directions_of_motion_and_lanes_give_the_camera():
     assert report["scale_from"] == "3 lanes taken as 3.5 m wide"
 
 
+def test_the_frames_lines_across_the_road_refine_the_second_direction():
+    """Light traffic at 1 px: the crossing road runs nearly along an image line, so its
+    trajectories place its vanishing point poorly along it; the empty road's painted lines on
+    both roads place both points, and the focal length with them."""
+    from traffic3d.core.synth.render import render_background
+
+    traffic = lane_traffic(
+        TRUTH, np.random.default_rng(1), noise_px=1.0, along_per_lane=20, across_per_lane=20
+    )
+    want = _pose(TRUTH)
+    without, _ = calibrate_from_traffic(traffic, 1280, 720)
+    assert abs(_pose(without)[3] / want[3] - 1) > 0.02  # this draw's focal length, from motion alone
+    camera, report = calibrate_from_traffic(traffic, 1280, 720, render_background(TRUTH))
+    tilt, roll, height, focal = _pose(camera)
+    assert report["focal_from"] == (
+        "a second direction of motion (40 trajectories), refined by the frame's lines across the road"
+    )
+    assert report["road_vanishing_point_from"] == "motion, refined by the frame's road lines"
+    assert focal == pytest.approx(want[3], rel=0.003)
+    assert tilt == pytest.approx(want[0], abs=0.1) and roll == pytest.approx(want[1], abs=0.1)
+    assert height == pytest.approx(want[2], rel=0.03)  # the lanes' spacing, as before
+
+
 def test_one_direction_with_a_level_horizon_and_one_distance_measures_along_the_road():
     level = look_at_camera(np.array([-12.0, -15.0, 8.0]), 0.55, 0.33, 1000, 1280, 720)
     trajectories = _traffic(np.random.default_rng(1), across_lanes=(), camera=level)

@@ -4,7 +4,8 @@
     angles (`core/synth/lane_traffic.py`), at 0 to 2 px of noise, ten draws of the traffic each,
     in light and in busy traffic (20 and 100 vehicles a lane: the vanishing points' precision
     grows with the number of trajectories, so a figure means nothing without the traffic it came
-    from); the same through a barrel lens, with the lens fitted to the trajectories' bend and
+    from); the same with the world's empty road as the frame, whose painted lines on both roads
+    refine both vanishing points; the same through a barrel lens, with the lens fitted to the trajectories' bend and
     ignored; and one road with a level horizon and one known distance along it, or one along
     and one across;
 (b) **MEVA DEV**: each camera's annotated vehicle tracks (all its clips pooled) and its one
@@ -39,6 +40,7 @@ from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.config import read_yaml
 from traffic3d.core.synth.lane_traffic import lane_traffic
+from traffic3d.core.synth.render import render_background
 from traffic3d.core.synth.world import world_camera
 from traffic3d.core.tools.run_tracks import run_first_frame, run_trajectories
 
@@ -77,6 +79,7 @@ def synthetic() -> dict:
     truth = world_camera()
     w, h = truth.image_size("the synthetic calibration benchmark")
     out = two_roads(truth)
+    out["two_roads_with_the_empty_road"] = two_roads(truth, frame=render_background(truth))
     out["barrel_lens"] = _barrel_lens(truth)
     out["scale_from_vehicle_widths"] = _vehicle_widths(truth)
     rng = np.random.default_rng(100)
@@ -94,10 +97,12 @@ def synthetic() -> dict:
     return out
 
 
-def two_roads(truth: Camera, seeds: int = TWO_ROADS_SEEDS) -> dict:
+def two_roads(truth: Camera, seeds: int = TWO_ROADS_SEEDS, frame: np.ndarray | None = None) -> dict:
     """Two roads at right angles, at each noise and in each traffic: the worst of `seeds`
     draws of the traffic, and the focal length's median error and how many draws hold it
-    within 1 %."""
+    within 1 %. With `frame` (the world's empty road, its painted lines on both roads), the
+    calibration refines both vanishing points by the frame's lines, as `calibrate --auto` does
+    with a run's first frame."""
     w, h = truth.image_size("the synthetic calibration benchmark")
     out: dict = {}
     for traffic, per_lane in TRAFFIC_PER_LANE.items():
@@ -116,6 +121,7 @@ def two_roads(truth: Camera, seeds: int = TWO_ROADS_SEEDS) -> dict:
                         ),
                         w,
                         h,
+                        frame,
                     ),
                 )
                 for seed in range(seeds)

@@ -9,7 +9,8 @@ traffic understanding"): no labelled line, no known distance needed.
    at u (RANSAC, then least squares; `robust_vanishing.py`).
 2. **The focal length and the horizon**, with the principal point at the image centre (or
    given): from a second direction of motion (crossing traffic meets at v, and
-   (u - p).(v - p) = -f^2), else from the vertical edges of a frame (poles, posts, building and
+   (u - p).(v - p) = -f^2; like u, v is refined by the frame's straight lines that run to it,
+   the crossing road's lane lines, stop lines and kerbs), else from the vertical edges of a frame (poles, posts, building and
    vehicle edges meet at the vertical vanishing point z: f^2 = -(u - p).(z - p), and the
    horizon is the line through u at right angles to p -> z).
 3. **The scale**: from known distances if the user gives any, else from the lanes: the
@@ -441,7 +442,7 @@ def _across_vanishing_point(
     road's point."""
     u = road.point.pixel
     reasons: list[str] = []
-    v = _second_direction(segs[~road.inliers], u, p, report, reasons, evidence)
+    v = _second_direction(segs[~road.inliers], lines, u, p, report, reasons, evidence)
     if v is None:
         v = _from_vertical_edges(lines, have_frame, road, u, p, width_px, report, reasons, evidence)
     focal_known = v is not None
@@ -513,10 +514,20 @@ def _scaled_by_traffic(
 
 
 def _second_direction(
-    rest: np.ndarray, u: np.ndarray, p: np.ndarray, report: dict, reasons: list[str], evidence: dict
+    rest: np.ndarray,
+    lines: np.ndarray,
+    u: np.ndarray,
+    p: np.ndarray,
+    report: dict,
+    reasons: list[str],
+    evidence: dict,
 ) -> np.ndarray | None:
     """The vanishing point of a second direction of motion at right angles to the road, if the
-    trajectories that miss u hold one."""
+    trajectories that miss u hold one; refined, as the road's is, by the frame's lines that run
+    to it (the crossing road's paint and kerbs), where they place it at right angles too. The
+    crossing road often runs nearly along an image line, which places its point poorly along
+    it from trajectories alone: its focal length came out 1.3 % off at the median in light
+    synthetic traffic at 0.5 px, and 0.09 % with the empty road's frame."""
     reasons.append(f"{len(rest)} trajectories move in other directions")
     if len(rest) < SECOND_DIRECTION_MIN:
         return None
@@ -527,16 +538,29 @@ def _second_direction(
     if not second.point.finite:
         return None
     v = second.point.pixel
-    a, b = u - p, v - p
-    angle = np.degrees(np.arccos(np.clip(abs(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b)), 0, 1)))
-    if a @ b >= 0 or angle < SECOND_DIRECTION_MIN_DEG:
+    if not _at_right_angles(u, v, p):
         reasons.append("they meet at no point at right angles to the road")
         return None
     reasons.clear()
     report["focal_from"] = f"a second direction of motion ({second.count} trajectories)"
     report["second_vanishing_point_px"] = v.tolist()
-    evidence["segments"] = rest[second.inliers]
+    evidence["segments"] = rest[second.inliers]  # the motion's, for the focal length's spread
+    refined = refined_by_road_lines(lines, second, float(np.hypot(*(2 * p + 1)))) if len(lines) else None
+    if refined is not None and _at_right_angles(u, refined.point.pixel, p):
+        report["focal_from"] += ", refined by the frame's lines across the road"
+        report["motion_second_vanishing_point_px"] = v.tolist()
+        v = refined.point.pixel
+        report["second_vanishing_point_px"] = v.tolist()
     return v
+
+
+def _at_right_angles(u: np.ndarray, v: np.ndarray, p: np.ndarray) -> bool:
+    """Whether two vanishing points can be of directions at right angles on the road seen
+    from a camera with principal point p: (u - p).(v - p) = -f^2 < 0, their rays at least
+    SECOND_DIRECTION_MIN_DEG apart."""
+    a, b = u - p, v - p
+    angle = np.degrees(np.arccos(np.clip(abs(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b)), 0, 1)))
+    return bool(a @ b < 0 and angle >= SECOND_DIRECTION_MIN_DEG)
 
 
 def _from_vertical_edges(
