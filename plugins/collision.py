@@ -12,7 +12,10 @@ Two event types, each on its own evidence (DESIGN.md §3 for the paper's rule):
   while both are still seen apart: on video the boxes of vehicles passing one behind the other
   merge as they pass); or one vehicle enters the road area the other left less than
   `pet_max_s` ago (post-encroachment time, measured; a track born on that road entered
-  nothing: a blob split off the other, or a vehicle's new track at a crash). 1.5 s is the
+  nothing: a blob split off the other, or a vehicle's new track at a crash; and the paths the
+  two drove over that time must cross too, not only their velocities: in busy traffic a track
+  handed from one vehicle to another points a checked velocity across a road it never
+  drove, which raised one near miss a minute in the synthetic world's `traffic`). 1.5 s is the
   threshold of serious conflicts in all three measures' literature (Hayward 1972; Allen et al.
   1978; FHWA's SSAM). Closing slower than 2.5 m/s (9 km/h) is below the speeds bumpers are
   built to take undamaged (4-8 km/h: ECE R42, 49 CFR 581) plus speed noise: a queue closing
@@ -71,6 +74,7 @@ from traffic3d.schemas import Event, FrameMeta, GroundState
 REST, IMPULSE, MERGE = 1.0, 2.0, 3.0  # the evidence of contact, in the event's attributes
 IMPULSE_FRAMES = 3  # frames a velocity change must hold to be an impulse
 SETTLED_S = 0.5  # how long a velocity must have held to be the one a change is measured from
+PATH_MIN_M = 1.0  # a vehicle that drove less over its kept footprints has no path to cross
 
 
 class CollisionConfig(BaseModel):
@@ -424,7 +428,13 @@ class CollisionEvents:
             return None
         if not (a.predictable and b.predictable):
             return None  # a crossing angle from a velocity not yet checked is no crossing
-        if crossing_angle_rad(a.heading_rad, b.heading_rad) < math.radians(c.crossing_angle_min_deg):
+        least = math.radians(c.crossing_angle_min_deg)
+        if crossing_angle_rad(a.heading_rad, b.heading_rad) < least:
+            return None
+        # and the paths they drove cross too: a track handed from one vehicle to another (boxes
+        # merging in busy traffic) points its checked velocity across a road it never drove
+        paths = [self.road.vehicles[k].travel_heading(PATH_MIN_M) for k in (a_id, b_id)]
+        if paths[0] is None or paths[1] is None or crossing_angle_rad(*paths) < least:
             return None
         times = []
         for now, other_id in ((a, b_id), (b, a_id)):

@@ -203,6 +203,25 @@ def test_crossing_just_behind_another_vehicle_is_a_near_miss_by_post_encroachmen
     assert _of(events, COLLISION) == []
 
 
+def _handed_over_behind(f):
+    """A drives east through the origin at 10 m/s; B follows 1 s behind in its lane, but B's
+    track reads a steady velocity to the north and a box turned that way (an identity handed
+    over between merging boxes in busy traffic): its velocity crosses A's path, its path
+    does not."""
+    t = f / FPS
+    a = _at(1, f, np.array([-20.0 + 10.0 * t, 0.0]), np.array([10.0, 0.0]), 0.0)
+    b = _at(2, f, np.array([-30.0 + 10.0 * t, 0.0]), np.array([0.0, 10.0]), math.pi / 2)
+    return [a, b]
+
+
+def test_a_velocity_across_the_road_on_a_path_along_it_is_no_crossing():
+    events = _events(_handed_over_behind, frames=120, gap_time_max_s=0)
+    assert _of(events, NEAR_MISS) == []
+    # B entering where A was 1 s before is a conflict only where their paths cross
+    events = _events(_crossing_behind, frames=120, gap_time_max_s=0)
+    assert len(_of(events, NEAR_MISS)) == 1
+
+
 @pytest.mark.parametrize(("delay_s", "warned"), [(1.4, 1), (1.7, 0)], ids=["1.4 s behind", "1.7 s behind"])
 def test_gap_time_warns_under_its_threshold_only(delay_s, warned):
     """B starting further back, so that it enters A's path `delay_s` - 0.03 s after A's rear

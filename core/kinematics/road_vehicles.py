@@ -86,6 +86,15 @@ class Vehicle:
             self._past = (self.last_s, PastFootprints(footprints, stamps[-1] - stamps, centres, radius))
         return self._past[1]
 
+    def travel_heading(self, min_travel_m: float) -> float | None:
+        """The direction of the vehicle's travel over its kept footprints (from the oldest one's
+        centre to the newest's), None where it moved less than `min_travel_m`: the path it has
+        driven, where its velocity is only what its box did over the last fraction of a second."""
+        if len(self.history) < 2:
+            return None
+        dx, dy = self.history[-1][1].mean(axis=0) - self.history[0][1].mean(axis=0)
+        return float(math.atan2(dy, dx)) if math.hypot(dx, dy) >= min_travel_m else None
+
     def velocities_after(self, after_s: float, count: int) -> list[tuple[float, np.ndarray]]:
         """The last `count` measured velocities later than `after_s`, oldest first."""
         return [(t, v) for t, v in self.velocities if t > after_s][-count:]
