@@ -433,8 +433,8 @@ class CollisionEvents:
             return None
         # and the paths they drove cross too: a track handed from one vehicle to another (boxes
         # merging in busy traffic) points its checked velocity across a road it never drove
-        paths = [self.road.vehicles[k].travel_heading(PATH_MIN_M) for k in (a_id, b_id)]
-        if paths[0] is None or paths[1] is None or crossing_angle_rad(*paths) < least:
+        path_a, path_b = (self.road.vehicles[k].travel_heading(PATH_MIN_M) for k in (a_id, b_id))
+        if path_a is None or path_b is None or crossing_angle_rad(path_a, path_b) < least:
             return None
         times = []
         for now, other_id in ((a, b_id), (b, a_id)):

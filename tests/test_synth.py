@@ -111,3 +111,30 @@ def test_synth_then_run_then_score_in_a_row(left_turn, tmp_path):
     )
     assert scored.returncode == 0, scored.stderr
     assert "vehicle_turns_left" in scored.stdout
+
+
+def test_the_traffic_scene_is_traffic_a_signal_lets_through():
+    """Two minutes of straight traffic: no vehicle reaches the one ahead in its lane, and the
+    two roads are never in the junction at once, so the scene holds no event by its making."""
+    from traffic3d.core.geometry.polygons import polygon_distance
+    from traffic3d.core.synth.scenarios import FPS, traffic
+
+    scene = traffic()
+    assert scene.events == [] and len(scene.vehicles) > 50 and scene.duration_s > 120
+    frames = round(scene.duration_s * FPS)
+    for f in range(0, frames, 10):
+        t = f / FPS
+        here = []
+        for v in scene.vehicles:
+            tr = v.trajectory
+            if tr.t[0] <= t <= tr.t[-1]:
+                here.append((v, round(float(t - tr.t[0]) * FPS)))
+        junction = {
+            round(abs(v.trajectory.heading[i]) % np.pi, 1)
+            for v, i in here
+            if max(abs(v.trajectory.x[i]), abs(v.trajectory.y[i])) < 9.5
+        }
+        assert len(junction) <= 1, f"both roads in the junction at {t:.1f} s"
+        for k, (a, i) in enumerate(here):
+            for b, j in here[k + 1 :]:
+                assert polygon_distance(a.footprint(i), b.footprint(j)) > 0.5, f"{t:.1f} s"

@@ -75,7 +75,17 @@ def test_every_scripted_event_is_found_with_its_type(scenario):
 
 @pytest.mark.parametrize(
     "scenario",
-    ["left_turn", "right_turn", "u_turn", "stop", "start", "straight", "near_miss", "intersection"],
+    [
+        "left_turn",
+        "right_turn",
+        "u_turn",
+        "stop",
+        "start",
+        "straight",
+        "near_miss",
+        "intersection",
+        "traffic",
+    ],
 )
 def test_no_event_is_reported_that_did_not_happen(scenario):
     found, truth = detect(scenario)

@@ -7,7 +7,8 @@
     from); the same with the world's empty road as the frame, whose painted lines on both roads
     refine both vanishing points; the same through a barrel lens, with the lens fitted to the trajectories' bend and
     ignored; and one road with a level horizon and one known distance along it, or one along
-    and one across;
+    and one across; and the world's `traffic` scenario rendered to video, tracked by bgsub and
+    the IoU tracker and calibrated from its pixels as `calibrate --auto VIDEO` does;
 (b) **MEVA DEV**: each camera's annotated vehicle tracks (all its clips pooled) and its one
     frame (`frames/<camera>.png`) against its KRTD model (`core/bench/meva_calibration.py`);
 (c) **real clips**: each clip run as a user runs it (its config: bgsub, deepsort), then
@@ -41,7 +42,8 @@ from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.config import read_yaml
 from traffic3d.core.synth.lane_traffic import lane_traffic
 from traffic3d.core.synth.render import render_background
-from traffic3d.core.synth.world import world_camera
+from traffic3d.core.synth.world import synthesize, world_camera
+from traffic3d.core.tools.calibrate import track_video
 from traffic3d.core.tools.run_tracks import run_first_frame, run_trajectories
 
 NOISE_PX = (0.0, 0.5, 1.0, 2.0)
@@ -204,6 +206,30 @@ def _worst(runs: list[dict]) -> dict:
     return worst
 
 
+def synthetic_video(out: Path) -> dict:
+    """The synthetic world's `traffic` scenario rendered (two minutes of straight traffic
+    through the junction, 1280x720), tracked as `calibrate --auto VIDEO` tracks a video (bgsub,
+    the IoU tracker) and calibrated from those tracks, with the video's first frame and
+    without one: from pixels to the camera, against the exact camera. Unlike the lane traffic
+    above, the road points are the boxes' bottom centres, which slide over each vehicle as its
+    view changes, and vehicles side by side merge into one box."""
+    world = out / "traffic-world"
+    synthesize("traffic", world)
+    started = time.perf_counter()
+    run_dir = track_video(world / "video.mp4", 5.0, out / "traffic-run")
+    tracking_s = time.perf_counter() - started
+    trajectories, w, h, seconds = run_trajectories(run_dir, 5.0)
+    truth = world_camera(w, h)
+    frame = run_first_frame(run_dir)
+    return {
+        "seconds_of_video": round(seconds, 1),
+        "tracks": len(trajectories),
+        "tracking_seconds": round(tracking_s, 1),
+        "with_its_first_frame": _attempt(truth, lambda: calibrate_from_traffic(trajectories, w, h, frame)),
+        "without_a_frame": _attempt(truth, lambda: calibrate_from_traffic(trajectories, w, h)),
+    }
+
+
 def meva(data: Path, out: Path, configs: Path) -> dict:
     """Each camera from its annotated tracks and its frame, against its KRTD model (the cameras
     written to `out`; `configs/meva.yaml` says which cameras were annotated turned)."""
@@ -253,6 +279,7 @@ def bench_calibration(out: Path, shared: Path, configs: Path) -> dict:
     `out/calibration.json`."""
     result = {
         "synthetic": synthetic(),
+        "synthetic_video": synthetic_video(out),
         "meva": meva(shared / "data" / "meva", out / "meva-cameras", configs),
         "real_clips": real_clips(configs, shared, out),
     }

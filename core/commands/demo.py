@@ -4,13 +4,15 @@ exact truth, with a rendered video; no network, no weights, no data."""
 import argparse
 from pathlib import Path
 
+from traffic3d.core.commands.synth import SCENARIO_HELP
+
 HELP = "the whole chain on the synthetic intersection, scored (no network, weights or data)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The arguments of `traffic3d demo`."""
     p.add_argument("-o", "--output", type=Path, default=Path("runs/demo"))
-    p.add_argument("--scenario", default="intersection")
+    p.add_argument("--scenario", default="intersection", help=SCENARIO_HELP)
     p.add_argument("--size", default="1280x720")
     p.add_argument("--no-render", action="store_true", help="skip the rendered video")
 

@@ -5,6 +5,11 @@ import argparse
 from pathlib import Path
 
 HELP = "render a synthetic scene with its camera and exact truth"
+# the names of `core/synth/scenarios.py`'s SCENARIOS (not imported here, to keep --help quick)
+SCENARIO_HELP = (
+    "straight, left_turn, right_turn, u_turn, stop, start, rear_end, t_bone, near_miss, intersection, "
+    "traffic (two minutes of busy straight traffic, no event)"
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -13,7 +18,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--scenario",
         default="intersection",
-        help="straight, left_turn, right_turn, u_turn, stop, start, rear_end, t_bone, near_miss, intersection",
+        help=SCENARIO_HELP,
     )
     p.add_argument("--size", default="1280x720", help="WIDTHxHEIGHT")
 

@@ -3,7 +3,7 @@
 The world is a four-way intersection at the origin: a road along x and a road along y, two
 3.5 m lanes each (driving on the right). A scenario is a set of vehicles with trajectories and
 the events they perform, with times. `intersection` holds every other scenario, one after
-another.
+another; `traffic` is two minutes of busy straight traffic through the junction, with no event.
 """
 
 import math
@@ -243,4 +243,44 @@ def intersection() -> Scene:
     return scene
 
 
-SCENARIOS = {**SINGLE, "intersection": intersection}
+# each road's lanes: (a point on the lane's centre line 70 m before the junction, heading in
+# degrees); driving on the right, two lanes each way
+TRAFFIC_LANES = {
+    "x": [
+        (-70.0, -LANE_M / 2, 0.0),
+        (-70.0, -1.5 * LANE_M, 0.0),
+        (70.0, LANE_M / 2, 180.0),
+        (70.0, 1.5 * LANE_M, 180.0),
+    ],
+    "y": [
+        (LANE_M / 2, -70.0, 90.0),
+        (1.5 * LANE_M, -70.0, 90.0),
+        (-LANE_M / 2, 70.0, 270.0),
+        (-1.5 * LANE_M, 70.0, 270.0),
+    ],
+}
+TRAFFIC_PHASE_S = 20.0  # each road's green, in turn
+TRAFFIC_ENTRY_S = 8.0  # vehicles enter while the phase is this young, so each clears the junction in it
+
+
+def traffic(t0: float = 0.0, cycles: int = 3, seed: int = 0) -> Scene:
+    """Straight traffic through the junction, as a signal lets it: each road's four lanes in
+    turn for TRAFFIC_PHASE_S, vehicles 2-4 s apart (one speed a lane and phase, 9-12 m/s, so that
+    none catches up with the one ahead; one vehicle in five a van), `cycles` times. No event:
+    what a camera over a busy junction sees most of the day, to calibrate from and to raise no
+    alarm on."""
+    rng = np.random.default_rng(seed)
+    scene = Scene("traffic")
+    for phase in range(2 * cycles):
+        start = t0 + phase * TRAFFIC_PHASE_S
+        for x, y, heading in TRAFFIC_LANES["xy"[phase % 2]]:
+            speed = float(rng.uniform(9.0, 12.0))
+            entry = start + float(rng.uniform(0.0, 2.0))
+            while entry < start + TRAFFIC_ENTRY_S:
+                size = VAN if rng.random() < 0.2 else CAR
+                _vehicle(scene, Script(x, y, heading, speed, start_s=entry).straight(140.0 / speed), size)
+                entry += float(rng.uniform(2.0, 4.0))
+    return scene
+
+
+SCENARIOS = {**SINGLE, "intersection": intersection, "traffic": traffic}
