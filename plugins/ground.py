@@ -50,6 +50,7 @@ from traffic3d.core.kinematics.position_history import (
     slope_velocity,
 )
 from traffic3d.core.runtime.config_paths import ConfigFile, ConfigPath
+from traffic3d.core.sources.pictures import run_picture
 from traffic3d.core.sources.view_guard import ViewEpoch, withheld_states
 from traffic3d.schemas import GroundState, Track, TrackState
 
@@ -173,7 +174,13 @@ class GroundProjector:
             c.auto_fleet_width_m,
             start_s,
             fit_lens=c.auto_lens,
+            picture=self._picture,
         )
+
+    def _picture(self, frame: int) -> np.ndarray | None:
+        """The run's picture of a frame, for `camera: auto`'s lines and edges (None outside a
+        run, or where the run keeps none)."""
+        return run_picture(self.run_dir, frame) if self.run_dir is not None else None
 
     @hookimpl
     def traffic3d_stream_start(self, stream):
@@ -409,7 +416,10 @@ class GroundProjector:
         self.memory = {}
         if self.calibrator is not None and self.camera is None and self.config.auto_at_end:
             # camera: auto, never fixed: said so, and a camera made at the end is kept for a rerun
-            camera = self.calibrator.finish(last_frame.timestamp_s if last_frame is not None else 0.0)
+            camera = self.calibrator.finish(
+                last_frame.frame if last_frame is not None else 0,
+                last_frame.timestamp_s if last_frame is not None else 0.0,
+            )
             if camera is not None:
                 self._keep_calibrated(camera)
 

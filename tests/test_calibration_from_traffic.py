@@ -1,6 +1,7 @@
 """Calibration from traffic alone, on synthetic traffic seen by known cameras (exact answers),
 and its refusals."""
 
+import contextlib
 import json
 
 import numpy as np
@@ -302,7 +303,7 @@ def test_a_stream_too_poor_to_calibrate_says_why_at_its_end(tmp_path):
         track = Track(frame=f, track_id=1, box_px=box, state=TrackState.CONFIRMED, class_name="car")
         calibrator.add(f, f / 10, [track])
     with pytest.warns(UserWarning, match=r"ended after 3 s with no camera fixed, so no ground state: only"):
-        assert calibrator.finish(2.9) is None
+        assert calibrator.finish(29, 2.9) is None
 
 
 def test_the_calibration_bench_finds_the_synthetic_world_camera_exactly_without_noise():
@@ -513,3 +514,47 @@ def test_the_focal_lengths_stated_spread_covers_its_error(noise_px):
         assert error <= 3 * report["focal_rel_spread"]
         spreads.append(report["focal_rel_spread"])
     assert (min(spreads) > 0.005 and max(spreads) < 0.03) if noise_px == 0.5 else min(spreads) > 0.03
+
+
+def test_camera_auto_takes_the_picture_of_its_frame_for_the_lines_when_the_stream_has_one():
+    """The calibrator of `camera: auto` asks the stream for the picture of the frame it tries
+    at (the ground projector reads it from the run: a video's frame, an image, a kept still):
+    the boxes' bottom centres slide over the vehicles, and the painted lines put the vanishing
+    points back where the road is."""
+    from traffic3d.core.calibration.traffic_calibrator import TrafficCalibrator
+    from traffic3d.core.synth.render import render_background
+    from traffic3d.core.synth.world import world_camera
+    from traffic3d.schemas import Track, TrackState
+
+    truth = world_camera()
+    traffic = lane_traffic(
+        truth, np.random.default_rng(3), noise_px=0.5, along_per_lane=20, across_per_lane=20, boxes=True
+    )
+    asked = []
+
+    def picture(frame):
+        asked.append(frame)
+        return render_background(truth)
+
+    found = {}
+    for name, given in (("without", None), ("with", picture)):
+        calibrator = TrafficCalibrator(1280, 720, minutes=0.05, picture=given)
+        for f in range(40):
+            tracks = [
+                Track(
+                    frame=f,
+                    track_id=t.track_id,
+                    box_px=tuple(t.boxes_px[k]),
+                    state=TrackState.CONFIRMED,
+                    class_name="car",
+                )
+                for t in traffic
+                for k in np.flatnonzero(t.frames == f)
+            ]
+            with pytest.warns(UserWarning, match="calibrated from") if f == 30 else contextlib.nullcontext():
+                calibrator.add(f, f / 10, tracks)
+        assert calibrator.camera is not None, name
+        found[name] = (abs(calibrator.camera.K[0, 0] / truth.K[0, 0] - 1), calibrator.report)
+    assert asked == [30]  # the frame of the try: 3 s in
+    assert found["with"][1]["focal_from"].endswith("refined by the frame's lines across the road")
+    assert found["with"][0] < 0.003 < found["without"][0]

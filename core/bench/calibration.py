@@ -40,11 +40,12 @@ from traffic3d.core.errors import CalibrationError
 from traffic3d.core.formats.camera_yaml import read_camera_yaml
 from traffic3d.core.geometry.camera import Camera
 from traffic3d.core.runtime.config import read_yaml
+from traffic3d.core.sources.pictures import run_picture
 from traffic3d.core.synth.lane_traffic import lane_traffic
 from traffic3d.core.synth.render import render_background
 from traffic3d.core.synth.world import synthesize, world_camera
 from traffic3d.core.tools.calibrate import track_video
-from traffic3d.core.tools.run_tracks import run_first_frame, run_trajectories
+from traffic3d.core.tools.run_tracks import run_trajectories
 
 NOISE_PX = (0.0, 0.5, 1.0, 2.0)
 SEEDS = 3
@@ -220,7 +221,7 @@ def synthetic_video(out: Path) -> dict:
     tracking_s = time.perf_counter() - started
     trajectories, w, h, seconds = run_trajectories(run_dir, 5.0)
     truth = world_camera(w, h)
-    frame = run_first_frame(run_dir)
+    frame = run_picture(run_dir)
     return {
         "seconds_of_video": round(seconds, 1),
         "tracks": len(trajectories),
@@ -248,7 +249,7 @@ def real_clips(configs: Path, shared: Path, out: Path) -> dict:
         run_clip(clip, configs, shared, run_dir)
         hand, _ = read_camera_yaml(configs / clip.lines.replace("-lines.yaml", ".yaml"))
         trajectories, w, h, seconds = run_trajectories(run_dir, 60.0)
-        frame = run_first_frame(run_dir)
+        frame = run_picture(run_dir)
         entry = _attempt(hand, lambda t=trajectories, w=w, h=h, f=frame: calibrate_from_traffic(t, w, h, f))
         entry.update({"seconds_of_video": round(seconds, 1), "tracks": len(trajectories)})
         lines = read_lines(configs / clip.lines)

@@ -7,11 +7,19 @@ again, with everything gathered so far. Each try sees only tracks up to its fram
 or rerun stream calibrates at the same frame to the same camera. A stream that ends before a
 camera is fixed is tried once more with all it gave (`finish`): that camera comes too late for
 the stream's own ground states, but a rerun of the projector can use it.
+
+Where the projector can read the run's pictures again (`picture`: a video's frames, an image
+folder's files, a live source's kept stills), each try takes the picture of its own frame for
+its straight lines and edges, as `calibrate --auto` takes the run's first: the road's lines
+refine the vanishing points, and vertical edges can give the focal length where the traffic
+moves one way only.
 """
 
 import warnings
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+
+import numpy as np
 
 from traffic3d.core.calibration.from_traffic import calibrate_from_traffic, trajectory_of_boxes
 from traffic3d.core.calibration.known_distances import Distance
@@ -37,9 +45,12 @@ class TrafficCalibrator:
         fleet_width_m: float = CAR_WIDTH_M,
         start_s: float = 0.0,
         fit_lens: bool = True,
+        picture: Callable[[int], np.ndarray | None] | None = None,
     ):
         """`start_s`: when the view to calibrate began (the stream's start, or when a PTZ camera
-        settled on a new view); the first try is `minutes` after it."""
+        settled on a new view); the first try is `minutes` after it. `picture(frame)`: the
+        stream's picture of a frame, or None where it has none."""
+        self.picture = picture
         self.size = (width_px, height_px)
         self.window_s = minutes * 60.0
         self.known, self.level, self.lane_width_m = list(known), level, lane_width_m
@@ -57,12 +68,13 @@ class TrafficCalibrator:
             if track.state is TrackState.CONFIRMED:
                 self.boxes[track.track_id].append((frame, *track.box_px))
         if timestamp_s >= self.next_try_s:
-            self._try(timestamp_s)
+            self._try(frame, timestamp_s)
         return self.camera
 
-    def finish(self, timestamp_s: float) -> Camera | None:
-        """At the stream's end, with no camera fixed: one more try with all the traffic gathered
-        since the last (none if nothing came since), and a warning saying what came of it."""
+    def finish(self, frame: int, timestamp_s: float) -> Camera | None:
+        """At the stream's end (its last frame), with no camera fixed: one more try with all the
+        traffic gathered since the last (none if nothing came since), and a warning saying what
+        came of it."""
         if self.camera is not None:
             return self.camera
         ended = f"camera: auto: the stream ended after {timestamp_s:.0f} s with no camera fixed"
@@ -70,7 +82,7 @@ class TrafficCalibrator:
             reason = "no confirmed track to calibrate from"
         else:
             try:
-                self.camera, self.report = self._calibrate()
+                self.camera, self.report = self._calibrate(frame)
             except CalibrationError as exc:
                 reason = str(exc)
             else:
@@ -84,12 +96,15 @@ class TrafficCalibrator:
         warnings.warn(f"{ended}, so no ground state: {reason}", Traffic3dWarning, stacklevel=3)
         return None
 
-    def _calibrate(self) -> tuple[Camera, dict]:
+    def _calibrate(self, frame: int) -> tuple[Camera, dict]:
         trajectories = [trajectory_of_boxes(track_id, rows) for track_id, rows in self.boxes.items()]
+        image = self.picture(frame) if self.picture is not None else None
+        if image is not None and (image.shape[1], image.shape[0]) != self.size:
+            image = None  # another view's or size's picture says nothing of this one
         return calibrate_from_traffic(
             trajectories,
             *self.size,
-            None,
+            image,
             self.known,
             self.lane_width_m,
             level=self.level,
@@ -97,9 +112,9 @@ class TrafficCalibrator:
             fit_lens=self.fit_lens,
         )
 
-    def _try(self, timestamp_s: float) -> None:
+    def _try(self, frame: int, timestamp_s: float) -> None:
         try:
-            self.camera, self.report = self._calibrate()
+            self.camera, self.report = self._calibrate(frame)
         except CalibrationError as exc:
             self.next_try_s = timestamp_s + self.window_s
             warnings.warn(

@@ -16,6 +16,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from traffic3d.core.errors import Traffic3dError
+from traffic3d.core.runtime.manifest import read_manifest
 from traffic3d.core.runtime.stills import kept_frames, still_path
 from traffic3d.core.sources.images import image_files
 
@@ -109,3 +111,22 @@ class RunPictures:
             return None
         k = bisect_left(stills, frame)
         return min(stills[max(0, k - 1) : k + 1], key=lambda kept: abs(kept - frame))
+
+
+def run_picture(run_dir: Path, frame: int = 0) -> np.ndarray | None:
+    """The picture of frame `frame` of a run (its video's frame, its image, or the still
+    nearest it), at the source's size; None where the run has none to read (a camera whose
+    stills were not kept, a video moved away, a manifest that cannot be read)."""
+    try:
+        manifest = read_manifest(Path(run_dir))
+    except Traffic3dError:
+        return None
+    if manifest.source is None:
+        return None
+    size = (manifest.source.width_px, manifest.source.height_px)
+    pictures = RunPictures(Path(run_dir), manifest.config.get("source") or {}, size)
+    try:
+        found = pictures.picture(frame)
+    finally:
+        pictures.close()
+    return None if found is None else found[0]

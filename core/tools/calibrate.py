@@ -39,8 +39,9 @@ from traffic3d.core.errors import ConfigError
 from traffic3d.core.formats.camera_yaml import write_camera_yaml
 from traffic3d.core.runtime.config import validate_config
 from traffic3d.core.runtime.runner import run
+from traffic3d.core.sources.pictures import run_picture
 from traffic3d.core.sources.still import is_stream, read_frame, require_size
-from traffic3d.core.tools.run_tracks import run_first_frame, run_trajectories
+from traffic3d.core.tools.run_tracks import run_trajectories
 
 
 def run_calibrate(
@@ -146,7 +147,7 @@ def run_calibrate_auto(
             )
     run_dir = Path(run_dir)
     trajectories, width, height, seconds = run_trajectories(run_dir, minutes)
-    image = read_frame(frame, frame_index, frame_median) if frame is not None else run_first_frame(run_dir)
+    image = read_frame(frame, frame_index, frame_median) if frame is not None else run_picture(run_dir)
     if image is not None and frame is not None:
         require_size(image, width, height, frame, "the traffic's video")
     distances = [parse_known(k) for k in known]

@@ -12,9 +12,10 @@ import numpy as np
 from traffic3d.core.calibration.labelling import LabelSession
 from traffic3d.core.calibration.road_lines_from_traffic import along_from_traffic
 from traffic3d.core.errors import ConfigError
+from traffic3d.core.sources.pictures import run_picture
 from traffic3d.core.sources.still import frame_name, is_stream, read_frame, require_size
 from traffic3d.core.tools.calibrate import track_video
-from traffic3d.core.tools.run_tracks import run_first_frame, run_trajectories
+from traffic3d.core.tools.run_tracks import run_trajectories
 
 
 def run_label(
@@ -72,7 +73,7 @@ def label_session(
     if frame is not None:
         image = read_frame(frame, frame_index, frame_median)
         source = frame_name(frame, frame_index, frame_median)
-    elif run_dir is not None and (first := run_first_frame(run_dir)) is not None:
+    elif run_dir is not None and (first := run_picture(run_dir)) is not None:
         image, source = first, f"{traffic} (its first frame)"
     else:
         raise ConfigError(

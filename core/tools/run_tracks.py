@@ -1,12 +1,10 @@
 """The trajectories of a run directory's tracks, for `traffic3d calibrate --auto RUN_DIR`: each
 confirmed track's box bottom centre (where the vehicle meets the road) and box per frame, over
-the first minutes of the run, and the frame the run's video shows first (for its edges)."""
+the first minutes of the run (its first picture, for the edges, is `core/sources/pictures.py`'s
+`run_picture`)."""
 
 from collections import defaultdict
 from pathlib import Path
-
-import cv2
-import numpy as np
 
 from traffic3d.core.calibration.from_traffic import Trajectory, trajectory_of_boxes
 from traffic3d.core.errors import ConfigError
@@ -30,14 +28,3 @@ def run_trajectories(run_dir: Path, minutes: float) -> tuple[list[Trajectory], i
     trajectories = [trajectory_of_boxes(track_id, boxes) for track_id, boxes in sorted(rows.items())]
     seconds = min(manifest.frames, last + 1) / manifest.source.fps
     return trajectories, manifest.source.width_px, manifest.source.height_px, seconds
-
-
-def run_first_frame(run_dir: Path) -> np.ndarray | None:
-    """The first frame of the run's video file, or None when its source is not a readable file."""
-    source = read_manifest(run_dir).config.get("source", {})
-    if source.get("kind") != "video" or not Path(source.get("path", "")).is_file():
-        return None
-    capture = cv2.VideoCapture(source["path"])
-    ok, frame = capture.read()
-    capture.release()
-    return frame if ok else None
