@@ -69,6 +69,13 @@ def test_the_reference_holds_the_scripted_event(left_turn):
     assert files == ["video.mp4"] and [r.activity for r in refs] == ["vehicle_turns_left"]
 
 
+def test_the_commands_help_names_every_scenario():
+    from traffic3d.core.synth.scenario_names import SCENARIO_NAMES
+    from traffic3d.core.synth.scenarios import SCENARIOS
+
+    assert tuple(SCENARIOS) == SCENARIO_NAMES
+
+
 def test_an_unknown_scenario_lists_the_known_ones(tmp_path):
     with pytest.raises(ConfigError, match="known: straight, left_turn"):
         synthesize("crash", tmp_path)

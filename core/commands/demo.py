@@ -4,7 +4,7 @@ exact truth, with a rendered video; no network, no weights, no data."""
 import argparse
 from pathlib import Path
 
-from traffic3d.core.commands.synth import SCENARIO_HELP
+from traffic3d.core.synth.scenario_names import SCENARIO_HELP
 
 HELP = "the whole chain on the synthetic intersection, scored (no network, weights or data)"
 

@@ -4,12 +4,9 @@ with its camera and its exact truth (`core/synth/`)."""
 import argparse
 from pathlib import Path
 
+from traffic3d.core.synth.scenario_names import SCENARIO_HELP
+
 HELP = "render a synthetic scene with its camera and exact truth"
-# the names of `core/synth/scenarios.py`'s SCENARIOS (not imported here, to keep --help quick)
-SCENARIO_HELP = (
-    "straight, left_turn, right_turn, u_turn, stop, start, rear_end, t_bone, near_miss, intersection, "
-    "traffic (two minutes of busy straight traffic, no event)"
-)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

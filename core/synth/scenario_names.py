@@ -1,0 +1,17 @@
+"""The names of the synthetic world's scenarios (`scenarios.py`'s SCENARIOS), for the help of
+`traffic3d synth` and `traffic3d demo` without importing the world itself."""
+
+SCENARIO_NAMES = (
+    "straight",
+    "left_turn",
+    "right_turn",
+    "u_turn",
+    "stop",
+    "start",
+    "rear_end",
+    "t_bone",
+    "near_miss",
+    "intersection",
+    "traffic",
+)
+SCENARIO_HELP = ", ".join(SCENARIO_NAMES[:-1]) + ", traffic (two minutes of busy straight traffic, no event)"
