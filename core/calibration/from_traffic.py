@@ -10,9 +10,9 @@ traffic understanding"): no labelled line, no known distance needed.
 2. **The focal length and the horizon**, with the principal point at the image centre (or
    given): from a second direction of motion (crossing traffic meets at v, and
    (u - p).(v - p) = -f^2; like u, v is refined by the frame's straight lines that run to it,
-   the crossing road's lane lines, stop lines and kerbs), else from the vertical edges of a frame (poles, posts, building and
-   vehicle edges meet at the vertical vanishing point z: f^2 = -(u - p).(z - p), and the
-   horizon is the line through u at right angles to p -> z).
+   the crossing road's lane lines, stop lines and kerbs), else from the vertical edges of a
+   frame (poles, posts, building and vehicle edges meet at the vertical vanishing point z:
+   f^2 = -(u - p).(z - p), and the horizon is the line through u at right angles to p -> z).
 3. **The scale**: from known distances if the user gives any, else from the lanes: the
    trajectories' lateral positions on the road cluster at the lane centres, whose spacing is a
    lane width. Known distances along the road and across it fix the focal length as well
