@@ -4,9 +4,13 @@ Two event types, each on its own evidence (DESIGN.md §3 for the paper's rule):
 
 * `vehicle_near_miss`, a warning. Either the two footprints, each moved along its velocity at
   constant speed, come within `contact_margin_m` in under `ttc_max_s` (time to contact) while
-  closing faster than `near_miss_closing_mps`, on `confirm_frames` frames running; or, for two
+  closing faster than `near_miss_closing_mps`, on `confirm_frames` frames running (a vehicle
+  braking comfortably, up to `comfortable_braking_mps2`, is moved only as far as its braking
+  stops it: at constant velocity every vehicle stopping at a queue's tail was a near miss, its
+  time to contact with the one at rest ahead falling to 1.3 s); or, for two
   paths crossing at `crossing_angle_min_deg` or more, crossing traffic that passes just behind,
-  which no constant-velocity prediction sees: the second vehicle is predicted to enter the
+  which no constant-velocity prediction sees: the second vehicle (unless its braking stops it
+  first, at a stop line) is predicted to enter the
   area where the paths cross less than `gap_time_max_s` after the first clears it, within the
   horizon, on `confirm_frames` frames running (gap time, the post-encroachment time foreseen
   while both are still seen apart: on video the boxes of vehicles passing one behind the other
@@ -75,6 +79,8 @@ REST, IMPULSE, MERGE = 1.0, 2.0, 3.0  # the evidence of contact, in the event's 
 IMPULSE_FRAMES = 3  # frames a velocity change must hold to be an impulse
 SETTLED_S = 0.5  # how long a velocity must have held to be the one a change is measured from
 PATH_MIN_M = 1.0  # a vehicle that drove less over its kept footprints has no path to cross
+BRAKING_SPAN_S = 0.5  # the span a vehicle's braking is measured over
+BRAKING_MIN_MPS2 = 1.0  # braking measured below this is speed noise (0.3 m/s over 15 frames: 0.5 m/s^2)
 
 
 class CollisionConfig(BaseModel):
@@ -105,6 +111,12 @@ class CollisionConfig(BaseModel):
     )
     near_miss_closing_mps: float = Field(
         2.5, ge=0, description="a conflict closing slower is not a near miss"
+    )
+    comfortable_braking_mps2: float = Field(
+        3.4,
+        ge=0,
+        description="braking under way, up to this hard, that stops a vehicle short of a predicted conflict is "
+        "ordinary driving (0: every vehicle predicted at constant velocity)",
     )
     impact_closing_mps: float = Field(
         2.5, ge=0, description="a contact closing slower is a touch, not a collision"
@@ -196,7 +208,7 @@ class CollisionEvents:
         events = []
         pairs = self._near_pairs(shapes)
         if pairs:
-            gaps, ttcs, gap_s = self._measure(pairs, shapes)
+            gaps, ttcs, gap_s = self._measure(pairs, shapes, now)
             for (a_id, b_id), gap, ttc, gap_time in zip(
                 pairs, gaps.tolist(), ttcs.tolist(), gap_s.tolist(), strict=True
             ):
@@ -233,10 +245,11 @@ class CollisionEvents:
     # -- one pair ---------------------------------------------------------------------------
 
     def _measure(
-        self, pairs: list[tuple[int, int]], shapes: dict[int, Shape]
+        self, pairs: list[tuple[int, int]], shapes: dict[int, Shape], now_s: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For every pair at once: the gap between the footprints now, the time to contact and
-        the gap time (NaN where there is none, or where a velocity cannot be predicted from)."""
+        the gap time (NaN where there is none, or where a velocity cannot be predicted from);
+        each vehicle braking comfortably is predicted to stop where its braking stops it."""
         c = self.config
         a = np.array([shapes[i].footprint for i, _ in pairs])
         b = np.array([shapes[j].footprint for _, j in pairs])
@@ -248,7 +261,12 @@ class CollisionEvents:
             return gaps, ttcs, gap_s
         va = np.array([shapes[pairs[k][0]].velocity for k in both])
         vb = np.array([shapes[pairs[k][1]].velocity for k in both])
-        ttcs[both] = times_to_contact(a[both], va, b[both], vb, c.horizon_s, c.step_s, c.contact_margin_m)
+        stopping = {i: self._stopping_m(i, shapes, now_s) for k in both for i in pairs[k]}  # once a vehicle
+        stop_a = np.array([stopping[pairs[k][0]] for k in both])
+        stop_b = np.array([stopping[pairs[k][1]] for k in both])
+        ttcs[both] = times_to_contact(
+            a[both], va, b[both], vb, c.horizon_s, c.step_s, c.contact_margin_m, stop_a, stop_b
+        )
         if c.rule == "contact" and c.gap_time_max_s > 0:
             # crossing paths: both moving, at crossing_angle_min_deg or more to each other
             speed_a, speed_b = np.linalg.norm(va, axis=1), np.linalg.norm(vb, axis=1)
@@ -257,8 +275,26 @@ class CollisionEvents:
             crossing = moving & (cosine <= math.cos(math.radians(c.crossing_angle_min_deg)))
             k = np.asarray(both)[crossing]
             if len(k):
-                gap_s[k] = gap_times(a[k], va[crossing], b[k], vb[crossing], c.horizon_s)[0]
+                gap_s[k] = gap_times(
+                    a[k], va[crossing], b[k], vb[crossing], c.horizon_s, stop_a[crossing], stop_b[crossing]
+                )[0]
         return gaps, ttcs, gap_s
+
+    def _stopping_m(self, track_id: int, shapes: dict[int, Shape], now_s: float) -> float:
+        """How far a vehicle braking comfortably goes before it stops: its speed squared over
+        twice its braking, counted at no more than `comfortable_braking_mps2` (inf where it is
+        not braking, or where that is 0). A vehicle stopping at a queue's tail, or at a stop
+        line with crossing traffic beyond it, is then no conflict; one braking harder to avoid
+        a contact is still warned of, as braking beyond comfort is the evasive action a conflict
+        is (Archer 2005: 3.35 m/s^2 of deceleration to avoid a crash marks a conflict)."""
+        comfort = self.config.comfortable_braking_mps2
+        if comfort <= 0 or self.config.rule == "paper":
+            return math.inf
+        braking = self.road.vehicles[track_id].braking_mps2(now_s, BRAKING_SPAN_S)
+        if braking < BRAKING_MIN_MPS2:
+            return math.inf
+        speed = float(np.hypot(*shapes[track_id].velocity))
+        return speed * speed / (2.0 * min(braking, comfort))
 
     def _pair(
         self,

@@ -334,3 +334,43 @@ def test_the_closing_speed_is_taken_against_the_sides_that_would_meet(lane_y_m, 
         return [ahead, _at(2, f, centre, velocity, float(np.arctan2(velocity[1], velocity[0])))]
 
     assert len(_of(_events(states, frames=40), NEAR_MISS)) == warned
+
+
+def _braking_behind_a_car_at_rest(f, decel_mps2, short_m, braking=True):
+    """A car at rest with its rear at x = 30; B drives up at 10 m/s for 1 s, then brakes at
+    `decel_mps2` to stop `short_m` behind it (or, with `braking` false, drives on)."""
+    t = f / FPS
+    leader = _at(1, f, np.array([32.25, 0.0]), np.zeros(2), 0.0)
+    stop_x = 30.0 - short_m - 2.25  # B's centre at rest
+    brake_x = stop_x - 10.0**2 / (2 * decel_mps2)
+    if t < 1.0 or not braking:
+        x, v = brake_x - 10.0 * (1.0 - t), 10.0
+    else:
+        v = max(0.0, 10.0 - decel_mps2 * (t - 1.0))
+        x = stop_x - v * v / (2 * decel_mps2)
+    return [leader, _at(2, f, np.array([x, 0.0]), np.array([v, 0.0]), 0.0)]
+
+
+@pytest.mark.parametrize(
+    ("decel_mps2", "short_m", "settings", "warned"),
+    [
+        (2.5, 2.0, {}, 0),
+        (2.5, 2.0, {"comfortable_braking_mps2": 0}, 1),
+        (6.0, 1.0, {}, 1),
+    ],
+    ids=[
+        "a comfortable stop at a queue's tail is ordinary driving",
+        "predicted at constant velocity it is a conflict",
+        "braking beyond comfort to stop short is the evasive action of a near miss",
+    ],
+)
+def test_braking_under_way_that_stops_a_vehicle_short_is_no_near_miss(decel_mps2, short_m, settings, warned):
+    events = _events(lambda f: _braking_behind_a_car_at_rest(f, decel_mps2, short_m), frames=200, **settings)
+    assert len(_of(events, NEAR_MISS)) == warned
+    assert _of(events, COLLISION) == []
+
+
+def test_a_vehicle_that_does_not_brake_for_the_car_at_rest_is_warned_of():
+    events = _events(lambda f: _braking_behind_a_car_at_rest(f, 2.5, 2.0, braking=False), frames=75)
+    (near,) = _of(events, NEAR_MISS)
+    assert near.attributes["time_to_contact_s"] <= 1.5

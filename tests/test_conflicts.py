@@ -99,3 +99,35 @@ def test_gap_time_is_the_same_for_either_order_and_any_rotation_of_the_road():
     cases = [(a, va, b, vb), (b, vb, a, va), (a @ turn.T, turn @ va, b @ turn.T, turn @ vb)]
     gaps = [gap_times(p[None], vp[None], q[None], vq[None], 3.0)[0][0] for p, vp, q, vq in cases]
     assert gaps == pytest.approx([0.4, 0.4, 0.4])
+
+
+@pytest.mark.parametrize(
+    ("stop_a_m", "expected"),
+    [
+        (None, 1.4),  # at constant speed it closes the 7 m gap in 1.4 s
+        (5.0, None),  # stopping after 5 m, 2 m short of the car at rest ahead
+        (8.0, 1.4),  # stopping after 8 m: it reaches the car ahead before it stops
+    ],
+    ids=["constant speed", "stops short", "stops too late"],
+)
+def test_a_vehicle_braking_to_rest_is_predicted_to_stop_where_its_braking_stops_it(stop_a_m, expected):
+    """A car at 5 m/s, 7 m behind a car at rest (the tail of a queue)."""
+    a, b = _car(0.0)[None], _car(11.0)[None]
+    stop_a = None if stop_a_m is None else np.array([stop_a_m])
+    (ttc,) = times_to_contact(
+        a, np.array([[5.0, 0.0]]), b, np.zeros((1, 2)), 2.0, 0.05, 0.0, stop_a, np.array([np.inf])
+    )
+    if expected is None:
+        assert math.isnan(ttc)
+    else:
+        assert ttc == pytest.approx(expected, abs=0.05)
+
+
+def test_a_vehicle_stopping_before_the_crossing_has_no_gap_time():
+    """B, 20 m short of A's road at 10 m/s, stops after 10 m (a stop line): it never enters."""
+    a, b = _car(-10.0)[None], _car(0.0, -20.0, math.pi / 2)[None]
+    va, vb = np.array([[10.0, 0.0]]), np.array([[0.0, 10.0]])
+    (gap,), _ = gap_times(a, va, b, vb, 3.0)
+    assert gap == pytest.approx(0.4)
+    (gap,), (entry,) = gap_times(a, va, b, vb, 3.0, np.array([np.inf]), np.array([10.0]))
+    assert math.isnan(gap) and math.isnan(entry)

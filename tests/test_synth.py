@@ -120,14 +120,20 @@ def test_synth_then_run_then_score_in_a_row(left_turn, tmp_path):
     assert "vehicle_turns_left" in scored.stdout
 
 
-def test_the_traffic_scene_is_traffic_a_signal_lets_through():
-    """Two minutes of straight traffic: no vehicle reaches the one ahead in its lane, and the
-    two roads are never in the junction at once, so the scene holds no event by its making."""
+@pytest.mark.parametrize(
+    ("scenario", "events"),
+    [("traffic", 0), ("signal_queue", 38)],
+    ids=["through traffic", "a signal's queue"],
+)
+def test_a_signals_traffic_never_collides(scenario, events):
+    """Signal-phased traffic: no vehicle reaches the one ahead in its lane (nor, in the queue,
+    the one at rest ahead), and the two roads are never in the junction at once, so the scene
+    holds no event but those it scripts."""
     from traffic3d.core.geometry.polygons import polygon_distance
-    from traffic3d.core.synth.scenarios import FPS, traffic
+    from traffic3d.core.synth.scenarios import FPS, SCENARIOS
 
-    scene = traffic()
-    assert scene.events == [] and len(scene.vehicles) > 50 and scene.duration_s > 120
+    scene = SCENARIOS[scenario]()
+    assert len(scene.events) == events and len(scene.vehicles) > 50 and scene.duration_s > 80
     frames = round(scene.duration_s * FPS)
     for f in range(0, frames, 10):
         t = f / FPS

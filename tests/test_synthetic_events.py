@@ -189,3 +189,19 @@ def test_how_the_road_frame_is_laid_changes_no_event_and_a_mirror_swaps_left_and
 
     assert given, "the scenario has events"
     assert summary(laid) == summary(given, swap)
+
+
+def test_a_signal_queue_is_a_stop_and_a_start_for_each_queued_vehicle_and_no_near_miss():
+    """Vehicles braking at 2.5 m/s^2 to rest behind each other at a red light, crossing traffic
+    beyond the stop line, then pulling away in a start-up wave: every stop and start found, no
+    other event, and no near miss (at constant velocity, each queued vehicle's approach to the
+    one at rest ahead was one: its time to contact falls to 1.3 s as it stops)."""
+    from traffic3d.core.synth.scenarios import signal_queue
+
+    scene = signal_queue(cycles=1)
+    plugins = [KinematicEvents(pinned_kinematic()), CollisionEvents(CollisionConfig())]
+    found = feed_events(plugins, [states for _, states in ground_truth(scene)], FPS)
+    truth = true_events(scene)
+    assert len(truth) == 20
+    assert not [t for t in truth if not _matched(t, found)]
+    assert [f for f in found if not _matched(f, truth)] == []

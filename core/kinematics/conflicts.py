@@ -2,7 +2,9 @@
 post-encroachment time, on footprint quadrangles.
 
 * Time to contact (TTC, Hayward 1972): how soon the two footprints, each moved along its
-  velocity at constant speed, come within a margin of each other.
+  velocity at constant speed, come within a margin of each other. A vehicle braking to rest
+  may be given its stopping distance: it moves on at its speed until it has covered that, and
+  stays there (a vehicle stopping at a queue's tail is no conflict with the one at rest ahead).
 * Post-encroachment time (PET, Allen et al. 1978): how long ago the other vehicle occupied the
   road area one vehicle occupies now. It measures crossing conflicts, where the paths meet but
   the vehicles pass one after the other and no constant-velocity prediction ever overlaps.
@@ -25,32 +27,55 @@ def times_to_contact(
     horizon_s: float,
     step_s: float,
     margin_m: float,
+    stop_a: np.ndarray | None = None,
+    stop_b: np.ndarray | None = None,
 ) -> np.ndarray:
     """For P pairs at once (footprints (P, 4, 2), velocities (P, 2)): the first time (s) in
     0..horizon_s, on a `step_s` grid, at which footprint a moving at va and b moving at vb come
-    within `margin_m`; NaN where a pair does not come into contact within the horizon."""
+    within `margin_m`; NaN where a pair does not come into contact within the horizon. `stop_a`,
+    `stop_b` (P,): how far each goes before it stops (inf: it does not)."""
     out = np.full(len(a), np.nan)
     if not len(a):
         return out
+    speed_a, speed_b = np.linalg.norm(va, axis=1), np.linalg.norm(vb, axis=1)
+    until_a = _moving_for(speed_a, stop_a)
+    until_b = _moving_for(speed_b, stop_b)
+    # how far b can come as seen from a: at their relative speed, or (where one stops within the
+    # horizon, and the other runs on) at most both their speeds
+    stops = np.minimum(until_a, until_b) < horizon_s
+    closing = np.where(stops, speed_a + speed_b, np.linalg.norm(va - vb, axis=1))
     reach = np.linalg.norm(a.mean(1) - b.mean(1), axis=1) - _radii(a) - _radii(b)
-    can = np.flatnonzero(reach <= np.linalg.norm(va - vb, axis=1) * horizon_s + margin_m)
+    can = np.flatnonzero(reach <= closing * horizon_s + margin_m)
     if not len(can):
         return out
     taus = np.arange(0.0, horizon_s + 1e-9, step_s)
-    relative = (vb - va)[can]  # b as seen from a
+    # b as seen from a, each moving until it stops
+    relative = (
+        vb[can][:, None] * np.minimum(taus[None], until_b[can][:, None])[..., None]
+        - va[can][:, None] * np.minimum(taus[None], until_a[can][:, None])[..., None]
+    )  # (C, T, 2)
     # the footprints can touch only where their circumcircles do: test polygons only there
-    centres = (b.mean(1) - a.mean(1))[can][:, None] + relative[:, None] * taus[None, :, None]
+    centres = (b.mean(1) - a.mean(1))[can][:, None] + relative
     circles = np.linalg.norm(centres, axis=2) <= (_radii(a) + _radii(b))[can][:, None] + margin_m
     pairs, steps = np.nonzero(circles)
     if not len(pairs):
         return out
-    moved = b[can][pairs] + (relative[pairs] * taus[steps][:, None])[:, None, :]
+    moved = b[can][pairs] + relative[pairs, steps][:, None, :]
     touching = polygon_distances(a[can][pairs], moved) <= margin_m
     first = np.full(len(can), np.inf)
     np.minimum.at(first, pairs[touching], taus[steps[touching]])
     hit = np.isfinite(first)
     out[can[hit]] = first[hit]
     return out
+
+
+def _moving_for(speed: np.ndarray, stop_m: np.ndarray | None) -> np.ndarray:
+    """How long (s) each vehicle moves on at its speed before covering its stopping distance
+    (inf: it does not stop)."""
+    if stop_m is None:
+        return np.full(len(speed), np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(np.isfinite(stop_m) & (speed > 0), stop_m / np.maximum(speed, 1e-12), np.inf)
 
 
 def post_encroachment_time(
@@ -68,13 +93,21 @@ def post_encroachment_time(
 
 
 def gap_times(
-    a: np.ndarray, va: np.ndarray, b: np.ndarray, vb: np.ndarray, horizon_s: float
+    a: np.ndarray,
+    va: np.ndarray,
+    b: np.ndarray,
+    vb: np.ndarray,
+    horizon_s: float,
+    stop_a: np.ndarray | None = None,
+    stop_b: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """For P crossing pairs at once (footprints (P, 4, 2), velocities (P, 2), neither zero nor
     parallel): the gap time (s) and the time (s from now) the second vehicle enters the area
     where the two swept paths cross; NaN where there is none: the predicted occupations
     overlap (a contact, the time to contact's case), the first vehicle has cleared the area
-    already (the post-encroachment time's), or the second enters later than `horizon_s`.
+    already (the post-encroachment time's), or the second enters later than `horizon_s`, or
+    stops before it (`stop_a`, `stop_b`, (P,): how far each goes before it stops; inf: it does
+    not; a vehicle that stops inside the area never clears it).
 
     Each path is the strip its footprint sweeps along its velocity; the area both strips cover is
     a parallelogram. A vehicle occupies it while its footprint's extent along its own direction
@@ -92,8 +125,8 @@ def gap_times(
     normals = np.stack([na, nb], axis=1)  # (P, 2, 2)
     rhs = np.stack(np.broadcast_arrays(edges_a[:, :, None], edges_b[:, None, :]), axis=-1).reshape(-1, 4, 2)
     corners = np.linalg.solve(normals[:, None], rhs[..., None])[..., 0]  # (P, 4, 2)
-    entry_a, exit_a = _occupation(a, ua, speed_a, corners)
-    entry_b, exit_b = _occupation(b, ub, speed_b, corners)
+    entry_a, exit_a = _occupation(a, ua, speed_a, corners, stop_a)
+    entry_b, exit_b = _occupation(b, ub, speed_b, corners, stop_b)
     a_first = exit_a <= entry_b
     first_exit = np.where(a_first, exit_a, exit_b)
     second_entry = np.where(a_first, entry_b, entry_a)
@@ -106,13 +139,22 @@ _PERP = np.array([[0.0, 1.0], [-1.0, 0.0]])  # row vector @ _PERP turns it a qua
 
 
 def _occupation(
-    footprint: np.ndarray, direction: np.ndarray, speed: np.ndarray, corners: np.ndarray
+    footprint: np.ndarray,
+    direction: np.ndarray,
+    speed: np.ndarray,
+    corners: np.ndarray,
+    stop_m: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """When (s from now) footprints (P, 4, 2) moving along unit `direction` at `speed` enter and
-    leave the areas with `corners` (P, 4, 2)."""
+    leave the areas with `corners` (P, 4, 2); inf for what a vehicle stopping after `stop_m`
+    (P,) never reaches."""
     own = np.einsum("pkd,pd->pk", footprint, direction)
     area = np.einsum("pkd,pd->pk", corners, direction)
-    return (area.min(1) - own.max(1)) / speed, (area.max(1) - own.min(1)) / speed
+    enter_m, leave_m = area.min(1) - own.max(1), area.max(1) - own.min(1)
+    if stop_m is not None:
+        enter_m = np.where(enter_m > stop_m, np.inf, enter_m)
+        leave_m = np.where(leave_m > stop_m, np.inf, leave_m)
+    return enter_m / speed, leave_m / speed
 
 
 def crossing_angle_rad(heading_a: float, heading_b: float) -> float:

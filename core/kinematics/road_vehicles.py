@@ -95,6 +95,23 @@ class Vehicle:
         dx, dy = self.history[-1][1].mean(axis=0) - self.history[0][1].mean(axis=0)
         return float(math.atan2(dy, dx)) if math.hypot(dx, dy) >= min_travel_m else None
 
+    def braking_mps2(self, now_s: float, span_s: float) -> float:
+        """How hard the vehicle is braking: minus the least-squares slope of its measured speed
+        over the last `span_s` (most of it seen), 0 where it is not slowing or not known."""
+        recent = []
+        for t, v in reversed(self.velocities):  # newest first: only the span's are read
+            if now_s - t > span_s:
+                break
+            recent.append((t, math.hypot(v[0], v[1])))
+        if len(recent) < 3 or recent[0][0] - recent[-1][0] < 0.8 * span_s:
+            return 0.0
+        n = len(recent)
+        mean_t = sum(t for t, _ in recent) / n
+        mean_v = sum(v for _, v in recent) / n
+        spread = sum((t - mean_t) ** 2 for t, _ in recent)
+        slope = sum((t - mean_t) * (v - mean_v) for t, v in recent) / spread
+        return max(0.0, -slope)
+
     def velocities_after(self, after_s: float, count: int) -> list[tuple[float, np.ndarray]]:
         """The last `count` measured velocities later than `after_s`, oldest first."""
         return [(t, v) for t, v in self.velocities if t > after_s][-count:]

@@ -13,5 +13,9 @@ SCENARIO_NAMES = (
     "near_miss",
     "intersection",
     "traffic",
+    "signal_queue",
 )
-SCENARIO_HELP = ", ".join(SCENARIO_NAMES[:-1]) + ", traffic (two minutes of busy straight traffic, no event)"
+SCENARIO_HELP = (
+    ", ".join(SCENARIO_NAMES[:-2]) + ", traffic (two minutes of busy straight traffic, no event), "
+    "signal_queue (queues stopping at a red light and starting at green)"
+)

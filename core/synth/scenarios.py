@@ -3,7 +3,8 @@
 The world is a four-way intersection at the origin: a road along x and a road along y, two
 3.5 m lanes each (driving on the right). A scenario is a set of vehicles with trajectories and
 the events they perform, with times. `intersection` holds every other scenario, one after
-another; `traffic` is two minutes of busy straight traffic through the junction, with no event.
+another; `traffic` is two minutes of busy straight traffic through the junction, with no event;
+`signal_queue` is a signal's queues, each queued vehicle stopping at the red and starting at green.
 """
 
 import math
@@ -272,15 +273,73 @@ def traffic(t0: float = 0.0, cycles: int = 3, seed: int = 0) -> Scene:
     rng = np.random.default_rng(seed)
     scene = Scene("traffic")
     for phase in range(2 * cycles):
-        start = t0 + phase * TRAFFIC_PHASE_S
-        for x, y, heading in TRAFFIC_LANES["xy"[phase % 2]]:
-            speed = float(rng.uniform(9.0, 12.0))
-            entry = start + float(rng.uniform(0.0, 2.0))
-            while entry < start + TRAFFIC_ENTRY_S:
-                size = VAN if rng.random() < 0.2 else CAR
-                _vehicle(scene, Script(x, y, heading, speed, start_s=entry).straight(140.0 / speed), size)
-                entry += float(rng.uniform(2.0, 4.0))
+        _through(scene, rng, TRAFFIC_LANES["xy"[phase % 2]], t0 + phase * TRAFFIC_PHASE_S)
     return scene
 
 
-SCENARIOS = {**SINGLE, "intersection": intersection, "traffic": traffic}
+def _through(scene: Scene, rng: np.random.Generator, lanes, start_s: float) -> None:
+    """Vehicles driving straight through on `lanes` ((x, y, heading) 70 m out), entering
+    2-4 s apart over the phase's first TRAFFIC_ENTRY_S, one speed a lane."""
+    for x, y, heading in lanes:
+        speed = float(rng.uniform(9.0, 12.0))
+        entry = start_s + float(rng.uniform(0.0, 2.0))
+        while entry < start_s + TRAFFIC_ENTRY_S:
+            size = VAN if rng.random() < 0.2 else CAR
+            _vehicle(scene, Script(x, y, heading, speed, start_s=entry).straight(140.0 / speed), size)
+            entry += float(rng.uniform(2.0, 4.0))
+
+
+QUEUE_STOP_LINE_M = 8.5  # where the westbound arm's first vehicle stops its front (the paint at 8 m)
+QUEUE_SPEED_MPS = 10.0
+QUEUE_DECEL_MPS2 = 2.5  # a comfortable stop from 36 km/h: 4 s, 20 m
+QUEUE_ACCEL_MPS2 = 2.0
+QUEUE_GAP_M = 2.0  # bumper to bumper at rest
+QUEUE_WAVE_S = 1.5  # each vehicle pulls away this long after the one ahead (the start-up wave)
+
+
+def signal_queue(t0: float = 0.0, cycles: int = 2, seed: int = 1) -> Scene:
+    """A signal's queue, `cycles` times: while the x road is red (TRAFFIC_PHASE_S), the y road's
+    four lanes drive through, and vehicles arriving on the x road's westbound arm at 36 km/h
+    brake to rest one behind the other at its stop line; at green they pull away in turn, 1.5 s
+    apart, while the eastbound arm drives through. Each queued vehicle makes a stop and a start,
+    the commonest events at a junction, close behind and beside one another."""
+    rng = np.random.default_rng(seed)
+    scene = Scene("signal_queue")
+    for cycle in range(cycles):
+        red = t0 + 2 * cycle * TRAFFIC_PHASE_S
+        green = red + TRAFFIC_PHASE_S
+        _through(scene, rng, TRAFFIC_LANES["y"], red)
+        _through(scene, rng, TRAFFIC_LANES["x"][:2], green)
+        for lane_y in (LANE_M / 2, 1.5 * LANE_M):
+            _queue(scene, rng, lane_y, red, green)
+    return scene
+
+
+def _queue(scene: Scene, rng: np.random.Generator, lane_y: float, red: float, green: float) -> None:
+    """The vehicles that reach the westbound stop line in lane `lane_y` during the red, each
+    stopping behind the one before and pulling away a start-up wave after it."""
+    v, a_stop, a_go = QUEUE_SPEED_MPS, QUEUE_DECEL_MPS2, QUEUE_ACCEL_MPS2
+    front = QUEUE_STOP_LINE_M  # where the next vehicle's front stops
+    arrival = red + float(rng.uniform(0.0, 2.0))
+    place = 0
+    while arrival < green - 6.0:
+        size = VAN if rng.random() < 0.2 else CAR
+        rest_x = front + size[0] / 2
+        brake_x = rest_x + v * v / (2 * a_stop)
+        if brake_x > 65.0:
+            return  # the queue has grown back to where vehicles come into the scene
+        script = Script(70.0, lane_y, 180.0, v, start_s=arrival).straight((70.0 - brake_x) / v)
+        script.mark("in").change_speed(0.0, a_stop).mark("out")
+        rest_s = green + QUEUE_WAVE_S * (place + 1) - script.time_of("out")
+        script.wait(rest_s).mark("go").change_speed(v, a_go).mark("away").straight((rest_x + 70.0) / v)
+        vehicle = _vehicle(scene, script, size)
+        scene.events.append(TrueEvent(STOPS, [vehicle.track_id], script.time_of("in"), script.time_of("out")))
+        scene.events.append(
+            TrueEvent(STARTS, [vehicle.track_id], script.time_of("go"), script.time_of("away"))
+        )
+        front = rest_x + size[0] / 2 + QUEUE_GAP_M
+        place += 1
+        arrival += float(rng.uniform(2.5, 4.0))
+
+
+SCENARIOS = {**SINGLE, "intersection": intersection, "traffic": traffic, "signal_queue": signal_queue}
