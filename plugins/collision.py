@@ -80,6 +80,7 @@ IMPULSE_FRAMES = 3  # frames a velocity change must hold to be an impulse
 SETTLED_S = 0.5  # how long a velocity must have held to be the one a change is measured from
 PATH_MIN_M = 1.0  # a vehicle that drove less over its kept footprints has no path to cross
 BRAKING_SPAN_S = 0.5  # the span a vehicle's braking is measured over
+PATH_SPEED_SPAN_S = 0.6  # the span a braking vehicle's speed now is read from its path over
 BRAKING_MIN_MPS2 = 1.0  # braking measured below this is speed noise (0.3 m/s over 15 frames: 0.5 m/s^2)
 
 
@@ -293,7 +294,12 @@ class CollisionEvents:
         braking = self.road.vehicles[track_id].braking_mps2(now_s, BRAKING_SPAN_S)
         if braking < BRAKING_MIN_MPS2:
             return math.inf
+        # the measured velocity is a window's, a braking car's slower by now: the path's own
+        # speed at its newest footprint, where it has one, if that is the slower
         speed = float(np.hypot(*shapes[track_id].velocity))
+        path_speed = self.road.vehicles[track_id].path_speed_mps(now_s, PATH_SPEED_SPAN_S)
+        if path_speed is not None:
+            speed = min(speed, path_speed)
         return speed * speed / (2.0 * min(braking, comfort))
 
     def _pair(

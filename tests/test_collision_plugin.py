@@ -336,18 +336,22 @@ def test_the_closing_speed_is_taken_against_the_sides_that_would_meet(lane_y_m, 
     assert len(_of(_events(states, frames=40), NEAR_MISS)) == warned
 
 
-def _braking_behind_a_car_at_rest(f, decel_mps2, short_m, braking=True):
+def _braking_behind_a_car_at_rest(f, decel_mps2, short_m, braking=True, lag_s=0.0):
     """A car at rest with its rear at x = 30; B drives up at 10 m/s for 1 s, then brakes at
-    `decel_mps2` to stop `short_m` behind it (or, with `braking` false, drives on)."""
+    `decel_mps2` to stop `short_m` behind it (or, with `braking` false, drives on); B's
+    velocity is reported as it was `lag_s` before (a velocity fitted over a window)."""
+
+    def drive(t):
+        stop_x = 30.0 - short_m - 2.25  # B's centre at rest
+        brake_x = stop_x - 10.0**2 / (2 * decel_mps2)
+        if t < 1.0 or not braking:
+            return brake_x - 10.0 * (1.0 - t), 10.0
+        v = max(0.0, 10.0 - decel_mps2 * (t - 1.0))
+        return stop_x - v * v / (2 * decel_mps2), v
+
     t = f / FPS
     leader = _at(1, f, np.array([32.25, 0.0]), np.zeros(2), 0.0)
-    stop_x = 30.0 - short_m - 2.25  # B's centre at rest
-    brake_x = stop_x - 10.0**2 / (2 * decel_mps2)
-    if t < 1.0 or not braking:
-        x, v = brake_x - 10.0 * (1.0 - t), 10.0
-    else:
-        v = max(0.0, 10.0 - decel_mps2 * (t - 1.0))
-        x = stop_x - v * v / (2 * decel_mps2)
+    (x, _), (_, v) = drive(t), drive(t - lag_s)
     return [leader, _at(2, f, np.array([x, 0.0]), np.array([v, 0.0]), 0.0)]
 
 
@@ -368,6 +372,13 @@ def test_braking_under_way_that_stops_a_vehicle_short_is_no_near_miss(decel_mps2
     events = _events(lambda f: _braking_behind_a_car_at_rest(f, decel_mps2, short_m), frames=200, **settings)
     assert len(_of(events, NEAR_MISS)) == warned
     assert _of(events, COLLISION) == []
+
+
+def test_a_braking_vehicles_speed_now_is_read_from_its_path_not_from_a_lagging_velocity():
+    """B's velocity a quarter second old (0.6 m/s too fast, braking at 2.5 m/s^2) would put its
+    stop 1.8 m farther on, into the car ahead; its path says how fast it goes now."""
+    events = _events(lambda f: _braking_behind_a_car_at_rest(f, 2.5, 1.5, lag_s=0.25), frames=200)
+    assert _of(events, NEAR_MISS) == []
 
 
 def test_a_vehicle_that_does_not_brake_for_the_car_at_rest_is_warned_of():

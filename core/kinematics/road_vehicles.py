@@ -112,6 +112,24 @@ class Vehicle:
         slope = sum((t - mean_t) * (v - mean_v) for t, v in recent) / spread
         return max(0.0, -slope)
 
+    def path_speed_mps(self, now_s: float, span_s: float) -> float | None:
+        """The speed now along the vehicle's path: the slope, at the newest footprint, of a
+        quadratic fitted to the distance its footprint centres covered over the last `span_s`
+        (most of it seen; None where it is not, or where it has hardly moved). A velocity fitted
+        over a window is the window's middle's: a quarter second old for a 0.5 s window, 0.6 m/s
+        too fast for a car braking at 2.5 m/s^2."""
+        recent = [(t, f.mean(axis=0)) for t, f in self.history if now_s - t <= span_s]
+        if len(recent) < 5 or recent[-1][0] - recent[0][0] < 0.8 * span_s:
+            return None
+        points = np.array([p for _, p in recent])
+        travel = points[-1] - points[0]
+        length = float(np.hypot(*travel))
+        if length < 0.2:
+            return None
+        along = (points - points[0]) @ (travel / length)
+        _, slope_now, _ = np.polyfit(np.array([t for t, _ in recent]) - now_s, along, 2)
+        return max(0.0, float(slope_now))
+
     def velocities_after(self, after_s: float, count: int) -> list[tuple[float, np.ndarray]]:
         """The last `count` measured velocities later than `after_s`, oldest first."""
         return [(t, v) for t, v in self.velocities if t > after_s][-count:]
