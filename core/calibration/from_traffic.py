@@ -268,7 +268,16 @@ def calibrate_from_traffic(
     }
     evidence: dict = {}
     v, focal_known = _across_vanishing_point(
-        segs, lines, frame is not None, road, p, width_px, level, len(known_distances), report, evidence
+        segs,
+        lines,
+        frame is not None,
+        road,
+        p,
+        (width_px, height_px),
+        level,
+        len(known_distances),
+        report,
+        evidence,
     )
     unit = camera_from_vanishing_points(u, v, width_px, height_px, p, camera_height_m=1.0)
     report["focal_px"] = float(unit.K[0, 0])
@@ -427,7 +436,7 @@ def _across_vanishing_point(
     have_frame: bool,
     road: RobustVanishingPoint,
     p: np.ndarray,
-    width_px: int,
+    size_px: tuple[int, int],
     level: bool,
     known_count: int,
     report: dict,
@@ -442,9 +451,10 @@ def _across_vanishing_point(
     road's point."""
     u = road.point.pixel
     reasons: list[str] = []
-    v = _second_direction(segs[~road.inliers], lines, u, p, report, reasons, evidence)
+    width_px, diagonal_px = size_px[0], float(np.hypot(*size_px))
+    v = _second_direction(segs[~road.inliers], lines, u, p, diagonal_px, report, reasons, evidence)
     if v is None:
-        v = _from_vertical_edges(lines, have_frame, road, u, p, width_px, report, reasons, evidence)
+        v = _from_vertical_edges(lines, have_frame, road, u, p, size_px, report, reasons, evidence)
     focal_known = v is not None
     if level:
         focal = float(np.sqrt(-(u - p) @ (v - p))) if v is not None else ASSUMED_FOCAL_IMAGE_WIDTHS * width_px
@@ -518,6 +528,7 @@ def _second_direction(
     lines: np.ndarray,
     u: np.ndarray,
     p: np.ndarray,
+    diagonal_px: float,
     report: dict,
     reasons: list[str],
     evidence: dict,
@@ -545,7 +556,7 @@ def _second_direction(
     report["focal_from"] = f"a second direction of motion ({second.count} trajectories)"
     report["second_vanishing_point_px"] = v.tolist()
     evidence["segments"] = rest[second.inliers]  # the motion's, for the focal length's spread
-    refined = refined_by_road_lines(lines, second, float(np.hypot(*(2 * p + 1)))) if len(lines) else None
+    refined = refined_by_road_lines(lines, second, diagonal_px) if len(lines) else None
     if refined is not None and _at_right_angles(u, refined.point.pixel, p):
         report["focal_from"] += ", refined by the frame's lines across the road"
         report["motion_second_vanishing_point_px"] = v.tolist()
@@ -569,7 +580,7 @@ def _from_vertical_edges(
     road: RobustVanishingPoint,
     u: np.ndarray,
     p: np.ndarray,
-    width_px: int,
+    size_px: tuple[int, int],
     report: dict,
     reasons: list[str],
     evidence: dict,
@@ -577,7 +588,10 @@ def _from_vertical_edges(
     if not have_frame:
         reasons.append("no frame was given for vertical edges")
         return None
-    segs = vertical_segments(lines, road, float(np.hypot(*(2 * p + 1))))
+    width_px = size_px[0]
+    # the image's diagonal: lengths are fractions of it (a principal point off the centre, a
+    # cropped view's, says nothing of the image's size)
+    segs = vertical_segments(lines, road, float(np.hypot(*size_px)))
     lo, hi = (k * width_px for k in FOCAL_RANGE_IMAGE_WIDTHS)
 
     def plausible(z: np.ndarray) -> bool:

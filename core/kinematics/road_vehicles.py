@@ -105,6 +105,9 @@ class Vehicle:
             recent.append((t, math.hypot(v[0], v[1])))
         if len(recent) < 3 or recent[0][0] - recent[-1][0] < 0.8 * span_s:
             return 0.0
+        # the least-squares slope written out: a dozen samples a vehicle a frame, for every
+        # vehicle near another, where np.polyfit's call costs more than its arithmetic (at 80
+        # vehicles, `bench junction` ran half as long again with it)
         n = len(recent)
         mean_t = sum(t for t, _ in recent) / n
         mean_v = sum(v for _, v in recent) / n
