@@ -7,7 +7,10 @@ Two event types, each on its own evidence (DESIGN.md §3 for the paper's rule):
   closing faster than `near_miss_closing_mps`, on `confirm_frames` frames running (a vehicle
   braking comfortably, up to `comfortable_braking_mps2`, is moved only as far as its braking
   stops it: at constant velocity every vehicle stopping at a queue's tail was a near miss, its
-  time to contact with the one at rest ahead falling to 1.3 s); or, for two
+  time to contact with the one at rest ahead falling to 1.3 s; and two vehicles side by side,
+  apart across their paths, are a conflict only if the drift of one toward the other is more
+  than steering at `comfortable_steering_mps2` stops short of it: at constant velocity a lane
+  change toward the centre line meets the oncoming traffic a lane beyond); or, for two
   paths crossing at `crossing_angle_min_deg` or more, crossing traffic that passes just behind,
   which no constant-velocity prediction sees: the second vehicle (unless its braking stops it
   first, at a stop line) is predicted to enter the
@@ -70,6 +73,7 @@ from traffic3d.core.kinematics.conflicts import (
     crossing_angle_rad,
     gap_times,
     post_encroachment_time,
+    steered_clear,
     times_to_contact,
 )
 from traffic3d.core.kinematics.road_vehicles import RoadVehicles, Shape, VehicleLimits
@@ -118,6 +122,12 @@ class CollisionConfig(BaseModel):
         ge=0,
         description="braking under way, up to this hard, that stops a vehicle short of a predicted conflict is "
         "ordinary driving (0: every vehicle predicted at constant velocity)",
+    )
+    comfortable_steering_mps2: float = Field(
+        2.0,
+        ge=0,
+        description="a sideways drift that steering this hard stops short of a vehicle running beside is a "
+        "lane change, not a conflict (0: drifts predicted at constant velocity)",
     )
     impact_closing_mps: float = Field(
         2.5, ge=0, description="a contact closing slower is a touch, not a collision"
@@ -268,6 +278,8 @@ class CollisionEvents:
         ttcs[both] = times_to_contact(
             a[both], va, b[both], vb, c.horizon_s, c.step_s, c.contact_margin_m, stop_a, stop_b
         )
+        if c.rule == "contact" and c.comfortable_steering_mps2 > 0:
+            self._steer_clear(ttcs, np.asarray(both), pairs, a, va, b, vb)
         if c.rule == "contact" and c.gap_time_max_s > 0:
             # crossing paths: both moving, at crossing_angle_min_deg or more to each other
             speed_a, speed_b = np.linalg.norm(va, axis=1), np.linalg.norm(vb, axis=1)
@@ -280,6 +292,61 @@ class CollisionEvents:
                     a[k], va[crossing], b[k], vb[crossing], c.horizon_s, stop_a[crossing], stop_b[crossing]
                 )[0]
         return gaps, ttcs, gap_s
+
+    def _steer_clear(
+        self,
+        ttcs: np.ndarray,
+        both: np.ndarray,
+        pairs: list[tuple[int, int]],
+        a: np.ndarray,
+        va: np.ndarray,
+        b: np.ndarray,
+        vb: np.ndarray,
+    ) -> None:
+        """Drop the predicted contacts of pairs side by side that an ordinary steer keeps apart
+        (`steered_clear`): a vehicle changing lanes toward the centre line drifts, at constant
+        velocity, into the oncoming traffic a lane beyond; 3.5 m sideways in 3 s along a sine
+        peaks at 2.4 m/s^2, in 4 s at 1.4, and road design lets drivers hold 0.14-0.17 g of
+        side friction on curves at 50-80 km/h (AASHTO): `comfortable_steering_mps2`, 2 m/s^2 by
+        default. The lane is the direction of whichever of the two holds its course (its
+        velocity closest to the path it drove over the last `pet_max_s`): across the drifting
+        one's direction an oncoming pair's closing speed along the road would count as drift.
+        A drift steering that hard cannot stop short of the other (a swerve, a side swipe) is
+        still warned of; pairs already in one lane are predicted as before, and so are pairs
+        neither of which has driven a path yet."""
+        c = self.config
+        k = np.flatnonzero(np.isfinite(ttcs[both]))
+        lanes = [self._held_lane(pairs[both[n]], va[n], vb[n]) for n in k]
+        known = [n for n, lane in enumerate(lanes) if lane is not None]
+        if not known:
+            return
+        k = k[known]
+        rows = both[k]
+        clear = steered_clear(
+            a[rows],
+            va[k],
+            b[rows],
+            vb[k],
+            np.array([lanes[n] for n in known]),
+            c.comfortable_steering_mps2,
+            math.radians(c.crossing_angle_min_deg),
+            c.heading_min_speed_mps,
+        )
+        ttcs[rows[clear]] = np.nan
+
+    def _held_lane(self, key: tuple[int, int], va: np.ndarray, vb: np.ndarray) -> np.ndarray | None:
+        """The unit direction of the one of the pair whose velocity runs closest to the path
+        it drove (the one holding its course); None where neither has a path and a speed."""
+        best, lane = math.inf, None
+        for track_id, v in zip(key, (va, vb), strict=True):
+            speed = float(np.hypot(*v))
+            path = self.road.vehicles[track_id].travel_heading(PATH_MIN_M)
+            if path is None or speed < self.config.heading_min_speed_mps:
+                continue
+            off = abs(math.remainder(math.atan2(v[1], v[0]) - path, math.tau))
+            if off < best:
+                best, lane = off, v / speed
+        return lane
 
     def _stopping_m(self, track_id: int, shapes: dict[int, Shape], now_s: float) -> float:
         """How far a vehicle braking comfortably goes before it stops: its speed squared over

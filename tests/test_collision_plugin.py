@@ -385,3 +385,45 @@ def test_a_vehicle_that_does_not_brake_for_the_car_at_rest_is_warned_of():
     events = _events(lambda f: _braking_behind_a_car_at_rest(f, 2.5, 2.0, braking=False), frames=75)
     (near,) = _of(events, NEAR_MISS)
     assert near.attributes["time_to_contact_s"] <= 1.5
+
+
+def _changing_lanes_beside_oncoming_traffic(f, lateral_m):
+    """A car in the right-hand lane at 12 m/s moves `lateral_m` to its left over 2.5 s from
+    0.5 s on (3.5 m: into the lane by the centre line; 6 m: most of the way into the oncoming
+    lane); an oncoming car at 12 m/s in the lane beyond the centre line."""
+    from traffic3d.core.synth.trajectory import Script
+
+    tr = Script(-20.0, -5.25, 0.0, 12.0, fps=FPS).straight(0.5).lane_change(lateral_m, 2.5).straight(3.0)
+    tr = tr.trajectory()
+    i = min(f, len(tr.t) - 1)
+    velocity = tr.speed[i] * np.array([math.cos(tr.heading[i]), math.sin(tr.heading[i])])
+    a = _at(1, f, np.array([tr.x[i], tr.y[i]]), velocity, float(tr.heading[i]))
+    return [a, _at(2, f, np.array([60.0 - 12.0 * f / FPS, 1.75]), np.array([-12.0, 0.0]), math.pi)]
+
+
+@pytest.mark.parametrize(
+    ("lateral_m", "settings", "warned"),
+    [(3.5, {}, 0), (3.5, {"comfortable_steering_mps2": 0}, 1), (6.0, {}, 1)],
+    ids=[
+        "a lane change toward the centre line is ordinary driving",
+        "predicted at constant velocity it is a head-on conflict",
+        "a swerve into the oncoming lane is warned of",
+    ],
+)
+def test_a_drift_an_ordinary_steer_stops_short_of_the_oncoming_car_is_no_near_miss(
+    lateral_m, settings, warned
+):
+    """At its steepest (13 degrees), the lane change drifts 2.8 m/s toward the lane beyond the
+    centre line: at constant velocity it meets the oncoming car head on 1.45 s later, at 24 m/s;
+    steering at 2 m/s^2 stops that drift within 1.9 m of the 3.0 m it has to spare."""
+
+    def warnings(**settings):
+        return _of(
+            _events(lambda f: _changing_lanes_beside_oncoming_traffic(f, lateral_m), 150, **settings),
+            NEAR_MISS,
+        )
+
+    near = warnings(**settings)
+    assert len(near) == warned
+    if warned and not settings:  # the swerve: warned as soon as at constant velocity
+        assert near[0].frame == warnings(comfortable_steering_mps2=0)[0].frame

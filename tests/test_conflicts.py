@@ -10,6 +10,7 @@ from traffic3d.core.kinematics.conflicts import (
     crossing_angle_rad,
     gap_times,
     post_encroachment_time,
+    steered_clear,
     times_to_contact,
 )
 
@@ -131,3 +132,41 @@ def test_a_vehicle_stopping_before_the_crossing_has_no_gap_time():
     assert gap == pytest.approx(0.4)
     (gap,), (entry,) = gap_times(a, va, b, vb, 3.0, np.array([np.inf]), np.array([10.0]))
     assert math.isnan(gap) and math.isnan(entry)
+
+
+def _moving(x, y, heading_deg, speed_mps):
+    heading = math.radians(heading_deg)
+    return _car(x, y, heading), speed_mps * np.array([math.cos(heading), math.sin(heading)])
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "clear"),
+    [
+        ((0.0, -2.8, 12.0, 11.0), (40.0, 1.75, 180.0, 11.8), True),
+        ((0.0, -1.5, 25.0, 11.0), (40.0, 1.75, 180.0, 11.8), False),
+        ((0.0, 0.0, 0.0, 10.0), (10.0, 0.0, 0.0, 5.0), False),
+        ((0.0, 0.0, 0.0, 10.0), (10.0, -10.0, 90.0, 10.0), False),
+        ((0.0, 0.0, 8.0, 10.0), (10.0, 4.5, 0.0, 0.0), True),
+        ((0.0, 0.0, 14.0, 10.0), (10.0, 4.5, 0.0, 0.0), False),
+    ],
+    ids=[
+        "a lane change toward the centre line, oncoming traffic a lane beyond",
+        "a swerve at 25 degrees, 0.5 m short of the oncoming lane",
+        "nose to tail in one lane",
+        "crossing at right angles",
+        "drifting at 1.4 m/s toward a car at rest 0.8 m beyond its path",
+        "headed into a car at rest beside the road",
+    ],
+)
+def test_side_by_side_pairs_an_ordinary_steer_keeps_apart_are_clear(a, b, clear):
+    """At 2 m/s^2 of steering, a drift of v m/s toward the other stops within v^2 / 4 m: the
+    lane change's 2.3 m/s within 1.3 m of the 2.2 m across it to the oncoming car (which
+    at constant velocity it reaches in 1.6 s), the swerve's 4.6 m/s not within 0.5 m."""
+    (fa, va), (fb, vb) = _moving(*a), _moving(*b)
+    held = b if b[3] > 0 else a  # the lane: the oncoming car's, the crossing car's, or the mover's
+    lane = np.array([[math.cos(math.radians(held[2])), math.sin(math.radians(held[2]))]])
+    (result,) = steered_clear(fa[None], va[None], fb[None], vb[None], lane, 2.0, math.radians(30.0), 1.0)
+    assert bool(result) is clear
+    if clear and b[3] > 0:
+        (ttc,) = times_to_contact(fa[None], va[None], fb[None], vb[None], 2.0, 0.05, 0.0)
+        assert ttc < 2.0  # at constant velocity they meet

@@ -122,13 +122,13 @@ def test_synth_then_run_then_score_in_a_row(left_turn, tmp_path):
 
 @pytest.mark.parametrize(
     ("scenario", "events"),
-    [("traffic", 0), ("signal_queue", 38)],
-    ids=["through traffic", "a signal's queue"],
+    [("traffic", 0), ("signal_queue", 38), ("lane_changes", 2)],
+    ids=["through traffic", "a signal's queue", "overtaking and a breakdown"],
 )
-def test_a_signals_traffic_never_collides(scenario, events):
-    """Signal-phased traffic: no vehicle reaches the one ahead in its lane (nor, in the queue,
-    the one at rest ahead), and the two roads are never in the junction at once, so the scene
-    holds no event but those it scripts."""
+def test_a_scenes_traffic_never_collides(scenario, events):
+    """Busy traffic: no vehicle reaches the one ahead in its lane (nor, in the queue, the one at
+    rest ahead; nor, overtaking, the one beside it), and the two roads are never in the junction
+    at once, so the scene holds no event but those it scripts."""
     from traffic3d.core.geometry.polygons import polygon_distance
     from traffic3d.core.synth.scenarios import FPS, SCENARIOS
 
@@ -142,8 +142,8 @@ def test_a_signals_traffic_never_collides(scenario, events):
             tr = v.trajectory
             if tr.t[0] <= t <= tr.t[-1]:
                 here.append((v, round(float(t - tr.t[0]) * FPS)))
-        junction = {
-            round(abs(v.trajectory.heading[i]) % np.pi, 1)
+        junction = {  # the road each vehicle in the junction drives along (a lane change's heading rounded)
+            round(2 * (abs(v.trajectory.heading[i]) % np.pi) / np.pi) % 2
             for v, i in here
             if max(abs(v.trajectory.x[i]), abs(v.trajectory.y[i])) < 9.5
         }

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from traffic3d.core.actev.names import COLLISION, NEAR_MISS, STOPS, TURNS_LEFT, TURNS_RIGHT
+from traffic3d.core.actev.names import COLLISION, NEAR_MISS, STARTS, STOPS, TURNS_LEFT, TURNS_RIGHT
 from traffic3d.core.runtime.config import read_yaml
 from traffic3d.core.synth.scenarios import SCENARIOS
 from traffic3d.core.synth.world import ground_truth, true_events
@@ -205,3 +205,32 @@ def test_a_signal_queue_is_a_stop_and_a_start_for_each_queued_vehicle_and_no_nea
     assert len(truth) == 20
     assert not [t for t in truth if not _matched(t, found)]
     assert [f for f in found if not _matched(f, truth)] == []
+
+
+def test_overtaking_and_a_breakdown_are_one_stop_one_start_and_no_near_miss():
+    """Overtakes (pulling out 20 m behind a van, drawing level 1.4 m beside it, pulling in 8 m
+    ahead), lane changes toward the centre line with oncoming traffic a lane beyond, and a car
+    broken down in the right-hand lane that the traffic behind passes: its stop and start, no
+    other event, no near miss; and `stationary` reports it within a second of its rest, where
+    it stands."""
+    from traffic3d.core.actev.names import STATIONARY
+    from traffic3d.core.synth.scenarios import lane_changes
+    from traffic3d.plugins.stationary import StationaryConfig, StationaryEvents
+
+    scene = lane_changes()
+    plugins = [
+        KinematicEvents(pinned_kinematic()),
+        CollisionEvents(CollisionConfig()),
+        StationaryEvents(StationaryConfig()),
+    ]
+    found = feed_events(plugins, [states for _, states in ground_truth(scene)], FPS)
+    truth = true_events(scene)
+    assert [t.event_type for t in truth] == [STOPS, STARTS]
+    scored = [f for f in found if f.event_type != STATIONARY]
+    assert all(_matched(t, scored) for t in truth)
+    assert [f for f in scored if not _matched(f, truth)] == []
+    early = [f for f in found if f.event_type == STATIONARY and f.attributes.get("ongoing")]
+    assert len(early) == 1 and early[0].track_ids == truth[0].track_ids
+    at_rest_frame = truth[0].end_frame  # the stop's end: the car's first frame at rest
+    assert at_rest_frame <= early[0].frame <= at_rest_frame + FPS
+    assert early[0].attributes["x_m"] == pytest.approx(30.0 - 2.25, abs=0.5)

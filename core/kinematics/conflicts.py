@@ -8,6 +8,11 @@ post-encroachment time, on footprint quadrangles.
 * Post-encroachment time (PET, Allen et al. 1978): how long ago the other vehicle occupied the
   road area one vehicle occupies now. It measures crossing conflicts, where the paths meet but
   the vehicles pass one after the other and no constant-velocity prediction ever overlaps.
+* Side by side: two vehicles on parallel paths (following, passing, oncoming) that are apart
+  across their paths meet only if one drifts on into the other. A drift toward the other that
+  an ordinary steer cancels short of it is a lane change and no conflict, though at constant
+  velocity it reaches the other (a lane change toward the centre line, against the oncoming
+  traffic a lane beyond it).
 * Gap time (Allen et al. 1978): the post-encroachment time predicted before either vehicle
   arrives, both moving on at constant velocity: from the first vehicle clearing the area where
   the paths cross to the second entering it. It warns of the crossing conflict while both
@@ -67,6 +72,46 @@ def times_to_contact(
     hit = np.isfinite(first)
     out[can[hit]] = first[hit]
     return out
+
+
+def steered_clear(
+    a: np.ndarray,
+    va: np.ndarray,
+    b: np.ndarray,
+    vb: np.ndarray,
+    lane: np.ndarray,
+    lateral_mps2: float,
+    max_angle_rad: float,
+    min_speed_mps: float,
+) -> np.ndarray:
+    """For P pairs (footprints (P, 4, 2), velocities (P, 2)), one of which holds the lane along
+    the unit direction `lane` (P, 2): whether the two run side by side, each within
+    `max_angle_rad` of the lane's direction or of its opposite (or slower than `min_speed_mps`),
+    and are apart across the lane by more than their drift toward each other covers while
+    steering at `lateral_mps2` stops it (the drift squared over twice that). Such a pair meets
+    only if the other keeps drifting into the one; a drift an ordinary steer stops short is a
+    lane change, or a box's wobble, and no conflict."""
+    limit = np.sin(max_angle_rad)
+    side_by_side = np.ones(len(a), dtype=bool)
+    for v in (va, vb):
+        speed = np.linalg.norm(v, axis=1)
+        sine = np.abs(v[:, 0] * lane[:, 1] - v[:, 1] * lane[:, 0]) / np.maximum(speed, 1e-12)
+        side_by_side &= (speed < min_speed_mps) | (sine <= limit)
+    return side_by_side & _clear_across(a, b, vb - va, lane @ _PERP, lateral_mps2)
+
+
+def _clear_across(
+    a: np.ndarray, b: np.ndarray, relative: np.ndarray, across: np.ndarray, lateral_mps2: float
+) -> np.ndarray:
+    """Whether footprints a and b (P, 4, 2) are apart along the unit vectors `across` (P, 2) by
+    more than b's drift toward a there (`relative`: b's velocity less a's) covers while steering
+    at `lateral_mps2` stops it."""
+    across_a = np.einsum("pkd,pd->pk", a, across)
+    across_b = np.einsum("pkd,pd->pk", b, across)
+    b_beyond = across_b.min(1) >= across_a.max(1)  # b on the side `across` points to
+    gap = np.where(b_beyond, across_b.min(1) - across_a.max(1), across_a.min(1) - across_b.max(1))
+    drift = np.einsum("pd,pd->p", relative, across) * np.where(b_beyond, -1.0, 1.0)  # toward a
+    return (gap > 0) & (np.maximum(drift, 0.0) ** 2 / (2.0 * lateral_mps2) < gap)
 
 
 def _moving_for(speed: np.ndarray, stop_m: np.ndarray | None) -> np.ndarray:

@@ -14,8 +14,10 @@ SCENARIO_NAMES = (
     "intersection",
     "traffic",
     "signal_queue",
+    "lane_changes",
 )
 SCENARIO_HELP = (
-    ", ".join(SCENARIO_NAMES[:-2]) + ", traffic (two minutes of busy straight traffic, no event), "
-    "signal_queue (queues stopping at a red light and starting at green)"
+    ", ".join(SCENARIO_NAMES[:-3]) + ", traffic (two minutes of busy straight traffic, no event), "
+    "signal_queue (queues stopping at a red light and starting at green), "
+    "lane_changes (overtaking, and traffic passing a broken-down car)"
 )

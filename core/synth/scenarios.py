@@ -342,4 +342,98 @@ def _queue(scene: Scene, rng: np.random.Generator, lane_y: float, red: float, gr
         arrival += float(rng.uniform(2.5, 4.0))
 
 
-SCENARIOS = {**SINGLE, "intersection": intersection, "traffic": traffic, "signal_queue": signal_queue}
+RIGHT_LANE_Y = (
+    -1.5 * LANE_M
+)  # the eastbound arm's right-hand lane; its left-hand (overtaking) lane is -LANE_M / 2
+ROAD_IN_X, ROAD_OUT_X = -70.0, 70.0  # where the eastbound traffic comes into the scene and leaves it
+LANE_CHANGE_S = 3.0  # an unhurried lane change (3.5 m sideways at a peak of 5 degrees a second or less)
+PULL_OUT_GAP_M = (
+    20.0  # bumper to bumper when an overtaker pulls out: 2.7-3.6 s from contact at its closing speed
+)
+PULL_IN_GAP_M = 8.0  # and ahead of the overtaken vehicle's front when it pulls back in (opening)
+BREAKDOWN_REST_S = 30.0
+BREAKDOWN_PASS_M = 40.0  # the traffic behind a broken-down car pulls out this far behind it
+OVERTAKES_S = (0.0, 12.0, 24.0, 36.0, 96.0, 108.0)  # when each overtaken vehicle comes in
+BREAKDOWN_S = 48.0
+
+
+def lane_changes(t0: float = 0.0, seed: int = 2) -> Scene:
+    """Two minutes of the x road with no event but one car's stop and start. Eastbound, vans at
+    23-27 km/h in the right-hand lane are overtaken by faster vehicles at 47-50 km/h, each pulling
+    out into the left-hand lane 20 m behind, passing and pulling back in 8 m ahead; in the middle
+    minute a car breaks down in the right-hand lane beyond the junction (a stop, 30 s at rest, a
+    start), and the traffic behind it pulls out 40 m short of it and passes. Westbound, steady
+    traffic in both lanes. Vehicles drawing level in neighbouring lanes, and lanes changed in
+    front of and beside others, are what a road carries all day, and no conflict."""
+    rng = np.random.default_rng(seed)
+    scene = Scene("lane_changes")
+    for start in OVERTAKES_S:
+        _overtake(scene, rng, t0 + start)
+    _breakdown(scene, rng, t0 + BREAKDOWN_S)
+    for x, y, heading in TRAFFIC_LANES["x"][2:]:
+        _stream(scene, rng, (x, y, heading), t0, t0 + OVERTAKES_S[-1])
+    return scene
+
+
+def _overtake(scene: Scene, rng: np.random.Generator, start_s: float) -> None:
+    """A van in the right-hand lane and a faster vehicle coming up behind it that overtakes it."""
+    slow_mps, fast_mps = float(rng.uniform(6.5, 7.5)), float(rng.uniform(13.0, 14.0))
+    size = VAN if rng.random() < 0.2 else CAR
+    lengths_m = (VAN[0] + size[0]) / 2  # from centre to centre, bumper to bumper
+    _vehicle(
+        scene, Script(ROAD_IN_X, RIGHT_LANE_Y, 0.0, slow_mps, start_s=start_s).straight(140.0 / slow_mps), VAN
+    )
+    closing_mps = fast_mps - slow_mps
+    in_gap_m = PULL_OUT_GAP_M + 2.0  # bumper to bumper when the overtaker comes in
+    script = Script(
+        ROAD_IN_X, RIGHT_LANE_Y, 0.0, fast_mps, start_s=start_s + (in_gap_m + lengths_m) / slow_mps
+    )
+    script.straight((in_gap_m - PULL_OUT_GAP_M) / closing_mps).lane_change(LANE_M, LANE_CHANGE_S)
+    passing_m = PULL_OUT_GAP_M + 2 * lengths_m + PULL_IN_GAP_M  # gained on the van from pulling out to in
+    script.straight(max(passing_m / closing_mps - LANE_CHANGE_S, 0.0)).lane_change(-LANE_M, LANE_CHANGE_S)
+    _vehicle(scene, script.straight(max(ROAD_OUT_X - script.x, 0.0) / fast_mps), size)
+
+
+def _breakdown(scene: Scene, rng: np.random.Generator, start_s: float) -> None:
+    """A car braking to rest in the right-hand lane 30 m beyond the junction, standing there for
+    BREAKDOWN_REST_S and driving off; each vehicle that comes up behind it meanwhile pulls out
+    BREAKDOWN_PASS_M short of it and passes in the left-hand lane."""
+    speed_mps, decel_mps2 = 10.0, 2.5
+    rest_x = 30.0 - CAR[0] / 2
+    brake_x = rest_x - speed_mps**2 / (2 * decel_mps2)
+    script = Script(ROAD_IN_X, RIGHT_LANE_Y, 0.0, speed_mps, start_s=start_s)
+    script.straight((brake_x - ROAD_IN_X) / speed_mps).mark("in").change_speed(0.0, decel_mps2).mark("out")
+    script.wait(BREAKDOWN_REST_S).mark("go").change_speed(speed_mps, 2.0).mark("away")
+    car = _vehicle(scene, script.straight((ROAD_OUT_X - script.x) / speed_mps))
+    scene.events.append(TrueEvent(STOPS, [car.track_id], script.time_of("in"), script.time_of("out")))
+    scene.events.append(TrueEvent(STARTS, [car.track_id], script.time_of("go"), script.time_of("away")))
+    pass_mps = 11.0
+    pull_out_x = rest_x - CAR[0] - BREAKDOWN_PASS_M
+    to_pull_out_s = (pull_out_x - ROAD_IN_X) / pass_mps
+    entry = script.time_of("out") - to_pull_out_s + float(rng.uniform(0.5, 2.0))
+    while entry + to_pull_out_s < script.time_of("go") - LANE_CHANGE_S:
+        passing = Script(ROAD_IN_X, RIGHT_LANE_Y, 0.0, pass_mps, start_s=entry).straight(to_pull_out_s)
+        passing.lane_change(LANE_M, LANE_CHANGE_S)
+        _vehicle(scene, passing.straight((ROAD_OUT_X - passing.x) / pass_mps))
+        entry += float(rng.uniform(4.0, 6.0))
+
+
+def _stream(scene: Scene, rng: np.random.Generator, lane, start_s: float, end_s: float) -> None:
+    """Steady traffic on one lane ((x, y, heading) 70 m out) from `start_s` to `end_s`: one speed,
+    vehicles 3-5 s apart."""
+    x, y, heading = lane
+    speed = float(rng.uniform(9.0, 12.0))
+    entry = start_s + float(rng.uniform(0.0, 2.0))
+    while entry < end_s:
+        size = VAN if rng.random() < 0.2 else CAR
+        _vehicle(scene, Script(x, y, heading, speed, start_s=entry).straight(140.0 / speed), size)
+        entry += float(rng.uniform(3.0, 5.0))
+
+
+SCENARIOS = {
+    **SINGLE,
+    "intersection": intersection,
+    "traffic": traffic,
+    "signal_queue": signal_queue,
+    "lane_changes": lane_changes,
+}

@@ -74,6 +74,18 @@ class Script:
             self._step(turn_rate=rate)
         return self
 
+    def lane_change(self, lateral_m: float, seconds: float) -> "Script":
+        """Move `lateral_m` sideways (positive: to the left) over `seconds` at the current speed, on
+        two equal arcs, the first turning toward the new lane and the second back onto its line.
+        Their angle θ and radius R follow from the lane change's length L (the speed times
+        `seconds`): the two arcs shift the vehicle by 2R(1 - cos θ) over 2R sin θ, so
+        tan(θ / 2) = |lateral_m| / L."""
+        length = self.speed * seconds
+        angle = 2 * math.atan2(abs(lateral_m), length)
+        radius = length / (2 * math.sin(angle))
+        side = math.copysign(1.0, lateral_m)
+        return self.arc(radius, side * math.degrees(angle)).arc(radius, -side * math.degrees(angle))
+
     def change_speed(self, target: float, accel: float) -> "Script":
         """Speed up or brake at `accel` to `target` m/s."""
         a = abs(accel) if target > self.speed else -abs(accel)
