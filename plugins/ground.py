@@ -14,7 +14,8 @@ For each confirmed track and frame (DESIGN.md section 2):
 * heading: the direction of the velocity when the vehicle moves faster than
   `heading_min_speed_mps`, else the last heading it had (a stopped vehicle keeps its heading);
 * validity: a point at or above the horizon, behind the camera, or farther than `max_range_m`
-  from the camera's foot is reported invalid with the reason; so is every state of a frame whose
+  from the camera's foot is reported invalid with the reason, and so is a box, or the outline
+  a track carries, that the image border cuts; so is every state of a frame whose
   camera has left the view it was calibrated in (the source's view guard,
   `core/sources/view_guard.py`), and `camera: auto` gathers no traffic from such a frame.
 
@@ -244,13 +245,24 @@ class GroundProjector:
                 stacklevel=2,
             )
 
-    def _cut_by_border(self, box: tuple[float, float, float, float]) -> bool:
-        return bottom_cut_by_border(
-            box,
-            self.image_size_px,
-            self.config.border_margin_px,
-            self.config.box_point == "centre",
-            sides=self.config.side_cuts == "invalid",
+    def _cut_by_border(self, track: Track) -> bool:
+        """Whether the border cuts the track's box or, where it carries one, its outline: a
+        tracker's box is filtered and lags the detection, whose outline the border already clips
+        (a vehicle leaving at the side: the 3D box fitted to the clipped outline slides along
+        the road, a false turn, while the filtered box is still whole)."""
+        boxes = [track.box_px]
+        if track.contour_px:
+            outline = np.asarray(track.contour_px)
+            boxes.append((*outline.min(axis=0).tolist(), *outline.max(axis=0).tolist()))
+        return any(
+            bottom_cut_by_border(
+                box,
+                self.image_size_px,
+                self.config.border_margin_px,
+                self.config.box_point == "centre",
+                sides=self.config.side_cuts == "invalid",
+            )
+            for box in boxes
         )
 
     @hookimpl
@@ -338,7 +350,7 @@ class GroundProjector:
     ) -> str | None:
         """Why a track's state is not valid (the first reason that applies), or None."""
         c = self.config
-        if self._cut_by_border(track.box_px):
+        if self._cut_by_border(track):
             return "box cut by the image border"
         if code != Invalid.OK:
             return reason_text(code)

@@ -146,6 +146,36 @@ def test_points_above_the_horizon_or_too_far_are_invalid_with_a_reason(tmp_path)
     assert keep.traffic3d_project(frame, tracks)[3].valid
 
 
+@pytest.mark.parametrize(
+    ("outline", "valid"),
+    [
+        ([(10, 500), (80, 500), (80, 560), (10, 560)], True),
+        ([(10, 500), (80, 500), (80, 560), (0, 556), (3, 520)], False),
+        (None, True),
+    ],
+    ids=["the outline inside the image", "the outline clipped at the left edge", "no outline"],
+)
+def test_an_outline_the_border_clips_cuts_the_box_whose_filtered_box_is_still_whole(
+    camera_file, outline, valid
+):
+    """A tracker's box is filtered and lags the detection: a vehicle leaving at the side has
+    its outline clipped by the border while the box is still inside the image; the 3D box
+    fitted to that outline would slide along the road (a false turn as it leaves)."""
+    projector = _projector(camera_file, border_margin_px=2.0)
+    frame = FrameMeta(frame=0, source="t", timestamp_s=0, width_px=1280, height_px=720)
+    track = Track(
+        frame=0,
+        track_id=1,
+        box_px=(6, 498, 84, 562),
+        state=TrackState.CONFIRMED,
+        class_name="car",
+        contour_px=outline,
+    )
+    (state,) = projector.traffic3d_project(frame, [track])
+    assert state.valid is valid
+    assert state.invalid_reason == (None if valid else "box cut by the image border")
+
+
 @pytest.mark.parametrize("heading", [0.0, 0.8, math.pi / 2, 2.5, -2.0], ids=lambda h: f"heading {h:.1f} rad")
 def test_the_box_centre_at_half_height_lands_under_the_vehicle_from_any_side(camera_file, heading):
     projector = _projector(

@@ -28,11 +28,18 @@ def main(args: argparse.Namespace) -> int:
     activities = data["activities"].values()
     true = sum(int(a.get("n_ref") or 0) for a in activities)
     found = sum(round(int(a.get("n_ref") or 0) * (1 - (a.get("p_miss") or 0))) for a in activities)
-    reported = sum(int(a.get("n_sys") or 0) for a in activities)
+    unscored = data["unscored_events"]
+    reported = sum(int(a.get("n_sys") or 0) for a in activities if a.get("n_ref")) + sum(unscored.values())
     warnings = data["near_miss_warnings"]
+    false_kinds = ", ".join(f"{n} {kind}" for kind, n in unscored.items())
     print(
-        f"demo: {found} of the {true} true events found; {reported} events reported in all, "
-        f"and {warnings} near-miss warning{'' if warnings == 1 else 's'} (not scored)"
+        f"demo: {found} of the {true} true events found; {reported} events reported in all"
+        + (
+            f" (false, of kinds the scene holds none of, so not in the table: {false_kinds})"
+            if unscored
+            else ""
+        )
+        + f", and {warnings} near-miss warning{'' if warnings == 1 else 's'} (not scored)"
     )
     print(
         f"demo: {data['scenario']}, {data['frames']} frames, chain at {data['chain_fps']} fps, {data['seconds']} s in all"

@@ -77,6 +77,18 @@ def score_against_world(world: Path, events: list[Event], out: Path) -> dict:
     return summary(result)
 
 
+def unscored_events(events: list[Event], activities: dict) -> dict[str, int]:
+    """How many events of each scored kind the scene holds no reference of: ActEV leaves such
+    an activity out of its scores, so its false alarms would go unsaid."""
+    counts: dict[str, int] = {}
+    for e in events:
+        if e.event_type in {*TARGET_ACTIVITIES, COLLISION} and not activities.get(e.event_type, {}).get(
+            "n_ref"
+        ):
+            counts[e.event_type] = counts.get(e.event_type, 0) + 1
+    return dict(sorted(counts.items()))
+
+
 def _say(step: str) -> None:
     """What the demo is doing, on stderr: it takes a minute, and may not run on a terminal."""
     print(f"demo: {step}", file=sys.stderr, flush=True)
@@ -108,6 +120,9 @@ def run_demo(
         rendered_frames=rendered,
         # warnings are not scored (the scene's truth holds events, not conflicts), but shown
         near_miss_warnings=sum(e.event_type == NEAR_MISS for e in events),
+        # nor are events of a kind the scene holds none of (ActEV scores the activities with a
+        # reference), which are false every one
+        unscored_events=unscored_events(events, data["activities"]),
         seconds=round(time.perf_counter() - start, 1),
         out=str(out),
     )
