@@ -72,6 +72,7 @@ from traffic3d.core.hooks import hookimpl
 from traffic3d.core.kinematics.conflicts import (
     crossing_angle_rad,
     gap_times,
+    in_one_lane,
     post_encroachment_time,
     steered_clear,
     times_to_contact,
@@ -86,6 +87,7 @@ PATH_MIN_M = 1.0  # a vehicle that drove less over its kept footprints has no pa
 BRAKING_SPAN_S = 0.5  # the span a vehicle's braking is measured over
 PATH_SPEED_SPAN_S = 0.6  # the span a braking vehicle's speed now is read from its path over
 BRAKING_MIN_MPS2 = 1.0  # braking measured below this is speed noise (0.3 m/s over 15 frames: 0.5 m/s^2)
+FOLLOWING_S = 4.0  # a pair seen in one lane follows this long: a turn off the lane takes 2-3 s, the follower's headway more
 
 
 class CollisionConfig(BaseModel):
@@ -209,10 +211,12 @@ class CollisionEvents:
         self.pairs: dict[tuple[int, int], _Pair] = {}
         self.first_gap: dict[tuple[int, int], float] = {}
         self.born_in_wake: set[tuple[int, int]] = set()
+        self.followed: dict[tuple[int, int], float] = {}  # when each pair was last seen in one lane
+        self.now_s = -math.inf
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
-        now = frame.timestamp_s
+        now = self.now_s = frame.timestamp_s
         shapes = {
             s.track_id: shape for s in states if s.valid and (shape := self.road.shape(s, now)) is not None
         }
@@ -250,8 +254,37 @@ class CollisionEvents:
         relative = np.linalg.norm(velocities[:, None] - velocities[None], axis=2)
         reach = np.maximum(relative * c.horizon_s, np.maximum(speeds[:, None], speeds[None]) * c.pet_max_s)
         near = gaps <= reach + c.contact_margin_m + 2.0 * max(s.sigma_m for s in shapes.values()) + 0.5
+        if c.rule == "contact":
+            # a follower farther behind than it drives in FOLLOWING_S is no follower yet
+            within = gaps <= np.maximum(speeds[:, None], speeds[None]) * FOLLOWING_S
+            self._mark_following(ids, footprints, velocities, *np.nonzero(np.triu(within, k=1)))
         rows, cols = np.nonzero(np.triu(near, k=1))
         return [(ids[r], ids[k]) for r, k in zip(rows.tolist(), cols.tolist(), strict=True)]
+
+    def _mark_following(
+        self,
+        ids: list[int],
+        footprints: np.ndarray,
+        velocities: np.ndarray,
+        rows: np.ndarray,
+        cols: np.ndarray,
+    ) -> None:
+        """Note which of the pairs (`rows`, `cols`: indices into `ids`) are in one lane, one
+        behind the other (`in_one_lane`), near or not: a follower three seconds behind is out of
+        reach until its leader turns."""
+        if not len(rows):
+            return
+        lane = math.radians(self.config.crossing_angle_min_deg)
+        found = in_one_lane(
+            footprints[rows],
+            velocities[rows],
+            footprints[cols],
+            velocities[cols],
+            lane,
+            self.config.heading_min_speed_mps,
+        )
+        for r, k in zip(rows[found].tolist(), cols[found].tolist(), strict=True):
+            self.followed[(ids[r], ids[k])] = self.now_s
 
     # -- one pair ---------------------------------------------------------------------------
 
@@ -286,6 +319,10 @@ class CollisionEvents:
             moving = np.minimum(speed_a, speed_b) >= max(c.heading_min_speed_mps, 1e-6)
             cosine = np.abs(np.einsum("pd,pd->p", va, vb)) / np.where(moving, speed_a * speed_b, 1.0)
             crossing = moving & (cosine <= math.cos(math.radians(c.crossing_angle_min_deg)))
+            # but not a vehicle and the one following it in its lane: the first, turning off,
+            # points its velocity across the lane the follower will turn out of after it
+            for n in np.flatnonzero(crossing):
+                crossing[n] = not self._following(pairs[both[n]], now_s)
             k = np.asarray(both)[crossing]
             if len(k):
                 gap_s[k] = gap_times(
@@ -542,8 +579,7 @@ class CollisionEvents:
             return None
         # and the paths they drove cross too: a track handed from one vehicle to another (boxes
         # merging in busy traffic) points its checked velocity across a road it never drove
-        path_a, path_b = (self.road.vehicles[k].travel_heading(PATH_MIN_M) for k in (a_id, b_id))
-        if path_a is None or path_b is None or crossing_angle_rad(path_a, path_b) < least:
+        if not self._paths_cross(a_id, b_id) or self._following((a_id, b_id), self.now_s):
             return None
         times = []
         for now, other_id in ((a, b_id), (b, a_id)):
@@ -562,6 +598,21 @@ class CollisionEvents:
             if pet is not None:
                 times.append(pet)
         return min(times) if times else None
+
+    def _following(self, key: tuple[int, int], now_s: float) -> bool:
+        """Whether one of the pair was seen behind the other in its lane (`in_one_lane`) within
+        FOLLOWING_S: a vehicle turning off ahead of the one following it through a junction
+        crosses no path of the follower's, which turns after it (in the synthetic world's
+        turning_traffic, each right turn's follower was a gap-time near miss of it)."""
+        return now_s - self.followed.get(key, -math.inf) <= FOLLOWING_S
+
+    def _paths_cross(self, a_id: int, b_id: int) -> bool:
+        """Whether the paths the two vehicles drove over their kept footprints (the last
+        `pet_max_s`) cross at `crossing_angle_min_deg` or more, not only their velocities now."""
+        path_a, path_b = (self.road.vehicles[k].travel_heading(PATH_MIN_M) for k in (a_id, b_id))
+        if path_a is None or path_b is None:
+            return False
+        return crossing_angle_rad(path_a, path_b) >= math.radians(self.config.crossing_angle_min_deg)
 
     def _born_in_wake(self, new_id: int, other_id: int) -> bool:
         """Whether track `new_id` was born this frame on road the other has just left: a
@@ -700,10 +751,12 @@ class CollisionEvents:
         self.first_gap = {k: g for k, g in self.first_gap.items() if k[0] in alive and k[1] in alive}
         self.born_in_wake = {k for k in self.born_in_wake if k[0] in alive and k[1] in alive}
         self.pairs = {k: p for k, p in self.pairs.items() if k[0] in alive and k[1] in alive}
+        self.followed = {k: t for k, t in self.followed.items() if now_s - t <= FOLLOWING_S}
 
     @hookimpl
     def traffic3d_stream_end(self, last_frame):
         self.road.vehicles, self.pairs, self.first_gap, self.born_in_wake = {}, {}, {}, set()
+        self.followed = {}
         return []
 
 

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from traffic3d.core.calibration.robust_vanishing import robust_vanishing_point
 from traffic3d.core.errors import CalibrationError
-from traffic3d.core.geometry.box3d import Box3D, fit_box
+from traffic3d.core.geometry.box3d import Box3D, fit_box, fit_boxes
 from traffic3d.core.geometry.calibration import KnownDistance, camera_from_vanishing_points
 from traffic3d.core.geometry.synthetic_camera import look_at_camera
 from traffic3d.core.geometry.vanishing import vanishing_point
@@ -145,6 +145,21 @@ def test_a_boxs_exact_silhouette_gives_its_footprint_back(heading, x, y, length,
     assert fit is not None
     assert np.abs(fit.footprint() - box.footprint()).max() < 0.05
     assert fit.height_m == pytest.approx(height, abs=0.05)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-np.pi, np.pi), st.floats(10, 40), st.floats(-10, 10), st.floats(-25, 25))
+def test_boxes_fitted_along_many_headings_at_once_are_the_boxes_fitted_one_by_one(heading, x, y, off_deg):
+    camera = look_at_camera(np.array([0, 0, 9.0]), 0.0, 0.35, 1000, 1280, 720)
+    pixels, _ = camera.project(Box3D(np.array([x, y]), heading, 4.5, 1.8, 1.5).corners())
+    headings = heading + np.radians([off_deg, 0.0, -off_deg / 2])
+    boxes, residuals = fit_boxes(camera, pixels, headings)
+    for h, box, residual in zip(headings, boxes, residuals, strict=True):
+        one = fit_box(camera, pixels, h)
+        assert (one is None) == (box is None) == np.isnan(residual)
+        if one is not None:
+            assert np.abs(one.footprint() - box.footprint()).max() < 1e-9
+    assert residuals[1] < 1e-6  # along the true heading the six tangent planes meet one box
 
 
 def test_motion_parallel_to_the_image_plane_needs_no_special_case():

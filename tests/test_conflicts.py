@@ -9,6 +9,7 @@ from traffic3d.core.geometry.polygons import box_footprint
 from traffic3d.core.kinematics.conflicts import (
     crossing_angle_rad,
     gap_times,
+    in_one_lane,
     post_encroachment_time,
     steered_clear,
     times_to_contact,
@@ -170,3 +171,28 @@ def test_side_by_side_pairs_an_ordinary_steer_keeps_apart_are_clear(a, b, clear)
     if clear and b[3] > 0:
         (ttc,) = times_to_contact(fa[None], va[None], fb[None], vb[None], 2.0, 0.05, 0.0)
         assert ttc < 2.0  # at constant velocity they meet
+
+
+@pytest.mark.parametrize(
+    ("b", "expected"),
+    [
+        ((12.0, 0.0, 0.0, 8.0), True),
+        ((12.0, 0.5, 20.0, 6.0), True),
+        ((12.0, 3.5, 0.0, 8.0), False),
+        ((12.0, 0.0, 180.0, 8.0), False),
+        ((12.0, 0.0, 90.0, 8.0), False),
+        ((12.0, 0.0, 0.0, 0.0), False),
+    ],
+    ids=[
+        "the car ahead in the lane",
+        "the car ahead turning off it",
+        "the car ahead in the next lane",
+        "an oncoming car in the lane",
+        "a car crossing the lane ahead",
+        "a car at rest ahead",
+    ],
+)
+def test_a_vehicle_behind_another_in_its_lane_is_in_one_lane_with_it(b, expected):
+    (fa, va), (fb, vb) = _moving(0.0, 0.0, 0.0, 10.0), _moving(*b)
+    (result,) = in_one_lane(fa[None], va[None], fb[None], vb[None], math.radians(30.0), 1.0)
+    assert bool(result) is expected

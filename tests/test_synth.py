@@ -151,3 +151,27 @@ def test_a_scenes_traffic_never_collides(scenario, events):
         for k, (a, i) in enumerate(here):
             for b, j in here[k + 1 :]:
                 assert polygon_distance(a.footprint(i), b.footprint(j)) > 0.5, f"{t:.1f} s"
+
+
+def test_turning_traffic_never_collides_and_turns_on_drivable_arcs():
+    """Split phasing: one approach moves at a time, its lanes diverge (left from the inner,
+    right or straight on from the outer), and no vehicle gains on the one ahead in its lane."""
+    from traffic3d.core.geometry.polygons import polygon_distance
+    from traffic3d.core.synth.scenarios import FPS, turning_traffic
+
+    scene = turning_traffic()
+    assert len(scene.events) == 26
+    for v in scene.vehicles:  # at most 0.4 g on the arcs: ordinary turning
+        tr = v.trajectory
+        rate = np.abs(np.diff(np.unwrap(tr.heading))) * FPS
+        assert (tr.speed[1:] * rate).max() < 4.0
+    for f in range(0, round(scene.duration_s * FPS), 5):
+        t = f / FPS
+        here = [
+            (v, round(float(t - v.trajectory.t[0]) * FPS))
+            for v in scene.vehicles
+            if v.trajectory.t[0] <= t <= v.trajectory.t[-1]
+        ]
+        for k, (a, i) in enumerate(here):
+            for b, j in here[k + 1 :]:
+                assert polygon_distance(a.footprint(i), b.footprint(j)) > 0.5, f"{t:.1f} s"

@@ -234,3 +234,21 @@ def test_overtaking_and_a_breakdown_are_one_stop_one_start_and_no_near_miss():
     at_rest_frame = truth[0].end_frame  # the stop's end: the car's first frame at rest
     assert at_rest_frame <= early[0].frame <= at_rest_frame + FPS
     assert early[0].attributes["x_m"] == pytest.approx(30.0 - 2.25, abs=0.5)
+
+
+def test_turning_traffic_is_every_turn_and_no_near_miss_between_a_vehicle_and_its_follower():
+    """Split-phased turning traffic: each approach's lefts and rights (and, in the second cycle,
+    its through traffic), 2.5-3.5 s apart in a lane. Every turn found with its type, no other
+    event (the slowing for a turn is no stop), and no near miss: a vehicle turning off ahead of
+    the one following it points its velocity across the follower's lane, which at constant
+    velocity the follower enters a fraction of a second after it clears (a gap time under
+    0.3 s, 8 times over), though the follower turns after it."""
+    from traffic3d.core.synth.scenarios import turning_traffic
+
+    scene = turning_traffic()
+    plugins = [KinematicEvents(pinned_kinematic()), CollisionEvents(CollisionConfig())]
+    found = feed_events(plugins, [states for _, states in ground_truth(scene)], FPS)
+    truth = true_events(scene)
+    assert len(truth) == 26 and {t.event_type for t in truth} == {TURNS_LEFT, TURNS_RIGHT}
+    assert not [t for t in truth if not _matched(t, found)]
+    assert [f for f in found if not _matched(f, truth)] == []

@@ -13,6 +13,9 @@ post-encroachment time, on footprint quadrangles.
   an ordinary steer cancels short of it is a lane change and no conflict, though at constant
   velocity it reaches the other (a lane change toward the centre line, against the oncoming
   traffic a lane beyond it).
+* In one lane: two vehicles moving the same way, one behind the other across the way they share.
+  A vehicle turning off ahead of the one following it points its velocity across the lane the
+  follower will turn out of after it; the pair follows, it does not cross.
 * Gap time (Allen et al. 1978): the post-encroachment time predicted before either vehicle
   arrives, both moving on at constant velocity: from the first vehicle clearing the area where
   the paths cross to the second entering it. It warns of the crossing conflict while both
@@ -98,6 +101,25 @@ def steered_clear(
         sine = np.abs(v[:, 0] * lane[:, 1] - v[:, 1] * lane[:, 0]) / np.maximum(speed, 1e-12)
         side_by_side &= (speed < min_speed_mps) | (sine <= limit)
     return side_by_side & _clear_across(a, b, vb - va, lane @ _PERP, lateral_mps2)
+
+
+def in_one_lane(
+    a: np.ndarray, va: np.ndarray, b: np.ndarray, vb: np.ndarray, max_angle_rad: float, min_speed_mps: float
+) -> np.ndarray:
+    """For P pairs (footprints (P, 4, 2), velocities (P, 2)): whether both move, at `min_speed_mps`
+    or more, the same way within `max_angle_rad`, their footprints overlapping across the way
+    they share: one vehicle behind the other in its lane."""
+    speed_a, speed_b = np.linalg.norm(va, axis=1), np.linalg.norm(vb, axis=1)
+    moving = np.minimum(speed_a, speed_b) >= max(min_speed_mps, 1e-9)
+    ua = va / np.maximum(speed_a, 1e-12)[:, None]
+    ub = vb / np.maximum(speed_b, 1e-12)[:, None]
+    same_way = np.einsum("pd,pd->p", ua, ub) >= np.cos(max_angle_rad)
+    axis = ua + ub
+    across = (axis / np.maximum(np.linalg.norm(axis, axis=1), 1e-12)[:, None]) @ _PERP
+    across_a = np.einsum("pkd,pd->pk", a, across)
+    across_b = np.einsum("pkd,pd->pk", b, across)
+    overlap = (across_a.max(1) >= across_b.min(1)) & (across_b.max(1) >= across_a.min(1))
+    return moving & same_way & overlap
 
 
 def _clear_across(

@@ -15,9 +15,11 @@ SCENARIO_NAMES = (
     "traffic",
     "signal_queue",
     "lane_changes",
+    "turning_traffic",
 )
 SCENARIO_HELP = (
-    ", ".join(SCENARIO_NAMES[:-3]) + ", traffic (two minutes of busy straight traffic, no event), "
+    ", ".join(SCENARIO_NAMES[:-4]) + ", traffic (two minutes of busy straight traffic, no event), "
     "signal_queue (queues stopping at a red light and starting at green), "
-    "lane_changes (overtaking, and traffic passing a broken-down car)"
+    "lane_changes (overtaking, and traffic passing a broken-down car), "
+    "turning_traffic (each approach's lefts, rights and through traffic in turn)"
 )

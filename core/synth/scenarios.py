@@ -430,10 +430,82 @@ def _stream(scene: Scene, rng: np.random.Generator, lane, start_s: float, end_s:
         entry += float(rng.uniform(3.0, 5.0))
 
 
+JUNCTION_EDGE_M = 2 * LANE_M  # each road's kerb, and so the junction's edge, 7 m from its centre line
+TURN_PHASE_S = 14.0  # each approach's green in turn (split phasing: one approach moves at a time)
+TURN_ENTRY_S = 6.0  # vehicles come in while the phase is this young, so each clears the junction in it
+APPROACH_MPS = 10.0
+LEFT_TURN_MPS, RIGHT_TURN_MPS = 5.5, 4.0  # 3.5 and 3.0 m/s^2 on their arcs: ordinary driving
+TURN_DECEL_MPS2 = TURN_ACCEL_MPS2 = 1.5
+
+
+def turning_traffic(t0: float = 0.0, cycles: int = 2, seed: int = 3) -> Scene:
+    """Each of the four approaches gets its green in turn for TURN_PHASE_S (split phasing), `cycles`
+    times: its inner lane turns left into the crossing road's inner lane (an 8.75 m arc at
+    20 km/h), its outer lane turns right into it too in the first cycle (5.25 m at 14 km/h) and
+    drives straight through in the next; turning vehicles slow from 36 km/h before the arc and
+    speed up after it; vehicles 2.5-3.5 s apart, one profile a lane, so none gains on the one
+    ahead. Every turn is an event; the slowing for it is none (no rest), nor are the vehicles
+    following each other through the junction, one turning as the next approaches."""
+    rng = np.random.default_rng(seed)
+    scene = Scene("turning_traffic")
+    phase = 0
+    for cycle in range(cycles):
+        for heading in (0.0, 180.0, 90.0, 270.0):
+            start_s = t0 + phase * TURN_PHASE_S
+            _approach(scene, rng, heading, start_s, outer="right" if cycle % 2 == 0 else "through")
+            phase += 1
+    return scene
+
+
+def _approach(scene: Scene, rng: np.random.Generator, heading_deg: float, start_s: float, outer: str) -> None:
+    """One approach's green: vehicles 70 m out on its inner lane turning left, on its outer lane
+    turning right or going through (`outer`), entering over the phase's first TURN_ENTRY_S."""
+    for lane_m, movement in ((LANE_M / 2, "left"), (1.5 * LANE_M, outer)):
+        entry = start_s + float(rng.uniform(0.0, 1.5))
+        while entry < start_s + TURN_ENTRY_S:
+            script = _movement(heading_deg, lane_m, movement, entry)
+            vehicle = _vehicle(scene, script, VAN if rng.random() < 0.2 else CAR)
+            if movement != "through":
+                kind = TURNS_LEFT if movement == "left" else TURNS_RIGHT
+                scene.events.append(
+                    TrueEvent(kind, [vehicle.track_id], script.time_of("in"), script.time_of("out"))
+                )
+            entry += float(rng.uniform(2.5, 3.5))
+
+
+def _movement(heading_deg: float, lane_m: float, movement: str, start_s: float) -> Script:
+    """A vehicle of the approach heading `heading_deg` (0: eastbound), `lane_m` right of the
+    road's centre line, from 70 m out through the junction: straight on at APPROACH_MPS, or
+    slowing to its turn's speed to reach the junction's edge at it, turning on the arc that
+    ends in the crossing road's inner lane, and speeding up again, out to 70 m beyond."""
+    h = math.radians(heading_deg)
+    forward, right = np.array([math.cos(h), math.sin(h)]), np.array([math.sin(h), -math.cos(h)])
+    x, y = -70.0 * forward + lane_m * right
+    script = Script(float(x), float(y), heading_deg, APPROACH_MPS, start_s=start_s)
+    if movement == "through":
+        return script.straight(140.0 / APPROACH_MPS)
+    speed = LEFT_TURN_MPS if movement == "left" else RIGHT_TURN_MPS
+    braking_m = (APPROACH_MPS**2 - speed**2) / (2 * TURN_DECEL_MPS2)
+    script.straight((70.0 - JUNCTION_EDGE_M - braking_m) / APPROACH_MPS).change_speed(speed, TURN_DECEL_MPS2)
+    # the arc from the lane at the junction's edge to the crossing road's inner lane: a left turn
+    # crosses to LANE_M / 2 beyond the centre line, a right turn to LANE_M / 2 short of it
+    radius = JUNCTION_EDGE_M + (LANE_M / 2 if movement == "left" else -LANE_M / 2)
+    script.mark("in").arc(radius, 90.0 if movement == "left" else -90.0).mark("out")
+    script.change_speed(APPROACH_MPS, TURN_ACCEL_MPS2)
+    return script.straight(max(70.0 - abs(_along(script, heading_deg, movement)), 0.0) / APPROACH_MPS)
+
+
+def _along(script: Script, heading_deg: float, movement: str) -> float:
+    """How far the vehicle now is from the junction's centre along the road it turned into."""
+    h = math.radians(heading_deg + (90.0 if movement == "left" else -90.0))
+    return script.x * math.cos(h) + script.y * math.sin(h)
+
+
 SCENARIOS = {
     **SINGLE,
     "intersection": intersection,
     "traffic": traffic,
     "signal_queue": signal_queue,
     "lane_changes": lane_changes,
+    "turning_traffic": turning_traffic,
 }
