@@ -22,7 +22,10 @@ Two event types, each on its own evidence (DESIGN.md §3 for the paper's rule):
   nothing: a blob split off the other, or a vehicle's new track at a crash; and the paths the
   two drove over that time must cross too, not only their velocities: in busy traffic a track
   handed from one vehicle to another points a checked velocity across a road it never
-  drove, which raised one near miss a minute in the synthetic world's `traffic`). 1.5 s is the
+  drove, which raised one near miss a minute in the synthetic world's `traffic`). Neither gap
+  time nor post-encroachment time is measured between a vehicle and the one seen following it
+  in its lane within the last 4 s (`in_one_lane`): turning off ahead of it, the leader points
+  its velocity across the follower's lane, which the follower will turn out of after it. 1.5 s is the
   threshold of serious conflicts in all three measures' literature (Hayward 1972; Allen et al.
   1978; FHWA's SSAM). Closing slower than 2.5 m/s (9 km/h) is below the speeds bumpers are
   built to take undamaged (4-8 km/h: ECE R42, 49 CFR 581) plus speed noise: a queue closing
@@ -212,16 +215,15 @@ class CollisionEvents:
         self.first_gap: dict[tuple[int, int], float] = {}
         self.born_in_wake: set[tuple[int, int]] = set()
         self.followed: dict[tuple[int, int], float] = {}  # when each pair was last seen in one lane
-        self.now_s = -math.inf
 
     @hookimpl
     def traffic3d_detect_events(self, frame: FrameMeta, states: list[GroundState]) -> list[Event]:
-        now = self.now_s = frame.timestamp_s
+        now = frame.timestamp_s
         shapes = {
             s.track_id: shape for s in states if s.valid and (shape := self.road.shape(s, now)) is not None
         }
         events = []
-        pairs = self._near_pairs(shapes)
+        pairs = self._near_pairs(shapes, now)
         if pairs:
             gaps, ttcs, gap_s = self._measure(pairs, shapes, now)
             for (a_id, b_id), gap, ttc, gap_time in zip(
@@ -235,7 +237,7 @@ class CollisionEvents:
 
     # -- the vehicles of a frame ------------------------------------------------------------
 
-    def _near_pairs(self, shapes: dict[int, Shape]) -> list[tuple[int, int]]:
+    def _near_pairs(self, shapes: dict[int, Shape], now_s: float) -> list[tuple[int, int]]:
         """The pairs that could be in contact, or in conflict by time to contact or by
         post-encroachment time: one vectorised test over all pairs (two footprints a gap apart
         meet within the horizon only if their relative speed covers the gap; one enters where
@@ -257,7 +259,8 @@ class CollisionEvents:
         if c.rule == "contact":
             # a follower farther behind than it drives in FOLLOWING_S is no follower yet
             within = gaps <= np.maximum(speeds[:, None], speeds[None]) * FOLLOWING_S
-            self._mark_following(ids, footprints, velocities, *np.nonzero(np.triu(within, k=1)))
+            rows, cols = np.nonzero(np.triu(within, k=1))
+            self._mark_following(ids, footprints, velocities, rows, cols, now_s)
         rows, cols = np.nonzero(np.triu(near, k=1))
         return [(ids[r], ids[k]) for r, k in zip(rows.tolist(), cols.tolist(), strict=True)]
 
@@ -268,6 +271,7 @@ class CollisionEvents:
         velocities: np.ndarray,
         rows: np.ndarray,
         cols: np.ndarray,
+        now_s: float,
     ) -> None:
         """Note which of the pairs (`rows`, `cols`: indices into `ids`) are in one lane, one
         behind the other (`in_one_lane`), near or not: a follower three seconds behind is out of
@@ -284,7 +288,7 @@ class CollisionEvents:
             self.config.heading_min_speed_mps,
         )
         for r, k in zip(rows[found].tolist(), cols[found].tolist(), strict=True):
-            self.followed[(ids[r], ids[k])] = self.now_s
+            self.followed[(ids[r], ids[k])] = now_s
 
     # -- one pair ---------------------------------------------------------------------------
 
@@ -478,7 +482,7 @@ class CollisionEvents:
         elif pair is not None:
             pair.gap_streak = 0
         measured_pet = not (pair is not None and pair.near_miss) and key not in self.born_in_wake
-        pet = self._post_encroachment(*key, a, b) if measured_pet else None
+        pet = self._post_encroachment(*key, a, b, frame.timestamp_s) if measured_pet else None
         if pet is not None:
             pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
             if not pair.near_miss:
@@ -567,7 +571,7 @@ class CollisionEvents:
             attributes={measure: time_s, **more},
         )
 
-    def _post_encroachment(self, a_id: int, b_id: int, a: Shape, b: Shape) -> float | None:
+    def _post_encroachment(self, a_id: int, b_id: int, a: Shape, b: Shape, now_s: float) -> float | None:
         """The post-encroachment time of a crossing pair under `pet_max_s`, else None."""
         c = self.config
         if c.pet_max_s == 0 or a.heading_rad is None or b.heading_rad is None:
@@ -579,7 +583,7 @@ class CollisionEvents:
             return None
         # and the paths they drove cross too: a track handed from one vehicle to another (boxes
         # merging in busy traffic) points its checked velocity across a road it never drove
-        if not self._paths_cross(a_id, b_id) or self._following((a_id, b_id), self.now_s):
+        if not self._paths_cross(a_id, b_id) or self._following((a_id, b_id), now_s):
             return None
         times = []
         for now, other_id in ((a, b_id), (b, a_id)):
