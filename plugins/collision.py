@@ -427,7 +427,11 @@ class CollisionEvents:
         if self._one_vehicle(key, gap):
             return []
         c = self.config
-        closing = _closing_speed(a, b) if c.rule == "paper" else _closing_at_contact(a, b, ttc or 0.0)
+        # the closing speed matters only to a predicted contact or a contact now (`_predicted`,
+        # `_watch_contact`): most near pairs of a busy junction have neither
+        closing = 0.0
+        if ttc is not None or gap <= self._contact_tolerance_m(a, b):
+            closing = _closing_speed(a, b) if c.rule == "paper" else _closing_at_contact(a, b, ttc or 0.0)
         events = self._predicted(frame, key, ttc, closing)
         if c.rule == "paper":
             return events
@@ -517,9 +521,8 @@ class CollisionEvents:
         ):
             when = (frame.frame + round(ttc * self.fps), frame.timestamp_s + ttc)
             pair.imminent = (*when, closing, *self._settled_velocities(key, frame.timestamp_s))
-        tolerance = c.contact_margin_m + 2.0 * math.hypot(a.sigma_m, b.sigma_m)
         measured = a.predictable and b.predictable  # both velocities known, neither a jumping box
-        if gap <= tolerance and closing >= c.impact_closing_mps and measured:
+        if gap <= self._contact_tolerance_m(a, b) and closing >= c.impact_closing_mps and measured:
             pair = pair or self.pairs.setdefault(key, _Pair(frame.frame))
             if pair.contact is None and not pair.reported:
                 pair.contact = (
@@ -528,6 +531,11 @@ class CollisionEvents:
                     closing,
                     *self._settled_velocities(key, frame.timestamp_s),
                 )
+
+    def _contact_tolerance_m(self, a: Shape, b: Shape) -> float:
+        """How close two footprints count as touching: the contact margin plus twice their
+        combined position uncertainty."""
+        return self.config.contact_margin_m + 2.0 * math.hypot(a.sigma_m, b.sigma_m)
 
     def _warned(self, frame: FrameMeta, key, pair: _Pair, ttc: float, closing: float) -> list[Event]:
         """A predicted contact that has held: the paper's collision, or our near miss."""
