@@ -120,6 +120,29 @@ def test_synth_then_run_then_score_in_a_row(left_turn, tmp_path):
     assert "vehicle_turns_left" in scored.stdout
 
 
+def _on_the_road(scene, every_frames):
+    """Every `every_frames`-th moment of the scene: its time, and each vehicle there with its
+    trajectory sample then."""
+    from traffic3d.core.synth.scenarios import FPS
+
+    for f in range(0, round(scene.duration_s * FPS), every_frames):
+        t = f / FPS
+        here = [
+            (v, round(float(t - v.trajectory.t[0]) * FPS))
+            for v in scene.vehicles
+            if v.trajectory.t[0] <= t <= v.trajectory.t[-1]
+        ]
+        yield t, here
+
+
+def _assert_apart(t, here, gap_m=0.5):
+    from traffic3d.core.geometry.polygons import polygon_distance
+
+    for k, (a, i) in enumerate(here):
+        for b, j in here[k + 1 :]:
+            assert polygon_distance(a.footprint(i), b.footprint(j)) > gap_m, f"{t:.1f} s"
+
+
 @pytest.mark.parametrize(
     ("scenario", "events"),
     [("traffic", 0), ("signal_queue", 38), ("lane_changes", 2)],
@@ -129,34 +152,23 @@ def test_a_scenes_traffic_never_collides(scenario, events):
     """Busy traffic: no vehicle reaches the one ahead in its lane (nor, in the queue, the one at
     rest ahead; nor, overtaking, the one beside it), and the two roads are never in the junction
     at once, so the scene holds no event but those it scripts."""
-    from traffic3d.core.geometry.polygons import polygon_distance
-    from traffic3d.core.synth.scenarios import FPS, SCENARIOS
+    from traffic3d.core.synth.scenarios import SCENARIOS
 
     scene = SCENARIOS[scenario]()
     assert len(scene.events) == events and len(scene.vehicles) > 50 and scene.duration_s > 80
-    frames = round(scene.duration_s * FPS)
-    for f in range(0, frames, 10):
-        t = f / FPS
-        here = []
-        for v in scene.vehicles:
-            tr = v.trajectory
-            if tr.t[0] <= t <= tr.t[-1]:
-                here.append((v, round(float(t - tr.t[0]) * FPS)))
+    for t, here in _on_the_road(scene, 10):
         junction = {  # the road each vehicle in the junction drives along (a lane change's heading rounded)
             round(2 * (abs(v.trajectory.heading[i]) % np.pi) / np.pi) % 2
             for v, i in here
             if max(abs(v.trajectory.x[i]), abs(v.trajectory.y[i])) < 9.5
         }
         assert len(junction) <= 1, f"both roads in the junction at {t:.1f} s"
-        for k, (a, i) in enumerate(here):
-            for b, j in here[k + 1 :]:
-                assert polygon_distance(a.footprint(i), b.footprint(j)) > 0.5, f"{t:.1f} s"
+        _assert_apart(t, here)
 
 
 def test_turning_traffic_never_collides_and_turns_on_drivable_arcs():
     """Split phasing: one approach moves at a time, its lanes diverge (left from the inner,
     right or straight on from the outer), and no vehicle gains on the one ahead in its lane."""
-    from traffic3d.core.geometry.polygons import polygon_distance
     from traffic3d.core.synth.scenarios import FPS, turning_traffic
 
     scene = turning_traffic()
@@ -165,13 +177,5 @@ def test_turning_traffic_never_collides_and_turns_on_drivable_arcs():
         tr = v.trajectory
         rate = np.abs(np.diff(np.unwrap(tr.heading))) * FPS
         assert (tr.speed[1:] * rate).max() < 4.0
-    for f in range(0, round(scene.duration_s * FPS), 5):
-        t = f / FPS
-        here = [
-            (v, round(float(t - v.trajectory.t[0]) * FPS))
-            for v in scene.vehicles
-            if v.trajectory.t[0] <= t <= v.trajectory.t[-1]
-        ]
-        for k, (a, i) in enumerate(here):
-            for b, j in here[k + 1 :]:
-                assert polygon_distance(a.footprint(i), b.footprint(j)) > 0.5, f"{t:.1f} s"
+    for t, here in _on_the_road(scene, 5):
+        _assert_apart(t, here)

@@ -280,13 +280,23 @@ def traffic(t0: float = 0.0, cycles: int = 3, seed: int = 0) -> Scene:
 def _through(scene: Scene, rng: np.random.Generator, lanes, start_s: float) -> None:
     """Vehicles driving straight through on `lanes` ((x, y, heading) 70 m out), entering
     2-4 s apart over the phase's first TRAFFIC_ENTRY_S, one speed a lane."""
-    for x, y, heading in lanes:
-        speed = float(rng.uniform(9.0, 12.0))
-        entry = start_s + float(rng.uniform(0.0, 2.0))
-        while entry < start_s + TRAFFIC_ENTRY_S:
-            size = VAN if rng.random() < 0.2 else CAR
-            _vehicle(scene, Script(x, y, heading, speed, start_s=entry).straight(140.0 / speed), size)
-            entry += float(rng.uniform(2.0, 4.0))
+    for lane in lanes:
+        _stream(scene, rng, lane, start_s, start_s + TRAFFIC_ENTRY_S, gap_s=(2.0, 4.0))
+
+
+def _stream(
+    scene: Scene, rng: np.random.Generator, lane, start_s: float, end_s: float, gap_s=(3.0, 5.0)
+) -> None:
+    """Straight traffic on one lane ((x, y, heading) 70 m out) entering from `start_s` to `end_s`:
+    one speed (9-12 m/s, so that none catches up with the one ahead), vehicles `gap_s` apart, one
+    in five a van."""
+    x, y, heading = lane
+    speed = float(rng.uniform(9.0, 12.0))
+    entry = start_s + float(rng.uniform(0.0, 2.0))
+    while entry < end_s:
+        size = VAN if rng.random() < 0.2 else CAR
+        _vehicle(scene, Script(x, y, heading, speed, start_s=entry).straight(140.0 / speed), size)
+        entry += float(rng.uniform(*gap_s))
 
 
 QUEUE_STOP_LINE_M = 8.5  # where the westbound arm's first vehicle stops its front (the paint at 8 m)
@@ -416,18 +426,6 @@ def _breakdown(scene: Scene, rng: np.random.Generator, start_s: float) -> None:
         passing.lane_change(LANE_M, LANE_CHANGE_S)
         _vehicle(scene, passing.straight((ROAD_OUT_X - passing.x) / pass_mps))
         entry += float(rng.uniform(4.0, 6.0))
-
-
-def _stream(scene: Scene, rng: np.random.Generator, lane, start_s: float, end_s: float) -> None:
-    """Steady traffic on one lane ((x, y, heading) 70 m out) from `start_s` to `end_s`: one speed,
-    vehicles 3-5 s apart."""
-    x, y, heading = lane
-    speed = float(rng.uniform(9.0, 12.0))
-    entry = start_s + float(rng.uniform(0.0, 2.0))
-    while entry < end_s:
-        size = VAN if rng.random() < 0.2 else CAR
-        _vehicle(scene, Script(x, y, heading, speed, start_s=entry).straight(140.0 / speed), size)
-        entry += float(rng.uniform(3.0, 5.0))
 
 
 JUNCTION_EDGE_M = 2 * LANE_M  # each road's kerb, and so the junction's edge, 7 m from its centre line
